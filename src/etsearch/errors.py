@@ -1,0 +1,40 @@
+"""The exception hierarchy of etsearch.
+
+Every error raised on purpose by etsearch derives from :class:`EtsearchError`, so a caller (the
+CLI, a notebook, a sweep runner) can catch one type and print one readable line.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "EtsearchError",
+    "ModelError",
+    "ScenarioError",
+    "UnreachableError",
+]
+
+
+class EtsearchError(Exception):
+    """Root of every exception that etsearch raises on purpose."""
+
+
+class ScenarioError(EtsearchError, ValueError):
+    """A scenario file or value is missing, malformed or out of range.
+
+    Args:
+        message: Full, one-line description: the field, the bad value and what is allowed.
+        field: Dotted path of the offending field (``"energy.e_bound"``), or ``None`` when the
+            problem is the file itself.
+    """
+
+    def __init__(self, message: str, *, field: str | None = None) -> None:
+        super().__init__(message)
+        self.field = field
+
+
+class UnreachableError(EtsearchError, ValueError):
+    """No inverse-kinematics solution exists inside the joint limits for a requested pose."""
+
+
+class ModelError(EtsearchError, RuntimeError):
+    """A robot or scene model could not be found, composed or loaded."""

@@ -1,0 +1,390 @@
+"""Scenario files: YAML loaded into frozen, validated objects.
+
+A scenario has one section per part of the testbed and a seed::
+
+    name: paper
+    seed: 0
+    robot:  {model: irb4600, camera: zed2, resolution: [1920, 1080]}
+    space:  {chain: paper, L_M: 2.83, grid_resolution: 0.018}
+    energy: {e_bound: 12.0, e_threshold: 2.0, tau_in: 0.01, tau_delay: 0.2}
+    noise:  {sigma_target: 1.0, field: {kind: gaussians, base: 8.0, terms: [...]}}
+    policy: {name: paper, k_est: 5.0, k_sd: 50.0}
+
+Validation is strict: unknown keys, wrong types (a string where a number belongs, a number where
+a flag belongs), NaN or infinite values, out-of-range values and duplicate keys are all errors.
+Every error is a :class:`~etsearch.errors.ScenarioError` whose one-line message names the file,
+the field, the bad value and what is allowed. Section 5's own bounds are checked too: L_M must
+satisfy eq. (73) and L_VT eq. (60).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from etsearch.camera import ZED2_RESOLUTIONS, StereoCamera
+from etsearch.errors import ScenarioError
+from etsearch.space import NodeGrid, SpaceGeometry, SpaceParameters, build_nodes, compute_geometry
+
+__all__ = [
+    "EnergyConfig",
+    "GaussianTerm",
+    "GaussiansField",
+    "NoiseConfig",
+    "PolicyConfig",
+    "RobotConfig",
+    "Scenario",
+    "SpaceConfig",
+    "apply_overrides",
+    "load_scenario",
+    "parse_scenario",
+]
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(strict=True, frozen=True, extra="forbid", allow_inf_nan=False)
+
+
+class RobotConfig(_Section):
+    """The arms and the camera.
+
+    Attributes:
+        model: Arm model; only ``"irb4600"`` (ABB IRB 4600-45/2.05) exists.
+        camera: Camera model; only ``"zed2"`` exists.
+        resolution: Image size (width, height) in [px]; one of the Zed 2's modes.
+    """
+
+    model: Literal["irb4600"] = "irb4600"
+    camera: Literal["zed2"] = "zed2"
+    resolution: tuple[int, int] = (1920, 1080)
+
+    @field_validator("resolution")
+    @classmethod
+    def _known_resolution(cls, value: tuple[int, int]) -> tuple[int, int]:
+        if tuple(value) not in ZED2_RESOLUTIONS:
+            modes = ", ".join(f"[{w}, {h}]" for w, h in ZED2_RESOLUTIONS)
+            raise ValueError(f"must be one of the Zed 2 modes {modes}")
+        return value
+
+
+class SpaceConfig(_Section):
+    """The camera operational space (section 5).
+
+    Attributes:
+        chain: ``"paper"`` reproduces the printed numbers, ``"table_a1"`` derives them from the
+            specification tables (erratum 11).
+        L_M: Marker distance from the camera arm's base, in [m]; must satisfy eq. (73).
+        L_VT: Distance between the arms' shoulder centres, in [m]; ``null`` for the eq. (60)
+            minimum r_Vr + r_Tr.
+        grid_resolution: Node spacing h, in [m], in (0, 1].
+        marker_diameter: Fiducial marker diameter D_H, in [m] (eq. 66).
+        min_marker_pixels: Smallest imaged marker diameter N_H, in [px] (eq. 63).
+    """
+
+    chain: Literal["paper", "table_a1"] = "paper"
+    L_M: Annotated[float, Field(gt=0.0)] = 2.83
+    L_VT: Annotated[float, Field(gt=0.0)] | None = None
+    grid_resolution: Annotated[float, Field(gt=0.0, le=1.0)] = 0.018
+    marker_diameter: Annotated[float, Field(gt=0.0)] = 0.012
+    min_marker_pixels: Annotated[float, Field(gt=0.0)] = 5.0
+
+
+class EnergyConfig(_Section):
+    """The energy budget and the motor-energy model (section 4.4).
+
+    Attributes:
+        e_bound: Energy available for moving the camera, E_bound, in [J].
+        e_threshold: Threshold E_T below which the search keeps a way back, in [J].
+        tau_in: Controller time constant τ_in of G_c, in [s].
+        tau_delay: Time constant τ_delay of the delayed reference (eq. 45), in [s].
+        motor_model: ``"physical"`` (dimensionally consistent, the default) or ``"paper"``
+            (eqs. 27–28 as printed, erratum 7).
+        gravity: ``"full"`` (the motors hold the arm up) or ``"balanced"`` (static gravity is
+            carried by a balancer).
+        regeneration: Count regenerated (negative) electrical power as returned energy.
+    """
+
+    e_bound: Annotated[float, Field(ge=0.0)] = 12.0
+    e_threshold: Annotated[float, Field(ge=0.0)] = 2.0
+    tau_in: Annotated[float, Field(gt=0.0)] = 0.01
+    tau_delay: Annotated[float, Field(ge=0.0)] = 0.2
+    motor_model: Literal["physical", "paper"] = "physical"
+    gravity: Literal["full", "balanced"] = "full"
+    regeneration: bool = False
+
+
+class GaussianTerm(_Section):
+    """One Gaussian well (negative amplitude) or bump (positive) of a noise field.
+
+    Attributes:
+        center: Centre (x, y, z) in [m], visual-system frame.
+        amplitude: Peak change of the single-frame noise σ, in intensity units.
+        width: Standard deviation of the Gaussian, in [m].
+    """
+
+    center: tuple[float, float, float]
+    amplitude: float
+    width: Annotated[float, Field(gt=0.0)]
+
+
+class GaussiansField(_Section):
+    """Single-frame noise σ(p) = base + Σ amplitude · exp(−|p − center|² / (2 width²)).
+
+    Attributes:
+        kind: ``"gaussians"``.
+        base: Noise level far from every term, in intensity units.
+        terms: The wells and bumps.
+    """
+
+    kind: Literal["gaussians"] = "gaussians"
+    base: Annotated[float, Field(gt=0.0)] = 8.0
+    terms: tuple[GaussianTerm, ...] = ()
+
+
+class NoiseConfig(_Section):
+    """The image-noise side of the search.
+
+    Attributes:
+        sigma_target: Noise level σ_noise_reduced the averaged image must reach, in intensity
+            units; a node needs N = (σ / σ_target)² frames.
+        field: The spatial noise field σ(p) that frames are drawn from.
+    """
+
+    sigma_target: Annotated[float, Field(gt=0.0)] = 1.0
+    field: GaussiansField = GaussiansField()
+
+
+class PolicyConfig(_Section):
+    """The search policy (sections 4.1–4.3).
+
+    Attributes:
+        name: ``"paper"``, the paper's algorithm.
+        k_est: Exponent K_est of the inverse-distance weights, eq. (4); > 0.
+        k_sd: Spread K_sd of the distance-driven uncertainty, eq. (16), in [1/m]; >= 0.
+        evaluation: ``"expected"`` (closed form of eq. 19, erratum 9) or ``"sampled"``.
+    """
+
+    name: Literal["paper"] = "paper"
+    k_est: Annotated[float, Field(gt=0.0)] = 5.0
+    k_sd: Annotated[float, Field(ge=0.0)] = 50.0
+    evaluation: Literal["expected", "sampled"] = "expected"
+
+
+class Scenario(_Section):
+    """A complete, validated scenario.
+
+    Attributes:
+        name: Short identifier, used in output names.
+        description: Free text.
+        seed: Seed of every random draw of a run, >= 0.
+        robot, space, energy, noise, policy: The sections.
+    """
+
+    name: Annotated[str, Field(min_length=1)]
+    description: str = ""
+    seed: Annotated[int, Field(ge=0)] = 0
+    robot: RobotConfig = RobotConfig()
+    space: SpaceConfig = SpaceConfig()
+    energy: EnergyConfig = EnergyConfig()
+    noise: NoiseConfig = NoiseConfig()
+    policy: PolicyConfig = PolicyConfig()
+
+    def camera(self) -> StereoCamera:
+        """The stereo camera at the scenario's resolution."""
+        return StereoCamera(resolution=self.robot.resolution)
+
+    def space_parameters(self) -> SpaceParameters:
+        """Inputs of section 5 for :func:`etsearch.space.compute_geometry`."""
+        s = self.space
+        return SpaceParameters(
+            chain=s.chain,
+            L_M=s.L_M,
+            L_VT=s.L_VT,
+            marker_diameter=s.marker_diameter,
+            min_marker_pixels=s.min_marker_pixels,
+            camera=self.camera(),
+        )
+
+    def geometry(self) -> SpaceGeometry:
+        """The derived geometry of section 5 (raises ScenarioError on eqs. 60 and 73)."""
+        return compute_geometry(self.space_parameters())
+
+    def nodes(self) -> NodeGrid:
+        """The node grid at ``space.grid_resolution``, ideal and realistic."""
+        return build_nodes(self.geometry(), self.space.grid_resolution, camera=self.camera())
+
+
+# --- loading ----------------------------------------------------------------------------------
+
+
+class _StrictLoader(yaml.SafeLoader):
+    """SafeLoader that rejects duplicate keys instead of keeping the last one."""
+
+
+def _construct_mapping(loader: _StrictLoader, node: yaml.MappingNode) -> dict[Any, Any]:
+    loader.flatten_mapping(node)
+    out: dict[Any, Any] = {}
+    for key_node, value_node in node.value:
+        key = loader.construct_object(key_node, deep=True)
+        if key in out:
+            mark = key_node.start_mark
+            raise yaml.constructor.ConstructorError(
+                None, None, f"duplicate key {key!r} (line {mark.line + 1})", mark
+            )
+        out[key] = loader.construct_object(value_node, deep=True)
+    return out
+
+
+_StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+
+
+def _section_model(loc: Sequence[int | str]) -> type[BaseModel] | None:
+    """The model class that owns the field at ``loc`` (for listing allowed keys)."""
+    model: type[BaseModel] = Scenario
+    for part in loc[:-1]:
+        if isinstance(part, int):
+            continue
+        info = model.model_fields.get(str(part))
+        if info is None:
+            return None
+        annotation = info.annotation
+        candidates = [annotation, *getattr(annotation, "__args__", ())]
+        nxt = next(
+            (c for c in candidates if isinstance(c, type) and issubclass(c, BaseModel)), None
+        )
+        if nxt is None:
+            return None
+        model = nxt
+    return model
+
+
+def _format_error(source: str, exc: ValidationError) -> str:
+    errors = exc.errors(include_url=False)
+    first = errors[0]
+    loc = [p for p in first["loc"] if not (isinstance(p, str) and p.startswith("function-"))]
+    where = ".".join(str(p) for p in loc) or "(top level)"
+    if first["type"] == "extra_forbidden":
+        owner = _section_model(loc)
+        allowed = ", ".join(owner.model_fields) if owner else "?"
+        section = ".".join(str(p) for p in loc[:-1]) or "the top level"
+        msg = f"unknown key {where!r}; allowed keys in {section}: {allowed}"
+    elif first["type"] == "missing":
+        msg = f"{where}: required field is missing"
+    else:
+        text = str(first["msg"]).removeprefix("Value error, ")
+        msg = f"{where} = {first.get('input')!r}: {text}"
+    more = f" (and {len(errors) - 1} more problem(s))" if len(errors) > 1 else ""
+    return f"{source}: {msg}{more}"
+
+
+def parse_scenario(data: Any, source: str = "<scenario>") -> Scenario:
+    """Validate already-parsed scenario data.
+
+    Args:
+        data: The mapping read from YAML.
+        source: Name used in error messages (usually the file path).
+
+    Returns:
+        The frozen scenario, with section 5's bounds checked.
+
+    Raises:
+        ScenarioError: Anything invalid, in one line naming the field.
+    """
+    if not isinstance(data, Mapping):
+        raise ScenarioError(
+            f"{source}: a scenario must be a mapping of sections, got {type(data).__name__}"
+        )
+    try:
+        text = json.dumps(data, default=str, allow_nan=True)
+    except (TypeError, ValueError) as exc:
+        raise ScenarioError(f"{source}: cannot read the scenario values: {exc}") from exc
+    try:
+        scenario = Scenario.model_validate_json(text)
+    except ValidationError as exc:
+        raise ScenarioError(_format_error(source, exc)) from exc
+    try:
+        scenario.geometry()
+    except ScenarioError as exc:
+        raise ScenarioError(f"{source}: {exc}", field=exc.field) from exc
+    return scenario
+
+
+def _set_path(data: dict[str, Any], dotted: str, value: Any) -> None:
+    parts = dotted.split(".")
+    if not all(parts):
+        raise ScenarioError(f"--set {dotted!r}: a key looks like section.field, e.g. policy.k_est")
+    node: Any = data
+    for part in parts[:-1]:
+        child = node.get(part)
+        if child is None:
+            child = {}
+            node[part] = child
+        if not isinstance(child, dict):
+            raise ScenarioError(f"--set {dotted!r}: {part!r} is a value, not a section")
+        node = child
+    node[parts[-1]] = value
+
+
+def apply_overrides(data: Mapping[str, Any], overrides: Sequence[str]) -> dict[str, Any]:
+    """Apply ``section.field=value`` overrides to raw scenario data.
+
+    Values are parsed as YAML scalars or lists (``3``, ``0.5``, ``true``, ``[1920, 1080]``).
+
+    Raises:
+        ScenarioError: An override is not of the form ``key=value``.
+    """
+    out: dict[str, Any] = json.loads(json.dumps(data, default=str))
+    for item in overrides:
+        key, sep, raw = item.partition("=")
+        if not sep or not key.strip():
+            raise ScenarioError(f"--set {item!r}: expected section.field=value")
+        try:
+            value = yaml.load(raw, Loader=_StrictLoader)
+        except yaml.YAMLError as exc:
+            raise ScenarioError(f"--set {item!r}: cannot parse the value: {exc}") from exc
+        _set_path(out, key.strip(), value)
+    return out
+
+
+def load_scenario(path: str | Path, overrides: Sequence[str] = ()) -> Scenario:
+    """Read and validate a scenario file.
+
+    Args:
+        path: The YAML file.
+        overrides: ``section.field=value`` strings applied before validation.
+
+    Returns:
+        The frozen scenario.
+
+    Raises:
+        ScenarioError: The file is missing, unreadable, not YAML, or invalid.
+    """
+    path = Path(path)
+    source = str(path)
+    if not path.exists():
+        raise ScenarioError(f"{source}: scenario file not found")
+    if not path.is_file():
+        raise ScenarioError(f"{source}: not a file")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(f"{source}: cannot read the file: {exc}") from exc
+    try:
+        data = yaml.load(text, Loader=_StrictLoader)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise ScenarioError(f"{source}: malformed YAML{where}: {problem}") from exc
+    if data is None:
+        raise ScenarioError(f"{source}: the file is empty")
+    if overrides:
+        if not isinstance(data, Mapping):
+            raise ScenarioError(f"{source}: a scenario must be a mapping of sections")
+        data = apply_overrides(data, overrides)
+    return parse_scenario(data, source)
