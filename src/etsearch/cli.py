@@ -193,25 +193,17 @@ def run(
 
 
 def main(argv: list[str] | None = None) -> None:
-    """Entry point of the ``etsearch`` console script."""
+    """Entry point of the ``etsearch`` console script.
+
+    Usage errors are reported by the CLI library (exit code 2); etsearch's own errors are
+    printed here as one line, also with exit code 2.
+    """
     try:
-        app(args=argv, standalone_mode=False)
+        app(args=argv)
     except EtsearchError as exc:
         message = " ".join(str(exc).split())
         print(f"etsearch: error: {message}", file=sys.stderr)
         sys.exit(2)
-    except typer.Exit as exc:
-        sys.exit(exc.exit_code)
-    except typer.Abort:
-        print("etsearch: aborted", file=sys.stderr)
-        sys.exit(130)
-    except Exception as exc:
-        import click
-
-        if isinstance(exc, click.ClickException):
-            exc.show()
-            sys.exit(exc.exit_code)
-        raise
 
 
 if __name__ == "__main__":

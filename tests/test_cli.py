@@ -1,0 +1,127 @@
+"""The command line: contracts (command names, JSON keys), one-line errors and exit codes."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from etsearch import scenario_path
+
+PAPER = str(scenario_path("paper"))
+SPACE_KEYS = [
+    "r_V", "r_T", "r_Vr", "r_Tr", "theta1_deg", "theta2_deg", "L_VT_min", "L_M_min", "L_M_max",
+    "d", "Z_max", "Z_min_op", "Z_max_op", "nodes_ideal", "nodes_realistic",
+]  # fmt: skip
+
+
+def etsearch(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "etsearch", *args],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        timeout=120,
+        check=False,
+    )
+
+
+def test_console_script_is_installed() -> None:
+    exe = shutil.which("etsearch")
+    assert exe is not None, "the etsearch console script is not on PATH"
+    out = subprocess.run([exe, "--version"], capture_output=True, text=True, check=False)
+    assert out.returncode == 0
+    assert out.stdout.startswith("etsearch ")
+
+
+def test_space_json_has_the_contract_keys_with_the_papers_values() -> None:
+    out = etsearch("space", PAPER, "--json")
+    assert out.returncode == 0, out.stderr
+    report = json.loads(out.stdout)
+    assert list(report)[: len(SPACE_KEYS)] == SPACE_KEYS
+    printed = {
+        "r_V": 1.716, "r_T": 1.606, "r_Vr": 2.044, "r_Tr": 2.138, "theta1_deg": 16.77,
+        "theta2_deg": 17.95, "L_VT_min": 4.182, "L_M_min": 2.829, "L_M_max": 2.925, "d": 0.064,
+        "Z_max": 2.47, "Z_min_op": 1.265, "Z_max_op": 1.972,
+    }  # fmt: skip
+    for key, value in printed.items():
+        assert report[key] == pytest.approx(
+            value, abs=1e-2 if key.endswith("deg") or key == "Z_max" else 1e-3
+        ), key
+    assert isinstance(report["nodes_ideal"], int)
+    assert 0 < report["nodes_realistic"] <= report["nodes_ideal"]
+    assert report["table_a1"]["r_V"] == pytest.approx(1.7238, abs=1e-4)
+
+
+def test_space_table() -> None:
+    out = etsearch("space", PAPER)
+    assert out.returncode == 0, out.stderr
+    assert "nodes_realistic" in out.stdout and "1.7238" in out.stdout
+
+
+def test_validate_ok() -> None:
+    out = etsearch("validate", PAPER)
+    assert out.returncode == 0, out.stderr
+    assert "ok" in out.stdout
+
+
+@pytest.mark.parametrize(
+    ("content", "pattern"),
+    [
+        ("name: x\nenergy: {e_bound: -5}\n", "energy.e_bound = -5"),
+        ("name: x\nspace: {L_M: 3.5}\n", "space.L_M = 3.5 m is outside eq. (73)"),
+        ("name: x\nspace: {grid_resolution: 0}\n", "space.grid_resolution = 0"),
+        ("name: x\nspace: [1, 2\n", "malformed YAML at line"),
+        ("name: x\nbogus: 1\n", "unknown key 'bogus'"),
+        ("name: x\npolicy: {k_sd: .nan}\n", "policy.k_sd = nan: Input should be a finite number"),
+    ],
+)
+@pytest.mark.parametrize("command", ["validate", "space", "run"])
+def test_bad_scenarios_give_one_line_and_exit_2(
+    tmp_path: Path, command: str, content: str, pattern: str
+) -> None:
+    path = tmp_path / "bad.yaml"
+    path.write_text(content, encoding="utf-8")
+    out = etsearch(command, str(path), cwd=tmp_path)
+    assert out.returncode == 2
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1, out.stderr
+    assert lines[0].startswith("etsearch: error: ")
+    assert pattern in lines[0]
+    assert "Traceback" not in out.stderr + out.stdout
+
+
+def test_missing_file_exit_2(tmp_path: Path) -> None:
+    out = etsearch("validate", str(tmp_path / "missing.yaml"))
+    assert out.returncode == 2
+    assert "scenario file not found" in out.stderr
+    assert "Traceback" not in out.stderr
+
+
+def test_bad_override_exit_2() -> None:
+    out = etsearch("validate", PAPER, "--set", "policy.k_est=-3")
+    assert out.returncode == 2
+    assert "policy.k_est = -3" in out.stderr
+
+
+def test_usage_error_exit_2() -> None:
+    out = etsearch("space")
+    assert out.returncode == 2
+    out = etsearch("frobnicate")
+    assert out.returncode == 2
+
+
+def test_run_writes_the_space_and_claims_no_search(tmp_path: Path) -> None:
+    out_dir = tmp_path / "out"
+    out = etsearch("run", PAPER, "--out", str(out_dir), "--seed", "3", "--json")
+    assert out.returncode == 0, out.stderr
+    report = json.loads(out.stdout)
+    assert json.loads((out_dir / "space.json").read_text()) == report
+    assert report["nodes_realistic"] > 0
+    assert not (out_dir / "result.json").exists()
+    assert "not implemented" in out.stderr
+    assert not list(out_dir.glob("*.tmp"))
