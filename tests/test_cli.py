@@ -125,3 +125,65 @@ def test_run_writes_the_space_and_claims_no_search(tmp_path: Path) -> None:
     assert not (out_dir / "result.json").exists()
     assert "not implemented" in out.stderr
     assert not list(out_dir.glob("*.tmp"))
+
+
+def test_energy_one_move_json() -> None:
+    out = etsearch(
+        "energy", "--from", "-0.30", "0.05", "1.20", "--to", "-0.45", "0.45", "1.20", "--json"
+    )
+    assert out.returncode == 0, out.stderr
+    move = json.loads(out.stdout)
+    for key in (
+        "energy_J",
+        "settling_s",
+        "q_initial",
+        "q_final",
+        "peak_speed_rad_s",
+        "exceeds_speed_limit",
+    ):
+        assert key in move
+    assert move["energy_J"] > 0 and len(move["q_initial"]) == 6
+    paper = json.loads(
+        etsearch("energy", "--from", "-0.30", "0.05", "1.20", "--to", "-0.45", "0.45", "1.20",
+                 "--model", "paper", "--tau-delay", "0.4", "--json").stdout
+    )  # fmt: skip
+    assert paper["model"] == "paper" and paper["energy_J"] > 1e9
+    assert paper["tau_delay_s"] == pytest.approx(0.4)
+
+
+def test_energy_errors_exit_2() -> None:
+    out = etsearch("energy", "--from", "5", "0", "1", "--to", "1", "0", "1")
+    assert out.returncode == 2 and "no IK solution" in out.stderr and "Traceback" not in out.stderr
+    assert etsearch("energy", "--from", "1", "0", "1").returncode == 2
+    assert (
+        etsearch(
+            "energy", "--from", "1", "0", "1.5", "--to", "1.1", "0", "1.5", "--model", "x"
+        ).returncode
+        == 2
+    )
+
+
+def test_energy_table1_json_contract() -> None:
+    out = etsearch("energy", "table1", "--json")
+    assert out.returncode == 0, out.stderr
+    table = json.loads(out.stdout)
+    assert {"tau_in", "band", "model", "rows"} <= set(table)
+    assert [r["tau_delay"] for r in table["rows"]] == [0.0, 0.2, 0.4, 0.6, 0.8, 1.0]
+    for row in table["rows"]:
+        assert {"tau_delay", "energy_J", "settling_s"} <= set(row)
+    assert table["gravity"] == "balanced"
+    full = json.loads(
+        etsearch("energy", "table1", "--gravity", "full", "--model", "paper", "--json").stdout
+    )
+    assert 0.4 < full["optimal_tau_delay"] < 0.8
+
+
+def test_bench_energy_prints_the_four_figures() -> None:
+    out = etsearch("bench", "energy", "--json", "--targets", "300", "--repeats", "1")
+    assert out.returncode == 0, out.stderr
+    figures = json.loads(out.stdout)
+    for key in ("row_s", "floor_s", "ratio", "max_rel_error"):
+        assert figures[key] > 0
+    assert figures["ratio"] == pytest.approx(figures["row_s"] / figures["floor_s"])
+    assert figures["max_rel_error"] < 5e-3
+    assert figures["targets"] == 300

@@ -28,13 +28,16 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from etsearch.camera import ZED2_RESOLUTIONS, StereoCamera
+from etsearch.energy import EnergyModel, EnergySettings
 from etsearch.errors import ScenarioError
+from etsearch.motors import MOTOR_PRESETS, MotorParameters
 from etsearch.space import NodeGrid, SpaceGeometry, SpaceParameters, build_nodes, compute_geometry
 
 __all__ = [
     "EnergyConfig",
     "GaussianTerm",
     "GaussiansField",
+    "MotorsConfig",
     "NoiseConfig",
     "PolicyConfig",
     "RobotConfig",
@@ -94,6 +97,37 @@ class SpaceConfig(_Section):
     min_marker_pixels: Annotated[float, Field(gt=0.0)] = 5.0
 
 
+JointValues = float | tuple[float, float, float, float, float, float]
+
+
+class MotorsConfig(_Section):
+    """Motor and gear parameters of the six joint drives (Table A4 and overrides).
+
+    Every field but ``preset`` is optional: one number for all joints, or a list of six. Units:
+    R [Ω], L [H], K_b [V·s/rad], K_m [N·m/A], J_a and J_g [kg·m², motor side], B_m
+    [N·m·s/rad, motor side], r [-].
+
+    Attributes:
+        preset: Starting point; ``"table_a4"`` (the paper's Table A4 on every joint).
+    """
+
+    preset: Literal["table_a4"] = "table_a4"
+    R: JointValues | None = None
+    L: JointValues | None = None
+    K_b: JointValues | None = None
+    K_m: JointValues | None = None
+    J_a: JointValues | None = None
+    J_g: JointValues | None = None
+    B_m: JointValues | None = None
+    r: JointValues | None = None
+
+    def parameters(self) -> MotorParameters:
+        """The resolved per-joint parameters."""
+        base = MOTOR_PRESETS[self.preset]()
+        overrides = {k: getattr(self, k) for k in type(self).model_fields if k != "preset"}
+        return base.with_overrides(**{k: v for k, v in overrides.items() if v is not None})
+
+
 class EnergyConfig(_Section):
     """The energy budget and the motor-energy model (section 4.4).
 
@@ -102,20 +136,42 @@ class EnergyConfig(_Section):
         e_threshold: Threshold E_T below which the search keeps a way back, in [J].
         tau_in: Controller time constant τ_in of G_c, in [s].
         tau_delay: Time constant τ_delay of the delayed reference (eq. 45), in [s].
+        settling_band: Settling band as a fraction of the step; a move ends when it is settled.
         motor_model: ``"physical"`` (dimensionally consistent, the default) or ``"paper"``
             (eqs. 27–28 as printed, erratum 7).
         gravity: ``"full"`` (the motors hold the arm up) or ``"balanced"`` (static gravity is
             carried by a balancer).
         regeneration: Count regenerated (negative) electrical power as returned energy.
+        speed_limit: What to do with a move whose reference exceeds a joint speed limit:
+            ``"time_scale"`` (slow it down), ``"infeasible"`` (refuse it) or ``"ignore"``.
+        samples: Time samples per move of the energy integral (>= 8).
+        motors: Per-joint motor and gear parameters.
     """
 
     e_bound: Annotated[float, Field(ge=0.0)] = 12.0
     e_threshold: Annotated[float, Field(ge=0.0)] = 2.0
     tau_in: Annotated[float, Field(gt=0.0)] = 0.01
     tau_delay: Annotated[float, Field(ge=0.0)] = 0.2
+    settling_band: Annotated[float, Field(gt=0.0, lt=1.0)] = 0.03
     motor_model: Literal["physical", "paper"] = "physical"
     gravity: Literal["full", "balanced"] = "full"
     regeneration: bool = False
+    speed_limit: Literal["time_scale", "infeasible", "ignore"] = "time_scale"
+    samples: Annotated[int, Field(ge=8, le=100_000)] = 64
+    motors: MotorsConfig = MotorsConfig()
+
+    def settings(self) -> EnergySettings:
+        """The energy model's settings."""
+        return EnergySettings(
+            tau_in=self.tau_in,
+            tau_delay=self.tau_delay,
+            settling_band=self.settling_band,
+            motor_model=self.motor_model,
+            gravity=self.gravity,
+            regeneration=self.regeneration,
+            speed_limit=self.speed_limit,
+            samples=self.samples,
+        )
 
 
 class GaussianTerm(_Section):
@@ -218,6 +274,15 @@ class Scenario(_Section):
         """The node grid at ``space.grid_resolution``, ideal and realistic."""
         return build_nodes(self.geometry(), self.space.grid_resolution, camera=self.camera())
 
+    def energy_model(self, threads: int | None = None) -> EnergyModel:
+        """The motor-energy model of the camera arm, as the ``energy`` section sets it."""
+        return EnergyModel(
+            settings=self.energy.settings(),
+            motors=self.energy.motors.parameters(),
+            payload="camera",
+            threads=threads,
+        )
+
 
 # --- loading ----------------------------------------------------------------------------------
 
@@ -309,6 +374,7 @@ def parse_scenario(data: Any, source: str = "<scenario>") -> Scenario:
         raise ScenarioError(_format_error(source, exc)) from exc
     try:
         scenario.geometry()
+        scenario.energy.motors.parameters()
     except ScenarioError as exc:
         raise ScenarioError(f"{source}: {exc}", field=exc.field) from exc
     return scenario

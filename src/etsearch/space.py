@@ -40,6 +40,7 @@ __all__ = [
     "SpaceGeometry",
     "SpaceParameters",
     "build_nodes",
+    "camera_configurations",
     "camera_flange_pose",
     "compute_geometry",
 ]
@@ -474,3 +475,53 @@ def build_nodes(
         realistic=counts > 0,
         joint_solutions=counts,
     )
+
+
+def camera_configurations(
+    optical_centres: ArrayLike,
+    robot: IRB4600 | None = None,
+    camera: StereoCamera | None = None,
+    reference: ArrayLike | None = None,
+) -> FloatArray:
+    """One joint configuration per node: the deterministic IK choice used for every move.
+
+    Among all solutions inside the limits (the eight branches and the ±2π copies of q4 and q6),
+    each node takes the one nearest to ``reference`` in time at full joint speed,
+    max_j |q_j − ref_j| / q̇_max,j (ties: the smaller sum over joints, then branch order) (see
+    :class:`~etsearch.kinematics.IKSolutions`). The default reference is the first valid branch
+    at the node nearest the centroid of the given nodes. Nodes close together therefore get
+    configurations on the same branch, and a move never unwinds a wrist joint by a full turn.
+    Where Table A2's q5 ≤ 120° forbids the usual wrist pose, the choice is the flipped wrist
+    (q4 ≈ ±180°), and the moves to such nodes pay for the wrist roll.
+
+    Args:
+        optical_centres: Node positions, shape (n, 3), in [m], visual-system frame.
+        robot: Arm limits; the IRB 4600 by default.
+        camera: Camera (for PC); the Zed 2 by default.
+        reference: Reference configuration, shape (6,), in [rad].
+
+    Returns:
+        Joint angles, shape (n, 6), in [rad]; NaN rows where a node is unreachable.
+    """
+    robot = robot or IRB4600()
+    c = np.atleast_2d(np.asarray(optical_centres, dtype=float))
+    p, rot = camera_flange_pose(c, camera)
+    sols = ik_batch(p, rot, robot, all_turns=True)
+    reachable = sols.valid.any(axis=1)
+    if reference is None:
+        if not reachable.any():
+            return np.full((c.shape[0], 6), np.nan)
+        centre = c[reachable].mean(axis=0)
+        near = np.flatnonzero(reachable)[np.argmin(np.linalg.norm(c[reachable] - centre, axis=1))]
+        reference = sols.q[near][np.argmax(sols.valid[near])]
+    ref = np.asarray(reference, dtype=float).reshape(6)
+    speed = np.asarray(robot.max_speed)
+    with np.errstate(invalid="ignore"):
+        times = np.abs(np.where(np.isfinite(sols.q), sols.q, np.inf) - ref) / speed
+    # Minimal time first; the summed time breaks ties between equally slow choices.
+    cost = times.max(axis=-1) + 1e-3 * times.sum(axis=-1)
+    cost = np.where(sols.valid, cost, np.inf)
+    best = np.argmin(cost, axis=1)
+    q = sols.q[np.arange(c.shape[0]), best]
+    q[~reachable] = np.nan
+    return q

@@ -1,0 +1,99 @@
+"""Benchmarks that print figures: ratios against a baseline measured in the same run."""
+
+from __future__ import annotations
+
+import statistics
+import time
+from typing import Any
+
+import numpy as np
+
+from etsearch.rows import EnergyRows
+from etsearch.scenario import Scenario
+from etsearch.space import camera_configurations
+
+__all__ = ["bench_energy"]
+
+
+def _median_time(fn: Any, repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return statistics.median(times)
+
+
+def bench_energy(
+    scenario: Scenario,
+    *,
+    targets: int = 2000,
+    repeats: int = 5,
+    reference_moves: int = 24,
+    reference_rate_hz: float = 10_000.0,
+    threads: int | None = None,
+) -> dict[str, Any]:
+    """Time one energy row on the scenario's grid and check its accuracy.
+
+    * ``row_s``: median wall time of one uncached row from a source node to ``targets`` nodes
+      (the shared unit responses are warm, the row cache is cleared before each repeat);
+    * ``floor_s``: median time of ``rneaInParallel`` alone on the same number of samples, in the
+      same run;
+    * ``ratio`` = ``row_s`` / ``floor_s``;
+    * ``max_rel_error``: worst relative error of the row's energies against a dense uniform
+      grid at ``reference_rate_hz`` on ``reference_moves`` moves spread over the row.
+
+    Returns:
+        The figures and the settings they were measured with.
+    """
+    nodes = scenario.nodes()
+    q = camera_configurations(nodes.realistic_positions)
+    count = min(targets, q.shape[0])
+    if count < targets:
+        raise ValueError(f"the scenario's grid has only {q.shape[0]} realistic nodes")
+    model = scenario.energy_model(threads=threads)
+    source = int(np.argmin(np.linalg.norm(q - q.mean(axis=0), axis=1)))
+    rows = EnergyRows(model, q[:count] if source < count else np.vstack([q[:count], q[source]]))
+    src = source if source < count else count
+
+    first = rows.row_batch(src)  # warms the shared unit responses (incl. time-scaled ones)
+
+    def one_row() -> None:
+        rows.clear()
+        rows.row_batch(src)
+
+    row_s = _median_time(one_row, repeats)
+    taus, counts = np.unique(first.tau_delay_s[first.settling_s > 0], return_counts=True)
+    samples = int(
+        sum(model.profile(float(t)).t.size * int(c) for t, c in zip(taus, counts, strict=True))
+    )
+    rng = np.random.default_rng(scenario.seed)
+    qs = rng.uniform(-1.0, 1.0, size=(samples, 6))
+
+    def floor() -> None:
+        model.torques(qs, qs, qs)
+
+    floor_s = _median_time(floor, repeats)
+    moving = np.flatnonzero(first.settling_s > 0)
+    picks = moving[np.linspace(0, moving.size - 1, min(reference_moves, moving.size)).astype(int)]
+    errors = []
+    for j in picks:
+        ref = model.energy_reference(
+            rows.configurations[src], rows.configurations[j], reference_rate_hz
+        )
+        errors.append(abs(first.energy_J[j] / ref - 1.0))
+    return {
+        "row_s": row_s,
+        "floor_s": floor_s,
+        "ratio": row_s / floor_s,
+        "max_rel_error": float(max(errors)),
+        "targets": int(rows.size),
+        "samples_per_move": model.settings.samples,
+        "inverse_dynamics_samples": samples,
+        "time_scaled_moves": int(np.count_nonzero(first.tau_delay_s != model.settings.tau_delay)),
+        "threads": model._threads,
+        "reference_rate_hz": reference_rate_hz,
+        "reference_moves": len(errors),
+        "motor_model": model.settings.motor_model,
+        "gravity": model.settings.gravity,
+    }
