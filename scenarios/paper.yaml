@@ -6,9 +6,11 @@
 # coarsest whole-millimetre spacing that gives more than 2 000 realistic nodes (2 281 ideal,
 # 2 185 realistic), and it agrees with the 0.04-0.13 m Avg_Dis_new of Tables 2-3 (2 to 7 steps).
 #
-# Energy, noise and policy: the paper's section 6 values. E_bound = 12 and E_T = 2 are in the
-# paper's energy units (erratum 15); the search issue translates them into joules of the
-# physical motor model. The noise field has two wells, the deeper one the global minimum.
+# Energy, noise and policy: section 6's K_est = 5 and K_sd = 50 1/m. The paper's E_bound = 12 ws
+# and E_T are in its own energy units (erratum 15); here they are joules of the physical motor
+# model with Table A4, translated as in paper_fig22.yaml (E_bound = 2e7 J, a mid-range
+# E_T = 6e6 J; docs/search.md). The noise field has two wells, the deeper one the global
+# minimum.
 name: paper
 description: >-
   ABB IRB 4600 camera arm with a Zed 2 watching a marker at L_M = 2.83 m; the operational space,
@@ -26,8 +28,8 @@ space:
   marker_diameter: 0.012
   min_marker_pixels: 5
 energy:
-  e_bound: 12.0
-  e_threshold: 2.0
+  e_bound: 2.0e7
+  e_threshold: 6.0e6
   tau_in: 0.01
   tau_delay: 0.2
   motor_model: physical

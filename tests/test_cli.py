@@ -14,9 +14,22 @@ from etsearch import scenario_path
 
 PAPER = str(scenario_path("paper"))
 SPACE_KEYS = [
-    "r_V", "r_T", "r_Vr", "r_Tr", "theta1_deg", "theta2_deg", "L_VT_min", "L_M_min", "L_M_max",
-    "d", "Z_max", "Z_min_op", "Z_max_op", "nodes_ideal", "nodes_realistic",
-]  # fmt: skip
+    "r_V",
+    "r_T",
+    "r_Vr",
+    "r_Tr",
+    "theta1_deg",
+    "theta2_deg",
+    "L_VT_min",
+    "L_M_min",
+    "L_M_max",
+    "d",
+    "Z_max",
+    "Z_min_op",
+    "Z_max_op",
+    "nodes_ideal",
+    "nodes_realistic",
+]
 
 
 def etsearch(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
@@ -44,10 +57,20 @@ def test_space_json_has_the_contract_keys_with_the_papers_values() -> None:
     report = json.loads(out.stdout)
     assert list(report)[: len(SPACE_KEYS)] == SPACE_KEYS
     printed = {
-        "r_V": 1.716, "r_T": 1.606, "r_Vr": 2.044, "r_Tr": 2.138, "theta1_deg": 16.77,
-        "theta2_deg": 17.95, "L_VT_min": 4.182, "L_M_min": 2.829, "L_M_max": 2.925, "d": 0.064,
-        "Z_max": 2.47, "Z_min_op": 1.265, "Z_max_op": 1.972,
-    }  # fmt: skip
+        "r_V": 1.716,
+        "r_T": 1.606,
+        "r_Vr": 2.044,
+        "r_Tr": 2.138,
+        "theta1_deg": 16.77,
+        "theta2_deg": 17.95,
+        "L_VT_min": 4.182,
+        "L_M_min": 2.829,
+        "L_M_max": 2.925,
+        "d": 0.064,
+        "Z_max": 2.47,
+        "Z_min_op": 1.265,
+        "Z_max_op": 1.972,
+    }
     for key, value in printed.items():
         assert report[key] == pytest.approx(
             value, abs=1e-2 if key.endswith("deg") or key == "Z_max" else 1e-3
@@ -115,16 +138,53 @@ def test_usage_error_exit_2() -> None:
     assert out.returncode == 2
 
 
-def test_run_writes_the_space_and_claims_no_search(tmp_path: Path) -> None:
+FAST = ["--set", "space.grid_resolution=0.05", "--set", "energy.samples=32"]
+RESULT_KEYS = [
+    "iterations",
+    "path",
+    "final_node",
+    "final_position",
+    "final_N",
+    "global_min_N",
+    "reached_global_min",
+    "energy_budget_J",
+    "energy_used_J",
+    "avg_dis_new_m",
+    "stop_reason",
+]
+
+
+def test_run_writes_result_json_and_a_plot(tmp_path: Path) -> None:
+    fig22 = str(scenario_path("paper_fig22"))
     out_dir = tmp_path / "out"
-    out = etsearch("run", PAPER, "--out", str(out_dir), "--seed", "3", "--json")
+    out = etsearch("run", fig22, "--out", str(out_dir), "--seed", "3", "--json", *FAST)
     assert out.returncode == 0, out.stderr
     report = json.loads(out.stdout)
-    assert json.loads((out_dir / "space.json").read_text()) == report
-    assert report["nodes_realistic"] > 0
-    assert not (out_dir / "result.json").exists()
-    assert "not implemented" in out.stderr
+    assert json.loads((out_dir / "result.json").read_text()) == report
+    for key in RESULT_KEYS:
+        assert key in report, key
+    assert report["seed"] == 3
+    for rec in report["path"]:
+        assert {"index", "position", "N", "energy_left_J"} <= set(rec)
+    png = (out_dir / "path.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
     assert not list(out_dir.glob("*.tmp"))
+    assert "reached global minimum" in out.stderr  # the summary table
+    # Same scenario and seed: the same result.json, byte for byte.
+    again = tmp_path / "again"
+    assert (
+        etsearch("run", fig22, "--out", str(again), "--seed", "3", "--no-plot", *FAST).returncode
+        == 0
+    )
+    assert (again / "result.json").read_bytes() == (out_dir / "result.json").read_bytes()
+
+
+def test_run_summary_without_json(tmp_path: Path) -> None:
+    out = etsearch(
+        "run", str(scenario_path("paper_fig22")), "--out", str(tmp_path), "--no-plot", *FAST
+    )
+    assert out.returncode == 0, out.stderr
+    assert "Avg_Dis_new" in out.stdout and "stop reason" in out.stdout
 
 
 def test_energy_one_move_json() -> None:
@@ -144,9 +204,23 @@ def test_energy_one_move_json() -> None:
         assert key in move
     assert move["energy_J"] > 0 and len(move["q_initial"]) == 6
     paper = json.loads(
-        etsearch("energy", "--from", "-0.30", "0.05", "1.20", "--to", "-0.45", "0.45", "1.20",
-                 "--model", "paper", "--tau-delay", "0.4", "--json").stdout
-    )  # fmt: skip
+        etsearch(
+            "energy",
+            "--from",
+            "-0.30",
+            "0.05",
+            "1.20",
+            "--to",
+            "-0.45",
+            "0.45",
+            "1.20",
+            "--model",
+            "paper",
+            "--tau-delay",
+            "0.4",
+            "--json",
+        ).stdout
+    )
     assert paper["model"] == "paper" and paper["energy_J"] > 1e9
     assert paper["tau_delay_s"] == pytest.approx(0.4)
 
@@ -187,3 +261,12 @@ def test_bench_energy_prints_the_four_figures() -> None:
     assert figures["ratio"] == pytest.approx(figures["row_s"] / figures["floor_s"])
     assert figures["max_rel_error"] < 5e-3
     assert figures["targets"] == 300
+
+
+def test_bench_search_prints_its_figures() -> None:
+    fig22 = str(scenario_path("paper_fig22"))
+    out = etsearch("bench", "search", fig22, "--json", "--decisions", "5", *FAST)
+    assert out.returncode == 0, out.stderr
+    figures = json.loads(out.stdout)
+    assert figures["decision_ms"] > 0 and figures["run_s"] > 0
+    assert figures["explored"] == 50 or figures["explored"] == figures["nodes"]

@@ -129,9 +129,15 @@ def test_paper_model_current_is_the_exact_rl_solution() -> None:
         return np.array([np.interp(t, prof.t, drive) - m.R[0] / m.L[0] * y[0]])
 
     sol = integrate.solve_ivp(
-        rhs, (0.0, prof.t[-1]), [current[0, 0]], t_eval=prof.t, rtol=1e-11, atol=1e-6,
-        method="Radau", max_step=float(np.diff(prof.t).min()),
-    )  # fmt: skip
+        rhs,
+        (0.0, prof.t[-1]),
+        [current[0, 0]],
+        t_eval=prof.t,
+        rtol=1e-11,
+        atol=1e-6,
+        method="Radau",
+        max_step=float(np.diff(prof.t).min()),
+    )
     scale = np.abs(current[:, 0]).max()
     assert np.abs(sol.y[0] - current[:, 0]).max() < 1e-7 * scale
 

@@ -12,7 +12,7 @@ from etsearch.rows import EnergyRows
 from etsearch.scenario import Scenario
 from etsearch.space import camera_configurations
 
-__all__ = ["bench_energy"]
+__all__ = ["bench_energy", "bench_search"]
 
 
 def _median_time(fn: Any, repeats: int) -> float:
@@ -96,4 +96,50 @@ def bench_energy(
         "reference_moves": len(errors),
         "motor_model": model.settings.motor_model,
         "gravity": model.settings.gravity,
+    }
+
+
+def bench_search(scenario: Scenario, *, explored: int = 50, decisions: int = 50) -> dict[str, Any]:
+    """Time the policy and one whole run.
+
+    * ``decision_ms``: median wall time of :meth:`PaperPolicy.decide` with ``explored`` explored
+      nodes, its energy row and column already cached (the cost the policy itself adds);
+    * ``run_s``: wall time of one ``run_search`` of the scenario from a cold start (node grid,
+      configurations and every energy row it needs computed inside the timing; no disk cache).
+    """
+    from etsearch.policy import PaperPolicy
+    from etsearch.search import run_search, setup_search
+
+    start = time.perf_counter()
+    setup = setup_search(scenario)
+    result = run_search(scenario, setup=setup)
+    run_s = time.perf_counter() - start
+    n = setup.positions.shape[0]
+    rng = np.random.default_rng(scenario.seed)
+    policy = PaperPolicy(
+        positions=setup.positions,
+        rows=setup.rows,
+        k_est=scenario.policy.k_est,
+        k_sd=scenario.policy.k_sd,
+        e_threshold=scenario.energy.e_threshold,
+    )
+    nodes = rng.choice(n, size=min(explored, n), replace=False)
+    for node in nodes:
+        policy.observe(int(node), float(rng.uniform(1.0, 60.0)))
+    current = int(nodes[0])
+    budget = float(scenario.energy.e_threshold) * 0.5  # below E_T: the column is needed too
+    policy.decide(current, budget)  # fills the row and column caches
+    times = []
+    for _ in range(decisions):
+        t0 = time.perf_counter()
+        policy.decide(current, budget)
+        times.append(time.perf_counter() - t0)
+    return {
+        "decision_ms": 1000.0 * statistics.median(times),
+        "run_s": run_s,
+        "nodes": int(n),
+        "explored": len(nodes),
+        "run_iterations": result.iterations,
+        "run_stop_reason": result.stop_reason,
+        "scenario": scenario.name,
     }

@@ -173,24 +173,55 @@ def run(
         list[str] | None, typer.Option("--set", help="Override a field: section.field=value.")
     ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Also print the JSON to stdout.")] = False,
+    plot: Annotated[bool, typer.Option("--plot/--no-plot", help="Write OUT/path.png.")] = True,
 ) -> None:
-    """Run a scenario.
+    """Run one search and write OUT/result.json (and OUT/path.png)."""
+    from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
-    This version builds the scenario's operational space and node grid and writes them to
-    OUT/space.json. The search policy is not part of this version: no search result is written.
-    """
+    from etsearch.rows import default_cache_dir
+    from etsearch.search import analytic_world, run_search, setup_search
+
     scenario = _load(file, set_, seed)
-    with _err.status("building the operational space and the node grid"):
-        report = space_report(scenario)
-    _write_json_atomic(out / "space.json", report)
+    with _err.status("building the node grid and the energy model"):
+        setup = setup_search(scenario, cache_dir=default_cache_dir())
+    columns = (SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn())
+    with Progress(*columns, console=_err, transient=True) as bar:
+        task = bar.add_task("searching", total=None)
+
+        def progress(iterations: int, energy_left: float) -> None:
+            bar.update(
+                task,
+                description=f"searching: {iterations} iterations, "
+                f"{energy_left:.4g} J of {scenario.energy.e_bound:.4g} J left",
+            )
+
+        result = run_search(scenario, setup=setup, progress=progress)
+    report = result.to_dict()
+    _write_json_atomic(out / "result.json", report)
+    if plot:
+        from etsearch.plotting import plot_search
+
+        world = analytic_world(scenario, setup)
+        plot_search(report, setup.positions, world.true_n, out / "path.png")
     if as_json:
         typer.echo(json.dumps(report, indent=2))
-    else:
-        _out.print(_space_table(report))
-    _err.print(
-        f"wrote {out / 'space.json'}. The camera-location search is not implemented in "
-        f"etsearch {__version__}: no search was run and no result.json was written."
-    )
+    summary = Table(title=f"search: {scenario.name} (seed {scenario.seed})")
+    summary.add_column("quantity")
+    summary.add_column("value", justify="right")
+    rows = [
+        ("iterations", f"{result.iterations} (+{result.initial_moves} to initial nodes)"),
+        ("stop reason", result.stop_reason),
+        ("final node", f"{result.final_node} at {np.round(result.final_position, 3).tolist()} m"),
+        ("final N (measured / true)", f"{result.final_N:.3f} / {result.final_true_N:.3f}"),
+        ("global minimum N", f"{result.global_min_N:.3f} (node {result.global_min_node})"),
+        ("reached global minimum", str(result.reached_global_min)),
+        ("energy used", f"{result.energy_used_J:.4g} of {result.energy_budget_J:.4g} J"),
+        ("Avg_Dis_new (eq. 87)", f"{result.avg_dis_new_m:.4f} m"),
+    ]
+    for key, value in rows:
+        summary.add_row(key, value)
+    (_err if as_json else _out).print(summary)
+    _err.print(f"wrote {out / 'result.json'}" + (f" and {out / 'path.png'}" if plot else ""))
 
 
 energy_app = typer.Typer(
@@ -259,8 +290,13 @@ def energy(
                 "with the camera facing down"
             )
     move = sc.energy_model().move(q[0], q[1])
-    report = {"from": list(from_), "to": list(to), "model": sc.energy.motor_model,
-              "gravity": sc.energy.gravity, **move.to_dict()}  # fmt: skip
+    report = {
+        "from": list(from_),
+        "to": list(to),
+        "model": sc.energy.motor_model,
+        "gravity": sc.energy.gravity,
+        **move.to_dict(),
+    }
     if as_json:
         typer.echo(json.dumps(report, indent=2))
         return
@@ -337,14 +373,104 @@ def bench_energy_cmd(
     file: Annotated[str | None, typer.Argument(help="Scenario (default: paper.yaml).")] = None,
     targets: Annotated[int, typer.Option("--targets", help="Moves in the row.")] = 2000,
     repeats: Annotated[int, typer.Option("--repeats", help="Timing repeats.")] = 5,
+    set_: Annotated[
+        list[str] | None, typer.Option("--set", help="Override a scenario field.")
+    ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print a JSON object.")] = False,
 ) -> None:
     """Time one energy row of 2 000 targets against batched inverse dynamics alone."""
     from etsearch.bench import bench_energy
 
     with _err.status("benchmarking the energy row"):
-        result = bench_energy(
-            _load(file or str(_default_scenario())), targets=targets, repeats=repeats
+        scenario = _load(file or str(_default_scenario()), set_)
+        result = bench_energy(scenario, targets=targets, repeats=repeats)
+    if as_json:
+        typer.echo(json.dumps(result, indent=2))
+    else:
+        for key, value in result.items():
+            _out.print(f"{key}: {value}")
+
+
+@app.command()
+def sweep(
+    file: Annotated[str, typer.Argument(help="Sweep YAML file.")],
+    workers: Annotated[int | None, typer.Option("--workers", help="Worker processes.")] = None,
+    out: Annotated[Path | None, typer.Option("--out", help="Output folder.")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the JSON to stdout.")] = False,
+) -> None:
+    """Run a grid of overrides × seeds in parallel; print and write the table."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from etsearch.sweep import run_sweep, sweep_table_markdown
+
+    columns = (
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+    )
+    with Progress(*columns, console=_err, transient=True) as bar:
+        tasks: dict[str, Any] = {}
+
+        def progress(stage: str, done: int, total: int) -> None:
+            if stage not in tasks:
+                label = "energy matrix rows" if stage == "energy" else "runs"
+                tasks[stage] = bar.add_task(label, total=total)
+            bar.update(tasks[stage], completed=done, total=total)
+
+        result = run_sweep(file, workers=workers, progress=progress)
+    folder = out or Path("runs") / "sweeps" / result["name"]
+    _write_json_atomic(folder / "sweep.json", result)
+    (folder / "sweep.md").write_text(sweep_table_markdown(result), encoding="utf-8")
+    if as_json:
+        typer.echo(json.dumps(result, indent=2))
+    table = Table(title=f"sweep {result['name']}: {len(result['seeds'])} seeds per row")
+    varied = list(result["vary"])
+    for col in [
+        *varied,
+        "runs",
+        "iterations",
+        "Avg_Dis_new [m]",
+        "reached",
+        "at best",
+        "E used [J]",
+    ]:
+        table.add_column(col, justify="right")
+    for row in result["rows"]:
+        table.add_row(
+            *[str(row[k]) for k in varied],
+            str(row["runs"]),
+            f"{row['iterations']:.1f}",
+            f"{row['avg_dis_new_m']:.4f}",
+            f"{row['reached_fraction']:.2f}",
+            f"{row['ended_at_best_fraction']:.2f}",
+            f"{row['energy_used_J']:.4g}",
+        )
+    (_err if as_json else _out).print(table)
+    _err.print(f"wrote {folder / 'sweep.json'} and {folder / 'sweep.md'}")
+
+
+@bench_app.command("search")
+def bench_search_cmd(
+    file: Annotated[
+        str | None, typer.Argument(help="Scenario for run_s (default: paper_fig22.yaml).")
+    ] = None,
+    explored: Annotated[int, typer.Option("--explored", help="Explored nodes.")] = 50,
+    decisions: Annotated[int, typer.Option("--decisions", help="Timed decisions.")] = 50,
+    set_: Annotated[
+        list[str] | None, typer.Option("--set", help="Override a scenario field.")
+    ] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print a JSON object.")] = False,
+) -> None:
+    """Median time of one policy decision, and the wall time of one run."""
+    from etsearch.assets import scenario_path
+    from etsearch.bench import bench_search
+
+    with _err.status("benchmarking the search"):
+        result = bench_search(
+            _load(file or str(scenario_path("paper_fig22")), set_),
+            explored=explored,
+            decisions=decisions,
         )
     if as_json:
         typer.echo(json.dumps(result, indent=2))

@@ -20,16 +20,19 @@ satisfy eq. (73) and L_VT eq. (60).
 from __future__ import annotations
 
 import json
+import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
+import numpy as np
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from etsearch.camera import ZED2_RESOLUTIONS, StereoCamera
 from etsearch.energy import EnergyModel, EnergySettings
 from etsearch.errors import ScenarioError
+from etsearch.fields import GaussianMixtureField, GridField, load_grid_field
 from etsearch.motors import MOTOR_PRESETS, MotorParameters
 from etsearch.space import NodeGrid, SpaceGeometry, SpaceParameters, build_nodes, compute_geometry
 
@@ -37,12 +40,15 @@ __all__ = [
     "EnergyConfig",
     "GaussianTerm",
     "GaussiansField",
+    "GridFieldConfig",
     "MotorsConfig",
     "NoiseConfig",
     "PolicyConfig",
     "RobotConfig",
     "Scenario",
     "SpaceConfig",
+    "StartConfig",
+    "TwoMinimumField",
     "apply_overrides",
     "load_scenario",
     "parse_scenario",
@@ -148,8 +154,8 @@ class EnergyConfig(_Section):
         motors: Per-joint motor and gear parameters.
     """
 
-    e_bound: Annotated[float, Field(ge=0.0)] = 12.0
-    e_threshold: Annotated[float, Field(ge=0.0)] = 2.0
+    e_bound: Annotated[float, Field(ge=0.0)] = 2.0e7
+    e_threshold: Annotated[float, Field(ge=0.0)] = 6.0e6
     tau_in: Annotated[float, Field(gt=0.0)] = 0.01
     tau_delay: Annotated[float, Field(ge=0.0)] = 0.2
     settling_band: Annotated[float, Field(gt=0.0, lt=1.0)] = 0.03
@@ -201,6 +207,92 @@ class GaussiansField(_Section):
     base: Annotated[float, Field(gt=0.0)] = 8.0
     terms: tuple[GaussianTerm, ...] = ()
 
+    def build(self, rng: np.random.Generator) -> GaussianMixtureField:
+        """The field (no randomness)."""
+        del rng
+        return _mixture(self.base, [(t.center, t.amplitude, t.width) for t in self.terms])
+
+
+class TwoMinimumField(_Section):
+    """The paper's Figure 22 field: a base level with two Gaussian wells.
+
+    Attributes:
+        kind: ``"two_minimum"``.
+        base: Noise level far from the wells, in intensity units.
+        global_center, local_center: Well centres (x, y, z), in [m], visual-system frame.
+        global_depth, local_depth: How much each well lowers σ at its centre; the global well is
+            the deeper one.
+        global_width, local_width: Standard deviations of the wells, in [m].
+        jitter: Standard deviation of a random offset of each well centre, in [m], drawn from the
+            run's seed (0: the same field for every seed).
+    """
+
+    kind: Literal["two_minimum"]
+    base: Annotated[float, Field(gt=0.0)] = 8.0
+    global_center: tuple[float, float, float]
+    global_depth: Annotated[float, Field(gt=0.0)] = 6.0
+    global_width: Annotated[float, Field(gt=0.0)] = 0.08
+    local_center: tuple[float, float, float]
+    local_depth: Annotated[float, Field(gt=0.0)] = 4.0
+    local_width: Annotated[float, Field(gt=0.0)] = 0.08
+    jitter: Annotated[float, Field(ge=0.0)] = 0.0
+
+    @model_validator(mode="after")
+    def _global_is_deeper(self) -> TwoMinimumField:
+        if not self.global_depth > self.local_depth:
+            raise ValueError(
+                f"global_depth ({self.global_depth}) must exceed local_depth ({self.local_depth})"
+            )
+        if not self.global_depth < self.base:
+            raise ValueError(
+                f"global_depth ({self.global_depth}) must stay below base ({self.base}) so σ > 0"
+            )
+        return self
+
+    def build(self, rng: np.random.Generator) -> GaussianMixtureField:
+        """The field, with the wells jittered by ``rng`` when ``jitter`` > 0."""
+        centers = np.array([self.global_center, self.local_center], dtype=float)
+        if self.jitter > 0.0:
+            centers = centers + self.jitter * rng.standard_normal(centers.shape)
+        return _mixture(
+            self.base,
+            [
+                (centers[0], -self.global_depth, self.global_width),
+                (centers[1], -self.local_depth, self.local_width),
+            ],
+        )
+
+
+class GridFieldConfig(_Section):
+    """σ given on a regular grid in an ``.npz`` file (arrays x, y, z, sigma), interpolated.
+
+    Attributes:
+        kind: ``"grid"``.
+        file: Path of the ``.npz`` file; relative paths are relative to the scenario file.
+    """
+
+    kind: Literal["grid"]
+    file: Annotated[str, Field(min_length=1)]
+
+    def build(self, rng: np.random.Generator) -> GridField:
+        """The field (no randomness)."""
+        del rng
+        return load_grid_field(self.file)
+
+
+def _mixture(base: float, terms: list[tuple[Any, float, float]]) -> GaussianMixtureField:
+    return GaussianMixtureField(
+        base=float(base),
+        centers=np.array([t[0] for t in terms], dtype=float).reshape(-1, 3),
+        amplitudes=np.array([t[1] for t in terms], dtype=float),
+        widths=np.array([t[2] for t in terms], dtype=float),
+    )
+
+
+FieldConfig = Annotated[
+    GaussiansField | TwoMinimumField | GridFieldConfig, Field(discriminator="kind")
+]
+
 
 class NoiseConfig(_Section):
     """The image-noise side of the search.
@@ -208,11 +300,29 @@ class NoiseConfig(_Section):
     Attributes:
         sigma_target: Noise level σ_noise_reduced the averaged image must reach, in intensity
             units; a node needs N = (σ / σ_target)² frames.
-        field: The spatial noise field σ(p) that frames are drawn from.
+        field: The spatial noise field σ(p).
+        estimator_noise: Relative standard deviation of a single-frame σ estimate (the analytic
+            world's estimator-noise model), >= 0.
+        global_min_tolerance: A run "reaches the global minimum" when the true N at its final
+            node is within this relative margin of the smallest true N, >= 0.
     """
 
     sigma_target: Annotated[float, Field(gt=0.0)] = 1.0
-    field: GaussiansField = GaussiansField()
+    field: FieldConfig = GaussiansField()
+    estimator_noise: Annotated[float, Field(ge=0.0, le=1.0)] = 0.0
+    global_min_tolerance: Annotated[float, Field(ge=0.0)] = 0.05
+
+
+class StartConfig(_Section):
+    """Where the camera starts: a node drawn from the seed, anywhere or within a ball.
+
+    Attributes:
+        center: Centre (x, y, z) of the ball, in [m]; ``null`` draws from every node.
+        radius: Radius of the ball, in [m]; the nearest node is used if none lies inside.
+    """
+
+    center: tuple[float, float, float] | None = None
+    radius: Annotated[float, Field(gt=0.0)] = 0.1
 
 
 class PolicyConfig(_Section):
@@ -223,12 +333,18 @@ class PolicyConfig(_Section):
         k_est: Exponent K_est of the inverse-distance weights, eq. (4); > 0.
         k_sd: Spread K_sd of the distance-driven uncertainty, eq. (16), in [1/m]; >= 0.
         evaluation: ``"expected"`` (closed form of eq. 19, erratum 9) or ``"sampled"``.
+        perpendicular_tolerance: Largest |cos| between the two initial node pairs' lines.
+        max_iterations: Safety cap on the number of search moves.
+        start: Where the camera starts (drawn from the seed).
     """
 
     name: Literal["paper"] = "paper"
     k_est: Annotated[float, Field(gt=0.0)] = 5.0
     k_sd: Annotated[float, Field(ge=0.0)] = 50.0
     evaluation: Literal["expected", "sampled"] = "expected"
+    perpendicular_tolerance: Annotated[float, Field(gt=0.0, lt=1.0)] = 0.05
+    max_iterations: Annotated[int, Field(ge=1, le=1_000_000)] = 5000
+    start: StartConfig = StartConfig()
 
 
 class Scenario(_Section):
@@ -306,6 +422,19 @@ def _construct_mapping(loader: _StrictLoader, node: yaml.MappingNode) -> dict[An
 
 
 _StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+# YAML 1.1 reads 1e6 (no dot) as a string; read it as the number everyone means.
+_StrictLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(
+        r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+        |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+        |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+        |[-+]?\.(?:inf|Inf|INF)
+        |\.(?:nan|NaN|NAN))$""",
+        re.X,
+    ),
+    list("-+0123456789."),
+)
 
 
 def _section_model(loc: Sequence[int | str]) -> type[BaseModel] | None:
@@ -328,10 +457,17 @@ def _section_model(loc: Sequence[int | str]) -> type[BaseModel] | None:
     return model
 
 
+_FIELD_KINDS = ("gaussians", "two_minimum", "grid")
+
+
 def _format_error(source: str, exc: ValidationError) -> str:
     errors = exc.errors(include_url=False)
     first = errors[0]
-    loc = [p for p in first["loc"] if not (isinstance(p, str) and p.startswith("function-"))]
+    raw = [p for p in first["loc"] if not (isinstance(p, str) and p.startswith("function-"))]
+    # A discriminated union puts the tag in the path (noise.field.two_minimum.jitter): drop it.
+    loc = [
+        p for i, p in enumerate(raw) if not (i > 0 and raw[i - 1] == "field" and p in _FIELD_KINDS)
+    ]
     where = ".".join(str(p) for p in loc) or "(top level)"
     if first["type"] == "extra_forbidden":
         owner = _section_model(loc)
@@ -375,6 +511,8 @@ def parse_scenario(data: Any, source: str = "<scenario>") -> Scenario:
     try:
         scenario.geometry()
         scenario.energy.motors.parameters()
+        if scenario.noise.field.kind == "grid":
+            scenario.noise.field.build(np.random.default_rng(0))
     except ScenarioError as exc:
         raise ScenarioError(f"{source}: {exc}", field=exc.field) from exc
     return scenario
@@ -453,4 +591,17 @@ def load_scenario(path: str | Path, overrides: Sequence[str] = ()) -> Scenario:
         if not isinstance(data, Mapping):
             raise ScenarioError(f"{source}: a scenario must be a mapping of sections")
         data = apply_overrides(data, overrides)
+    _resolve_relative_files(data, path.parent)
     return parse_scenario(data, source)
+
+
+def _resolve_relative_files(data: Any, base: Path) -> None:
+    """Make ``noise.field.file`` absolute, relative to the scenario's folder."""
+    try:
+        fld = data["noise"]["field"]
+    except (KeyError, TypeError):
+        return
+    if isinstance(fld, dict) and isinstance(fld.get("file"), str):
+        file = Path(fld["file"])
+        if not file.is_absolute():
+            fld["file"] = str((base / file).resolve())

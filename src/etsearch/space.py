@@ -485,43 +485,58 @@ def camera_configurations(
 ) -> FloatArray:
     """One joint configuration per node: the deterministic IK choice used for every move.
 
-    Among all solutions inside the limits (the eight branches and the ±2π copies of q4 and q6),
-    each node takes the one nearest to ``reference`` in time at full joint speed,
-    max_j |q_j − ref_j| / q̇_max,j (ties: the smaller sum over joints, then branch order) (see
-    :class:`~etsearch.kinematics.IKSolutions`). The default reference is the first valid branch
-    at the node nearest the centroid of the given nodes. Nodes close together therefore get
-    configurations on the same branch, and a move never unwinds a wrist joint by a full turn.
-    Where Table A2's q5 ≤ 120° forbids the usual wrist pose, the choice is the flipped wrist
-    (q4 ≈ ±180°), and the moves to such nodes pay for the wrist roll.
+    The choice follows the arm continuously through the node set. The first node is the one
+    nearest the centroid, with its first valid branch (or the valid solution nearest
+    ``reference``). The other nodes follow in order of distance from it; each takes, among all
+    its solutions inside the limits (the eight branches and the ±2π copies of q4 and q6), the
+    one nearest the configuration of its nearest already-placed node, in time at full joint
+    speed: max_j |Δq_j| / q̇_max,j (ties: the smaller sum over joints, then branch order).
+    Neighbouring nodes therefore get neighbouring configurations, and no move unwinds a wrist
+    joint by a full turn. Where Table A2's q5 ≤ 120° forbids the usual wrist pose, the nodes get
+    the flipped wrist (q4 ≈ ±180°), and moves between the two families pay for the wrist roll.
 
     Args:
         optical_centres: Node positions, shape (n, 3), in [m], visual-system frame.
         robot: Arm limits; the IRB 4600 by default.
         camera: Camera (for PC); the Zed 2 by default.
-        reference: Reference configuration, shape (6,), in [rad].
+        reference: Configuration the first node's choice is nearest to, shape (6,), in [rad].
 
     Returns:
         Joint angles, shape (n, 6), in [rad]; NaN rows where a node is unreachable.
     """
     robot = robot or IRB4600()
     c = np.atleast_2d(np.asarray(optical_centres, dtype=float))
+    n = c.shape[0]
     p, rot = camera_flange_pose(c, camera)
     sols = ik_batch(p, rot, robot, all_turns=True)
     reachable = sols.valid.any(axis=1)
-    if reference is None:
-        if not reachable.any():
-            return np.full((c.shape[0], 6), np.nan)
-        centre = c[reachable].mean(axis=0)
-        near = np.flatnonzero(reachable)[np.argmin(np.linalg.norm(c[reachable] - centre, axis=1))]
-        reference = sols.q[near][np.argmax(sols.valid[near])]
-    ref = np.asarray(reference, dtype=float).reshape(6)
+    out = np.full((n, 6), np.nan)
+    if not reachable.any():
+        return out
     speed = np.asarray(robot.max_speed)
-    with np.errstate(invalid="ignore"):
-        times = np.abs(np.where(np.isfinite(sols.q), sols.q, np.inf) - ref) / speed
-    # Minimal time first; the summed time breaks ties between equally slow choices.
-    cost = times.max(axis=-1) + 1e-3 * times.sum(axis=-1)
-    cost = np.where(sols.valid, cost, np.inf)
-    best = np.argmin(cost, axis=1)
-    q = sols.q[np.arange(c.shape[0]), best]
-    q[~reachable] = np.nan
-    return q
+    q_all = np.where(np.isfinite(sols.q), sols.q, np.inf)
+
+    def nearest_solution(node: int, target: FloatArray) -> FloatArray:
+        with np.errstate(invalid="ignore"):
+            times = np.abs(q_all[node] - target) / speed
+        cost = times.max(axis=-1) + 1e-3 * times.sum(axis=-1)
+        cost = np.where(sols.valid[node], cost, np.inf)
+        return sols.q[node, int(np.argmin(cost))]
+
+    idx = np.flatnonzero(reachable)
+    centre = c[idx].mean(axis=0)
+    first = int(idx[np.argmin(np.linalg.norm(c[idx] - centre, axis=1))])
+    if reference is None:
+        out[first] = sols.q[first, int(np.argmax(sols.valid[first]))]
+    else:
+        out[first] = nearest_solution(first, np.asarray(reference, dtype=float).reshape(6))
+    order = idx[np.argsort(np.linalg.norm(c[idx] - c[first], axis=1), kind="stable")]
+    placed = [first]
+    for node in order:
+        if node == first:
+            continue
+        d = np.linalg.norm(c[placed] - c[node], axis=1)
+        anchor = placed[int(np.argmin(d))]
+        out[node] = nearest_solution(int(node), out[anchor])
+        placed.append(int(node))
+    return out

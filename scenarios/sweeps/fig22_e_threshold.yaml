@@ -1,0 +1,6 @@
+# Figure 22 / section 6: the three regimes of the energy threshold E_T (E_bound = 2e7 J).
+name: fig22_e_threshold
+scenario: ../paper_fig22.yaml
+seeds: 20
+vary:
+  energy.e_threshold: [0.0, 2.0e5, 4.0e5, 1.0e6, 6.0e6, 1.5e7, 1.7e7, 2.0e7]
