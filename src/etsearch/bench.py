@@ -91,7 +91,7 @@ def bench_energy(
         "samples_per_move": model.settings.samples,
         "inverse_dynamics_samples": samples,
         "time_scaled_moves": int(np.count_nonzero(first.tau_delay_s != model.settings.tau_delay)),
-        "threads": model._threads,
+        "threads": model.threads_used,
         "reference_rate_hz": reference_rate_hz,
         "reference_moves": len(errors),
         "motor_model": model.settings.motor_model,

@@ -384,6 +384,10 @@ def bench_energy_cmd(
     with _err.status("benchmarking the energy row"):
         scenario = _load(file or str(_default_scenario()), set_)
         result = bench_energy(scenario, targets=targets, repeats=repeats)
+    _print_figures(result, as_json)
+
+
+def _print_figures(result: dict[str, Any], as_json: bool) -> None:
     if as_json:
         typer.echo(json.dumps(result, indent=2))
     else:
@@ -401,7 +405,7 @@ def sweep(
     """Run a grid of overrides × seeds in parallel; print and write the table."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-    from etsearch.sweep import run_sweep, sweep_table_markdown
+    from etsearch.sweep import run_sweep, sweep_table, sweep_table_markdown
 
     columns = (
         TextColumn("{task.description}"),
@@ -424,28 +428,12 @@ def sweep(
     (folder / "sweep.md").write_text(sweep_table_markdown(result), encoding="utf-8")
     if as_json:
         typer.echo(json.dumps(result, indent=2))
+    head, cells = sweep_table(result)
     table = Table(title=f"sweep {result['name']}: {len(result['seeds'])} seeds per row")
-    varied = list(result["vary"])
-    for col in [
-        *varied,
-        "runs",
-        "iterations",
-        "Avg_Dis_new [m]",
-        "reached",
-        "at best",
-        "E used [J]",
-    ]:
+    for col in head:
         table.add_column(col, justify="right")
-    for row in result["rows"]:
-        table.add_row(
-            *[str(row[k]) for k in varied],
-            str(row["runs"]),
-            f"{row['iterations']:.1f}",
-            f"{row['avg_dis_new_m']:.4f}",
-            f"{row['reached_fraction']:.2f}",
-            f"{row['ended_at_best_fraction']:.2f}",
-            f"{row['energy_used_J']:.4g}",
-        )
+    for row in cells:
+        table.add_row(*row)
     (_err if as_json else _out).print(table)
     _err.print(f"wrote {folder / 'sweep.json'} and {folder / 'sweep.md'}")
 
@@ -472,11 +460,7 @@ def bench_search_cmd(
             explored=explored,
             decisions=decisions,
         )
-    if as_json:
-        typer.echo(json.dumps(result, indent=2))
-    else:
-        for key, value in result.items():
-            _out.print(f"{key}: {value}")
+    _print_figures(result, as_json)
 
 
 def _default_scenario() -> Path:

@@ -277,6 +277,11 @@ class EnergyModel:
         self._profiles: dict[float, MoveProfile] = {}
         self._speed_limit = np.asarray(self.robot.max_speed, dtype=float)
 
+    @property
+    def threads_used(self) -> int:
+        """Threads that ``rneaInParallel`` runs with."""
+        return self._threads
+
     # --- profiles -----------------------------------------------------------------------------
 
     def profile(self, tau_delay: float | None = None, samples: int | None = None) -> MoveProfile:

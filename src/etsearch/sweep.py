@@ -33,7 +33,7 @@ from etsearch.errors import ScenarioError
 from etsearch.rows import default_cache_dir
 from etsearch.scenario import Scenario, _StrictLoader, load_scenario
 
-__all__ = ["SweepConfig", "load_sweep", "run_sweep", "sweep_table_markdown"]
+__all__ = ["SweepConfig", "load_sweep", "run_sweep", "sweep_table", "sweep_table_markdown"]
 
 Scalar = float | int | str | bool
 
@@ -239,21 +239,14 @@ def run_sweep(
     }
 
 
-def sweep_table_markdown(result: dict[str, Any]) -> str:
-    """The sweep's rows as a Markdown table."""
+def sweep_table(result: dict[str, Any]) -> tuple[list[str], list[list[str]]]:
+    """The sweep's rows as text cells: ``(header, rows)``."""
     varied = list(result["vary"])
-    head = [
-        *varied,
-        "runs",
-        "iterations",
-        "Avg_Dis_new [m]",
-        "reached global min",
-        "ended at best explored",
-        "E used [J]",
-    ]
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    for row in result["rows"]:
-        cells = [str(row[k]) for k in varied] + [
+    head = [*varied, "runs", "iterations", "Avg_Dis_new [m]", "reached global min",
+            "ended at best explored", "E used [J]"]  # fmt: skip
+    rows = [
+        [str(row[k]) for k in varied]
+        + [
             str(row["runs"]),
             f"{row['iterations']:.1f}",
             f"{row['avg_dis_new_m']:.4f}",
@@ -261,5 +254,14 @@ def sweep_table_markdown(result: dict[str, Any]) -> str:
             f"{row['ended_at_best_fraction']:.2f}",
             f"{row['energy_used_J']:.4g}",
         ]
-        lines.append("| " + " | ".join(cells) + " |")
+        for row in result["rows"]
+    ]
+    return head, rows
+
+
+def sweep_table_markdown(result: dict[str, Any]) -> str:
+    """The sweep's rows as a Markdown table."""
+    head, rows = sweep_table(result)
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    lines += ["| " + " | ".join(cells) + " |" for cells in rows]
     return "\n".join(lines) + "\n"
