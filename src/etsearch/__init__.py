@@ -28,6 +28,7 @@ from etsearch.camera import ZED2_RESOLUTIONS, StereoCamera
 from etsearch.errors import (
     EtsearchError,
     ModelError,
+    RenderError,
     ScenarioError,
     UnreachableError,
 )
@@ -62,6 +63,7 @@ __all__ = [
     "ModelError",
     "NodeGrid",
     "Pose",
+    "RenderError",
     "Scenario",
     "ScenarioError",
     "SpaceGeometry",

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import statistics
 import time
 from typing import Any
@@ -12,7 +13,7 @@ from etsearch.rows import EnergyRows
 from etsearch.scenario import Scenario
 from etsearch.space import camera_configurations
 
-__all__ = ["bench_energy", "bench_search"]
+__all__ = ["bench_energy", "bench_search", "bench_sim"]
 
 
 def _median_time(fn: Any, repeats: int) -> float:
@@ -141,5 +142,50 @@ def bench_search(scenario: Scenario, *, explored: int = 50, decisions: int = 50)
         "explored": len(nodes),
         "run_iterations": result.iterations,
         "run_stop_reason": result.stop_reason,
+        "scenario": scenario.name,
+    }
+
+
+def bench_sim(scenario: Scenario, *, moves: int = 20) -> dict[str, Any]:
+    """Time simulated moves of the camera arm in the MuJoCo cell.
+
+    Moves go between nodes drawn from the scenario's seed (each starting where the last ended).
+
+    * ``sim_move_s``: median wall time to simulate one move (dwell included), in [s];
+    * ``realtime_factor``: simulated seconds per wall second over all moves;
+    * ``energy_ratio_median``, ``energy_ratio_min``, ``energy_ratio_max``: measured / model energy.
+    """
+    from etsearch.mujoco_world import MujocoWorld
+    from etsearch.search import analytic_world, setup_search
+
+    setup = setup_search(scenario)
+    world = MujocoWorld(
+        scenario,
+        setup.positions,
+        setup.configurations,
+        setup.rows,
+        analytic_world(scenario, setup).field,
+    )
+    rng = np.random.default_rng(scenario.seed)
+    nodes = rng.choice(setup.positions.shape[0], size=moves + 1, replace=True)
+    world.begin(int(nodes[0]))
+    walls, sims = [], []
+    for a, b in itertools.pairwise(nodes):
+        if a == b:
+            continue
+        t0 = time.perf_counter()
+        world.move(int(a), int(b))
+        walls.append(time.perf_counter() - t0)
+        info = world.moves[-1]
+        sims.append(info["settling_s"] + info["dwell_s"])
+    ratios = np.array([m["energy_ratio"] for m in world.moves])
+    return {
+        "sim_move_s": statistics.median(walls),
+        "realtime_factor": float(sum(sims) / sum(walls)),
+        "moves": len(walls),
+        "timestep_s": scenario.simulation.timestep,
+        "energy_ratio_median": float(np.median(ratios)),
+        "energy_ratio_min": float(ratios.min()),
+        "energy_ratio_max": float(ratios.max()),
         "scenario": scenario.name,
     }

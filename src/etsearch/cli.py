@@ -174,6 +174,9 @@ def run(
     ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Also print the JSON to stdout.")] = False,
     plot: Annotated[bool, typer.Option("--plot/--no-plot", help="Write OUT/path.png.")] = True,
+    backend: Annotated[
+        str, typer.Option("--backend", help="analytic (model energy) or mujoco (simulated moves).")
+    ] = "analytic",
 ) -> None:
     """Run one search and write OUT/result.json (and OUT/path.png)."""
     from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
@@ -195,8 +198,23 @@ def run(
                 f"{energy_left:.4g} J of {scenario.energy.e_bound:.4g} J left",
             )
 
-        result = run_search(scenario, setup=setup, progress=progress)
+        world = None
+        if _choice("--backend", backend, ("analytic", "mujoco")) == "mujoco":
+            from etsearch.mujoco_world import MujocoWorld
+
+            field = analytic_world(scenario, setup).field
+            world = MujocoWorld(scenario, setup.positions, setup.configurations, setup.rows, field)
+        result = run_search(scenario, setup=setup, progress=progress, world=world)
     report = result.to_dict()
+    report["backend"] = backend
+    if world is not None and world.moves:
+        ratios = np.array([m["energy_ratio"] for m in world.moves])
+        report["energy_ratio"] = {
+            "moves": int(ratios.size),
+            "min": float(ratios.min()),
+            "median": float(np.median(ratios)),
+            "max": float(ratios.max()),
+        }
     _write_json_atomic(out / "result.json", report)
     if plot:
         from etsearch.plotting import plot_search
@@ -218,6 +236,14 @@ def run(
         ("energy used", f"{result.energy_used_J:.4g} of {result.energy_budget_J:.4g} J"),
         ("Avg_Dis_new (eq. 87)", f"{result.avg_dis_new_m:.4f} m"),
     ]
+    if "energy_ratio" in report:
+        r = report["energy_ratio"]
+        rows.append(
+            (
+                "measured / model energy",
+                f"{r['median']:.4f} (min {r['min']:.4f}, max {r['max']:.4f})",
+            )
+        )
     for key, value in rows:
         summary.add_row(key, value)
     (_err if as_json else _out).print(summary)
@@ -384,6 +410,26 @@ def bench_energy_cmd(
     with _err.status("benchmarking the energy row"):
         scenario = _load(file or str(_default_scenario()), set_)
         result = bench_energy(scenario, targets=targets, repeats=repeats)
+    _print_figures(result, as_json)
+
+
+@bench_app.command("sim")
+def bench_sim_cmd(
+    file: Annotated[
+        str | None, typer.Argument(help="Scenario (default: paper_fig22.yaml).")
+    ] = None,
+    moves: Annotated[int, typer.Option("--moves", help="Simulated moves.")] = 20,
+    set_: Annotated[
+        list[str] | None, typer.Option("--set", help="Override a scenario field.")
+    ] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print a JSON object.")] = False,
+) -> None:
+    """Wall time of one simulated move and the real-time factor of the MuJoCo cell."""
+    from etsearch.assets import scenario_path
+    from etsearch.bench import bench_sim
+
+    with _err.status("benchmarking the simulated moves"):
+        result = bench_sim(_load(file or str(scenario_path("paper_fig22")), set_), moves=moves)
     _print_figures(result, as_json)
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 __all__ = [
     "EtsearchError",
     "ModelError",
+    "RenderError",
     "ScenarioError",
     "UnreachableError",
 ]
@@ -38,3 +39,7 @@ class UnreachableError(EtsearchError, ValueError):
 
 class ModelError(EtsearchError, RuntimeError):
     """A robot or scene model could not be found, composed or loaded."""
+
+
+class RenderError(EtsearchError, RuntimeError):
+    """Offscreen rendering is not available (no working OpenGL backend)."""

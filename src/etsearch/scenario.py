@@ -41,11 +41,14 @@ __all__ = [
     "GaussianTerm",
     "GaussiansField",
     "GridFieldConfig",
+    "MismatchConfig",
     "MotorsConfig",
     "NoiseConfig",
     "PolicyConfig",
     "RobotConfig",
     "Scenario",
+    "SceneConfig",
+    "SimulationConfig",
     "SpaceConfig",
     "StartConfig",
     "TwoMinimumField",
@@ -347,6 +350,51 @@ class PolicyConfig(_Section):
     start: StartConfig = StartConfig()
 
 
+class MismatchConfig(_Section):
+    """Differences between the simulated arm and the model the controller and planner use.
+
+    Attributes:
+        payload_kg: Extra mass on the camera, in MuJoCo only, in [kg].
+        friction_Nm: Joint-side dry friction on every camera-arm joint, in MuJoCo only, in [N·m].
+    """
+
+    payload_kg: Annotated[float, Field(ge=0.0)] = 0.0
+    friction_Nm: Annotated[float, Field(ge=0.0)] = 0.0
+
+
+class SimulationConfig(_Section):
+    """The MuJoCo backend (``etsearch run --backend mujoco``).
+
+    Attributes:
+        timestep: Physics and control time step, in [s] (0.5 ms keeps the discretised controller
+            within 3 % of the continuous design's energy).
+        timeout_s: Longest simulated move, in [s].
+        hold_s: How long the joints must stay in the settling band to end a move, in [s].
+        motor_torque_limit_Nm: Motor-side torque limit of each actuator, in [N·m].
+        mismatch: Model mismatch added to MuJoCo only.
+    """
+
+    timestep: Annotated[float, Field(gt=0.0, le=0.01)] = 0.0005
+    timeout_s: Annotated[float, Field(gt=0.0)] = 30.0
+    hold_s: Annotated[float, Field(ge=0.0)] = 0.05
+    motor_torque_limit_Nm: Annotated[float, Field(gt=0.0)] = 20000.0
+    mismatch: MismatchConfig = MismatchConfig()
+
+
+class SceneConfig(_Section):
+    """The cell's lights (so that lighting varies across the space).
+
+    Attributes:
+        light_rig: ``"workshop"`` (default), ``"uniform"`` or ``"dim"``.
+        light_scale: Multiplier on every light's intensity, > 0.
+        headlight: MuJoCo's headlight intensity, in [0, 1] (dimmed by default).
+    """
+
+    light_rig: Literal["workshop", "uniform", "dim"] = "workshop"
+    light_scale: Annotated[float, Field(gt=0.0, le=10.0)] = 1.0
+    headlight: Annotated[float, Field(ge=0.0, le=1.0)] = 0.1
+
+
 class Scenario(_Section):
     """A complete, validated scenario.
 
@@ -354,7 +402,7 @@ class Scenario(_Section):
         name: Short identifier, used in output names.
         description: Free text.
         seed: Seed of every random draw of a run, >= 0.
-        robot, space, energy, noise, policy: The sections.
+        robot, space, energy, noise, policy, scene, simulation: The sections.
     """
 
     name: Annotated[str, Field(min_length=1)]
@@ -365,6 +413,8 @@ class Scenario(_Section):
     energy: EnergyConfig = EnergyConfig()
     noise: NoiseConfig = NoiseConfig()
     policy: PolicyConfig = PolicyConfig()
+    scene: SceneConfig = SceneConfig()
+    simulation: SimulationConfig = SimulationConfig()
 
     def camera(self) -> StereoCamera:
         """The stereo camera at the scenario's resolution."""

@@ -48,8 +48,13 @@ class PathRecord:
         position: Optical-centre position, shape (3,), in [m].
         N: N measured with one frame there.
         energy_left_J: Budget left after arriving, in [J].
-        move_energy_J: Energy of the move that arrived here, in [J] (0 at the start).
+        move_energy_J: Energy debited for the move that arrived here, in [J] (0 at the start):
+            the model's energy in the analytic world, the measured one in the MuJoCo world.
         phase: ``"start"``, ``"initial"`` or ``"search"``.
+        energy_model_J: The energy model's price of that move, in [J].
+        energy_measured_J: Energy the simulated motors drew (MuJoCo backend), in [J].
+        settling_s: Simulated settling time of the move (MuJoCo backend), in [s].
+        tracking_error_rad: Largest deviation from the designed response (MuJoCo), in [rad].
     """
 
     index: int
@@ -58,6 +63,10 @@ class PathRecord:
     energy_left_J: float
     move_energy_J: float
     phase: str
+    energy_model_J: float | None = None
+    energy_measured_J: float | None = None
+    settling_s: float | None = None
+    tracking_error_rad: float | None = None
 
 
 @dataclass(frozen=True)
@@ -78,7 +87,8 @@ class SearchResult:
         energy_budget_J, energy_used_J: The budget and what was spent, in [J].
         avg_dis_new_m: Eq. (87): mean distance from each search move's node to the nearest node
             explored before it (0 for a revisit), in [m].
-        stop_reason: ``"converged"``, ``"no_affordable_move"`` or ``"max_iterations"``.
+        stop_reason: ``"converged"``, ``"no_affordable_move"``, ``"max_iterations"`` or
+            ``"budget_overrun"`` (a simulated move drew more than the budget had left).
         best_explored_node, best_explored_N: The visited node with the smallest measured N.
         ended_at_best_explored: Whether the camera stopped there (a run that explored a good
             node but could not afford to go back ends elsewhere).
@@ -214,7 +224,7 @@ def run_search(
         scenario: The scenario (its seed drives every random draw).
         setup: A prepared :class:`SearchSetup` to reuse across seeds (same grid and energy).
         world: The world; an :class:`~etsearch.world.AnalyticWorld` from the scenario's noise
-            field by default.
+            field by default. The report's true N always comes from that field.
         progress: Called as ``progress(iterations, energy_left_J)`` after every move.
 
     Returns:
@@ -224,10 +234,9 @@ def run_search(
     rng_start, rng_measure, _, rng_policy = _streams(scenario.seed)
     positions = setup.positions
     n = positions.shape[0]
-    analytic = None
+    truth = analytic_world(scenario, setup)  # the true N at every node, for the report
     if world is None:
-        analytic = analytic_world(scenario, setup)
-        world = analytic
+        world = truth
     pol = scenario.policy
     policy = PaperPolicy(
         positions=positions,
@@ -242,12 +251,14 @@ def run_search(
     energy = budget
     path: list[PathRecord] = []
 
-    def visit(node: int, cost: float, phase: str) -> None:
+    def visit(node: int, cost: float, phase: str, source: int | None = None) -> None:
         measured = policy.explored.get(node)
         if measured is None:
             measured = world.measure(node, rng_measure)
             policy.observe(node, measured)
         p = positions[node]
+        info = getattr(world, "last_move", None) if source is not None else None
+        model_cost = float(setup.rows.row(source)[node]) if source is not None else None
         path.append(
             PathRecord(
                 node,
@@ -256,10 +267,15 @@ def run_search(
                 float(energy),
                 float(cost),
                 phase,
+                energy_model_J=model_cost,
+                energy_measured_J=info["energy_measured_J"] if info else None,
+                settling_s=info["settling_s"] if info else None,
+                tracking_error_rad=info["tracking_error_rad"] if info else None,
             )
         )
 
     current = _start_node(scenario, positions, rng_start)
+    world.begin(current)
     visit(current, 0.0, "start")
     remaining = [int(i) for i in setup.initial if int(i) != current]
     initial_moves = 0
@@ -272,17 +288,22 @@ def run_search(
         nxt = min(allowed, key=lambda i: (row[i], i))
         cost = world.move(current, nxt)
         energy -= cost
-        current = nxt
+        source, current = current, nxt
         remaining.remove(nxt)
         initial_moves += 1
-        visit(current, cost, "initial")
+        visit(current, cost, "initial", source)
         if progress is not None:
             progress(0, energy)
+        if energy < 0.0:
+            break
 
     iterations = 0
     distances: list[float] = []
     stop_reason = "max_iterations"
     for _ in range(pol.max_iterations):
+        if energy < 0.0:
+            stop_reason = "budget_overrun"
+            break
         decision = policy.decide(current, energy)
         if decision.next_node == current:
             stop_reason = "no_affordable_move" if decision.n_explorable <= 1 else "converged"
@@ -291,15 +312,15 @@ def run_search(
         distances.append(_nearest_distance(positions, list(policy.explored), nxt))
         cost = world.move(current, nxt)
         energy -= cost
-        current = nxt
+        source, current = current, nxt
         iterations += 1
-        visit(current, cost, "search")
+        visit(current, cost, "search", source)
         if progress is not None:
             progress(iterations, energy)
 
-    true_n = analytic.true_n if analytic is not None else np.full(n, np.nan)
-    gmin_node = int(np.argmin(true_n)) if analytic is not None else -1
-    gmin = float(true_n.min()) if analytic is not None else float("nan")
+    true_n = truth.true_n
+    gmin_node = int(np.argmin(true_n))
+    gmin = float(true_n.min())
     final_true = float(true_n[current])
     fp = positions[current]
     best_node = min(policy.explored, key=lambda i: (policy.explored[i], i))

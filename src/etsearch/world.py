@@ -27,6 +27,10 @@ class World(Protocol):
 
     positions: FloatArray
 
+    def begin(self, node: int) -> None:
+        """Put the camera at its start node."""
+        ...
+
     def measure(self, node: int, rng: np.random.Generator) -> float:
         """N = (σ̂ / σ_target)² from one frame at ``node``."""
         ...
@@ -70,6 +74,10 @@ class AnalyticWorld:
     def global_min_n(self) -> float:
         """The smallest true N over the nodes."""
         return float(self.true_n.min())
+
+    def begin(self, node: int) -> None:
+        """Nothing to do: the analytic camera is wherever the search says."""
+        del node
 
     def measure(self, node: int, rng: np.random.Generator) -> float:
         """N from one frame at ``node``, with the estimator's noise."""

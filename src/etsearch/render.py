@@ -1,0 +1,39 @@
+"""Offscreen rendering of the cell's cameras, with a clear error when no GL works.
+
+etsearch sets ``MUJOCO_GL=egl`` when no display is set (see ``etsearch/__init__.py``); MuJoCo
+then renders through EGL (Mesa's software rasteriser on a machine without a GPU).
+"""
+
+from __future__ import annotations
+
+import os
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from etsearch.errors import RenderError
+
+__all__ = ["make_renderer", "render_camera"]
+
+
+def make_renderer(model: mujoco.MjModel, width: int, height: int) -> mujoco.Renderer:
+    """An offscreen renderer of ``width`` × ``height`` pixels.
+
+    Raises:
+        RenderError: No OpenGL context could be made; the message says what to try.
+    """
+    try:
+        return mujoco.Renderer(model, height=int(height), width=int(width))
+    except Exception as exc:  # MuJoCo raises several types depending on the GL backend
+        backend = os.environ.get("MUJOCO_GL", "(unset)")
+        raise RenderError(
+            f"offscreen rendering failed with MUJOCO_GL={backend}: {exc}. Install Mesa's EGL "
+            "(Debian: libegl1 libgl1-mesa-dri) or set MUJOCO_GL=osmesa with libosmesa6."
+        ) from exc
+
+
+def render_camera(renderer: mujoco.Renderer, data: mujoco.MjData, camera: str) -> NDArray[np.uint8]:
+    """Render one RGB frame from a named camera, shape (height, width, 3)."""
+    renderer.update_scene(data, camera=camera)
+    return renderer.render()
