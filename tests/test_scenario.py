@@ -12,7 +12,8 @@ from pydantic import ValidationError
 from etsearch import Scenario, ScenarioError, load_scenario, scenario_path, scenarios_dir
 from etsearch.scenario import apply_overrides
 
-SCENARIOS = sorted(scenarios_dir().glob("*.yaml"))
+SUITES = {"policy_suite.yaml"}  # benchmark suites live beside the scenarios they name
+SCENARIOS = sorted(p for p in scenarios_dir().glob("*.yaml") if p.name not in SUITES)
 
 
 @pytest.mark.parametrize("path", SCENARIOS, ids=lambda p: p.name)
@@ -20,6 +21,14 @@ def test_every_bundled_scenario_validates_and_grids(path: Path) -> None:
     scenario = load_scenario(path)
     nodes = scenario.nodes()
     assert nodes.nodes_realistic > 0
+
+
+def test_every_bundled_yaml_is_a_scenario_or_a_suite() -> None:
+    from etsearch.benchmark import load_suite
+
+    for name in SUITES:
+        load_suite(scenarios_dir() / name)
+    assert {p.name for p in scenarios_dir().glob("*.yaml")} == {p.name for p in SCENARIOS} | SUITES
 
 
 def test_paper_scenario_is_the_papers_setup() -> None:

@@ -1,4 +1,4 @@
-"""Sweeps: the bundled sweep files validate; a small sweep runs in parallel and summarises."""
+"""Sweeps: the bundled sweep files validate; a small sweep runs, summarises, logs and resumes."""
 
 from __future__ import annotations
 
@@ -10,8 +10,16 @@ from pathlib import Path
 import pytest
 import yaml
 
-from etsearch import ScenarioError, load_scenario, scenarios_dir
-from etsearch.sweep import load_sweep, run_sweep, sweep_table_markdown
+import etsearch.sweep as sweep_module
+from etsearch import ExecutorError, ScenarioError, load_scenario, scenarios_dir
+from etsearch.sweep import (
+    RUNS_FILE,
+    job_key,
+    load_sweep,
+    read_runs,
+    run_sweep,
+    sweep_table_markdown,
+)
 
 SWEEPS = sorted((scenarios_dir() / "sweeps").glob("*.yaml"))
 
@@ -123,3 +131,129 @@ def test_bad_override_in_a_sweep_is_caught_before_running(tmp_path: Path) -> Non
     )
     with pytest.raises(ScenarioError, match=r"policy\.k_est = -1\.0"):
         run_sweep(path, workers=1)
+
+
+def _lines(path: Path) -> list[dict]:
+    return [json.loads(line) for line in path.read_text(encoding="utf-8").splitlines()]
+
+
+def _run_ticks(calls: list[tuple[str, int, int]]) -> list[int]:
+    return [done for stage, done, _ in calls if stage == "runs"]
+
+
+def test_each_run_is_logged_and_a_killed_sweep_resumes(tmp_path: Path) -> None:
+    path, out = _small_sweep(tmp_path), tmp_path / "out"
+    full = run_sweep(path, workers=1, out_dir=out)
+    log = out / RUNS_FILE
+    entries = _lines(log)
+    assert len(entries) == 6 and len({e["key"] for e in entries}) == 6
+    assert [e["seed"] for e in entries] == [0, 1, 2, 0, 1, 2]
+    assert entries[3]["overrides"]["policy.k_sd"] == 50.0
+    # A kill: two whole lines survive, the third was half written.
+    text = log.read_text(encoding="utf-8").splitlines(keepends=True)
+    log.write_text("".join(text[:2]) + text[2][: len(text[2]) // 2], encoding="utf-8")
+    calls: list[tuple[str, int, int]] = []
+    resumed = run_sweep(
+        path, workers=1, out_dir=out, resume=True, progress=lambda *a: calls.append(a)
+    )
+    assert _run_ticks(calls) == [3, 4, 5, 6]  # only the 4 missing runs, counted after the 2 kept
+    assert resumed["rows"] == full["rows"]
+    assert resumed["runs"] == full["runs"]
+    after = _lines(log)  # every line parses again: the half line is gone
+    assert sorted(e["key"] for e in after) == sorted(e["key"] for e in entries)
+    # Nothing left to do: nothing runs, same answer.
+    calls.clear()
+    again = run_sweep(
+        path, workers=1, out_dir=out, resume=True, progress=lambda *a: calls.append(a)
+    )
+    assert _run_ticks(calls) == [] and again["rows"] == full["rows"]
+    assert len(_lines(log)) == 6
+
+
+def test_without_resume_the_run_log_is_replaced(tmp_path: Path) -> None:
+    path, out = _small_sweep(tmp_path), tmp_path / "out"
+    out.mkdir()
+    (out / RUNS_FILE).write_text('{"key": "stale", "run": {}}\n{"half', encoding="utf-8")
+    run_sweep(path, workers=1, out_dir=out)
+    entries = _lines(out / RUNS_FILE)
+    assert len(entries) == 6 and "stale" not in {e["key"] for e in entries}
+
+
+def test_a_failed_run_keeps_the_finished_ones_for_resume(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    path, out = _small_sweep(tmp_path), tmp_path / "out"
+    real = sweep_module._one_run
+
+    def broken(job):  # the fifth run fails for good
+        if job[1][-2:] == ["policy.k_sd=50.0", "seed=1"]:
+            raise RuntimeError("node lost")
+        return real(job)
+
+    monkeypatch.setattr(sweep_module, "_one_run", broken)
+    with pytest.raises(ExecutorError, match=r"job 4 of 6 failed after 2 attempt\(s\)"):
+        run_sweep(path, workers=1, out_dir=out, retries=1)
+    assert len(_lines(out / RUNS_FILE)) == 4
+    monkeypatch.setattr(sweep_module, "_one_run", real)
+    calls: list[tuple[str, int, int]] = []
+    resumed = run_sweep(
+        path, workers=1, out_dir=out, resume=True, progress=lambda *a: calls.append(a)
+    )
+    assert _run_ticks(calls) == [5, 6]
+    assert resumed["runs"] == run_sweep(path, workers=1)["runs"]
+
+
+def test_job_keys_are_stable_and_distinct() -> None:
+    a = job_key("abc", {"policy.k_sd": 5.0, "energy.samples": 32}, 0)
+    assert a == job_key("abc", {"energy.samples": 32, "policy.k_sd": 5.0}, 0)  # order-free
+    assert len({a, job_key("abc", {"policy.k_sd": 5.0, "energy.samples": 32}, 1),
+                job_key("abd", {"policy.k_sd": 5.0, "energy.samples": 32}, 0),
+                job_key("abc", {"policy.k_sd": 50.0, "energy.samples": 32}, 0)}) == 4  # fmt: skip
+
+
+def test_read_runs_skips_broken_lines(tmp_path: Path) -> None:
+    log = tmp_path / RUNS_FILE
+    log.write_text(
+        '{"key": "a", "run": {"x": 1}}\nnot json\n[1]\n{"key": "a", "run": {"x": 2}}\n{"key": "b"',
+        encoding="utf-8",
+    )
+    assert read_runs(log) == {"a": {"key": "a", "run": {"x": 1}}}
+    assert read_runs(tmp_path / "missing.jsonl") == {}
+
+
+def test_resume_needs_an_output_folder(tmp_path: Path) -> None:
+    with pytest.raises(ScenarioError, match="resume needs out_dir"):
+        run_sweep(_small_sweep(tmp_path), resume=True)
+
+
+def _cli(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "etsearch", "sweep", *args],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+
+
+def test_sweep_cli_resume(tmp_path: Path) -> None:
+    path, out = str(_small_sweep(tmp_path)), str(tmp_path / "o")
+    first = _cli(path, "--workers", "1", "--out", out, "--json")
+    assert first.returncode == 0, first.stderr
+    assert len(_lines(tmp_path / "o" / RUNS_FILE)) == 6
+    again = _cli(path, "--workers", "1", "--out", out, "--json", "--resume")
+    assert again.returncode == 0, again.stderr
+    assert json.loads(again.stdout) == json.loads(first.stdout)
+
+
+@pytest.mark.parametrize(
+    ("args", "pattern"),
+    [
+        (["--executor", "dask"], "'dask'; choose one of local, ray"),
+        (["--address", "auto"], "only used with --executor ray"),
+    ],
+)
+def test_sweep_cli_bad_executor_options(tmp_path: Path, args: list[str], pattern: str) -> None:
+    out = _cli(str(_small_sweep(tmp_path)), *args)
+    assert out.returncode == 2
+    assert pattern in out.stderr and "Traceback" not in out.stderr

@@ -27,6 +27,7 @@ from etsearch.assets import (
 from etsearch.camera import ZED2_RESOLUTIONS, StereoCamera
 from etsearch.errors import (
     EtsearchError,
+    ExecutorError,
     ModelError,
     RenderError,
     ScenarioError,
@@ -59,6 +60,7 @@ __all__ = [
     "IRB4600",
     "ZED2_RESOLUTIONS",
     "EtsearchError",
+    "ExecutorError",
     "IKSolutions",
     "ModelError",
     "NodeGrid",

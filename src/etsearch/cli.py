@@ -433,26 +433,22 @@ def bench_sim_cmd(
     _print_figures(result, as_json)
 
 
-def _print_figures(result: dict[str, Any], as_json: bool) -> None:
-    if as_json:
-        typer.echo(json.dumps(result, indent=2))
-    else:
-        for key, value in result.items():
-            _out.print(f"{key}: {value}")
-
-
-@app.command()
-def sweep(
-    file: Annotated[str, typer.Argument(help="Sweep YAML file.")],
+@bench_app.command("policies")
+def bench_policies_cmd(
+    suite: Annotated[str, typer.Argument(help="Suite YAML file (scenarios/policy_suite.yaml).")],
+    seeds: Annotated[int | None, typer.Option("--seeds", help="Seeds per cell.")] = None,
     workers: Annotated[int | None, typer.Option("--workers", help="Worker processes.")] = None,
+    executor: Annotated[str, typer.Option("--executor", help="local or ray.")] = "local",
+    address: Annotated[str | None, typer.Option("--address", help="Ray cluster address.")] = None,
     out: Annotated[Path | None, typer.Option("--out", help="Output folder.")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the JSON to stdout.")] = False,
 ) -> None:
-    """Run a grid of overrides × seeds in parallel; print and write the table."""
+    """Run every policy on every scenario of a suite; mean and 95 % interval per metric."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-    from etsearch.sweep import run_sweep, sweep_table, sweep_table_markdown
+    from etsearch.benchmark import bench_policies, policies_table_markdown
 
+    _choice("--executor", executor, ("local", "ray"))
     columns = (
         TextColumn("{task.description}"),
         BarColumn(),
@@ -468,8 +464,90 @@ def sweep(
                 tasks[stage] = bar.add_task(label, total=total)
             bar.update(tasks[stage], completed=done, total=total)
 
-        result = run_sweep(file, workers=workers, progress=progress)
-    folder = out or Path("runs") / "sweeps" / result["name"]
+        result = bench_policies(
+            suite,
+            seeds=seeds,
+            workers=workers,
+            executor=executor,
+            address=address,
+            progress=progress,
+        )
+    folder = out or Path("runs") / "bench" / result["suite"]
+    _write_json_atomic(folder / "policies.json", result)
+    table = policies_table_markdown(result)
+    (folder / "policies.md").write_text(table, encoding="utf-8")
+    if as_json:
+        typer.echo(json.dumps(result, indent=2))
+    else:
+        _out.print(table)
+    _err.print(f"wrote {folder / 'policies.json'} and {folder / 'policies.md'}")
+
+
+def _print_figures(result: dict[str, Any], as_json: bool) -> None:
+    if as_json:
+        typer.echo(json.dumps(result, indent=2))
+    else:
+        for key, value in result.items():
+            _out.print(f"{key}: {value}")
+
+
+@app.command()
+def sweep(
+    file: Annotated[str, typer.Argument(help="Sweep YAML file.")],
+    workers: Annotated[
+        int | None, typer.Option("--workers", help="Parallel runs (worker processes or Ray CPUs).")
+    ] = None,
+    executor: Annotated[
+        str, typer.Option("--executor", help="local (processes here) or ray.")
+    ] = "local",
+    address: Annotated[
+        str | None,
+        typer.Option("--address", help="Ray cluster address (HEAD:6379 or auto); default: local."),
+    ] = None,
+    resume: Annotated[
+        bool, typer.Option("--resume", help="Keep the runs in OUT/runs.jsonl; run the rest.")
+    ] = False,
+    out: Annotated[
+        Path | None, typer.Option("--out", help="Output folder (default runs/sweeps/NAME).")
+    ] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the JSON to stdout.")] = False,
+) -> None:
+    """Run a grid of overrides × seeds in parallel; print and write the table.
+
+    Each finished run is appended to OUT/runs.jsonl at once; --resume skips those runs.
+    """
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from etsearch.sweep import load_sweep, run_sweep, sweep_table, sweep_table_markdown
+
+    _choice("--executor", executor, ("local", "ray"))
+    if address is not None and executor != "ray":
+        raise typer.BadParameter("only used with --executor ray", param_hint="--address")
+    folder = out or Path("runs") / "sweeps" / load_sweep(file)[0].name
+    columns = (
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+    )
+    with Progress(*columns, console=_err, transient=True) as bar:
+        tasks: dict[str, Any] = {}
+
+        def progress(stage: str, done: int, total: int) -> None:
+            if stage not in tasks:
+                label = "energy matrix rows" if stage == "energy" else "runs"
+                tasks[stage] = bar.add_task(label, total=total)
+            bar.update(tasks[stage], completed=done, total=total)
+
+        result = run_sweep(
+            file,
+            workers=workers,
+            progress=progress,
+            out_dir=folder,
+            resume=resume,
+            executor=executor,  # type: ignore[arg-type]
+            address=address,
+        )
     _write_json_atomic(folder / "sweep.json", result)
     (folder / "sweep.md").write_text(sweep_table_markdown(result), encoding="utf-8")
     if as_json:
@@ -481,7 +559,7 @@ def sweep(
     for row in cells:
         table.add_row(*row)
     (_err if as_json else _out).print(table)
-    _err.print(f"wrote {folder / 'sweep.json'} and {folder / 'sweep.md'}")
+    _err.print(f"wrote {folder / 'sweep.json'}, {folder / 'sweep.md'} and {folder / 'runs.jsonl'}")
 
 
 @bench_app.command("search")

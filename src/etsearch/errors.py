@@ -8,6 +8,7 @@ from __future__ import annotations
 
 __all__ = [
     "EtsearchError",
+    "ExecutorError",
     "ModelError",
     "RenderError",
     "ScenarioError",
@@ -43,3 +44,29 @@ class ModelError(EtsearchError, RuntimeError):
 
 class RenderError(EtsearchError, RuntimeError):
     """Offscreen rendering is not available (no working OpenGL backend)."""
+
+
+class ExecutorError(EtsearchError, RuntimeError):
+    """A parallel job failed for good, or the executor could not run the jobs at all.
+
+    Args:
+        message: Full, one-line description: which job failed, after how many attempts, and why
+            (or why the executor cannot start, and what to do about it).
+        index: Position of the failed job in the job list, or ``None`` when no single job is to
+            blame (Ray missing, a cluster that cannot be reached, a bad argument).
+        job: The failed job as it was given, or ``None``.
+        attempts: How many times the job was run, retries included; ``0`` when none ran.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        index: int | None = None,
+        job: object = None,
+        attempts: int = 0,
+    ) -> None:
+        super().__init__(message)
+        self.index = index
+        self.job = job
+        self.attempts = attempts

@@ -24,6 +24,7 @@ One decision, given the current node c and the energy left E:
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -35,6 +36,7 @@ from etsearch.errors import EtsearchError
 from etsearch.rows import EnergyRows
 
 __all__ = [
+    "BasePolicy",
     "Decision",
     "PaperPolicy",
     "boundary_nodes",
@@ -211,26 +213,24 @@ class Decision:
     exp_min: int
 
 
-@dataclass
-class PaperPolicy:
-    """The paper's algorithm, eqs. (4)–(21).
+@dataclass(kw_only=True)
+class BasePolicy(ABC):
+    """What every policy shares: the explored map, the feasibility sets and the return rule.
+
+    Every policy chooses only from the explorable set of eqs. (8)–(13), so it never spends more
+    than the budget, and below E_T it always keeps the energy to return to the best explored
+    feasible node. When it has nothing better to do it returns there and stops (:meth:`finish`).
 
     Args:
         positions: Node positions, shape (n, 3), in [m].
         rows: Energy rows over the same nodes.
-        k_est: K_est of eq. (4).
-        k_sd: K_sd of eq. (16), in [1/m].
         e_threshold: E_T, in [J].
-        evaluation: ``"expected"`` (closed form) or ``"sampled"``.
-        rng: Generator for the ``sampled`` evaluation.
+        rng: Generator for the policy's own random draws.
     """
 
     positions: FloatArray
     rows: EnergyRows
-    k_est: float
-    k_sd: float
     e_threshold: float
-    evaluation: Literal["expected", "sampled"] = "expected"
     rng: np.random.Generator = field(default_factory=lambda: np.random.default_rng(0))
     explored: dict[int, float] = field(default_factory=dict)
 
@@ -259,6 +259,42 @@ class PaperPolicy:
             return feasible, exp_min, False
         back = self.rows.column(exp_min)
         return feasible & (row + back <= energy_left), exp_min, True
+
+    def finish(self, current: int, energy_left: float) -> Decision:
+        """Go back to the best explored feasible node, or stop if already there."""
+        mask, exp_min, low = self.explorable(current, energy_left)
+        row = self.rows.row(current)
+        return Decision(
+            next_node=exp_min,
+            value=self.explored[exp_min],
+            n_feasible=int(np.count_nonzero(row <= energy_left)),
+            n_explorable=int(np.count_nonzero(mask)),
+            low_energy=low,
+            exp_min=exp_min,
+        )
+
+    @abstractmethod
+    def decide(self, current: int, energy_left: float) -> Decision:
+        """Choose the next node from ``current`` with ``energy_left`` [J]; ``current`` = stop."""
+
+
+@dataclass(kw_only=True)
+class PaperPolicy(BasePolicy):
+    """The paper's algorithm, eqs. (4)–(21).
+
+    Args:
+        positions: Node positions, shape (n, 3), in [m].
+        rows: Energy rows over the same nodes.
+        k_est: K_est of eq. (4).
+        k_sd: K_sd of eq. (16), in [1/m] (0: the ``greedy`` baseline, pure exploitation).
+        e_threshold: E_T, in [J].
+        evaluation: ``"expected"`` (closed form) or ``"sampled"``.
+        rng: Generator for the ``sampled`` evaluation.
+    """
+
+    k_est: float
+    k_sd: float
+    evaluation: Literal["expected", "sampled"] = "expected"
 
     def decide(self, current: int, energy_left: float) -> Decision:
         """Choose the next node from ``current`` with ``energy_left`` [J]."""

@@ -332,7 +332,9 @@ class PolicyConfig(_Section):
     """The search policy (sections 4.1–4.3).
 
     Attributes:
-        name: ``"paper"``, the paper's algorithm.
+        name: ``"paper"`` (the paper's algorithm, default) or a baseline: ``"greedy"`` (the
+            paper's with K_sd = 0), ``"random"``, ``"brute_force"``, ``"gp_ei"``
+            (see :mod:`etsearch.baselines`).
         k_est: Exponent K_est of the inverse-distance weights, eq. (4); > 0.
         k_sd: Spread K_sd of the distance-driven uncertainty, eq. (16), in [1/m]; >= 0.
         evaluation: ``"expected"`` (closed form of eq. 19, erratum 9) or ``"sampled"``.
@@ -341,7 +343,7 @@ class PolicyConfig(_Section):
         start: Where the camera starts (drawn from the seed).
     """
 
-    name: Literal["paper"] = "paper"
+    name: Literal["paper", "greedy", "random", "brute_force", "gp_ei"] = "paper"
     k_est: Annotated[float, Field(gt=0.0)] = 5.0
     k_sd: Annotated[float, Field(ge=0.0)] = 50.0
     evaluation: Literal["expected", "sampled"] = "expected"

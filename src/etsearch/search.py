@@ -21,7 +21,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from etsearch.policy import PaperPolicy, boundary_nodes, initial_nodes
+from etsearch.baselines import make_policy
+from etsearch.policy import boundary_nodes, initial_nodes
 from etsearch.rows import EnergyRows
 from etsearch.scenario import Scenario
 from etsearch.space import NodeGrid, camera_configurations
@@ -238,14 +239,15 @@ def run_search(
     if world is None:
         world = truth
     pol = scenario.policy
-    policy = PaperPolicy(
+    policy = make_policy(
+        pol.name,
         positions=positions,
         rows=setup.rows,
+        e_threshold=scenario.energy.e_threshold,
+        rng=rng_policy,
         k_est=pol.k_est,
         k_sd=pol.k_sd,
-        e_threshold=scenario.energy.e_threshold,
         evaluation=pol.evaluation,
-        rng=rng_policy,
     )
     budget = scenario.energy.e_bound
     energy = budget
@@ -348,6 +350,7 @@ def run_search(
         explored_nodes=len(policy.explored),
         nodes=n,
         parameters={
+            "policy": pol.name,
             "k_est": pol.k_est,
             "k_sd": pol.k_sd,
             "evaluation": pol.evaluation,

@@ -1,0 +1,111 @@
+"""Baseline policies: the same rules as the paper's, and each behaves as documented."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from tests.test_search import _replay_reserve_ok
+
+from etsearch import ScenarioError, load_scenario, scenario_path
+from etsearch.baselines import POLICY_NAMES, energy_tour
+from etsearch.benchmark import load_suite
+from etsearch.scenario import parse_scenario
+from etsearch.search import run_search, setup_search
+
+
+@pytest.fixture(scope="module")
+def setup():
+    base = _scenario("paper", 0)
+    s = setup_search(base)
+    s.rows.precompute()
+    return s
+
+
+def _scenario(policy: str, seed: int, **energy: float):
+    return parse_scenario(
+        {
+            "name": "baselines",
+            "seed": seed,
+            "space": {"grid_resolution": 0.05},
+            "energy": {"e_bound": 8e6, "e_threshold": 2e6, "samples": 32, **energy},
+            "noise": {
+                "estimator_noise": 0.05,
+                "field": {
+                    "kind": "two_minimum",
+                    "global_center": [1.4, 0.1, 1.65],
+                    "local_center": [1.55, -0.1, 1.45],
+                },
+            },
+            "policy": {"name": policy},
+        }
+    )
+
+
+@pytest.mark.parametrize("policy", POLICY_NAMES)
+def test_every_policy_keeps_the_rules(policy: str, setup) -> None:
+    for seed in range(3):
+        scenario = _scenario(policy, seed)
+        result = run_search(scenario, setup=setup).to_dict()
+        assert result["parameters"]["policy"] == policy
+        assert result["energy_used_J"] <= scenario.energy.e_bound * (1 + 1e-12)
+        assert result["final_node"] == result["path"][-1]["index"]
+        assert _replay_reserve_ok(result, setup, scenario.energy.e_threshold)
+        again = run_search(scenario, setup=setup).to_dict()
+        assert again == result
+
+
+def test_greedy_is_the_paper_without_exploration(setup) -> None:
+    # With K_sd = 0 the IDW estimate never goes below the best measured N, so the greedy policy
+    # stops as soon as it is at (or back at) its best node: pure exploitation.
+    greedy = run_search(_scenario("greedy", 1), setup=setup)
+    paper = run_search(_scenario("paper", 1), setup=setup)
+    assert greedy.iterations <= paper.iterations
+    assert greedy.final_node == greedy.best_explored_node
+
+
+def test_random_depends_on_the_seed(setup) -> None:
+    paths = {
+        tuple(r.index for r in run_search(_scenario("random", s), setup=setup).path)
+        for s in range(4)
+    }
+    assert len(paths) > 1
+
+
+def test_brute_force_follows_one_tour_and_visits_more_nodes(setup) -> None:
+    rich = run_search(_scenario("brute_force", 0, e_bound=5e7, e_threshold=5e6), setup=setup)
+    paper = run_search(_scenario("paper", 0, e_bound=5e7, e_threshold=5e6), setup=setup)
+    assert rich.explored_nodes > paper.explored_nodes
+    assert rich.final_node == rich.best_explored_node
+
+
+def test_energy_tour_is_a_permutation_and_2opt_helps(rng) -> None:
+    pts = rng.uniform(0, 1, (40, 2))
+    cost = np.linalg.norm(pts[:, None] - pts[None], axis=-1) ** 2
+    cost = cost * (1.0 + 0.1 * rng.uniform(size=cost.shape))  # asymmetric
+    tour = energy_tour(cost, 3)
+    assert tour[0] == 3 and sorted(tour.tolist()) == list(range(40))
+    nn = energy_tour(cost, 3, max_passes=0)
+
+    def length(o):
+        return float(np.sum(cost[o[:-1], o[1:]]))
+
+    assert length(tour) <= length(nn) + 1e-12
+
+
+def test_gp_ei_uses_the_surrogate(setup) -> None:
+    result = run_search(_scenario("gp_ei", 2), setup=setup)
+    assert result.iterations > 0
+    assert result.final_node == result.best_explored_node
+
+
+def test_unknown_policy_is_a_scenario_error() -> None:
+    with pytest.raises(ScenarioError, match=r"policy\.name = 'annealing'"):
+        load_scenario(scenario_path("paper_fig22"), ["policy.name=annealing"])
+
+
+def test_the_suite_ships_and_validates() -> None:
+    cfg, entries = load_suite(scenario_path("policy_suite"))
+    assert set(cfg.policies) == set(POLICY_NAMES)
+    names = [e[0] for e in entries]
+    for base in ("two_minimum", "narrow_far_well", "equal_minima", "smooth_bowl"):
+        assert base in names and f"{base}_noisy" in names
