@@ -170,9 +170,10 @@ class GpEiPolicy(BasePolicy):
     The GP (Matérn ν = 5/2 with a white-noise term, ``normalize_y``) is refitted on every
     explored node before each decision; its hyperparameters are re-optimised by marginal
     likelihood every ``refit_every`` decisions and kept in between. EI(j) = E[max(c − Z_j, 0)]
-    with c the best measured N and Z_j the GP's posterior at node j; the policy takes the explorable unexplored node with
-    the largest EI(j) / (E(P_c, P_j) + ε), ε = 1 J. When the largest EI is below
-    ``min_improvement`` (in units of N), it returns to the best node and stops.
+    with c the best measured N and Z_j the GP's posterior at node j; the policy takes the
+    explorable unexplored node with the largest EI(j) / (E(P_c, P_j) + ε), ε = 1 J. When the
+    largest EI is below ``min_improvement`` (in units of N), it returns to the best node and
+    stops.
     """
 
     min_improvement: float = 1e-3
