@@ -109,3 +109,64 @@ def test_the_suite_ships_and_validates() -> None:
     names = [e[0] for e in entries]
     for base in ("two_minimum", "narrow_far_well", "equal_minima", "smooth_bowl"):
         assert base in names and f"{base}_noisy" in names
+
+
+def test_bench_policies_cli_on_a_tiny_suite(tmp_path) -> None:
+    import json
+    import subprocess
+    import sys
+
+    import yaml
+
+    from etsearch import scenarios_dir
+
+    coarse = {"space.grid_resolution": 0.05, "energy.samples": 32, "energy.e_bound": 8.0e6}
+    suite = {
+        "seeds": 2,
+        "policies": ["paper", "random"],
+        "noisy_variant": {"noise.estimator_noise": 0.15},
+        "scenarios": [
+            {"name": "tiny", "scenario": str(scenarios_dir() / "paper_fig22.yaml"), "set": coarse}
+        ],
+    }
+    path = tmp_path / "suite.yaml"
+    path.write_text(yaml.safe_dump(suite))
+    env = {**__import__("os").environ, "ETSEARCH_CACHE": str(tmp_path / "cache")}
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "etsearch",
+            "bench",
+            "policies",
+            str(path),
+            "--workers",
+            "1",
+            "--out",
+            str(tmp_path / "o"),
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+        env=env,
+    )
+    assert out.returncode == 0, out.stderr
+    result = json.loads(out.stdout)
+    assert result["scenarios"] == ["tiny", "tiny_noisy"]
+    assert len(result["rows"]) == 4
+    for row in result["rows"]:
+        assert row["runs"] == 2
+        assert row["budget_violations"]["mean"] == 0.0
+        for metric in (
+            "final_regret",
+            "best_regret",
+            "reached_global_min",
+            "energy_used_J",
+            "stranded_runs",
+            "iterations",
+            "images_total",
+        ):
+            assert row[metric]["low"] <= row[metric]["mean"] <= row[metric]["high"]
+    assert (tmp_path / "o" / "policies.md").read_text().count("\n") == 6

@@ -10,6 +10,8 @@ import json
 import os
 import sys
 import tempfile
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -107,6 +109,29 @@ def _space_table(report: dict[str, Any]) -> Table:
         table.add_row(key, text, f"{beside:.4f} m" if beside is not None else "")
     table.add_row("grid_resolution", f"{report['grid_resolution']} m", "")
     return table
+
+
+@contextmanager
+def _stage_progress() -> Iterator[Callable[[str, int, int], None]]:
+    """A progress callback ``(stage, done, total)`` drawing one bar per stage on stderr."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    columns = (
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+    )
+    with Progress(*columns, console=_err, transient=True) as bar:
+        tasks: dict[str, Any] = {}
+
+        def progress(stage: str, done: int, total: int) -> None:
+            if stage not in tasks:
+                label = "energy matrix rows" if stage == "energy" else "runs"
+                tasks[stage] = bar.add_task(label, total=total)
+            bar.update(tasks[stage], completed=done, total=total)
+
+        yield progress
 
 
 def _load(path: str, overrides: list[str] | None = None, seed: int | None = None) -> Scenario:
@@ -444,26 +469,10 @@ def bench_policies_cmd(
     as_json: Annotated[bool, typer.Option("--json", help="Print the JSON to stdout.")] = False,
 ) -> None:
     """Run every policy on every scenario of a suite; mean and 95 % interval per metric."""
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
     from etsearch.benchmark import bench_policies, policies_table_markdown
 
     _choice("--executor", executor, ("local", "ray"))
-    columns = (
-        TextColumn("{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-    )
-    with Progress(*columns, console=_err, transient=True) as bar:
-        tasks: dict[str, Any] = {}
-
-        def progress(stage: str, done: int, total: int) -> None:
-            if stage not in tasks:
-                label = "energy matrix rows" if stage == "energy" else "runs"
-                tasks[stage] = bar.add_task(label, total=total)
-            bar.update(tasks[stage], completed=done, total=total)
-
+    with _stage_progress() as progress:
         result = bench_policies(
             suite,
             seeds=seeds,
@@ -516,29 +525,13 @@ def sweep(
 
     Each finished run is appended to OUT/runs.jsonl at once; --resume skips those runs.
     """
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
     from etsearch.sweep import load_sweep, run_sweep, sweep_table, sweep_table_markdown
 
     _choice("--executor", executor, ("local", "ray"))
     if address is not None and executor != "ray":
         raise typer.BadParameter("only used with --executor ray", param_hint="--address")
     folder = out or Path("runs") / "sweeps" / load_sweep(file)[0].name
-    columns = (
-        TextColumn("{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-    )
-    with Progress(*columns, console=_err, transient=True) as bar:
-        tasks: dict[str, Any] = {}
-
-        def progress(stage: str, done: int, total: int) -> None:
-            if stage not in tasks:
-                label = "energy matrix rows" if stage == "energy" else "runs"
-                tasks[stage] = bar.add_task(label, total=total)
-            bar.update(tasks[stage], completed=done, total=total)
-
+    with _stage_progress() as progress:
         result = run_sweep(
             file,
             workers=workers,
