@@ -57,6 +57,14 @@ SPACE_KEYS: tuple[str, ...] = (
 )
 
 
+#: ``--set section.field=value``, repeatable, on every command that reads a scenario.
+_SetOption = Annotated[
+    list[str] | None, typer.Option("--set", help="Override a field: section.field=value.")
+]
+#: ``--json``: print a JSON object instead of a table.
+_JsonOption = Annotated[bool, typer.Option("--json", help="Print a JSON object.")]
+
+
 def _version_callback(value: bool) -> None:
     if value:
         typer.echo(f"etsearch {__version__}")
@@ -158,9 +166,7 @@ def _write_json_atomic(path: Path, obj: Any) -> None:
 @app.command()
 def validate(
     file: Annotated[str, typer.Argument(help="Scenario YAML file.")],
-    set_: Annotated[
-        list[str] | None, typer.Option("--set", help="Override a field: section.field=value.")
-    ] = None,
+    set_: _SetOption = None,
 ) -> None:
     """Check a scenario file; exit 0 when it is valid, 2 with a one-line reason otherwise."""
     scenario = _load(file, set_)
@@ -174,10 +180,8 @@ def validate(
 @app.command()
 def space(
     file: Annotated[str, typer.Argument(help="Scenario YAML file.")],
-    as_json: Annotated[bool, typer.Option("--json", help="Print a JSON object.")] = False,
-    set_: Annotated[
-        list[str] | None, typer.Option("--set", help="Override a field: section.field=value.")
-    ] = None,
+    as_json: _JsonOption = False,
+    set_: _SetOption = None,
 ) -> None:
     """Compute the camera operational space of section 5 and its node counts."""
     report = space_report(_load(file, set_))
@@ -194,9 +198,7 @@ def run(
     seed: Annotated[
         int | None, typer.Option("--seed", help="Override the scenario's seed.")
     ] = None,
-    set_: Annotated[
-        list[str] | None, typer.Option("--set", help="Override a field: section.field=value.")
-    ] = None,
+    set_: _SetOption = None,
     as_json: Annotated[bool, typer.Option("--json", help="Also print the JSON to stdout.")] = False,
     plot: Annotated[bool, typer.Option("--plot/--no-plot", help="Write OUT/path.png.")] = True,
     backend: Annotated[
@@ -312,10 +314,8 @@ def energy(
     scenario: Annotated[
         str | None, typer.Option("--scenario", help="Take the energy section from this file.")
     ] = None,
-    set_: Annotated[
-        list[str] | None, typer.Option("--set", help="Override a scenario field.")
-    ] = None,
-    as_json: Annotated[bool, typer.Option("--json", help="Print a JSON object.")] = False,
+    set_: _SetOption = None,
+    as_json: _JsonOption = False,
 ) -> None:
     """Cost one move from --from to --to (camera facing down), or run a subcommand."""
     if ctx.invoked_subcommand is not None:
@@ -378,10 +378,8 @@ def energy_table1(
     scenario: Annotated[
         str | None, typer.Option("--scenario", help="Take the motor parameters from this file.")
     ] = None,
-    set_: Annotated[
-        list[str] | None, typer.Option("--set", help="Override a scenario field.")
-    ] = None,
-    as_json: Annotated[bool, typer.Option("--json", help="Print a JSON object.")] = False,
+    set_: _SetOption = None,
+    as_json: _JsonOption = False,
 ) -> None:
     """Reproduce Table 1: energy and settling time of the paper's move against τ_delay."""
     from etsearch.experiments import table1
@@ -424,10 +422,8 @@ def bench_energy_cmd(
     file: Annotated[str | None, typer.Argument(help="Scenario (default: paper.yaml).")] = None,
     targets: Annotated[int, typer.Option("--targets", help="Moves in the row.")] = 2000,
     repeats: Annotated[int, typer.Option("--repeats", help="Timing repeats.")] = 5,
-    set_: Annotated[
-        list[str] | None, typer.Option("--set", help="Override a scenario field.")
-    ] = None,
-    as_json: Annotated[bool, typer.Option("--json", help="Print a JSON object.")] = False,
+    set_: _SetOption = None,
+    as_json: _JsonOption = False,
 ) -> None:
     """Time one energy row of 2 000 targets against batched inverse dynamics alone."""
     from etsearch.bench import bench_energy
@@ -444,10 +440,8 @@ def bench_sim_cmd(
         str | None, typer.Argument(help="Scenario (default: paper_fig22.yaml).")
     ] = None,
     moves: Annotated[int, typer.Option("--moves", help="Simulated moves.")] = 20,
-    set_: Annotated[
-        list[str] | None, typer.Option("--set", help="Override a scenario field.")
-    ] = None,
-    as_json: Annotated[bool, typer.Option("--json", help="Print a JSON object.")] = False,
+    set_: _SetOption = None,
+    as_json: _JsonOption = False,
 ) -> None:
     """Wall time of one simulated move and the real-time factor of the MuJoCo cell."""
     from etsearch.assets import scenario_path
@@ -562,10 +556,8 @@ def bench_search_cmd(
     ] = None,
     explored: Annotated[int, typer.Option("--explored", help="Explored nodes.")] = 50,
     decisions: Annotated[int, typer.Option("--decisions", help="Timed decisions.")] = 50,
-    set_: Annotated[
-        list[str] | None, typer.Option("--set", help="Override a scenario field.")
-    ] = None,
-    as_json: Annotated[bool, typer.Option("--json", help="Print a JSON object.")] = False,
+    set_: _SetOption = None,
+    as_json: _JsonOption = False,
 ) -> None:
     """Median time of one policy decision, and the wall time of one run."""
     from etsearch.assets import scenario_path
