@@ -16,10 +16,10 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from etsearch.baselines import make_policy
 from etsearch.policy import boundary_nodes, initial_nodes
@@ -28,8 +28,12 @@ from etsearch.scenario import Scenario
 from etsearch.space import NodeGrid, camera_configurations
 from etsearch.world import AnalyticWorld, World
 
+if TYPE_CHECKING:
+    from etsearch.policy import BasePolicy, Decision
+
 __all__ = [
     "PathRecord",
+    "SearchObserver",
     "SearchResult",
     "SearchSetup",
     "analytic_world",
@@ -154,6 +158,29 @@ class SearchSetup:
         return self.nodes.realistic_positions
 
 
+class SearchObserver(Protocol):
+    """Watches a run (a Rerun recording, a live plot); every method is called by :func:`run_search`.
+
+    An observer must not change the run: it reads the setup, the world and the policy only.
+    """
+
+    def on_start(self, setup: SearchSetup, world: World, policy: BasePolicy) -> None:
+        """Before the first measurement; the arm is at rest at the start node."""
+
+    def on_visit(
+        self,
+        record: PathRecord,
+        iteration: int,
+        world: World,
+        policy: BasePolicy,
+        decision: Decision | None,
+    ) -> None:
+        """After a node is visited and measured (``decision`` is the one that chose it)."""
+
+    def on_finish(self, result: SearchResult | None) -> None:
+        """After the run; called also when the run raises (with ``result`` None)."""
+
+
 def setup_search(
     scenario: Scenario, rows: EnergyRows | None = None, cache_dir: str | Path | None = None
 ) -> SearchSetup:
@@ -218,6 +245,8 @@ def run_search(
     setup: SearchSetup | None = None,
     world: World | None = None,
     progress: Callable[[int, float], None] | None = None,
+    observer: SearchObserver | None = None,
+    true_n: ArrayLike | None = None,
 ) -> SearchResult:
     """Run one search.
 
@@ -227,17 +256,44 @@ def run_search(
         world: The world; an :class:`~etsearch.world.AnalyticWorld` from the scenario's noise
             field by default. The report's true N always comes from that field.
         progress: Called as ``progress(iterations, energy_left_J)`` after every move.
+        observer: Told of the start, of every visit and of the end (see :class:`SearchObserver`).
+        true_n: The true N at every realistic node, shape (n,), for the report (regret, global
+            minimum); the scenario's noise field by default. ``etsearch truth`` makes one from
+            rendered frames.
 
     Returns:
         The result.
     """
+    try:
+        result = _search(scenario, setup, world, progress, observer, true_n)
+    except BaseException:
+        if observer is not None:
+            observer.on_finish(None)
+        raise
+    if observer is not None:
+        observer.on_finish(result)
+    return result
+
+
+def _search(
+    scenario: Scenario,
+    setup: SearchSetup | None,
+    world: World | None,
+    progress: Callable[[int, float], None] | None,
+    observer: SearchObserver | None,
+    true_n: ArrayLike | None,
+) -> SearchResult:
     setup = setup or setup_search(scenario)
     rng_start, rng_measure, _, rng_policy = _streams(scenario.seed)
     positions = setup.positions
     n = positions.shape[0]
-    truth = analytic_world(scenario, setup)  # the true N at every node, for the report
+    truth = analytic_world(scenario, setup)
     if world is None:
         world = truth
+    # the true N at every node, for the report
+    truth_n = truth.true_n if true_n is None else np.asarray(true_n, dtype=float)
+    if truth_n.shape != (n,):
+        raise ValueError(f"true_n has shape {truth_n.shape}; expected ({n},), one per node")
     pol = scenario.policy
     policy = make_policy(
         pol.name,
@@ -253,7 +309,14 @@ def run_search(
     energy = budget
     path: list[PathRecord] = []
 
-    def visit(node: int, cost: float, phase: str, source: int | None = None) -> None:
+    def visit(
+        node: int,
+        cost: float,
+        phase: str,
+        source: int | None = None,
+        iteration: int = 0,
+        decision: Decision | None = None,
+    ) -> None:
         measured = policy.explored.get(node)
         if measured is None:
             measured = world.measure(node, rng_measure)
@@ -275,9 +338,13 @@ def run_search(
                 tracking_error_rad=info["tracking_error_rad"] if info else None,
             )
         )
+        if observer is not None:
+            observer.on_visit(path[-1], iteration, world, policy, decision)
 
     current = _start_node(scenario, positions, rng_start)
     world.begin(current)
+    if observer is not None:
+        observer.on_start(setup, world, policy)
     visit(current, 0.0, "start")
     remaining = [int(i) for i in setup.initial if int(i) != current]
     initial_moves = 0
@@ -316,14 +383,13 @@ def run_search(
         energy -= cost
         source, current = current, nxt
         iterations += 1
-        visit(current, cost, "search", source)
+        visit(current, cost, "search", source, iterations, decision)
         if progress is not None:
             progress(iterations, energy)
 
-    true_n = truth.true_n
-    gmin_node = int(np.argmin(true_n))
-    gmin = float(true_n.min())
-    final_true = float(true_n[current])
+    gmin_node = int(np.argmin(truth_n))
+    gmin = float(truth_n.min())
+    final_true = float(truth_n[current])
     fp = positions[current]
     best_node = min(policy.explored, key=lambda i: (policy.explored[i], i))
     return SearchResult(
