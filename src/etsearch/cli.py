@@ -37,6 +37,9 @@ app = typer.Typer(
 _out = Console()
 _err = Console(stderr=True)
 
+#: Settings of the root callback that every command reads: ``quiet`` (``--quiet/-q``).
+_STATE: dict[str, Any] = {"quiet": False}
+
 #: Keys of ``etsearch space --json`` that other tools read; keep the names.
 SPACE_KEYS: tuple[str, ...] = (
     "r_V",
@@ -79,8 +82,12 @@ def _root(
             "--version", callback=_version_callback, is_eager=True, help="Print the version."
         ),
     ] = False,
+    quiet: Annotated[
+        bool, typer.Option("--quiet", "-q", help="Draw no progress bars or spinners.")
+    ] = False,
 ) -> None:
     """Energy-aware camera location search: a MuJoCo/Pinocchio testbed."""
+    _STATE["quiet"] = quiet
 
 
 def space_report(scenario: Scenario) -> dict[str, Any]:
@@ -119,27 +126,70 @@ def _space_table(report: dict[str, Any]) -> Table:
     return table
 
 
+#: Labels of the bars of :func:`_stage_progress`, by stage name; other stages show their name.
+_STAGE_LABELS: dict[str, str] = {"energy": "energy matrix rows", "runs": "runs"}
+
+
+def _progress_enabled() -> bool:
+    """Whether to draw progress: not ``--quiet``, and both stdout and stderr are terminals."""
+    return not _STATE["quiet"] and _out.is_terminal and _err.is_terminal
+
+
+def _no_progress(stage: str, done: int, total: int) -> None:
+    """The callback of a quiet :func:`_stage_progress`: draws nothing."""
+
+
 @contextmanager
 def _stage_progress() -> Iterator[Callable[[str, int, int], None]]:
-    """A progress callback ``(stage, done, total)`` drawing one bar per stage on stderr."""
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+    """A progress callback ``update(stage, done, total)`` drawing one bar per stage on stderr.
+
+    Each bar shows the count, the elapsed time and the estimated time left. Nothing is drawn
+    under ``--quiet`` or when stdout or stderr is not a terminal (see :func:`_progress_enabled`);
+    the callback is then a no-op. Stage names are free: ``"energy"`` and ``"runs"`` get the
+    labels of :data:`_STAGE_LABELS`, any other stage is labelled with its name.
+
+    Yields:
+        ``update(stage, done, total)``: ``done`` of ``total`` items of ``stage`` are finished.
+    """
+    if not _progress_enabled():
+        yield _no_progress
+        return
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
 
     columns = (
         TextColumn("{task.description}"),
         BarColumn(),
         MofNCompleteColumn(),
         TimeElapsedColumn(),
+        TextColumn("ETA"),
+        TimeRemainingColumn(),
     )
     with Progress(*columns, console=_err, transient=True) as bar:
         tasks: dict[str, Any] = {}
 
         def progress(stage: str, done: int, total: int) -> None:
             if stage not in tasks:
-                label = "energy matrix rows" if stage == "energy" else "runs"
-                tasks[stage] = bar.add_task(label, total=total)
+                tasks[stage] = bar.add_task(_STAGE_LABELS.get(stage, stage), total=total)
             bar.update(tasks[stage], completed=done, total=total)
 
         yield progress
+
+
+@contextmanager
+def _status(message: str) -> Iterator[None]:
+    """A spinner with ``message`` on stderr while the block runs; nothing when quiet."""
+    if not _progress_enabled():
+        yield
+        return
+    with _err.status(message):
+        yield
 
 
 def _load(path: str, overrides: list[str] | None = None, seed: int | None = None) -> Scenario:
@@ -201,21 +251,29 @@ def run(
     set_: _SetOption = None,
     as_json: Annotated[bool, typer.Option("--json", help="Also print the JSON to stdout.")] = False,
     plot: Annotated[bool, typer.Option("--plot/--no-plot", help="Write OUT/path.png.")] = True,
+    plots: Annotated[
+        bool,
+        typer.Option(
+            "--plots",
+            help="Write every figure of etsearch plot to OUT: path, history, space, joint "
+            "responses (implies --plot).",
+        ),
+    ] = False,
     backend: Annotated[
         str, typer.Option("--backend", help="analytic (model energy) or mujoco (simulated moves).")
     ] = "analytic",
 ) -> None:
-    """Run one search and write OUT/result.json (and OUT/path.png)."""
+    """Run one search and write OUT/result.json (and OUT/path.png, or every figure with --plots)."""
     from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
     from etsearch.rows import default_cache_dir
     from etsearch.search import analytic_world, run_search, setup_search
 
     scenario = _load(file, set_, seed)
-    with _err.status("building the node grid and the energy model"):
+    with _status("building the node grid and the energy model"):
         setup = setup_search(scenario, cache_dir=default_cache_dir())
     columns = (SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn())
-    with Progress(*columns, console=_err, transient=True) as bar:
+    with Progress(*columns, console=_err, transient=True, disable=not _progress_enabled()) as bar:
         task = bar.add_task("searching", total=None)
 
         def progress(iterations: int, energy_left: float) -> None:
@@ -234,6 +292,8 @@ def run(
         result = run_search(scenario, setup=setup, progress=progress, world=world)
     report = result.to_dict()
     report["backend"] = backend
+    report["scenario_file"] = str(Path(file).resolve())
+    report["scenario_config"] = scenario.model_dump(mode="json")
     if world is not None and world.moves:
         ratios = np.array([m["energy_ratio"] for m in world.moves])
         report["energy_ratio"] = {
@@ -243,11 +303,17 @@ def run(
             "max": float(ratios.max()),
         }
     _write_json_atomic(out / "result.json", report)
-    if plot:
+    figures: list[Path] = []
+    if plots:
+        from etsearch.plotting import plot_result
+
+        with _status("drawing the figures"):
+            figures = plot_result(report, out, scenario=scenario)
+    elif plot:
         from etsearch.plotting import plot_search
 
         world = analytic_world(scenario, setup)
-        plot_search(report, setup.positions, world.true_n, out / "path.png")
+        figures = [plot_search(report, setup.positions, world.true_n, out / "path.png")]
     if as_json:
         typer.echo(json.dumps(report, indent=2))
     summary = Table(title=f"search: {scenario.name} (seed {scenario.seed})")
@@ -274,7 +340,38 @@ def run(
     for key, value in rows:
         summary.add_row(key, value)
     (_err if as_json else _out).print(summary)
-    _err.print(f"wrote {out / 'result.json'}" + (f" and {out / 'path.png'}" if plot else ""))
+    _err.print(f"wrote {', '.join(str(p) for p in [out / 'result.json', *figures])}")
+
+
+@app.command()
+def plot(
+    target: Annotated[
+        Path,
+        typer.Argument(
+            help="A run's result.json (or its folder), or a sweep's sweep.json, runs.jsonl or "
+            "output folder."
+        ),
+    ],
+    out: Annotated[
+        Path | None, typer.Option("--out", help="Output folder (default: TARGET's folder).")
+    ] = None,
+    scenario: Annotated[
+        str | None,
+        typer.Option("--scenario", help="Scenario file for a result.json without scenario_config."),
+    ] = None,
+    dpi: Annotated[int, typer.Option("--dpi", min=20, max=600, help="PNG resolution.")] = 100,
+) -> None:
+    """Draw the figures of a run (path, history, space, joint responses) or of a sweep.
+
+    For a result.json the scenario is rebuilt from its scenario_config key (or --scenario).
+    For a sweep: line plots of each metric against one varied field, heat maps for two.
+    """
+    from etsearch.plotting import plot_file
+
+    with _status("drawing the figures"):
+        written = plot_file(target, out, scenario_file=scenario, dpi=dpi)
+    for path in written:
+        _out.print(str(path))
 
 
 energy_app = typer.Typer(
