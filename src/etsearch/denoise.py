@@ -471,6 +471,7 @@ class DenoiseResult:
         seed: Seed of ``numpy.random.default_rng`` that drew all the noise.
         gaussian_sigma_px: Gaussian kernel's standard deviation, in [px].
         wavelet: Wavelet of the thresholding filters.
+        wavelet_levels: Their decomposition levels.
         hf_band: Band of the high-frequency scores, in [cycles/pixel].
         n_frames: Averaged frame counts, increasing.
         original: Clean image, shape (h, w), in [0, 1].
@@ -487,6 +488,7 @@ class DenoiseResult:
     seed: int
     gaussian_sigma_px: float
     wavelet: str
+    wavelet_levels: int
     hf_band: tuple[float, float]
     n_frames: tuple[int, ...]
     original: FloatArray = field(repr=False)
@@ -498,9 +500,9 @@ class DenoiseResult:
         """The ``denoise.json`` object.
 
         Keys: ``image``, ``snr_db``, ``sigma`` (in [full scale]), ``snr_definition``, ``seed``,
-        ``shape``, ``gaussian_sigma_px``, ``wavelet``, ``hf_band_cycles_per_px``,
-        ``n_frames``, then one key per method name with ``psnr_db``, ``ssim``,
-        ``hf_power_ratio``, ``hf_transfer`` and ``residual_std``.
+        ``shape``, ``gaussian_sigma_px``, ``wavelet``, ``wavelet_levels``,
+        ``hf_band_cycles_per_px``, ``n_frames``, then one key per method name with ``psnr_db``,
+        ``ssim``, ``hf_power_ratio``, ``hf_transfer`` and ``residual_std``.
         """
         out: dict[str, Any] = {
             "image": self.image_name,
@@ -511,6 +513,7 @@ class DenoiseResult:
             "shape": list(self.original.shape),
             "gaussian_sigma_px": self.gaussian_sigma_px,
             "wavelet": self.wavelet,
+            "wavelet_levels": self.wavelet_levels,
             "hf_band_cycles_per_px": list(self.hf_band),
             "n_frames": list(self.n_frames),
         }
@@ -558,6 +561,7 @@ def compare_denoising(
     n_frames: Sequence[int] = DEFAULT_N_FRAMES,
     gaussian_sigma_px: float = DEFAULT_GAUSSIAN_SIGMA_PX,
     wavelet: str = DEFAULT_WAVELET,
+    wavelet_levels: int | None = None,
     snr_definition: SnrDefinition = "power",
     band: tuple[float, float] = HF_BAND,
     image_name: str | None = None,
@@ -568,9 +572,9 @@ def compare_denoising(
     One noisy frame (clean image + white Gaussian noise of σ from :func:`noise_sigma`) is
     denoised by ``scipy.ndimage.gaussian_filter`` and by
     ``skimage.restoration.denoise_wavelet`` (BayesShrink and VisuShrink, soft thresholds, σ
-    estimated from the frame, ``rescale_sigma=True``). Independently, ``max(n_frames)`` further
-    noisy frames are averaged (:func:`average_noisy_frames`). Every estimate, and the noisy
-    frame itself, is scored against the clean image.
+    estimated from the frame, ``rescale_sigma=True``, all levels). Independently,
+    ``max(n_frames)`` further noisy frames are averaged (:func:`average_noisy_frames`). Every
+    estimate, and the noisy frame itself, is scored against the clean image.
 
     Args:
         image: Clean image, shape (h, w): uint8, uint16, or float in [0, 1]; default
@@ -581,6 +585,9 @@ def compare_denoising(
         n_frames: Frame counts N to average.
         gaussian_sigma_px: Gaussian kernel's standard deviation, in [px], > 0.
         wavelet: PyWavelets name of the thresholding filters' wavelet.
+        wavelet_levels: Decomposition levels; default the most the image allows
+            (``pywt.dwtn_max_level``, as MATLAB's ``wdenoise2``). scikit-image's own default,
+            three fewer, leaves much of the noise in the coarse approximation at this SNR.
         snr_definition: ``"power"`` (mean power, default) or ``"variance"``.
         band: High-frequency band of the HF scores, in [cycles/pixel].
         image_name: Name stored in the result; default ``"skimage.data.camera"`` for the default
@@ -594,6 +601,7 @@ def compare_denoising(
         DenoiseError: Any argument out of range (see :func:`noise_sigma`,
             :func:`average_noisy_frames`).
     """
+    import pywt
     from scipy.ndimage import gaussian_filter
     from skimage.restoration import denoise_wavelet
 
@@ -611,6 +619,21 @@ def compare_denoising(
             argument="gaussian_sigma_px",
         )
     _band_mask(clean.shape, band)
+    try:
+        most = pywt.dwtn_max_level(clean.shape, wavelet)
+    except ValueError:
+        raise DenoiseError(
+            f"wavelet = {wavelet!r} is not a discrete wavelet PyWavelets knows "
+            "(see pywt.wavelist(kind='discrete'))",
+            argument="wavelet",
+        ) from None
+    levels = most if wavelet_levels is None else int(wavelet_levels)
+    if not 1 <= levels <= most:
+        raise DenoiseError(
+            f"wavelet_levels = {wavelet_levels!r}: need 1 <= levels <= {most} for {wavelet!r} "
+            f"on a {clean.shape[0]}×{clean.shape[1]} image",
+            argument="wavelet_levels",
+        )
 
     rng = np.random.default_rng(seed)
     noisy = clean + sigma * rng.standard_normal(clean.shape)
@@ -620,7 +643,12 @@ def compare_denoising(
     }
     for key, method in (("wavelet_bayes", "BayesShrink"), ("wavelet_visu", "VisuShrink")):
         estimates[key] = denoise_wavelet(
-            noisy, wavelet=wavelet, mode="soft", method=method, rescale_sigma=True
+            noisy,
+            wavelet=wavelet,
+            mode="soft",
+            wavelet_levels=levels,
+            method=method,
+            rescale_sigma=True,
         )
     averages = average_noisy_frames(clean, sigma, counts, rng=rng, progress=progress)
     labels = dict(_LABELS)
@@ -638,6 +666,7 @@ def compare_denoising(
         seed=int(seed),
         gaussian_sigma_px=g,
         wavelet=wavelet,
+        wavelet_levels=levels,
         hf_band=(float(band[0]), float(band[1])),
         n_frames=counts,
         original=clean,
