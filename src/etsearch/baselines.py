@@ -205,6 +205,22 @@ class GpEiPolicy(BasePolicy):
         self._kernel = gp.kernel_
         return gp
 
+    def surrogate(self) -> FloatArray | None:
+        """The GP's posterior mean of N at every node, shape (n,), or None before its first fit.
+
+        Uses the last fitted kernel without re-optimising it and leaves the policy's state
+        (the kernel, the fit counter) untouched.
+        """
+        if self._kernel is None or not self.explored:
+            return None
+        from sklearn.gaussian_process import GaussianProcessRegressor
+
+        idx = np.fromiter(self.explored, dtype=np.int64)
+        y = np.fromiter(self.explored.values(), dtype=float)
+        gp = GaussianProcessRegressor(kernel=self._kernel, normalize_y=True, optimizer=None)
+        gp.fit(self.positions[idx], y)
+        return np.asarray(gp.predict(self.positions), dtype=float)
+
     def decide(self, current: int, energy_left: float) -> Decision:
         """The best EI per joule among explorable unexplored nodes, or the way home."""
         mask, _, _ = self.explorable(current, energy_left)

@@ -277,6 +277,15 @@ class BasePolicy(ABC):
     def decide(self, current: int, energy_left: float) -> Decision:
         """Choose the next node from ``current`` with ``energy_left`` [J]; ``current`` = stop."""
 
+    def surrogate(self) -> FloatArray | None:
+        """The policy's current estimate of N at every node, shape (n,), or None.
+
+        Read-only: it changes neither the explored map nor any random state, so an observer
+        (a Rerun recording) may call it between decisions. None where the policy has no
+        surrogate (``random``, ``brute_force``) or nothing is explored yet.
+        """
+        return None
+
 
 @dataclass(kw_only=True)
 class PaperPolicy(BasePolicy):
@@ -295,6 +304,14 @@ class PaperPolicy(BasePolicy):
     k_est: float
     k_sd: float
     evaluation: Literal["expected", "sampled"] = "expected"
+
+    def surrogate(self) -> FloatArray | None:
+        """Ñ of eq. (4) at every node, shape (n,) (the measured N at explored nodes), or None."""
+        if not self.explored:
+            return None
+        idx = np.fromiter(self.explored, dtype=np.int64)
+        vals = np.fromiter(self.explored.values(), dtype=float)
+        return idw_estimate(self.positions, idx, vals, self.k_est)[0]
 
     def decide(self, current: int, energy_left: float) -> Decision:
         """Choose the next node from ``current`` with ``energy_left`` [J]."""

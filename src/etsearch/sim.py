@@ -22,7 +22,7 @@ as part of the move, because the model does not price it either.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
@@ -55,6 +55,10 @@ class SimMove:
         optical_centre: Where the camera's optical centre ended, shape (3,), in [m].
         dwell_s: Simulated time after the move while the arm finished converging, in [s].
         dwell_energy_J: Energy drawn during that dwell, in [J] (reported, not part of the move).
+        trajectory_t: Times of a decimated log of the move, dwell included, shape (k,), in [s]
+            since the move began (about ``trajectory_hz`` samples a second, first and last step
+            included; empty when the simulator's ``trajectory_hz`` is 0).
+        trajectory_q: Camera-arm joint angles at those times, shape (k, 6), in [rad].
     """
 
     energy_measured_J: float
@@ -67,6 +71,8 @@ class SimMove:
     optical_centre: FloatArray
     dwell_s: float = 0.0
     dwell_energy_J: float = 0.0
+    trajectory_t: FloatArray = field(default_factory=lambda: np.zeros(0))
+    trajectory_q: FloatArray = field(default_factory=lambda: np.zeros((0, 6)))
 
 
 class CellSimulator:
@@ -83,6 +89,8 @@ class CellSimulator:
         hold_s: How long the joints must stay in the band, in [s].
         timeout_s: Longest move, in [s].
         gravity_balanced: Static gravity is carried by a balancer (as in the energy model).
+        trajectory_hz: Rate of the decimated joint log kept with each move
+            (:attr:`SimMove.trajectory_t`), in [Hz]; 0 keeps none.
     """
 
     def __init__(
@@ -97,6 +105,7 @@ class CellSimulator:
         hold_s: float = 0.05,
         timeout_s: float = 30.0,
         gravity_balanced: bool = False,
+        trajectory_hz: float = 50.0,
     ) -> None:
         self.cell = cell
         self.model = cell.model
@@ -111,6 +120,9 @@ class CellSimulator:
         self.regeneration = bool(regeneration)
         self.hold_s = float(hold_s)
         self.timeout_s = float(timeout_s)
+        self.trajectory_hz = float(trajectory_hz)
+        #: The last simulated move (read by observers such as the Rerun recorder).
+        self.last_move: SimMove | None = None
         self._site = self.model.site("cam_optical_center").id
 
     @property
@@ -119,8 +131,9 @@ class CellSimulator:
         return np.array(self.data.qpos[self.cell.cam_qpos])
 
     def reset(self, q: ArrayLike) -> None:
-        """Put the camera arm at rest at ``q``."""
+        """Put the camera arm at rest at ``q`` (and forget the last move)."""
         self.cell.reset(self.data, np.asarray(q, dtype=float))
+        self.last_move = None
 
     def optical_centre(self) -> FloatArray:
         """Position of the camera's optical centre, shape (3,), in [m]."""
@@ -199,8 +212,9 @@ class CellSimulator:
                 t_settle = t
                 break
         tt = np.asarray(times)
+        q_arr = np.asarray(q_log)
         designed = q_a + joint_response(tt, dq, tau, tau_delay).q
-        track = float(np.abs(np.asarray(q_log) - designed).max())
+        track = float(np.abs(q_arr - designed).max())
         current = np.asarray(currents)
         omega = np.asarray(omegas)
         # The actuator force of step k acts during [t_k, t_k+1]: current sample k+1 holds it.
@@ -216,7 +230,13 @@ class CellSimulator:
             if tt.size - end >= 1
             else 0.0
         )
-        return SimMove(
+        if self.trajectory_hz > 0.0:
+            step = max(1, round(1.0 / (self.trajectory_hz * dt)))
+            keep = np.unique(np.append(np.arange(0, tt.size, step), tt.size - 1))
+            traj_t, traj_q = tt[keep], q_arr[keep]
+        else:
+            traj_t, traj_q = np.zeros(0), np.zeros((0, 6))
+        self.last_move = SimMove(
             energy_measured_J=move_energy,
             settling_s=float(t_settle),
             settled=settled,
@@ -227,4 +247,7 @@ class CellSimulator:
             optical_centre=self.optical_centre(),
             dwell_s=float(t - t_settle),
             dwell_energy_J=dwell_energy,
+            trajectory_t=traj_t,
+            trajectory_q=traj_q,
         )
+        return self.last_move

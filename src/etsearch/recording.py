@@ -1,0 +1,607 @@
+"""Rerun recordings of search runs: ``etsearch run SCENARIO --record run.rrd``.
+
+:class:`RerunRecorder` is a :class:`~etsearch.search.SearchObserver`. It opens a file sink at
+the start of the run and streams to it while the run goes (``RecordingStream.save``), so an
+interrupted run leaves a readable file with what ran; it flushes and closes the file when the
+run ends, and also when it raises (``on_finish(None)``). The default blueprint goes with the
+file. The entity tree, the time lines and the blueprint are described in ``docs/recording.md``.
+
+Time lines: ``iteration`` (a sequence: the number of moves made, the moves to the initial nodes
+included, so 0 is the start node) and ``sim_time`` (a duration: seconds of physics, the
+simulated moves' time with the MuJoCo backend, the model's settling times with the analytic
+one).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+import uuid
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from etsearch.errors import EtsearchError
+
+if TYPE_CHECKING:
+    import rerun as rr
+    import rerun.blueprint as rrb
+
+    from etsearch.policy import BasePolicy, Decision
+    from etsearch.rerun_scene import SceneLogger
+    from etsearch.scenario import Scenario
+    from etsearch.search import PathRecord, SearchResult, SearchSetup
+    from etsearch.world import World
+
+__all__ = [
+    "CAMERA_ENTITIES",
+    "RecordingError",
+    "RerunRecorder",
+    "bench_record",
+    "check_record_path",
+    "default_blueprint",
+]
+
+FloatArray = NDArray[np.float64]
+
+#: MuJoCo camera name → entity path of its frustum.
+CAMERA_ENTITIES: dict[str, str] = {
+    "cam_zed2_left": "world/camera/left",
+    "cam_zed2_right": "world/camera/right",
+}
+
+# viridis at five stops (low N is dark violet, high N yellow)
+_VIRIDIS = np.array(
+    [[68, 1, 84], [59, 82, 139], [33, 145, 140], [94, 201, 98], [253, 231, 37]], dtype=float
+)
+
+
+class RecordingError(EtsearchError, ValueError):
+    """A recording cannot be written where it was asked for (bad suffix, missing folder)."""
+
+
+def check_record_path(path: str | Path) -> Path:
+    """Check that a recording can be written to ``path``.
+
+    Args:
+        path: The ``.rrd`` file to write.
+
+    Returns:
+        The path.
+
+    Raises:
+        RecordingError: The suffix is not ``.rrd``, the path is a folder, or its parent folder
+            does not exist or is not writable.
+    """
+    p = Path(path)
+    if p.suffix != ".rrd":
+        raise RecordingError(
+            f"recording file {str(p)!r} must end in .rrd (the file the Rerun viewer opens)"
+        )
+    if p.is_dir():
+        raise RecordingError(f"recording file {str(p)!r} is a folder; name a .rrd file")
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise RecordingError(
+            f"recording file {str(p)!r}: folder {str(parent)!r} does not exist; create it first"
+        )
+    if not os.access(parent, os.W_OK):
+        raise RecordingError(f"recording file {str(p)!r}: folder {str(parent)!r} is not writable")
+    return p
+
+
+def _colours(values: FloatArray, lo: float, hi: float, alpha: int = 255) -> NDArray[np.uint8]:
+    """Viridis colours of ``values`` on [lo, hi], shape (n, 4), uint8 RGBA."""
+    v = np.asarray(values, dtype=float)
+    span = hi - lo if hi > lo else 1.0
+    x = np.clip((v - lo) / span, 0.0, 1.0) * (len(_VIRIDIS) - 1)
+    x = np.where(np.isfinite(x), x, 0.0)
+    k = np.minimum(x.astype(int), len(_VIRIDIS) - 2)
+    f = (x - k)[:, None]
+    rgb = _VIRIDIS[k] * (1.0 - f) + _VIRIDIS[k + 1] * f
+    out = np.empty((v.size, 4), dtype=np.uint8)
+    out[:, :3] = np.round(rgb).astype(np.uint8)
+    out[:, 3] = alpha
+    return out
+
+
+def default_blueprint() -> rrb.Blueprint:
+    """The layout sent with every recording: the 3-D cell, the two camera views, the plots."""
+    import rerun.blueprint as rrb
+
+    def eye(side: str) -> rrb.Tabs:
+        origin = f"world/camera/{side}"
+        return rrb.Tabs(
+            rrb.Spatial2DView(name=f"{side} (noisy)", origin=origin, contents="$origin/noisy"),
+            rrb.Spatial2DView(name=f"{side} (clean)", origin=origin, contents="$origin/clean"),
+        )
+
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Spatial3DView(
+                name="cell",
+                origin="world",
+                contents=["+ $origin/**", "- world/camera/*/clean"],
+            ),
+            rrb.Vertical(
+                rrb.Horizontal(eye("left"), eye("right")),
+                rrb.TimeSeriesView(name="energy left [J]", origin="plots/energy_left"),
+                rrb.TimeSeriesView(name="energy per move [J]", origin="plots/move_energy"),
+                rrb.TimeSeriesView(name="N", origin="plots/N"),
+                rrb.TimeSeriesView(name="σ estimate", origin="plots/sigma"),
+                row_shares=[2, 1, 1, 1, 1],
+            ),
+            column_shares=[3, 2],
+        ),
+        rrb.TimePanel(timeline="iteration"),
+    )
+
+
+class RerunRecorder:
+    """Writes a Rerun recording of one search run (a :class:`~etsearch.search.SearchObserver`).
+
+    Args:
+        path: The ``.rrd`` file; checked at once (:func:`check_record_path`), written from the
+            start of the run.
+        trajectory_hz: Rate of the arm poses logged during each move, in [Hz]; 0 logs the poses
+            at the nodes only.
+        image_width: Frames wider than this are downscaled (area average) before they are
+            JPEG-encoded, in [px]; None keeps the full size.
+        jpeg_quality: JPEG quality of the logged frames, 1–100.
+        application_id: Rerun application id (the viewer groups recordings by it).
+
+    Raises:
+        RecordingError: ``path`` cannot be written, or an option is out of range.
+    """
+
+    def __init__(
+        self,
+        path: str | Path,
+        *,
+        trajectory_hz: float = 30.0,
+        image_width: int | None = 640,
+        jpeg_quality: int = 85,
+        application_id: str = "etsearch",
+    ) -> None:
+        self.path = check_record_path(path)
+        if not trajectory_hz >= 0.0:
+            raise RecordingError(f"trajectory_hz = {trajectory_hz} Hz; need >= 0")
+        if image_width is not None and image_width < 16:
+            raise RecordingError(f"image_width = {image_width} px; need >= 16 or None")
+        if not 1 <= jpeg_quality <= 100:
+            raise RecordingError(f"jpeg_quality = {jpeg_quality}; need 1..100")
+        self.trajectory_hz = float(trajectory_hz)
+        self.image_width = image_width
+        self.jpeg_quality = int(jpeg_quality)
+        self.application_id = application_id
+        #: Number of visits logged so far.
+        self.visits = 0
+        self._rec: rr.RecordingStream | None = None
+        self._finished = False
+
+    # --- SearchObserver --------------------------------------------------------------------------
+
+    def on_start(self, setup: SearchSetup, world: World, policy: BasePolicy) -> None:
+        """Open the file, log the static scene (geometry, frusta, initial nodes, plot styles)."""
+        import rerun as rr
+
+        from etsearch.rerun_scene import SceneLogger, camera_pinhole
+        from etsearch.search import analytic_world
+
+        if self._rec is not None or self._finished:
+            raise RecordingError("a RerunRecorder records one run; make a new one for the next")
+        scenario = setup.scenario
+        rec = rr.RecordingStream(self.application_id, recording_id=str(uuid.uuid4()))
+        rec.save(self.path, default_blueprint=default_blueprint())
+        self._rec = rec
+        backend = "mujoco" if _simulator(world) is not None else "analytic"
+        rec.send_recording_name(f"{scenario.name} seed {scenario.seed} ({backend})")
+        self._setup = setup
+        self._positions = np.asarray(setup.positions, dtype=float)
+        self._sim = _simulator(world)
+        if self._sim is not None:
+            cell = self._sim.cell
+            self._qpos = np.array(self._sim.data.qpos)
+        else:
+            cell = _kinematic_cell(scenario)
+            self._qpos = np.zeros(cell.model.nq)
+            self._qpos[cell.tool_qpos] = cell.tool_home
+        self._cam_qpos = np.asarray(cell.cam_qpos)
+        # Only the camera arm moves; the tool arm holds its pose (never actuated).
+        self._scene: SceneLogger = SceneLogger(
+            cell.model, cameras=CAMERA_ENTITIES, joints=tuple(int(i) for i in cell.cam_qpos)
+        )
+        truth = analytic_world(scenario, setup).true_n
+        self._n_range = (float(truth.min()), float(truth.max()))
+        self._sim_time = 0.0
+        self._last_node: int | None = None
+        self._last_frames: object | None = None
+        self._path: list[int] = []
+
+        rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        self._scene.log_geometry(rec)
+        self._scene.log_static_poses(rec, self._qpos)
+        cam = scenario.camera()
+        self._camera = cam
+        width, height = cam.resolution
+        scale = 1.0 if self.image_width is None else min(1.0, self.image_width / width)
+        self._pinhole_size = (round(width * scale), round(height * scale))
+        for entity in CAMERA_ENTITIES.values():
+            rec.log(entity, camera_pinhole(*self._pinhole_size, **_optics(cam)), static=True)
+        p = self._positions
+        initial = np.asarray(setup.initial, dtype=np.int64)
+        rec.log(
+            "world/nodes/initial",
+            rr.Points3D(
+                p[initial],
+                radii=0.015,
+                colors=[230, 60, 60],
+                labels=[f"initial {k + 1} (node {int(i)})" for k, i in enumerate(initial)],
+            ),
+            static=True,
+        )
+        styles: dict[str, Any] = {
+            "plots/energy_left": rr.SeriesLines(names="energy left [J]", colors=[40, 120, 200]),
+            "plots/move_energy/model": rr.SeriesPoints(names="model [J]", colors=[40, 120, 200]),
+            "plots/move_energy/measured": rr.SeriesPoints(
+                names="measured [J]", colors=[230, 120, 30]
+            ),
+            "plots/N/current": rr.SeriesLines(names="N at the node", colors=[120, 120, 120]),
+            "plots/N/best": rr.SeriesLines(names="best N so far", colors=[230, 180, 0]),
+            "plots/sigma/estimate": rr.SeriesLines(names="σ estimate", colors=[200, 60, 160]),
+            "plots/sigma/true": rr.SeriesLines(names="σ true", colors=[90, 90, 90]),
+        }
+        for entity, style in styles.items():
+            rec.log(entity, style, static=True)
+        rec.set_time("iteration", sequence=0)
+        rec.set_time("sim_time", duration=0.0)
+        rec.log(
+            "events",
+            rr.TextLog(
+                f"start: scenario {scenario.name}, seed {scenario.seed}, {backend} backend, "
+                f"{p.shape[0]} nodes, policy {scenario.policy.name}, "
+                f"E_bound {scenario.energy.e_bound:.4g} J"
+            ),
+        )
+        del policy
+
+    def on_visit(
+        self,
+        record: PathRecord,
+        iteration: int,
+        world: World,
+        policy: BasePolicy,
+        decision: Decision | None,
+    ) -> None:
+        """Log the move that arrived (arm poses over ``sim_time``) and the state at the node."""
+        import rerun as rr
+
+        rec = self._rec
+        if rec is None:
+            return
+        node = int(record.index)
+        step = self.visits
+        self.visits += 1
+        self._log_move(rec, node, record)
+        rec.set_time("iteration", sequence=step)
+        rec.set_time("sim_time", duration=self._sim_time)
+        self._scene.log_poses(rec, self._node_qpos(node))
+        self._path.append(node)
+        self._log_nodes(rec, record, policy)
+        rec.log("plots/energy_left", rr.Scalars(record.energy_left_J))
+        if record.energy_model_J is not None:
+            rec.log("plots/move_energy/model", rr.Scalars(record.energy_model_J))
+        if record.energy_measured_J is not None:
+            rec.log("plots/move_energy/measured", rr.Scalars(record.energy_measured_J))
+        rec.log("plots/N/current", rr.Scalars(record.N))
+        rec.log("plots/N/best", rr.Scalars(min(policy.explored.values())))
+        self._log_frames(rec, node, getattr(world, "last_frames", None))
+        text = (
+            f"{record.phase} visit {step}: node {node}, N = {record.N:.4g}, "
+            f"{record.move_energy_J:.4g} J spent, {record.energy_left_J:.4g} J left"
+        )
+        if decision is not None:
+            text += (
+                f" (search iteration {iteration}, N̂ = {decision.value:.4g}, "
+                f"{decision.n_explorable} explorable)"
+            )
+        rec.log("events", rr.TextLog(text))
+        self._last_node = node
+
+    def on_finish(self, result: SearchResult | None) -> None:
+        """Log the outcome (or that the run was interrupted), flush and close the file."""
+        import rerun as rr
+
+        rec = self._rec
+        if rec is None or self._finished:
+            return
+        self._finished = True
+        try:
+            if result is None:
+                rec.log("events", rr.TextLog("interrupted: the run raised", level="ERROR"))
+            else:
+                rec.log(
+                    "events",
+                    rr.TextLog(
+                        f"finish: {result.stop_reason} after {result.iterations} iterations; "
+                        f"final node {result.final_node}, N = {result.final_N:.4g} "
+                        f"(true {result.final_true_N:.4g}, global minimum "
+                        f"{result.global_min_N:.4g}); {result.energy_used_J:.4g} J used"
+                    ),
+                )
+        finally:
+            self.close()
+
+    def close(self) -> None:
+        """Flush the recording and close the file (safe to call twice)."""
+        rec, self._rec = self._rec, None
+        self._finished = True
+        if rec is not None:
+            rec.flush(timeout_sec=30.0)
+            rec.disconnect()
+
+    # --- pieces --------------------------------------------------------------------------------
+
+    def _node_qpos(self, node: int) -> FloatArray:
+        if self._sim is not None:
+            return np.array(self._sim.data.qpos)
+        q = self._qpos.copy()
+        q[self._cam_qpos] = self._setup.configurations[node]
+        return q
+
+    def _log_move(self, rec: rr.RecordingStream, node: int, record: PathRecord) -> None:
+        """Advance ``sim_time`` by the move that arrived at ``node``; log its poses on the way."""
+        source = self._last_node
+        if source is None or record.phase == "start":
+            return
+        if self._sim is not None:
+            move = getattr(self._sim, "last_move", None)
+            if move is None:
+                self._sim_time += float(record.settling_s or 0.0)
+                return
+            times, q_cam, duration = move.trajectory_t, move.trajectory_q, move.sim_time_s
+            if self.trajectory_hz > 0.0 and times.size:
+                keep = _decimate(times, self.trajectory_hz)
+                times, q_cam = times[keep], q_cam[keep]
+            else:
+                times = np.zeros(0)
+        else:
+            times, q_cam, duration = self._designed_move(source, node)
+        if times.size:
+            q = np.repeat(self._qpos[None, :], times.size, axis=0)
+            q[:, self._cam_qpos] = q_cam
+            self._scene.send_trajectory(rec, self._sim_time + times, q)
+        self._sim_time += float(duration)
+
+    def _designed_move(self, source: int, target: int) -> tuple[FloatArray, FloatArray, float]:
+        """The designed joint response of an analytic move (eqs. 47–49) up to its settling time."""
+        from etsearch.trajectory import joint_response
+
+        rows = self._setup.rows
+        q = self._setup.configurations
+        if rows.matrix is None:  # the move has just read this row: a cache hit
+            batch, k = rows.row_batch(source), target
+        else:  # rows come from a cached matrix: price the one move for its τ_delay
+            batch, k = rows.model.energies(q[source], q[target][None, :]), 0
+        tau, settle = float(batch.tau_delay_s[k]), float(batch.settling_s[k])
+        if self.trajectory_hz <= 0.0 or settle <= 0.0:
+            return np.zeros(0), np.zeros((0, 6)), settle
+        times = np.arange(0.0, settle, 1.0 / self.trajectory_hz)
+        dq = q[target] - q[source]
+        resp = joint_response(times, dq, rows.model.settings.tau_in, tau)
+        return times, q[source] + resp.q, settle
+
+    def _log_nodes(self, rec: rr.RecordingStream, record: PathRecord, policy: BasePolicy) -> None:
+        import rerun as rr
+
+        p = self._positions
+        lo, hi = self._n_range
+        idx = np.fromiter(policy.explored, dtype=np.int64)
+        vals = np.fromiter(policy.explored.values(), dtype=float)
+        rec.log(
+            "world/nodes/visited",
+            rr.Points3D(p[idx], radii=0.012, colors=_colours(vals, lo, hi)),
+        )
+        estimate = policy.surrogate()
+        if estimate is not None:
+            rec.log(
+                "world/nodes/surrogate",
+                rr.Points3D(p, radii=0.004, colors=_colours(estimate, lo, hi)),
+            )
+        mask, _, _ = policy.explorable(record.index, record.energy_left_J)
+        rec.log(
+            "world/nodes/explorable",
+            rr.Points3D(p[mask], radii=0.006, colors=[80, 170, 255, 70]),
+        )
+        best = int(idx[np.lexsort((idx, vals))[0]])
+        rec.log(
+            "world/nodes/best",
+            rr.Points3D(
+                p[best],
+                radii=0.02,
+                colors=[255, 200, 0],
+                labels=f"best: node {best}, N = {policy.explored[best]:.3g}",
+            ),
+        )
+        rec.log(
+            "world/nodes/path",
+            rr.LineStrips3D([p[self._path]], radii=0.003, colors=[255, 255, 255]),
+        )
+
+    def _log_frames(self, rec: rr.RecordingStream, node: int, frames: Any) -> None:
+        """Log the frames of ``world.last_frames`` when they are new and taken at ``node``."""
+        import rerun as rr
+
+        from etsearch.rerun_scene import camera_pinhole
+
+        if frames is None or frames is self._last_frames or int(frames.node) != node:
+            return
+        self._last_frames = frames
+        for side, entity in (
+            ("left", CAMERA_ENTITIES["cam_zed2_left"]),
+            ("right", CAMERA_ENTITIES["cam_zed2_right"]),
+        ):
+            for kind in ("clean", "noisy"):
+                image = getattr(frames, kind, {}).get(side)
+                if image is None:
+                    continue
+                jpeg, size = self._encode(np.asarray(image))
+                if size != self._pinhole_size:
+                    self._pinhole_size = size
+                    for e in CAMERA_ENTITIES.values():
+                        rec.log(e, camera_pinhole(*size, **_optics(self._camera)), static=True)
+                rec.log(f"{entity}/{kind}", rr.EncodedImage(contents=jpeg, media_type="image/jpeg"))
+        for name in ("sigma_estimate", "sigma_true"):
+            value = getattr(frames, name, None)
+            if value is not None:
+                rec.log(f"plots/sigma/{name.split('_')[1]}", rr.Scalars(float(value)))
+
+    def _encode(self, image: NDArray[np.uint8]) -> tuple[bytes, tuple[int, int]]:
+        """Downscale (area average) and JPEG-encode an RGB frame; the bytes and (width, height)."""
+        import cv2
+
+        img = image if image.ndim == 3 else np.repeat(image[..., None], 3, axis=2)
+        img = np.ascontiguousarray(img[..., :3], dtype=np.uint8)
+        h, w = img.shape[:2]
+        if self.image_width is not None and w > self.image_width:
+            nh = max(1, round(h * self.image_width / w))
+            img = cv2.resize(img, (self.image_width, nh), interpolation=cv2.INTER_AREA)
+            h, w = img.shape[:2]
+        ok, buf = cv2.imencode(
+            ".jpg", img[..., ::-1], [int(cv2.IMWRITE_JPEG_QUALITY), self.jpeg_quality]
+        )
+        if not ok:
+            raise RecordingError(f"JPEG encoding of a {w}×{h} frame failed")
+        return buf.tobytes(), (w, h)
+
+
+def _simulator(world: object) -> Any:
+    """The world's MuJoCo simulator (``world.sim`` with a model, data and cell), or None."""
+    sim = getattr(world, "sim", None)
+    if sim is None or not all(hasattr(sim, a) for a in ("model", "data", "cell")):
+        return None
+    return sim
+
+
+def _kinematic_cell(scenario: Scenario) -> Any:
+    """The scenario's MuJoCo cell, for the link poses of the analytic backend."""
+    from etsearch.cell import build_cell
+
+    return build_cell(
+        scenario.geometry(),
+        scenario.energy.motors.parameters(),
+        resolution=scenario.robot.resolution,
+    )
+
+
+def _optics(cam: Any) -> dict[str, float]:
+    return {
+        "focal_length": cam.focal_length,
+        "sensor_width": cam.sensor_width,
+        "sensor_height": cam.sensor_height,
+    }
+
+
+def _decimate(times: FloatArray, rate_hz: float) -> NDArray[np.int64]:
+    """Indices of ``times`` about 1/rate_hz apart, the first and last included."""
+    t = np.asarray(times, dtype=float)
+    slots = np.floor((t - t[0]) * rate_hz + 1e-9).astype(np.int64)
+    keep = np.flatnonzero(np.diff(slots, prepend=-1) > 0)
+    return np.unique(np.append(keep, t.size - 1))
+
+
+def bench_record(
+    scenario: Scenario,
+    *,
+    repeats: int = 3,
+    backend: str = "analytic",
+    cache_dir: str | Path | None = None,
+    folder: str | Path | None = None,
+) -> dict[str, Any]:
+    """Time the same run with and without a recording, in one process.
+
+    Each timed run is what ``etsearch run`` does: build the setup (node grid, configurations,
+    energy rows, from ``cache_dir`` when a matrix is cached there), make the world, search.
+    Plain and recorded runs alternate, ``repeats`` of each, and the medians are compared. A
+    second figure times the search alone on one warm setup (every energy row already in
+    memory), the harshest comparison.
+
+    Args:
+        scenario: The scenario.
+        repeats: Timed runs of each kind, >= 1.
+        backend: ``"analytic"`` or ``"mujoco"``.
+        cache_dir: Folder of cached energy matrices (``etsearch sweep`` writes them).
+        folder: Where the recordings go (a temporary folder by default).
+
+    Returns:
+        ``run_s``, ``record_s`` (medians, in [s]), ``ratio`` (record_s / run_s), ``overhead_s``,
+        ``per_visit_ms``, ``visits``, ``rrd_bytes``, and the same for the warm search
+        (``search_run_s``, ``search_record_s``, ``search_ratio``).
+    """
+    import tempfile
+
+    from etsearch.search import analytic_world, run_search, setup_search
+
+    if repeats < 1:
+        raise RecordingError(f"repeats = {repeats}; need >= 1")
+    if backend not in ("analytic", "mujoco"):
+        raise RecordingError(f"backend {backend!r}; choose analytic or mujoco")
+
+    def make_world(setup: SearchSetup) -> Any:
+        if backend == "analytic":
+            return None
+        from etsearch.mujoco_world import MujocoWorld
+
+        field = analytic_world(scenario, setup).field
+        return MujocoWorld(scenario, setup.positions, setup.configurations, setup.rows, field)
+
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(folder) if folder is not None else Path(tmp)
+        files: list[Path] = []
+
+        def one(record: bool, setup: SearchSetup | None = None) -> tuple[float, int]:
+            t0 = time.perf_counter()
+            s = setup if setup is not None else setup_search(scenario, cache_dir=cache_dir)
+            observer = None
+            if record:
+                files.append(out / f"bench-{len(files)}.rrd")
+                observer = RerunRecorder(files[-1])
+            result = run_search(scenario, setup=s, world=make_world(s), observer=observer)
+            return time.perf_counter() - t0, len(result.path)
+
+        plain: list[float] = []
+        recorded: list[float] = []
+        visits = 0
+        for k in range(repeats):
+            order = (False, True) if k % 2 == 0 else (True, False)
+            for record in order:
+                dt, visits = one(record)
+                (recorded if record else plain).append(dt)
+        warm = setup_search(scenario, cache_dir=cache_dir)
+        one(False, warm)  # fill the rows cache
+        warm_plain: list[float] = []
+        warm_recorded: list[float] = []
+        for k in range(repeats):
+            order = (False, True) if k % 2 == 0 else (True, False)
+            for record in order:
+                (warm_recorded if record else warm_plain).append(one(record, warm)[0])
+        rrd_bytes = int(np.median([f.stat().st_size for f in files]))
+    run_s, record_s = float(np.median(plain)), float(np.median(recorded))
+    search_run_s, search_record_s = float(np.median(warm_plain)), float(np.median(warm_recorded))
+    return {
+        "scenario": scenario.name,
+        "backend": backend,
+        "repeats": repeats,
+        "visits": visits,
+        "run_s": run_s,
+        "record_s": record_s,
+        "ratio": record_s / run_s,
+        "overhead_s": record_s - run_s,
+        "per_visit_ms": 1e3 * (search_record_s - search_run_s) / max(visits, 1),
+        "rrd_bytes": rrd_bytes,
+        "search_run_s": search_run_s,
+        "search_record_s": search_record_s,
+        "search_ratio": search_record_s / search_run_s,
+    }

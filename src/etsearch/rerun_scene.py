@@ -1,0 +1,331 @@
+"""A compiled MuJoCo model as a Rerun entity tree: link geometry once, body poses over time.
+
+Every body of the model gets one entity, ``<root>/<group>/<body>``, whose ``Transform3D`` is the
+body's pose in the world frame (``data.xpos``, ``data.xquat``); its geoms are logged once, as
+static data in the body frame, under it (``.../boxes``, ``.../capsules``, ``.../cylinders``,
+``.../ellipsoids``, ``.../mesh_<geom id>``). Groups: ``camera_arm`` (bodies named ``cam_*``),
+``tool_arm`` (``tool_*``) and ``scene`` (the rest, the world body's floor included). Bodies
+that no moving joint carries are logged once, static; the others on every call of
+:meth:`SceneLogger.log_poses` or :meth:`SceneLogger.send_trajectory`.
+
+Shapes follow MuJoCo's conventions (``model.geom_type``, ``geom_size``, ``geom_pos``,
+``geom_quat``, colour ``geom_rgba`` or the material's ``mat_rgba``): a box's size is its
+half-extents, a capsule's and a cylinder's (radius, half-length) along the geom's z axis
+(Rerun's capsule starts at its origin, so it is shifted by one half-length), a plane's its
+half-extents (an infinite plane is drawn 10 m wide). Geoms in groups 3 and above (hidden by
+MuJoCo's viewer by default) and fully transparent geoms are skipped; height fields and signed
+distance fields are not drawn.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+import rerun as rr
+from numpy.typing import NDArray
+
+__all__ = ["SceneLogger", "body_group", "camera_pinhole"]
+
+FloatArray = NDArray[np.float64]
+
+#: Half-extent used for an infinite MuJoCo plane (size 0), in [m].
+_INFINITE_PLANE_HALF = 5.0
+#: Half-thickness of the slab that draws a plane, in [m].
+_PLANE_HALF_THICKNESS = 5e-4
+
+
+def body_group(name: str) -> str:
+    """The entity group of a body: ``camera_arm``, ``tool_arm`` or ``scene``."""
+    if name.startswith("cam_"):
+        return "camera_arm"
+    if name.startswith("tool_"):
+        return "tool_arm"
+    return "scene"
+
+
+def _xyzw(wxyz: NDArray[np.float64]) -> NDArray[np.float64]:
+    """MuJoCo's (w, x, y, z) quaternions to Rerun's (x, y, z, w), shape (..., 4)."""
+    q = np.asarray(wxyz, dtype=float)
+    return np.concatenate([q[..., 1:], q[..., :1]], axis=-1)
+
+
+def _rgba(model: mujoco.MjModel, geom: int) -> NDArray[np.uint8]:
+    """The displayed colour of a geom, as uint8 RGBA, shape (4,)."""
+    mat = int(model.geom_matid[geom])
+    rgba = model.mat_rgba[mat] if mat >= 0 else model.geom_rgba[geom]
+    return np.clip(np.round(np.asarray(rgba) * 255.0), 0, 255).astype(np.uint8)
+
+
+def camera_pinhole(
+    width: int,
+    height: int,
+    *,
+    focal_length: float,
+    sensor_width: float,
+    sensor_height: float,
+    image_plane_distance: float = 0.15,
+) -> rr.Pinhole:
+    """A Rerun pinhole of a camera with a physical sensor, in MuJoCo's camera frame.
+
+    Args:
+        width: Image width, in [px].
+        height: Image height, in [px].
+        focal_length: Lens focal length, in [m].
+        sensor_width: Sensor width, in [m].
+        sensor_height: Sensor height, in [m].
+        image_plane_distance: Where the viewer draws the image plane, in [m].
+
+    Returns:
+        The pinhole: f_x = f W / s_w, f_y = f H / s_h, principal point at the image centre,
+        axes right-up-back (MuJoCo cameras look along −z with y up).
+    """
+    fx = focal_length * width / sensor_width
+    fy = focal_length * height / sensor_height
+    return rr.Pinhole(
+        focal_length=[fx, fy],
+        principal_point=[width / 2.0, height / 2.0],
+        width=int(width),
+        height=int(height),
+        camera_xyz=rr.ViewCoordinates.RUB,
+        image_plane_distance=image_plane_distance,
+    )
+
+
+@dataclass
+class SceneLogger:
+    """Logs a MuJoCo model's bodies and geoms to a Rerun recording.
+
+    The logger keeps its own ``MjData``: poses are computed from joint positions with
+    ``mj_kinematics`` (and ``mj_camlight`` for the cameras), so it never touches the data of a
+    running simulation.
+
+    Args:
+        model: The compiled model.
+        root: Entity path under which the bodies go (``world/cell``).
+        cameras: Camera name → entity path, for cameras whose pose is logged with the bodies.
+        joints: qpos addresses of the joints that move; bodies downstream of none of them are
+            logged once, static. Every joint by default.
+    """
+
+    model: mujoco.MjModel
+    root: str = "world/cell"
+    cameras: dict[str, str] = field(default_factory=dict)
+    joints: tuple[int, ...] | None = None
+
+    def __post_init__(self) -> None:
+        m = self.model
+        self.data = mujoco.MjData(m)
+        names = [m.body(b).name or f"body{b}" for b in range(m.nbody)]
+        self.paths = [f"{self.root}/{body_group(n)}/{rr.escape_entity_path_part(n)}" for n in names]
+        chosen = None if self.joints is None else set(self.joints)
+        moved = np.zeros(m.nbody, dtype=bool)
+        for j in range(m.njnt):
+            if chosen is None or int(m.jnt_qposadr[j]) in chosen:
+                moved[m.jnt_bodyid[j]] = True
+        moving = np.zeros(m.nbody, dtype=bool)
+        for b in range(1, m.nbody):  # parents come before children
+            moving[b] = bool(moved[b] or m.body_mocapid[b] >= 0) or moving[m.body_parentid[b]]
+        #: Bodies whose pose depends on qpos, shape (k,).
+        self.moving = np.flatnonzero(moving)
+        self.fixed = np.flatnonzero(~moving)
+        self._camera_ids = {name: m.camera(name).id for name in self.cameras}
+
+    # --- static geometry -----------------------------------------------------------------------
+
+    def log_geometry(self, rec: rr.RecordingStream) -> None:
+        """Log every drawable geom once, static, under its body's entity."""
+        m = self.model
+        shapes: dict[
+            tuple[int, str], list[tuple[FloatArray, FloatArray, FloatArray, NDArray[np.uint8]]]
+        ] = {}
+        for g in range(m.ngeom):
+            rgba = _rgba(m, g)
+            if m.geom_group[g] >= 3 or rgba[3] == 0:
+                continue
+            b = int(m.geom_bodyid[g])
+            kind = int(m.geom_type[g])
+            size = np.asarray(m.geom_size[g], dtype=float)
+            pos = np.asarray(m.geom_pos[g], dtype=float)
+            quat = np.asarray(m.geom_quat[g], dtype=float)
+            if kind == mujoco.mjtGeom.mjGEOM_MESH:
+                self._log_mesh(rec, g, b, rgba)
+                continue
+            if kind == mujoco.mjtGeom.mjGEOM_BOX:
+                half = size
+                key = "boxes"
+            elif kind == mujoco.mjtGeom.mjGEOM_PLANE:
+                hx = size[0] if size[0] > 0 else _INFINITE_PLANE_HALF
+                hy = size[1] if size[1] > 0 else _INFINITE_PLANE_HALF
+                half = np.array([hx, hy, _PLANE_HALF_THICKNESS])
+                rot = np.empty(9)
+                mujoco.mju_quat2Mat(rot, quat)
+                pos = pos - rot.reshape(3, 3)[:, 2] * _PLANE_HALF_THICKNESS
+                key = "boxes"
+            elif kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
+                rot = np.empty(9)
+                mujoco.mju_quat2Mat(rot, quat)
+                pos = pos - rot.reshape(3, 3)[:, 2] * size[1]
+                half = np.array([size[0], 2.0 * size[1], 0.0])  # radius, length
+                key = "capsules"
+            elif kind == mujoco.mjtGeom.mjGEOM_CYLINDER:
+                half = np.array([size[0], 2.0 * size[1], 0.0])  # radius, length
+                key = "cylinders"
+            elif kind == mujoco.mjtGeom.mjGEOM_SPHERE:
+                half = np.full(3, size[0])
+                key = "ellipsoids"
+            elif kind == mujoco.mjtGeom.mjGEOM_ELLIPSOID:
+                half = size
+                key = "ellipsoids"
+            else:  # height fields, SDFs
+                continue
+            shapes.setdefault((b, key), []).append((pos, _xyzw(quat), half, rgba))
+        for (b, key), items in shapes.items():
+            pos, quat, size, colors = (np.stack(column) for column in zip(*items, strict=True))
+            rec.log(f"{self.paths[b]}/{key}", _shape(key, pos, quat, size, colors), static=True)
+
+    def _log_mesh(self, rec: rr.RecordingStream, g: int, b: int, rgba: NDArray[np.uint8]) -> None:
+        m = self.model
+        mesh = int(m.geom_dataid[g])
+        v0, nv = int(m.mesh_vertadr[mesh]), int(m.mesh_vertnum[mesh])
+        f0, nf = int(m.mesh_faceadr[mesh]), int(m.mesh_facenum[mesh])
+        path = f"{self.paths[b]}/mesh_{g}"
+        rec.log(
+            path,
+            rr.Transform3D(
+                translation=np.asarray(m.geom_pos[g], dtype=float),
+                quaternion=rr.Quaternion(xyzw=_xyzw(m.geom_quat[g])),
+            ),
+            rr.Mesh3D(
+                vertex_positions=np.asarray(m.mesh_vert[v0 : v0 + nv], dtype=np.float32),
+                triangle_indices=np.asarray(m.mesh_face[f0 : f0 + nf], dtype=np.uint32),
+                albedo_factor=rgba,
+            ),
+            static=True,
+        )
+
+    # --- poses ---------------------------------------------------------------------------------
+
+    def _forward(self, qpos: NDArray[np.float64]) -> None:
+        d = self.data
+        d.qpos[:] = qpos
+        mujoco.mj_kinematics(self.model, d)
+        if self._camera_ids:
+            mujoco.mj_comPos(self.model, d)
+            mujoco.mj_camlight(self.model, d)
+
+    def log_static_poses(self, rec: rr.RecordingStream, qpos: NDArray[np.float64]) -> None:
+        """Log the poses of the bodies that no joint moves, once, static."""
+        self._forward(np.asarray(qpos, dtype=float))
+        for b in self.fixed:
+            if b == 0:
+                continue
+            rec.log(self.paths[b], self._transform(b), static=True)
+
+    def _transform(self, b: int) -> rr.Transform3D:
+        return rr.Transform3D(
+            translation=np.array(self.data.xpos[b]),
+            quaternion=rr.Quaternion(xyzw=_xyzw(self.data.xquat[b])),
+        )
+
+    def log_poses(self, rec: rr.RecordingStream, qpos: NDArray[np.float64]) -> None:
+        """Log the pose of every moving body and camera for ``qpos``, at the current time.
+
+        Args:
+            rec: The recording (its time must be set already).
+            qpos: Full joint position vector of the model, shape (nq,).
+        """
+        self._forward(np.asarray(qpos, dtype=float))
+        d = self.data
+        for b in self.moving:
+            rec.log(self.paths[b], self._transform(b))
+        for name, cid in self._camera_ids.items():
+            rec.log(
+                self.cameras[name],
+                rr.Transform3D(
+                    translation=np.array(d.cam_xpos[cid]), mat3x3=d.cam_xmat[cid].reshape(3, 3)
+                ),
+            )
+
+    def send_trajectory(
+        self,
+        rec: rr.RecordingStream,
+        times: FloatArray,
+        qpos: FloatArray,
+        timeline: str = "sim_time",
+    ) -> None:
+        """Send many poses at once (one column per body) on a duration timeline.
+
+        Args:
+            rec: The recording.
+            times: Sample times, shape (k,), in [s].
+            qpos: Full joint position vectors, shape (k, nq).
+            timeline: Name of the duration timeline.
+        """
+        t = np.asarray(times, dtype=float)
+        q = np.asarray(qpos, dtype=float)
+        k = t.size
+        if k == 0:
+            return
+        pos = np.empty((len(self.moving), k, 3))
+        quat = np.empty((len(self.moving), k, 4))
+        cams = {name: (np.empty((k, 3)), np.empty((k, 9))) for name in self._camera_ids}
+        for i in range(k):
+            self._forward(q[i])
+            pos[:, i] = self.data.xpos[self.moving]
+            quat[:, i] = self.data.xquat[self.moving]
+            for name, cid in self._camera_ids.items():
+                cams[name][0][i] = self.data.cam_xpos[cid]
+                cams[name][1][i] = self.data.cam_xmat[cid]
+        index = [rr.TimeColumn(timeline, duration=t)]
+        for j, b in enumerate(self.moving):
+            if np.ptp(pos[j], axis=0).max() < 1e-9 and np.ptp(quat[j], axis=0).max() < 1e-9:
+                continue  # this body did not move during the trajectory
+            rec.send_columns(
+                self.paths[b],
+                indexes=index,
+                columns=rr.Transform3D.columns(translation=pos[j], quaternion=_xyzw(quat[j])),
+            )
+        for name, (cpos, cmat) in cams.items():
+            rec.send_columns(
+                self.cameras[name],
+                indexes=index,
+                columns=rr.Transform3D.columns(translation=cpos, mat3x3=cmat),
+            )
+
+
+def _shape(
+    key: str,
+    pos: FloatArray,
+    quat: FloatArray,
+    size: FloatArray,
+    colors: NDArray[np.uint8],
+) -> rr.Boxes3D | rr.Capsules3D | rr.Cylinders3D | rr.Ellipsoids3D:
+    quats = [rr.Quaternion(xyzw=q) for q in quat]
+    solid = rr.components.FillMode.Solid
+    if key == "boxes":
+        return rr.Boxes3D(
+            half_sizes=size, centers=pos, quaternions=quats, colors=colors, fill_mode=solid
+        )
+    if key == "capsules":
+        return rr.Capsules3D(
+            radii=size[:, 0],
+            lengths=size[:, 1],
+            translations=pos,
+            quaternions=quats,
+            colors=colors,
+            fill_mode=solid,
+        )
+    if key == "cylinders":
+        return rr.Cylinders3D(
+            radii=size[:, 0],
+            lengths=size[:, 1],
+            centers=pos,
+            quaternions=quats,
+            colors=colors,
+            fill_mode=solid,
+        )
+    return rr.Ellipsoids3D(
+        half_sizes=size, centers=pos, quaternions=quats, colors=colors, fill_mode=solid
+    )
