@@ -669,6 +669,50 @@ def bench_search_cmd(
     _print_figures(result, as_json)
 
 
+@app.command()
+def denoise(
+    image: Annotated[
+        str | None,
+        typer.Argument(help="Image file, read as grey by OpenCV (default: skimage.data.camera)."),
+    ] = None,
+    snr_db: Annotated[
+        float, typer.Option("--snr-db", help="SNR of the noise [dB]: 10 log10(mean(x²)/σ²).")
+    ] = 5.0,
+    out: Annotated[Path, typer.Option("--out", help="Output folder.")] = Path("runs/denoise"),
+    seed: Annotated[int, typer.Option("--seed", help="Seed of the noise.")] = 0,
+) -> None:
+    """Section 2: filters against averaging N frames; write Figures 2-4 and OUT/denoise.json."""
+    from contextlib import nullcontext
+
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
+
+    from etsearch.denoise import compare_denoising, load_image, write_figures
+
+    pixels = load_image(image) if image is not None else None
+    columns = (TextColumn("averaging frames"), BarColumn(), MofNCompleteColumn())
+    bar = Progress(*columns, console=_err, transient=True) if _err.is_terminal else None
+    with bar if bar is not None else nullcontext():
+        task = bar.add_task("frames", total=None) if bar is not None else None
+
+        def progress(done: int, total: int) -> None:
+            if bar is not None and task is not None:
+                bar.update(task, completed=done, total=total)
+
+        result = compare_denoising(
+            pixels, snr_db=snr_db, seed=seed, image_name=image, progress=progress
+        )
+    _write_json_atomic(out / "denoise.json", result.to_dict())
+    figures = write_figures(result, out)
+    table = Table(title=f"denoising {result.image_name} at {snr_db:g} dB (σ = {result.sigma:.4f})")
+    for col in ("method", "PSNR [dB]", "SSIM", "HF power ratio", "HF transfer"):
+        table.add_column(col, justify="left" if col == "method" else "right")
+    for m in result.methods.values():
+        ratios = (f"{v:.3f}" for v in (m.ssim, m.hf_power_ratio, m.hf_transfer))
+        table.add_row(m.label, f"{m.psnr_db:.2f}", *ratios)
+    _out.print(table)
+    _err.print(f"wrote {out / 'denoise.json'} and {', '.join(p.name for p in figures.values())}")
+
+
 def _default_scenario() -> Path:
     from etsearch.assets import scenario_path
 
