@@ -262,6 +262,10 @@ def run(
     backend: Annotated[
         str, typer.Option("--backend", help="analytic (model energy) or mujoco (simulated moves).")
     ] = "analytic",
+    record: Annotated[
+        Path | None,
+        typer.Option("--record", help="Write a Rerun recording of the run (FILE.rrd)."),
+    ] = None,
 ) -> None:
     """Run one search and write OUT/result.json (and OUT/path.png, or every figure with --plots)."""
     from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
@@ -270,6 +274,11 @@ def run(
     from etsearch.search import analytic_world, run_search, setup_search
 
     scenario = _load(file, set_, seed)
+    recorder = None
+    if record is not None:
+        from etsearch.recording import RerunRecorder
+
+        recorder = RerunRecorder(record)  # checks the path before any work
     with _status("building the node grid and the energy model"):
         setup = setup_search(scenario, cache_dir=default_cache_dir())
     columns = (SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn())
@@ -289,7 +298,9 @@ def run(
 
             field = analytic_world(scenario, setup).field
             world = MujocoWorld(scenario, setup.positions, setup.configurations, setup.rows, field)
-        result = run_search(scenario, setup=setup, progress=progress, world=world)
+        result = run_search(
+            scenario, setup=setup, progress=progress, world=world, observer=recorder
+        )
     report = result.to_dict()
     report["backend"] = backend
     report["scenario_file"] = str(Path(file).resolve())
@@ -340,7 +351,8 @@ def run(
     for key, value in rows:
         summary.add_row(key, value)
     (_err if as_json else _out).print(summary)
-    _err.print(f"wrote {', '.join(str(p) for p in [out / 'result.json', *figures])}")
+    written = [out / "result.json", *figures, *([record] if record is not None else [])]
+    _err.print(f"wrote {', '.join(str(p) for p in written)}")
 
 
 @app.command()
@@ -546,6 +558,32 @@ def bench_sim_cmd(
 
     with _err.status("benchmarking the simulated moves"):
         result = bench_sim(_load(file or str(scenario_path("paper_fig22")), set_), moves=moves)
+    _print_figures(result, as_json)
+
+
+@bench_app.command("record")
+def bench_record_cmd(
+    file: Annotated[
+        str | None, typer.Argument(help="Scenario (default: paper_fig22.yaml).")
+    ] = None,
+    repeats: Annotated[int, typer.Option("--repeats", help="Timed runs of each kind.")] = 3,
+    backend: Annotated[str, typer.Option("--backend", help="analytic or mujoco.")] = "analytic",
+    set_: _SetOption = None,
+    as_json: _JsonOption = False,
+) -> None:
+    """Time the same run with and without --record in one process; print the ratio."""
+    from etsearch.assets import scenario_path
+    from etsearch.recording import bench_record
+    from etsearch.rows import default_cache_dir
+
+    _choice("--backend", backend, ("analytic", "mujoco"))
+    with _status("benchmarking the recording"):
+        result = bench_record(
+            _load(file or str(scenario_path("paper_fig22")), set_),
+            repeats=repeats,
+            backend=backend,
+            cache_dir=default_cache_dir(),
+        )
     _print_figures(result, as_json)
 
 
