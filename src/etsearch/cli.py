@@ -720,24 +720,16 @@ def denoise(
     seed: Annotated[int, typer.Option("--seed", help="Seed of the noise.")] = 0,
 ) -> None:
     """Section 2: filters against averaging N frames; write Figures 2-4 and OUT/denoise.json."""
-    from contextlib import nullcontext
-
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
-
     from etsearch.denoise import compare_denoising, load_image, write_figures
 
     pixels = load_image(image) if image is not None else None
-    columns = (TextColumn("averaging frames"), BarColumn(), MofNCompleteColumn())
-    bar = Progress(*columns, console=_err, transient=True) if _err.is_terminal else None
-    with bar if bar is not None else nullcontext():
-        task = bar.add_task("frames", total=None) if bar is not None else None
-
-        def progress(done: int, total: int) -> None:
-            if bar is not None and task is not None:
-                bar.update(task, completed=done, total=total)
-
+    with _stage_progress() as update:
         result = compare_denoising(
-            pixels, snr_db=snr_db, seed=seed, image_name=image, progress=progress
+            pixels,
+            snr_db=snr_db,
+            seed=seed,
+            image_name=image,
+            progress=lambda done, total: update("averaging frames", done, total),
         )
     _write_json_atomic(out / "denoise.json", result.to_dict())
     figures = write_figures(result, out)
