@@ -383,7 +383,7 @@ def plot(
     with _status("drawing the figures"):
         written = plot_file(target, out, scenario_file=scenario, dpi=dpi)
     for path in written:
-        _out.print(str(path))
+        typer.echo(str(path))
 
 
 energy_app = typer.Typer(

@@ -152,7 +152,9 @@ def _rows_from_runs(entries: Sequence[dict[str, Any]]) -> tuple[dict[str, list[A
                 "stop_reasons": dict(Counter(r["stop_reason"] for r in runs)),
             }
         )
-    return {name: [json.loads(v) for v in values] for name, values in vary.items()}, rows
+    return {
+        name: _axis_values(json.loads(v) for v in values) for name, values in vary.items()
+    }, rows
 
 
 def load_sweep_result(path: str | Path) -> dict[str, Any]:
