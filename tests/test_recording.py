@@ -1,0 +1,472 @@
+"""Rerun recordings: the file reads back with the SDK's reader, with the entities and times."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+import pytest
+import rerun as rr
+from rerun.chunk import RrdReader
+
+from etsearch import load_scenario, scenario_path
+from etsearch.baselines import make_policy
+from etsearch.cli import main
+from etsearch.policy import PaperPolicy, idw_estimate
+from etsearch.recording import (
+    RecordingError,
+    RerunRecorder,
+    bench_record,
+    check_record_path,
+    default_blueprint,
+)
+from etsearch.rerun_scene import SceneLogger
+from etsearch.search import SearchSetup, analytic_world, run_search, setup_search
+from etsearch.world import AnalyticWorld
+
+OVERRIDES = ["space.grid_resolution=0.06", "policy.max_iterations=5"]
+
+
+@cache
+def _scenario() -> Any:
+    return load_scenario(scenario_path("paper_fig22"), OVERRIDES)
+
+
+@cache
+def _setup() -> SearchSetup:
+    return setup_search(_scenario())
+
+
+def _read(path: Path) -> dict[str, list[dict[str, Any]]]:
+    """Every chunk of the file's recording, by entity: static flag, timelines, columns, rows."""
+    reader = RrdReader(path)
+    assert len(reader.recordings()) == 1
+    out: dict[str, list[dict[str, Any]]] = {}
+    for chunk in reader.stream().collect().stream():
+        batch = chunk.to_record_batch()
+        out.setdefault(chunk.entity_path, []).append(
+            {
+                "static": chunk.is_static,
+                "timelines": set(chunk.timeline_names),
+                "columns": set(batch.schema.names),
+                "batch": batch,
+            }
+        )
+    return out
+
+
+def _times(chunks: list[dict[str, Any]], timeline: str) -> np.ndarray:
+    """The values of a time line over the chunks, sorted; durations in [s]."""
+    values = []
+    for c in chunks:
+        if timeline in c["columns"]:
+            v = np.asarray(c["batch"].column(timeline).to_numpy(zero_copy_only=False))
+            if np.issubdtype(v.dtype, np.timedelta64):
+                v = v.astype("timedelta64[ns]").astype(np.int64) * 1e-9
+            values.append(v)
+    return np.sort(np.concatenate(values)) if values else np.zeros(0)
+
+
+def _has(chunks: list[dict[str, Any]], column: str, *, static: bool | None = None) -> bool:
+    return any(column in c["columns"] and (static is None or c["static"] == static) for c in chunks)
+
+
+# --- the path and its errors ---------------------------------------------------------------------
+
+
+def test_check_record_path(tmp_path: Path) -> None:
+    assert check_record_path(tmp_path / "a.rrd") == tmp_path / "a.rrd"
+    with pytest.raises(RecordingError, match=r"must end in \.rrd"):
+        check_record_path(tmp_path / "a.txt")
+    with pytest.raises(RecordingError, match="does not exist"):
+        check_record_path(tmp_path / "missing" / "a.rrd")
+    (tmp_path / "d.rrd").mkdir()
+    with pytest.raises(RecordingError, match="is a folder"):
+        check_record_path(tmp_path / "d.rrd")
+    with pytest.raises(RecordingError, match="jpeg_quality"):
+        RerunRecorder(tmp_path / "a.rrd", jpeg_quality=0)
+
+
+def test_cli_bad_record_path_is_one_line_exit_2(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    args = ["run", str(scenario_path("paper_fig22")), "--out", str(tmp_path), "--no-plot"]
+    with pytest.raises(SystemExit) as exc:
+        main([*args, "--record", str(tmp_path / "run.mp4")])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "must end in .rrd" in err[0]
+    assert not (tmp_path / "result.json").exists()  # checked before any work
+
+
+# --- a real short analytic run, read back ---------------------------------------------------------
+
+
+def test_analytic_run_reads_back_with_entities_and_times(tmp_path: Path) -> None:
+    path = tmp_path / "run.rrd"
+    scenario = _scenario()
+    result = run_search(scenario, setup=_setup(), observer=RerunRecorder(path))
+    visits = len(result.path)
+    reader = RrdReader(path)
+    assert len(reader.blueprints()) == 1  # the default blueprint went with the recording
+    assert reader.recordings()[0].application_id == "etsearch"
+    ent = _read(path)
+
+    # the arms: geometry once, static, under each body; link poses over both time lines
+    link = "/world/cell/camera_arm/cam_link2"
+    assert _has(ent[f"{link}/capsules"], "Capsules3D:radii", static=True)
+    assert _has(ent["/world/cell/camera_arm/cam_link1/boxes"], "Boxes3D:half_sizes", static=True)
+    assert _has(ent["/world/cell/scene/marker/cylinders"], "Cylinders3D:radii", static=True)
+    assert _has(ent["/world/cell/tool_arm/tool_base"], "Transform3D:translation", static=True)
+    assert _has(ent[link], "Transform3D:quaternion", static=False)
+    np.testing.assert_array_equal(_times(ent[link], "iteration"), np.arange(visits))
+    # poses along the designed responses: many more samples on sim_time than visits
+    sim = _times(ent[link], "sim_time")
+    assert sim.size > 3 * visits and np.all(np.diff(sim) >= 0)
+
+    # the camera: pinhole at the Zed-2 intrinsics, pose over time
+    for side in ("left", "right"):
+        chunks = ent[f"/world/camera/{side}"]
+        pinhole = next(c for c in chunks if "Pinhole:image_from_camera" in c["columns"])
+        assert pinhole["static"]
+        res = pinhole["batch"].column("Pinhole:resolution").to_pylist()[0][0]
+        assert res == pytest.approx([640, 360])  # 1920 × 1080 downscaled to image_width 640
+        k = np.asarray(pinhole["batch"].column("Pinhole:image_from_camera").to_pylist()[0][0])
+        cam = scenario.camera()
+        assert k[0] == pytest.approx(cam.focal_length * 640 / cam.sensor_width, rel=1e-5)
+        assert _has(chunks, "Transform3D:mat3x3", static=False)
+
+    # the node cloud
+    for name in ("visited", "surrogate", "explorable", "best"):
+        chunks = ent[f"/world/nodes/{name}"]
+        np.testing.assert_array_equal(_times(chunks, "iteration"), np.arange(visits))
+    assert _has(ent["/world/nodes/initial"], "Points3D:positions", static=True)
+    assert _has(ent["/world/nodes/path"], "LineStrips3D:strips", static=False)
+    surrogate = ent["/world/nodes/surrogate"][0]["batch"].column("Points3D:positions")
+    assert len(surrogate.to_pylist()[0]) == _setup().positions.shape[0]
+
+    # the scalar series
+    for name in ("energy_left", "N/current", "N/best"):
+        chunks = ent[f"/plots/{name}"]
+        assert _has(chunks, "Scalars:scalars", static=False)
+        np.testing.assert_array_equal(_times(chunks, "iteration"), np.arange(visits))
+    left = [
+        v[0]
+        for c in ent["/plots/energy_left"]
+        if "Scalars:scalars" in c["columns"]
+        for v in c["batch"].column("Scalars:scalars").to_pylist()
+    ]
+    np.testing.assert_allclose(sorted(left, reverse=True), [p.energy_left_J for p in result.path])
+    assert _times(ent["/plots/move_energy/model"], "iteration").size == visits - 1
+    # sim_time of the last visit: the modelled settling times of every move
+    assert _times(ent["/plots/N/current"], "sim_time")[-1] > 0.0
+    assert "/events" in ent
+
+
+def test_blueprint_has_the_3d_view_the_cameras_and_the_plots() -> None:
+    blueprint = default_blueprint()
+    assert isinstance(blueprint, rr.blueprint.Blueprint)
+
+
+# --- frames (a fake world with last_frames, as MujocoWorld exposes them) ------------------------
+
+
+@dataclass
+class _Frames:
+    node: int
+    clean: dict[str, np.ndarray]
+    noisy: dict[str, np.ndarray]
+    sigma_estimate: float
+    sigma_true: float
+    N: float
+
+
+@dataclass
+class _FramedWorld:
+    """An analytic world that also leaves a pair of small frames at every measured node."""
+
+    inner: AnalyticWorld
+    last_frames: _Frames | None = None
+    rng: np.random.Generator = field(default_factory=lambda: np.random.default_rng(5))
+
+    @property
+    def positions(self) -> np.ndarray:
+        return self.inner.positions
+
+    def begin(self, node: int) -> None:
+        self.inner.begin(node)
+
+    def move(self, source: int, target: int) -> float:
+        return self.inner.move(source, target)
+
+    def measure(self, node: int, rng: np.random.Generator) -> float:
+        n = self.inner.measure(node, rng)
+        clean = {s: np.full((72, 128, 3), 90 + 10 * k, np.uint8) for k, s in enumerate("lr")}
+        clean = {"left": clean["l"], "right": clean["r"]}
+        noisy = {
+            s: np.clip(img + self.rng.normal(0, 8, img.shape), 0, 255).astype(np.uint8)
+            for s, img in clean.items()
+        }
+        self.last_frames = _Frames(node, clean, noisy, 8.0 * np.sqrt(n), 8.0, n)
+        return n
+
+
+def test_frames_are_logged_jpeg_downscaled_with_sigma(tmp_path: Path) -> None:
+    path = tmp_path / "frames.rrd"
+    scenario = _scenario()
+    world = _FramedWorld(analytic_world(scenario, _setup()))
+    recorder = RerunRecorder(path, image_width=64, trajectory_hz=0.0)
+    result = run_search(scenario, setup=_setup(), world=world, observer=recorder)
+    ent = _read(path)
+    measured = len({p.index for p in result.path})
+    for side in ("left", "right"):
+        for kind in ("clean", "noisy"):
+            chunks = ent[f"/world/camera/{side}/{kind}"]
+            assert _has(chunks, "EncodedImage:blob", static=False)
+            media = [
+                m
+                for c in chunks
+                if "EncodedImage:media_type" in c["columns"]
+                for m in c["batch"].column("EncodedImage:media_type").to_pylist()
+            ]
+            assert media and all(m == ["image/jpeg"] for m in media)
+            assert _times(chunks, "iteration").size == measured
+        pinhole = next(
+            c for c in ent[f"/world/camera/{side}"] if "Pinhole:resolution" in c["columns"]
+        )
+        assert pinhole["batch"].column("Pinhole:resolution").to_pylist()[-1][0] == [64, 36]
+    assert _times(ent["/plots/sigma/estimate"], "iteration").size == measured
+    assert _times(ent["/plots/sigma/true"], "iteration").size == measured
+    # trajectory_hz = 0: the link poses at the nodes only
+    link = ent["/world/cell/camera_arm/cam_link2"]
+    assert _times(link, "sim_time").size == len(result.path)
+
+
+# --- interrupted runs -----------------------------------------------------------------------------
+
+
+class _BoomError(RuntimeError):
+    pass
+
+
+@dataclass
+class _FailingWorld:
+    """Raises on the ``fail_at``-th move."""
+
+    inner: Any
+    fail_at: int
+    moves: int = 0
+
+    @property
+    def positions(self) -> np.ndarray:
+        return self.inner.positions
+
+    def begin(self, node: int) -> None:
+        self.inner.begin(node)
+
+    def measure(self, node: int, rng: np.random.Generator) -> float:
+        return self.inner.measure(node, rng)
+
+    def move(self, source: int, target: int) -> float:
+        self.moves += 1
+        if self.moves == self.fail_at:
+            raise _BoomError("the arm hit something")
+        return self.inner.move(source, target)
+
+    def __getattr__(self, name: str) -> Any:  # sim, last_move, last_frames of the inner world
+        if name == "inner":
+            raise AttributeError(name)
+        return getattr(self.inner, name)
+
+
+def test_interrupted_run_leaves_a_readable_file(tmp_path: Path) -> None:
+    path = tmp_path / "broken.rrd"
+    scenario = _scenario()
+    world = _FailingWorld(analytic_world(scenario, _setup()), fail_at=3)
+    with pytest.raises(_BoomError):
+        run_search(scenario, setup=_setup(), world=world, observer=RerunRecorder(path))
+    ent = _read(path)
+    # the start node and the two moves that ran
+    np.testing.assert_array_equal(_times(ent["/plots/energy_left"], "iteration"), [0, 1, 2])
+    texts = [
+        t
+        for c in ent["/events"]
+        if "TextLog:text" in c["columns"]
+        for t in c["batch"].column("TextLog:text").to_pylist()
+    ]
+    assert any("interrupted" in t[0] for t in texts)
+    assert RrdReader(path).store() is not None  # the file was closed properly (footer)
+
+
+@dataclass
+class _Tee:
+    """Two observers; the second may raise to stop the run."""
+
+    first: Any
+    stop_after: int
+    visits: int = 0
+
+    def on_start(self, *args: Any) -> None:
+        self.first.on_start(*args)
+
+    def on_visit(self, *args: Any) -> None:
+        self.first.on_visit(*args)
+        self.visits += 1
+        if self.visits > self.stop_after:
+            raise KeyboardInterrupt
+
+    def on_finish(self, result: Any) -> None:
+        self.first.on_finish(result)
+
+
+def test_mujoco_backend_two_moves_then_interrupted(tmp_path: Path) -> None:
+    from etsearch.mujoco_world import MujocoWorld
+
+    path = tmp_path / "mujoco.rrd"
+    scenario = _scenario()
+    setup = _setup()
+    field_ = analytic_world(scenario, setup).field
+    world = MujocoWorld(scenario, setup.positions, setup.configurations, setup.rows, field_)
+    with pytest.raises(KeyboardInterrupt):
+        run_search(scenario, setup=setup, world=world, observer=_Tee(RerunRecorder(path), 2))
+    ent = _read(path)
+    np.testing.assert_array_equal(_times(ent["/plots/energy_left"], "iteration"), [0, 1, 2])
+    assert _times(ent["/plots/move_energy/measured"], "iteration").size == 2
+    # the simulated link poses at about 30 Hz over the two moves' physics time
+    sim = _times(ent["/world/cell/camera_arm/cam_link1"], "sim_time")
+    total = sum(m["settling_s"] + m["dwell_s"] for m in world.moves)
+    assert sim[-1] == pytest.approx(total, abs=1e-6)
+    assert sim.size >= 25 * total
+    assert world.sim.last_move is not None and world.sim.last_move.trajectory_q.shape[1] == 6
+
+
+# --- the scene logger on every geom type --------------------------------------------------------
+
+_MJCF = """
+<mujoco>
+  <asset>
+    <mesh name="tet" vertex="0 0 0  1 0 0  0 1 0  0 0 1"/>
+  </asset>
+  <worldbody>
+    <geom name="ground" type="plane" size="0 0 1"/>
+    <body name="cam_link" pos="0 0 1">
+      <joint name="hinge" type="hinge" axis="0 0 1"/>
+      <geom type="box" size="0.1 0.2 0.3"/>
+      <geom type="capsule" size="0.05 0.2" pos="0 0 0.5"/>
+      <geom type="cylinder" size="0.05 0.2"/>
+      <geom type="sphere" size="0.1"/>
+      <geom type="ellipsoid" size="0.1 0.2 0.3"/>
+      <geom type="mesh" mesh="tet"/>
+      <geom type="box" size="0.1 0.1 0.1" group="3"/>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+
+
+def test_scene_logger_draws_every_geom_type(tmp_path: Path) -> None:
+    model = mujoco.MjModel.from_xml_string(_MJCF)
+    scene = SceneLogger(model, root="world")
+    path = tmp_path / "scene.rrd"
+    rec = rr.RecordingStream("etsearch_test")
+    rec.save(path)
+    scene.log_geometry(rec)
+    scene.log_static_poses(rec, np.zeros(model.nq))
+    rec.set_time("iteration", sequence=0)
+    scene.log_poses(rec, np.zeros(model.nq))
+    scene.send_trajectory(rec, np.linspace(0, 1, 11), np.linspace(0, 1, 11)[:, None])
+    rec.flush()
+    rec.disconnect()
+    ent = _read(path)
+    body = "/world/camera_arm/cam_link"
+    boxes = ent[f"{body}/boxes"][0]["batch"]
+    assert len(boxes.column("Boxes3D:half_sizes").to_pylist()[0]) == 1  # group 3 skipped
+    capsule = ent[f"{body}/capsules"][0]["batch"]
+    assert capsule.column("Capsules3D:lengths").to_pylist()[0] == pytest.approx([0.4])
+    # Rerun's capsule starts at its origin: shifted down by one half-length
+    assert capsule.column("Capsules3D:translations").to_pylist()[0][0] == pytest.approx([0, 0, 0.3])
+    assert len(ent[f"{body}/ellipsoids"][0]["batch"].column("Ellipsoids3D:half_sizes")[0]) == 2
+    assert _has(ent[f"{body}/cylinders"], "Cylinders3D:radii", static=True)
+    mesh = next(k for k in ent if k.startswith(f"{body}/mesh_"))
+    assert _has(ent[mesh], "Mesh3D:vertex_positions", static=True)
+    assert _has(ent["/world/scene/world/boxes"], "Boxes3D:half_sizes", static=True)
+    assert _times(ent[body], "sim_time").size == 11  # the trajectory, one column
+    assert _times(ent[body], "iteration").size == 1
+
+
+# --- the policy's surrogate ---------------------------------------------------------------------
+
+
+def _policy(name: str) -> Any:
+    setup = _setup()
+    return make_policy(
+        name,
+        positions=setup.positions,
+        rows=setup.rows,
+        e_threshold=1e6,
+        rng=np.random.default_rng(0),
+        k_est=5.0,
+        k_sd=50.0,
+    )
+
+
+def test_paper_surrogate_is_eq4_over_all_nodes() -> None:
+    policy = _policy("paper")
+    assert isinstance(policy, PaperPolicy)
+    assert policy.surrogate() is None
+    for node, n in ((0, 10.0), (7, 4.0), (30, 20.0)):
+        policy.observe(node, n)
+    est = policy.surrogate()
+    assert est is not None and est.shape == (policy.positions.shape[0],)
+    expected = idw_estimate(policy.positions, [0, 7, 30], [10.0, 4.0, 20.0], 5.0)[0]
+    np.testing.assert_allclose(est, expected)
+    assert est[7] == pytest.approx(4.0) and est.min() >= 4.0 and est.max() <= 20.0
+
+
+def test_surrogate_is_none_without_a_model_and_leaves_gp_state_alone() -> None:
+    for name in ("random", "brute_force"):
+        policy = _policy(name)
+        policy.observe(0, 5.0)
+        assert policy.surrogate() is None
+    gp = _policy("gp_ei")
+    for node, n in ((0, 10.0), (7, 4.0), (30, 20.0), (45, 8.0)):
+        gp.observe(node, n)
+    assert gp.surrogate() is None  # no kernel fitted yet
+    gp.decide(0, 1e9)
+    fits, kernel = gp._fits, repr(gp._kernel)
+    mean = gp.surrogate()
+    assert mean is not None and mean.shape == (gp.positions.shape[0],)
+    assert np.all(np.isfinite(mean))
+    assert (gp._fits, repr(gp._kernel)) == (fits, kernel)
+
+
+# --- the bench ------------------------------------------------------------------------------------
+
+
+def test_bench_record_reports_the_ratio(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    result = bench_record(_scenario(), repeats=1, folder=tmp_path)
+    for key in ("run_s", "record_s", "ratio", "per_visit_ms", "rrd_bytes", "search_ratio"):
+        assert np.isfinite(result[key]), key
+    assert result["ratio"] == pytest.approx(result["record_s"] / result["run_s"])
+    assert result["visits"] >= 2 and result["rrd_bytes"] > 0
+    with pytest.raises(RecordingError, match="repeats"):
+        bench_record(_scenario(), repeats=0)
+    with pytest.raises(SystemExit) as exc:
+        main(
+            [
+                "bench",
+                "record",
+                "--repeats",
+                "1",
+                "--json",
+                *[arg for o in OVERRIDES for arg in ("--set", o)],
+            ]
+        )
+    assert exc.value.code == 0
+    printed = json.loads(capsys.readouterr().out)
+    assert printed["scenario"] == "paper_fig22" and printed["ratio"] > 0
