@@ -734,7 +734,7 @@ def denoise(
     _write_json_atomic(out / "denoise.json", result.to_dict())
     figures = write_figures(result, out)
     table = Table(title=f"denoising {result.image_name} at {snr_db:g} dB (σ = {result.sigma:.4f})")
-    for col in ("method", "PSNR [dB]", "SSIM", "HF power ratio", "HF transfer"):
+    for col in ("method", "PSNR \\[dB]", "SSIM", "HF power ratio", "HF transfer"):
         table.add_column(col, justify="left" if col == "method" else "right")
     for m in result.methods.values():
         ratios = (f"{v:.3f}" for v in (m.ssim, m.hf_power_ratio, m.hf_transfer))

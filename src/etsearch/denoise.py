@@ -725,10 +725,10 @@ def plot_images(result: DenoiseResult) -> Figure:
 def _spectra(result: DenoiseResult, names: Sequence[str], title: str) -> Figure:
     fig = _new_figure(6.4, 4.4)
     ax = fig.subplots()
-    ax.semilogy(result.frequency, result.original_power, color="k", lw=1.6, label="original")
     for name in names:
         m = result.methods[name]
         ax.semilogy(result.frequency, m.power, lw=1.0, label=m.label)
+    ax.semilogy(result.frequency, result.original_power, "k--", lw=1.0, zorder=5, label="original")
     lo, hi = result.hf_band
     ax.axvspan(lo, min(hi, 0.5), color="0.9", zorder=0, label="HF band of the ratios")
     ax.set_xlim(0.0, 0.5)
