@@ -13,6 +13,7 @@ Positions are in [m] in the visual-system frame, energies in [J], times in [s], 
 
 from __future__ import annotations
 
+import io
 import json
 import statistics
 from collections import Counter
@@ -235,9 +236,17 @@ def _figure(width: float, height: float) -> Figure:
 
 
 def _save(fig: Figure, path: str | Path, dpi: int) -> Path:
+    """Write the figure as an 8-bit palette PNG (a third of the RGBA size, same look)."""
+    from PIL import Image
+
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=dpi)
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=dpi)
+    buffer.seek(0)
+    with Image.open(buffer) as image:
+        palette = image.convert("RGB").quantize(colors=256, dither=Image.Dither.NONE)
+    palette.save(out, format="PNG", optimize=True)
     return out
 
 
