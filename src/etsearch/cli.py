@@ -711,10 +711,14 @@ def bench_search_cmd(
 def denoise(
     image: Annotated[
         str | None,
-        typer.Argument(help="Image file, read as grey by OpenCV (default: skimage.data.camera)."),
+        typer.Argument(
+            metavar="IMAGE",
+            help="Image file, read as grey by OpenCV (default: skimage.data.camera).",
+        ),
     ] = None,
     snr_db: Annotated[
-        float, typer.Option("--snr-db", help="SNR of the noise [dB]: 10 log10(mean(x²)/σ²).")
+        float,
+        typer.Option("--snr-db", help="SNR in dB, 10·log10(mean(x²)/σ²), from -20 to 60."),
     ] = 5.0,
     out: Annotated[Path, typer.Option("--out", help="Output folder.")] = Path("runs/denoise"),
     seed: Annotated[int, typer.Option("--seed", help="Seed of the noise.")] = 0,
