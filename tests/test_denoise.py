@@ -250,6 +250,8 @@ def test_bad_filter_settings_are_refused(small: np.ndarray, kwargs: dict, named:
 def test_missing_and_unreadable_files_name_image(tmp_path: Path) -> None:
     with pytest.raises(DenoiseError, match=r"IMAGE .*no such file"):
         load_image(tmp_path / "missing.png")
+    with pytest.raises(DenoiseError, match=r"IMAGE .*is not a file"):
+        load_image(tmp_path)
     junk = tmp_path / "junk.png"
     junk.write_bytes(b"not an image at all")
     with pytest.raises(DenoiseError, match=r"IMAGE .*cannot decode"):

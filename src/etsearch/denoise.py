@@ -169,9 +169,16 @@ def load_image(path: str | Path) -> FloatArray:
     import cv2
 
     p = Path(path)
-    if not p.is_file():
+    if not p.exists():
         raise DenoiseError(f"IMAGE {str(p)!r}: no such file", argument="IMAGE")
-    raw = np.fromfile(p, dtype=np.uint8)
+    if not p.is_file():
+        raise DenoiseError(f"IMAGE {str(p)!r}: is not a file", argument="IMAGE")
+    try:
+        raw = np.fromfile(p, dtype=np.uint8)
+    except OSError as exc:
+        raise DenoiseError(
+            f"IMAGE {str(p)!r}: cannot be read ({exc.strerror or exc})", argument="IMAGE"
+        ) from None
     img = cv2.imdecode(raw, cv2.IMREAD_GRAYSCALE | cv2.IMREAD_ANYDEPTH) if raw.size else None
     if img is None:
         raise DenoiseError(
