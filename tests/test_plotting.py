@@ -267,3 +267,20 @@ def test_quiet_option_silences_a_sweep(
         cli.main(args)  # without -q the root callback turns progress back on
     assert cli._STATE["quiet"] is False
     assert "ETA" in terminal.getvalue()
+
+
+def test_plot_result_takes_a_true_n_map(run_dir: Path, tmp_path: Path) -> None:
+    result = plotting.load_result(run_dir)
+    nodes = int(result["nodes"])
+    paths = plotting.plot_result(result, tmp_path, true_n=[float(i) for i in range(nodes)], dpi=50)
+    assert [p.name for p in paths] == list(RESULT_FIGURES)
+    with pytest.raises(PlotInputError, match="true_n has shape"):
+        plotting.plot_result(result, tmp_path, true_n=[1.0, 2.0])
+
+
+def test_plot_search_without_true_n_draws_grey_nodes(run_dir: Path, tmp_path: Path) -> None:
+    result = plotting.load_result(run_dir)
+    scenario = plotting.scenario_from_result(result)
+    positions = scenario.nodes().realistic_positions
+    path = plotting.plot_search(result, positions, None, tmp_path / "grey.png", dpi=50)
+    assert path.read_bytes()[:8] == PNG

@@ -537,7 +537,7 @@ def bench_energy_cmd(
     """Time one energy row of 2 000 targets against batched inverse dynamics alone."""
     from etsearch.bench import bench_energy
 
-    with _err.status("benchmarking the energy row"):
+    with _status("benchmarking the energy row"):
         scenario = _load(file or str(_default_scenario()), set_)
         result = bench_energy(scenario, targets=targets, repeats=repeats)
     _print_figures(result, as_json)
@@ -556,7 +556,7 @@ def bench_sim_cmd(
     from etsearch.assets import scenario_path
     from etsearch.bench import bench_sim
 
-    with _err.status("benchmarking the simulated moves"):
+    with _status("benchmarking the simulated moves"):
         result = bench_sim(_load(file or str(scenario_path("paper_fig22")), set_), moves=moves)
     _print_figures(result, as_json)
 
@@ -698,7 +698,7 @@ def bench_search_cmd(
     from etsearch.assets import scenario_path
     from etsearch.bench import bench_search
 
-    with _err.status("benchmarking the search"):
+    with _status("benchmarking the search"):
         result = bench_search(
             _load(file or str(scenario_path("paper_fig22")), set_),
             explored=explored,

@@ -261,7 +261,7 @@ def _path_arrays(result: dict[str, Any]) -> tuple[np.ndarray, list[str]]:
 def plot_search(
     result: dict[str, Any],
     positions: ArrayLike,
-    true_n: ArrayLike,
+    true_n: ArrayLike | None,
     path: str | Path,
     *,
     title: str | None = None,
@@ -272,7 +272,8 @@ def plot_search(
     Args:
         result: A ``result.json`` object (:meth:`etsearch.search.SearchResult.to_dict`).
         positions: Realistic node positions, shape (n, 3), in [m].
-        true_n: True N at every node, shape (n,).
+        true_n: True N at every node, shape (n,); ``None`` draws the nodes in grey (a rendered
+            truth that is not at hand).
         path: Output file (``.png``).
         title: Figure title; the scenario name and outcome by default.
         dpi: Resolution, in [dots per inch].
@@ -281,11 +282,15 @@ def plot_search(
         The written path.
     """
     p = np.asarray(positions, dtype=float)
-    n = np.asarray(true_n, dtype=float)
+    cloud: dict[str, Any] = (
+        {"color": "0.6"}
+        if true_n is None
+        else {"c": np.asarray(true_n, dtype=float), "cmap": "viridis"}
+    )
     visited, phases = _path_arrays(result)
     fig = _figure(12, 5.2)
     ax3 = fig.add_subplot(1, 2, 1, projection="3d")
-    sc = ax3.scatter(*p.T, c=n, s=3, cmap="viridis", alpha=0.35, linewidths=0)
+    sc = ax3.scatter(*p.T, s=3, alpha=0.35, linewidths=0, **cloud)
     ax3.plot(*visited.T, "-", color="tab:red", lw=1.0)
     ax3.scatter(*visited.T, color="tab:red", s=10)
     gmin = p[int(result["global_min_node"])]
@@ -295,10 +300,11 @@ def plot_search(
     ax3.scatter(*fin, marker="X", s=90, color="tab:red", edgecolors="k", label="final")
     ax3.set(xlabel="X_V [m]", ylabel="Y_V [m]", zlabel="Z_V [m]")
     ax3.legend(loc="upper left", fontsize=7)
-    fig.colorbar(sc, ax=ax3, shrink=0.6, label="true N [frames]")
+    if true_n is not None:
+        fig.colorbar(sc, ax=ax3, shrink=0.6, label="true N [frames]")
 
     ax = fig.add_subplot(1, 2, 2)
-    ax.scatter(p[:, 1], p[:, 2], c=n, s=4, cmap="viridis", alpha=0.35, linewidths=0)
+    ax.scatter(p[:, 1], p[:, 2], s=4, alpha=0.35, linewidths=0, **cloud)
     ax.plot(visited[:, 1], visited[:, 2], "-", color="tab:red", lw=0.8)
     colors = {"start": "white", "initial": "tab:blue", "search": "tab:red"}
     for phase, color in colors.items():
@@ -410,9 +416,10 @@ def plot_space(scenario: Scenario, path: str | Path, *, dpi: int = DEFAULT_DPI) 
     z = np.linspace(geometry.Z_min_op - 0.15, geometry.Z_max_op + 0.15, 400)
     ax_xz.plot(geometry.a1 + geometry.sphere_radius_at(z), z, label="sphere (75)")
     ax_xz.plot(geometry.L_M - geometry.tan_half_alpha * (z - geometry.d), z, label="cone (76)")
+    groups = ((~real, "tab:red", "ideal, dropped"), (real, "tab:blue", "realistic"))
     mid = np.abs(pos[:, 1]) < 0.5 * h
-    ax_xz.scatter(*pos[mid & ~real][:, [0, 2]].T, s=8, c="tab:red", label="ideal, dropped")
-    ax_xz.scatter(*pos[mid & real][:, [0, 2]].T, s=8, c="tab:blue", label="realistic")
+    for keep, color, label in groups:
+        ax_xz.scatter(pos[mid & keep, 0], pos[mid & keep, 2], s=8, c=color, label=label)
     for zz in (geometry.Z_min_op, geometry.Z_max_op):
         ax_xz.axhline(zz, ls=":", c="k", lw=0.8)
     ax_xz.set(xlabel="X_V [m]", ylabel="Z_V [m]", title="X-Z cross-section at Y_V = 0 (Fig. 19)")
@@ -427,8 +434,8 @@ def plot_space(scenario: Scenario, path: str | Path, *, dpi: int = DEFAULT_DPI) 
     ax_xy.plot(x_lo, y, color="tab:orange", lw=1.0, label="X min (86)")
     ax_xy.plot(x_hi, y, color="tab:green", lw=1.0, label="X max (85)")
     layer = np.abs(pos[:, 2] - z_mid) < 0.5 * h
-    ax_xy.scatter(*pos[layer & ~real][:, :2].T, s=8, c="tab:red", label="ideal, dropped")
-    ax_xy.scatter(*pos[layer & real][:, :2].T, s=8, c="tab:blue", label="realistic")
+    for keep, color, label in groups:
+        ax_xy.scatter(pos[layer & keep, 0], pos[layer & keep, 1], s=8, c=color, label=label)
     ax_xy.set(xlabel="X_V [m]", ylabel="Y_V [m]")
     ax_xy.set_title(f"X-Y cross-section at Z_V = {z_mid:.3f} m (Fig. 20)")
     ax_xy.legend(fontsize=7)
@@ -518,18 +525,22 @@ def plot_result(
     *,
     scenario: Scenario | None = None,
     scenario_file: str | Path | None = None,
+    true_n: ArrayLike | None = None,
     dpi: int = DEFAULT_DPI,
 ) -> list[Path]:
     """Write every figure of one run: the names of :data:`RESULT_FIGURES`.
 
-    The node cloud and its true N come from the scenario, rebuilt from the result's
-    ``scenario_config`` (see :func:`scenario_from_result`) unless ``scenario`` is given.
+    The node cloud comes from the scenario, rebuilt from the result's ``scenario_config`` (see
+    :func:`scenario_from_result`) unless ``scenario`` is given. The true N is ``true_n`` when
+    given, else the scenario's analytic field (``noise.source: field``); for another source
+    without ``true_n`` the nodes of ``path.png`` are drawn in grey.
 
     Args:
         result_dict: A ``result.json`` object.
         out_dir: Output folder.
         scenario: The scenario of the run, if at hand.
         scenario_file: Fallback scenario file when the result holds no ``scenario_config``.
+        true_n: True N at every realistic node, shape (n,) (a rendered truth map).
         dpi: Resolution, in [dots per inch].
 
     Returns:
@@ -550,7 +561,14 @@ def plot_result(
             f"the scenario has {setup.positions.shape[0]} realistic nodes but the result "
             f"{result['nodes']}: it was run with another scenario or other overrides"
         )
-    true_n = analytic_world(scenario, setup).true_n
+    if true_n is not None:
+        true_n = np.asarray(true_n, dtype=float)
+        if true_n.shape != (setup.positions.shape[0],):
+            raise PlotInputError(
+                f"true_n has shape {true_n.shape}, expected ({setup.positions.shape[0]},)"
+            )
+    elif getattr(scenario.noise, "source", "field") == "field":
+        true_n = analytic_world(scenario, setup).true_n
     out = Path(out_dir)
     names = dict(zip(("path", "history", "space", "joints"), RESULT_FIGURES, strict=True))
     taus = sorted({*FIG10_TAU_DELAYS, scenario.energy.tau_delay})
