@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 import rerun as rr
 from rerun.chunk import RrdReader
+from rerun.error_utils import RerunWarning
 
 from etsearch import load_scenario, scenario_path
 from etsearch.baselines import make_policy
@@ -147,8 +148,14 @@ def test_analytic_run_reads_back_with_entities_and_times(tmp_path: Path) -> None
         np.testing.assert_array_equal(_times(chunks, "iteration"), np.arange(visits))
     assert _has(ent["/world/nodes/initial"], "Points3D:positions", static=True)
     assert _has(ent["/world/nodes/path"], "LineStrips3D:strips", static=False)
-    surrogate = ent["/world/nodes/surrogate"][0]["batch"].column("Points3D:positions")
-    assert len(surrogate.to_pylist()[0]) == _setup().positions.shape[0]
+    # the surrogate: every node once, static; its colours (N̂) at every visit
+    n_nodes = _setup().positions.shape[0]
+    surrogate = ent["/world/nodes/surrogate"]
+    positions = next(c for c in surrogate if "Points3D:positions" in c["columns"])
+    assert positions["static"]
+    assert len(positions["batch"].column("Points3D:positions").to_pylist()[0]) == n_nodes
+    colours = next(c for c in surrogate if "Points3D:colors" in c["columns"] and not c["static"])
+    assert {len(v) for v in colours["batch"].column("Points3D:colors").to_pylist()} == {n_nodes}
 
     # the scalar series
     for name in ("energy_left", "N/current", "N/best"):
@@ -301,6 +308,60 @@ def test_interrupted_run_leaves_a_readable_file(tmp_path: Path) -> None:
     ]
     assert any("interrupted" in t[0] for t in texts)
     assert RrdReader(path).store() is not None  # the file was closed properly (footer)
+
+
+@dataclass
+class _Peek:
+    """Reads the file in the middle of the run, after ``after`` visits."""
+
+    recorder: RerunRecorder
+    after: int
+    seen: np.ndarray | None = None
+    visits: int = 0
+
+    def on_start(self, *args: Any) -> None:
+        self.recorder.on_start(*args)
+
+    def on_visit(self, *args: Any) -> None:
+        self.recorder.on_visit(*args)
+        self.visits += 1
+        if self.visits == self.after:
+            self.recorder.flush()
+            # the file is still open: no footer yet, as after a killed process; it reads anyway
+            with pytest.warns(RerunWarning, match="no footer"):
+                entities = _read(self.recorder.path)
+            self.seen = _times(entities["/plots/N/current"], "iteration")
+
+    def on_finish(self, result: Any) -> None:
+        self.recorder.on_finish(result)
+
+
+@pytest.mark.parametrize("flush_s", [0.0, 3600.0])
+def test_the_file_is_written_while_the_run_goes(tmp_path: Path, flush_s: float) -> None:
+    recorder = RerunRecorder(tmp_path / "live.rrd", flush_s=flush_s)
+    peek = _Peek(recorder, after=3)
+    result = run_search(_scenario(), setup=_setup(), observer=peek)
+    # flush() sends what is buffered; with flush_s = 0 every visit is sent at once anyway
+    np.testing.assert_array_equal(peek.seen, [0, 1, 2])
+    final = _times(_read(recorder.path)["/plots/N/current"], "iteration")
+    np.testing.assert_array_equal(final, np.arange(len(result.path)))
+
+
+def test_move_timing_matches_the_energy_model() -> None:
+    from etsearch.recording import _move_timing
+
+    setup = _setup()
+    rows = setup.rows
+    n = setup.positions.shape[0]
+    pairs = [(0, j) for j in range(1, n, 3)] + [(n - 1, j) for j in range(0, n - 1, 5)]
+    scaled = 0
+    for a, b in pairs:
+        batch = rows.model.energies(setup.configurations[a], setup.configurations[b][None, :])
+        tau, settle = _move_timing(rows, a, b)
+        assert tau == pytest.approx(float(batch.tau_delay_s[0]), rel=1e-12)
+        assert settle == pytest.approx(float(batch.settling_s[0]), rel=1e-12)
+        scaled += tau != rows.model.settings.tau_delay
+    assert scaled > 0  # some moves were slowed to respect the speed limits
 
 
 @dataclass

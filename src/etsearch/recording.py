@@ -139,8 +139,62 @@ def default_blueprint() -> rrb.Blueprint:
     )
 
 
+class _Rows:
+    """Rows of one entity and archetype, buffered for one ``send_columns``.
+
+    Each row carries its times (``iteration`` as a sequence, ``sim_time`` as a duration in
+    [s]) and a batch of ``length`` instances per field: an array (rows are concatenated) or a
+    list (rows are joined); variable batch sizes are sent as partitions.
+    """
+
+    def __init__(self, entity: str, archetype: Any, timelines: tuple[str, ...]) -> None:
+        self.entity = entity
+        self.archetype = archetype
+        self.timelines = timelines
+        self.times: dict[str, list[float]] = {t: [] for t in timelines}
+        self.fields: dict[str, list[Any]] = {}
+        self.lengths: list[int] = []
+
+    def add(self, times: dict[str, float], length: int = 1, **fields: Any) -> None:
+        for t in self.timelines:
+            self.times[t].append(times[t])
+        for key, value in fields.items():
+            self.fields.setdefault(key, []).append(value)
+        self.lengths.append(int(length))
+
+    def send(self, rec: rr.RecordingStream) -> None:
+        import rerun as rr
+
+        if not self.lengths:
+            return
+        indexes = [
+            rr.TimeColumn(t, sequence=np.asarray(v, dtype=np.int64))
+            if t == "iteration"
+            else rr.TimeColumn(t, duration=np.asarray(v, dtype=float))
+            for t, v in self.times.items()
+        ]
+        values = {
+            key: np.concatenate([np.atleast_1d(v) for v in parts], axis=0)
+            if isinstance(parts[0], np.ndarray)
+            else [item for part in parts for item in part]
+            for key, parts in self.fields.items()
+        }
+        columns = self.archetype.columns(**values)
+        if any(n != 1 for n in self.lengths):
+            columns = columns.partition(self.lengths)
+        rec.send_columns(self.entity, indexes=indexes, columns=columns)
+        self.times = {t: [] for t in self.timelines}
+        self.fields = {}
+        self.lengths = []
+
+
 class RerunRecorder:
     """Writes a Rerun recording of one search run (a :class:`~etsearch.search.SearchObserver`).
+
+    The file sink opens at the start of the run. What each visit logs is buffered and sent in
+    columns (one ``send_columns`` per entity) at most ``flush_s`` apart, at the end of the run,
+    and when the run raises; so an exception loses nothing, and a killed process (no Python
+    left to flush) loses at most the last ``flush_s`` of the run.
 
     Args:
         path: The ``.rrd`` file; checked at once (:func:`check_record_path`), written from the
@@ -150,6 +204,7 @@ class RerunRecorder:
         image_width: Frames wider than this are downscaled (area average) before they are
             JPEG-encoded, in [px]; None keeps the full size.
         jpeg_quality: JPEG quality of the logged frames, 1–100.
+        flush_s: Longest wall time between two sends to the file, in [s], >= 0 (0: every visit).
         application_id: Rerun application id (the viewer groups recordings by it).
 
     Raises:
@@ -163,6 +218,7 @@ class RerunRecorder:
         trajectory_hz: float = 30.0,
         image_width: int | None = 640,
         jpeg_quality: int = 85,
+        flush_s: float = 1.0,
         application_id: str = "etsearch",
     ) -> None:
         self.path = check_record_path(path)
@@ -172,9 +228,12 @@ class RerunRecorder:
             raise RecordingError(f"image_width = {image_width} px; need >= 16 or None")
         if not 1 <= jpeg_quality <= 100:
             raise RecordingError(f"jpeg_quality = {jpeg_quality}; need 1..100")
+        if not flush_s >= 0.0:
+            raise RecordingError(f"flush_s = {flush_s} s; need >= 0")
         self.trajectory_hz = float(trajectory_hz)
         self.image_width = image_width
         self.jpeg_quality = int(jpeg_quality)
+        self.flush_s = float(flush_s)
         self.application_id = application_id
         #: Number of visits logged so far.
         self.visits = 0
@@ -196,11 +255,11 @@ class RerunRecorder:
         rec = rr.RecordingStream(self.application_id, recording_id=str(uuid.uuid4()))
         rec.save(self.path, default_blueprint=default_blueprint())
         self._rec = rec
-        backend = "mujoco" if _simulator(world) is not None else "analytic"
+        self._sim = _simulator(world)
+        backend = "mujoco" if self._sim is not None else "analytic"
         rec.send_recording_name(f"{scenario.name} seed {scenario.seed} ({backend})")
         self._setup = setup
         self._positions = np.asarray(setup.positions, dtype=float)
-        self._sim = _simulator(world)
         if self._sim is not None:
             cell = self._sim.cell
             self._qpos = np.array(self._sim.data.qpos)
@@ -219,6 +278,27 @@ class RerunRecorder:
         self._last_node: int | None = None
         self._last_frames: object | None = None
         self._path: list[int] = []
+        self._surrogate_positions = False
+        self._last_send = time.perf_counter()
+        self._poses: dict[str, list[Any]] = {"visit_t": [], "visit_i": [], "visit": []}
+        self._poses |= {"traj_t": [], "traj": []}
+        both = ("iteration", "sim_time")
+        self._rows = {
+            name: _Rows(entity, archetype, both)
+            for name, entity, archetype in (
+                ("visited", "world/nodes/visited", rr.Points3D),
+                ("surrogate", "world/nodes/surrogate", rr.Points3D),
+                ("explorable", "world/nodes/explorable", rr.Points3D),
+                ("best", "world/nodes/best", rr.Points3D),
+                ("path", "world/nodes/path", rr.LineStrips3D),
+                ("energy_left", "plots/energy_left", rr.Scalars),
+                ("move_model", "plots/move_energy/model", rr.Scalars),
+                ("move_measured", "plots/move_energy/measured", rr.Scalars),
+                ("n_current", "plots/N/current", rr.Scalars),
+                ("n_best", "plots/N/best", rr.Scalars),
+                ("events", "events", rr.TextLog),
+            )
+        }
 
         rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         self._scene.log_geometry(rec)
@@ -242,7 +322,14 @@ class RerunRecorder:
             ),
             static=True,
         )
-        styles: dict[str, Any] = {
+        static: dict[str, Any] = {
+            "world/nodes/visited": rr.Points3D.from_fields(radii=0.012),
+            "world/nodes/surrogate": rr.Points3D.from_fields(radii=0.004),
+            "world/nodes/explorable": rr.Points3D.from_fields(
+                radii=0.006, colors=[80, 170, 255, 70]
+            ),
+            "world/nodes/best": rr.Points3D.from_fields(radii=0.02, colors=[255, 200, 0]),
+            "world/nodes/path": rr.LineStrips3D.from_fields(radii=0.003, colors=[255, 255, 255]),
             "plots/energy_left": rr.SeriesLines(names="energy left [J]", colors=[40, 120, 200]),
             "plots/move_energy/model": rr.SeriesPoints(names="model [J]", colors=[40, 120, 200]),
             "plots/move_energy/measured": rr.SeriesPoints(
@@ -253,17 +340,16 @@ class RerunRecorder:
             "plots/sigma/estimate": rr.SeriesLines(names="σ estimate", colors=[200, 60, 160]),
             "plots/sigma/true": rr.SeriesLines(names="σ true", colors=[90, 90, 90]),
         }
-        for entity, style in styles.items():
+        for entity, style in static.items():
             rec.log(entity, style, static=True)
-        rec.set_time("iteration", sequence=0)
-        rec.set_time("sim_time", duration=0.0)
-        rec.log(
-            "events",
-            rr.TextLog(
+        self._rows["events"].add(
+            {"iteration": 0, "sim_time": 0.0},
+            text=[
                 f"start: scenario {scenario.name}, seed {scenario.seed}, {backend} backend, "
                 f"{p.shape[0]} nodes, policy {scenario.policy.name}, "
                 f"E_bound {scenario.energy.e_bound:.4g} J"
-            ),
+            ],
+            level=["INFO"],
         )
         del policy
 
@@ -276,28 +362,27 @@ class RerunRecorder:
         decision: Decision | None,
     ) -> None:
         """Log the move that arrived (arm poses over ``sim_time``) and the state at the node."""
-        import rerun as rr
-
         rec = self._rec
         if rec is None:
             return
         node = int(record.index)
         step = self.visits
         self.visits += 1
-        self._log_move(rec, node, record)
-        rec.set_time("iteration", sequence=step)
-        rec.set_time("sim_time", duration=self._sim_time)
-        self._scene.log_poses(rec, self._node_qpos(node))
+        self._log_move(node, record)
+        times = {"iteration": step, "sim_time": self._sim_time}
+        self._poses["visit_i"].append(step)
+        self._poses["visit_t"].append(self._sim_time)
+        self._poses["visit"].append(self._scene.compute(self._node_qpos(node)))
         self._path.append(node)
-        self._log_nodes(rec, record, policy)
-        rec.log("plots/energy_left", rr.Scalars(record.energy_left_J))
+        self._log_nodes(rec, times, record, policy)
+        rows = self._rows
+        rows["energy_left"].add(times, scalars=np.array([record.energy_left_J]))
         if record.energy_model_J is not None:
-            rec.log("plots/move_energy/model", rr.Scalars(record.energy_model_J))
+            rows["move_model"].add(times, scalars=np.array([record.energy_model_J]))
         if record.energy_measured_J is not None:
-            rec.log("plots/move_energy/measured", rr.Scalars(record.energy_measured_J))
-        rec.log("plots/N/current", rr.Scalars(record.N))
-        rec.log("plots/N/best", rr.Scalars(min(policy.explored.values())))
-        self._log_frames(rec, node, getattr(world, "last_frames", None))
+            rows["move_measured"].add(times, scalars=np.array([record.energy_measured_J]))
+        rows["n_current"].add(times, scalars=np.array([record.N]))
+        rows["n_best"].add(times, scalars=np.array([min(policy.explored.values())]))
         text = (
             f"{record.phase} visit {step}: node {node}, N = {record.N:.4g}, "
             f"{record.move_energy_J:.4g} J spent, {record.energy_left_J:.4g} J left"
@@ -307,32 +392,46 @@ class RerunRecorder:
                 f" (search iteration {iteration}, N̂ = {decision.value:.4g}, "
                 f"{decision.n_explorable} explorable)"
             )
-        rec.log("events", rr.TextLog(text))
+        rows["events"].add(times, text=[text], level=["INFO"])
         self._last_node = node
+        frames = getattr(world, "last_frames", None)
+        if frames is not None:
+            self._log_frames(rec, times, node, frames)
+        if time.perf_counter() - self._last_send >= self.flush_s:
+            self._send()
 
     def on_finish(self, result: SearchResult | None) -> None:
         """Log the outcome (or that the run was interrupted), flush and close the file."""
-        import rerun as rr
-
         rec = self._rec
         if rec is None or self._finished:
             return
         self._finished = True
+        times = {"iteration": max(self.visits - 1, 0), "sim_time": self._sim_time}
         try:
             if result is None:
-                rec.log("events", rr.TextLog("interrupted: the run raised", level="ERROR"))
+                self._rows["events"].add(
+                    times, text=["interrupted: the run raised"], level=["ERROR"]
+                )
             else:
-                rec.log(
-                    "events",
-                    rr.TextLog(
+                self._rows["events"].add(
+                    times,
+                    text=[
                         f"finish: {result.stop_reason} after {result.iterations} iterations; "
                         f"final node {result.final_node}, N = {result.final_N:.4g} "
                         f"(true {result.final_true_N:.4g}, global minimum "
                         f"{result.global_min_N:.4g}); {result.energy_used_J:.4g} J used"
-                    ),
+                    ],
+                    level=["INFO"],
                 )
+            self._send()
         finally:
             self.close()
+
+    def flush(self) -> None:
+        """Send the buffered rows and wait until the file has them."""
+        if self._rec is not None:
+            self._send()
+            self._rec.flush(timeout_sec=30.0)
 
     def close(self) -> None:
         """Flush the recording and close the file (safe to call twice)."""
@@ -344,6 +443,37 @@ class RerunRecorder:
 
     # --- pieces --------------------------------------------------------------------------------
 
+    def _send(self) -> None:
+        """Send every buffered row to the file."""
+        import rerun as rr
+
+        from etsearch.rerun_scene import ScenePoses
+
+        rec = self._rec
+        if rec is None:
+            return
+        buf = self._poses
+        if buf["traj"]:
+            self._scene.send_poses(
+                rec,
+                ScenePoses.concat(buf["traj"]),
+                [rr.TimeColumn("sim_time", duration=np.concatenate(buf["traj_t"]))],
+            )
+        if buf["visit"]:
+            self._scene.send_poses(
+                rec,
+                ScenePoses.concat(buf["visit"]),
+                [
+                    rr.TimeColumn("iteration", sequence=np.asarray(buf["visit_i"])),
+                    rr.TimeColumn("sim_time", duration=np.asarray(buf["visit_t"])),
+                ],
+            )
+        for values in buf.values():
+            values.clear()
+        for rows in self._rows.values():
+            rows.send(rec)
+        self._last_send = time.perf_counter()
+
     def _node_qpos(self, node: int) -> FloatArray:
         if self._sim is not None:
             return np.array(self._sim.data.qpos)
@@ -351,8 +481,8 @@ class RerunRecorder:
         q[self._cam_qpos] = self._setup.configurations[node]
         return q
 
-    def _log_move(self, rec: rr.RecordingStream, node: int, record: PathRecord) -> None:
-        """Advance ``sim_time`` by the move that arrived at ``node``; log its poses on the way."""
+    def _log_move(self, node: int, record: PathRecord) -> None:
+        """Advance ``sim_time`` by the move that arrived at ``node``; keep its poses on the way."""
         source = self._last_node
         if source is None or record.phase == "start":
             return
@@ -372,7 +502,8 @@ class RerunRecorder:
         if times.size:
             q = np.repeat(self._qpos[None, :], times.size, axis=0)
             q[:, self._cam_qpos] = q_cam
-            self._scene.send_trajectory(rec, self._sim_time + times, q)
+            self._poses["traj_t"].append(self._sim_time + times)
+            self._poses["traj"].append(self._scene.compute(q))
         self._sim_time += float(duration)
 
     def _designed_move(self, source: int, target: int) -> tuple[FloatArray, FloatArray, float]:
@@ -381,11 +512,7 @@ class RerunRecorder:
 
         rows = self._setup.rows
         q = self._setup.configurations
-        if rows.matrix is None:  # the move has just read this row: a cache hit
-            batch, k = rows.row_batch(source), target
-        else:  # rows come from a cached matrix: price the one move for its τ_delay
-            batch, k = rows.model.energies(q[source], q[target][None, :]), 0
-        tau, settle = float(batch.tau_delay_s[k]), float(batch.settling_s[k])
+        tau, settle = _move_timing(rows, source, target)
         if self.trajectory_hz <= 0.0 or settle <= 0.0:
             return np.zeros(0), np.zeros((0, 6)), settle
         times = np.arange(0.0, settle, 1.0 / self.trajectory_hz)
@@ -393,56 +520,52 @@ class RerunRecorder:
         resp = joint_response(times, dq, rows.model.settings.tau_in, tau)
         return times, q[source] + resp.q, settle
 
-    def _log_nodes(self, rec: rr.RecordingStream, record: PathRecord, policy: BasePolicy) -> None:
-        import rerun as rr
-
+    def _log_nodes(
+        self,
+        rec: rr.RecordingStream,
+        times: dict[str, float],
+        record: PathRecord,
+        policy: BasePolicy,
+    ) -> None:
         p = self._positions
         lo, hi = self._n_range
+        rows = self._rows
         idx = np.fromiter(policy.explored, dtype=np.int64)
         vals = np.fromiter(policy.explored.values(), dtype=float)
-        rec.log(
-            "world/nodes/visited",
-            rr.Points3D(p[idx], radii=0.012, colors=_colours(vals, lo, hi)),
-        )
+        rows["visited"].add(times, idx.size, positions=p[idx], colors=_colours(vals, lo, hi))
         estimate = policy.surrogate()
         if estimate is not None:
-            rec.log(
-                "world/nodes/surrogate",
-                rr.Points3D(p, radii=0.004, colors=_colours(estimate, lo, hi)),
-            )
-        mask, _, _ = policy.explorable(record.index, record.energy_left_J)
-        rec.log(
-            "world/nodes/explorable",
-            rr.Points3D(p[mask], radii=0.006, colors=[80, 170, 255, 70]),
-        )
-        best = int(idx[np.lexsort((idx, vals))[0]])
-        rec.log(
-            "world/nodes/best",
-            rr.Points3D(
-                p[best],
-                radii=0.02,
-                colors=[255, 200, 0],
-                labels=f"best: node {best}, N = {policy.explored[best]:.3g}",
-            ),
-        )
-        rec.log(
-            "world/nodes/path",
-            rr.LineStrips3D([p[self._path]], radii=0.003, colors=[255, 255, 255]),
-        )
+            if not self._surrogate_positions:  # the nodes never move: positions once, static
+                import rerun as rr
 
-    def _log_frames(self, rec: rr.RecordingStream, node: int, frames: Any) -> None:
+                rec.log("world/nodes/surrogate", rr.Points3D.from_fields(positions=p), static=True)
+                self._surrogate_positions = True
+            rows["surrogate"].add(times, p.shape[0], colors=_colours(estimate, lo, hi))
+        mask, _, _ = policy.explorable(record.index, record.energy_left_J)
+        rows["explorable"].add(times, int(mask.sum()), positions=p[mask])
+        best = int(idx[np.lexsort((idx, vals))[0]])
+        rows["best"].add(
+            times,
+            positions=p[best][None, :],
+            labels=[f"best: node {best}, N = {policy.explored[best]:.3g}"],
+        )
+        rows["path"].add(times, strips=[p[self._path]])
+
+    def _log_frames(
+        self, rec: rr.RecordingStream, times: dict[str, float], node: int, frames: Any
+    ) -> None:
         """Log the frames of ``world.last_frames`` when they are new and taken at ``node``."""
         import rerun as rr
 
         from etsearch.rerun_scene import camera_pinhole
 
-        if frames is None or frames is self._last_frames or int(frames.node) != node:
+        if frames is self._last_frames or int(frames.node) != node:
             return
         self._last_frames = frames
-        for side, entity in (
-            ("left", CAMERA_ENTITIES["cam_zed2_left"]),
-            ("right", CAMERA_ENTITIES["cam_zed2_right"]),
-        ):
+        rec.set_time("iteration", sequence=int(times["iteration"]))
+        rec.set_time("sim_time", duration=float(times["sim_time"]))
+        for side in ("left", "right"):
+            entity = f"world/camera/{side}"
             for kind in ("clean", "noisy"):
                 image = getattr(frames, kind, {}).get(side)
                 if image is None:
@@ -504,6 +627,33 @@ def _optics(cam: Any) -> dict[str, float]:
     }
 
 
+def _move_timing(rows: Any, source: int, target: int) -> tuple[float, float]:
+    """τ_delay and settling time of the model's move, in [s], without pricing its energy.
+
+    The speed-limit rule of :meth:`etsearch.energy.EnergyModel.energies`: a move whose peak
+    joint speed would pass a limit is slowed to the smallest τ_delay on the 5 % ladder that
+    respects it (``speed_limit: time_scale``).
+    """
+    from etsearch.energy import TIME_SCALE_LADDER
+
+    model = rows.model
+    s = model.settings
+    q = rows.configurations
+    dq = np.abs(q[target] - q[source])
+    if not np.any(dq > 0.0):
+        return float(s.tau_delay), 0.0
+    prof = model.profile()
+    ratio = float((dq / np.asarray(model.robot.max_speed, dtype=float)).max())
+    tau = prof.tau_delay
+    if s.speed_limit == "time_scale" and ratio * prof.peak_speed > 1.0 + 1e-12:
+        tau = s.tau_delay if s.tau_delay > 0.0 else s.tau_in
+        for _ in range(2000):
+            if model.profile(tau).peak_speed * ratio <= 1.0:
+                break
+            tau *= TIME_SCALE_LADDER
+    return float(tau), float(model.profile(tau).settling_s)
+
+
 def _decimate(times: FloatArray, rate_hz: float) -> NDArray[np.int64]:
     """Indices of ``times`` about 1/rate_hz apart, the first and last included."""
     t = np.asarray(times, dtype=float)
@@ -537,7 +687,8 @@ def bench_record(
 
     Returns:
         ``run_s``, ``record_s`` (medians, in [s]), ``ratio`` (record_s / run_s), ``overhead_s``,
-        ``per_visit_ms``, ``visits``, ``rrd_bytes``, and the same for the warm search
+        ``per_visit_ms``, ``visits``, ``rrd_bytes``, ``import_s`` (importing rerun, once per
+        process, not in the timed runs), and the same for the warm search
         (``search_run_s``, ``search_record_s``, ``search_ratio``).
     """
     import tempfile
@@ -548,6 +699,11 @@ def bench_record(
         raise RecordingError(f"repeats = {repeats}; need >= 1")
     if backend not in ("analytic", "mujoco"):
         raise RecordingError(f"backend {backend!r}; choose analytic or mujoco")
+    t_import = time.perf_counter()
+    import rerun  # a one-off cost of the process, reported apart (import_s)
+
+    import_s = time.perf_counter() - t_import
+    del rerun
 
     def make_world(setup: SearchSetup) -> Any:
         if backend == "analytic":
@@ -601,6 +757,7 @@ def bench_record(
         "overhead_s": record_s - run_s,
         "per_visit_ms": 1e3 * (search_record_s - search_run_s) / max(visits, 1),
         "rrd_bytes": rrd_bytes,
+        "import_s": import_s,
         "search_run_s": search_run_s,
         "search_record_s": search_record_s,
         "search_ratio": search_record_s / search_run_s,

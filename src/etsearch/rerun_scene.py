@@ -26,7 +26,7 @@ import numpy as np
 import rerun as rr
 from numpy.typing import NDArray
 
-__all__ = ["SceneLogger", "body_group", "camera_pinhole"]
+__all__ = ["SceneLogger", "ScenePoses", "body_group", "camera_pinhole"]
 
 FloatArray = NDArray[np.float64]
 
@@ -229,6 +229,51 @@ class SceneLogger:
             quaternion=rr.Quaternion(xyzw=_xyzw(self.data.xquat[b])),
         )
 
+    def compute(self, qpos: FloatArray) -> ScenePoses:
+        """Poses of the moving bodies and the cameras for a batch of joint positions.
+
+        Args:
+            qpos: Full joint position vectors, shape (k, nq).
+        """
+        q = np.atleast_2d(np.asarray(qpos, dtype=float))
+        k, d = q.shape[0], self.data
+        nb, nc = len(self.moving), len(self._camera_ids)
+        out = ScenePoses(
+            np.empty((k, nb, 3)), np.empty((k, nb, 4)), np.empty((k, nc, 3)), np.empty((k, nc, 9))
+        )
+        cids = list(self._camera_ids.values())
+        for i in range(k):
+            self._forward(q[i])
+            out.body_pos[i] = d.xpos[self.moving]
+            out.body_quat[i] = d.xquat[self.moving]
+            if nc:
+                out.cam_pos[i] = d.cam_xpos[cids]
+                out.cam_mat[i] = d.cam_xmat[cids]
+        return out
+
+    def send_poses(
+        self, rec: rr.RecordingStream, poses: ScenePoses, indexes: list[rr.TimeColumn]
+    ) -> None:
+        """Send a batch of poses, one ``send_columns`` per entity, on the given time columns."""
+        if poses.body_pos.shape[0] == 0:
+            return
+        for j, b in enumerate(self.moving):
+            rec.send_columns(
+                self.paths[b],
+                indexes=indexes,
+                columns=rr.Transform3D.columns(
+                    translation=poses.body_pos[:, j], quaternion=_xyzw(poses.body_quat[:, j])
+                ),
+            )
+        for c, name in enumerate(self._camera_ids):
+            rec.send_columns(
+                self.cameras[name],
+                indexes=indexes,
+                columns=rr.Transform3D.columns(
+                    translation=poses.cam_pos[:, c], mat3x3=poses.cam_mat[:, c]
+                ),
+            )
+
     def log_poses(self, rec: rr.RecordingStream, qpos: NDArray[np.float64]) -> None:
         """Log the pose of every moving body and camera for ``qpos``, at the current time.
 
@@ -255,7 +300,7 @@ class SceneLogger:
         qpos: FloatArray,
         timeline: str = "sim_time",
     ) -> None:
-        """Send many poses at once (one column per body) on a duration timeline.
+        """Send many poses at once (one column per entity) on a duration timeline.
 
         Args:
             rec: The recording.
@@ -264,35 +309,33 @@ class SceneLogger:
             timeline: Name of the duration timeline.
         """
         t = np.asarray(times, dtype=float)
-        q = np.asarray(qpos, dtype=float)
-        k = t.size
-        if k == 0:
+        if t.size == 0:
             return
-        pos = np.empty((len(self.moving), k, 3))
-        quat = np.empty((len(self.moving), k, 4))
-        cams = {name: (np.empty((k, 3)), np.empty((k, 9))) for name in self._camera_ids}
-        for i in range(k):
-            self._forward(q[i])
-            pos[:, i] = self.data.xpos[self.moving]
-            quat[:, i] = self.data.xquat[self.moving]
-            for name, cid in self._camera_ids.items():
-                cams[name][0][i] = self.data.cam_xpos[cid]
-                cams[name][1][i] = self.data.cam_xmat[cid]
-        index = [rr.TimeColumn(timeline, duration=t)]
-        for j, b in enumerate(self.moving):
-            if np.ptp(pos[j], axis=0).max() < 1e-9 and np.ptp(quat[j], axis=0).max() < 1e-9:
-                continue  # this body did not move during the trajectory
-            rec.send_columns(
-                self.paths[b],
-                indexes=index,
-                columns=rr.Transform3D.columns(translation=pos[j], quaternion=_xyzw(quat[j])),
-            )
-        for name, (cpos, cmat) in cams.items():
-            rec.send_columns(
-                self.cameras[name],
-                indexes=index,
-                columns=rr.Transform3D.columns(translation=cpos, mat3x3=cmat),
-            )
+        self.send_poses(rec, self.compute(qpos), [rr.TimeColumn(timeline, duration=t)])
+
+
+@dataclass
+class ScenePoses:
+    """Poses of a :class:`SceneLogger`'s moving bodies and cameras at k instants.
+
+    Attributes:
+        body_pos: Body positions, shape (k, b, 3), in [m], world frame.
+        body_quat: Body orientations, (w, x, y, z), shape (k, b, 4).
+        cam_pos: Camera positions, shape (k, c, 3), in [m].
+        cam_mat: Camera orientations, row-major 3 × 3, shape (k, c, 9).
+    """
+
+    body_pos: FloatArray
+    body_quat: FloatArray
+    cam_pos: FloatArray
+    cam_mat: FloatArray
+
+    @staticmethod
+    def concat(parts: list[ScenePoses]) -> ScenePoses:
+        """Join batches along the time axis."""
+        return ScenePoses(
+            *(np.concatenate([getattr(p, f) for p in parts]) for f in ScenePoses.__annotations__)
+        )
 
 
 def _shape(
