@@ -9,6 +9,7 @@ from __future__ import annotations
 __all__ = [
     "EtsearchError",
     "ExecutorError",
+    "ImageError",
     "ModelError",
     "RenderError",
     "ScenarioError",
@@ -44,6 +45,14 @@ class ModelError(EtsearchError, RuntimeError):
 
 class RenderError(EtsearchError, RuntimeError):
     """Offscreen rendering is not available (no working OpenGL backend)."""
+
+
+class ImageError(EtsearchError, ValueError):
+    """An image cannot be read or used, or an image-analysis argument is bad.
+
+    Raised for an unreadable image file, an unsupported shape or dtype, and an unknown noise
+    estimator or channel; the message names the argument, the bad value and what is allowed.
+    """
 
 
 class ExecutorError(EtsearchError, RuntimeError):
