@@ -29,12 +29,20 @@ __all__ = ["CAM_JOINTS", "LIGHT_RIGS", "Cell", "build_cell"]
 CAM_JOINTS = tuple(f"cam_joint{i}" for i in range(1, 7))
 TOOL_JOINTS = tuple(f"tool_joint{i}" for i in range(1, 7))
 
-#: Intensity multipliers per light for each rig (window, spot_marker, spot_left, spot_right).
-LIGHT_RIGS: dict[str, tuple[float, float, float, float]] = {
-    "workshop": (1.0, 1.0, 1.0, 1.0),
-    "uniform": (0.6, 0.6, 0.6, 0.6),
-    "dim": (0.3, 0.5, 0.2, 0.2),
+#: Intensity multipliers per light for each rig (window, spot_marker, spot_left, spot_right,
+#: work_lamp). The work lamp (added only where its factor is > 0) hangs behind the camera arm
+#: and lights the marker past it, so that the camera arm's own shadow falls on the marker from
+#: some nodes: the ``shaded`` rig of ``scenarios/cell_lighting.yaml``.
+LIGHT_RIGS: dict[str, tuple[float, float, float, float, float]] = {
+    "workshop": (1.0, 1.0, 1.0, 1.0, 0.0),
+    "uniform": (0.6, 0.6, 0.6, 0.6, 0.0),
+    "dim": (0.3, 0.5, 0.2, 0.2, 0.0),
+    "shaded": (0.35, 0.15, 0.5, 0.4, 1.0),
 }
+
+#: The work lamp: position [m], and its diffuse colour at factor 1.
+WORK_LAMP_POS = (0.3, 0.0, 2.6)
+WORK_LAMP_DIFFUSE = (1.0, 0.97, 0.9)
 
 #: Height of the screwdriver tip above the marker, in [m].
 TOOL_TIP_CLEARANCE = 0.05
@@ -156,9 +164,21 @@ def build_cell(
         spec.camera(cam).resolution = [int(resolution[0]), int(resolution[1])]
     scale = np.asarray(LIGHT_RIGS[light_rig]) * light_scale
     for light, factor in zip(
-        ("window", "spot_marker", "spot_left", "spot_right"), scale, strict=True
+        ("window", "spot_marker", "spot_left", "spot_right"), scale[:4], strict=True
     ):
         spec.light(light).diffuse = np.asarray(spec.light(light).diffuse) * factor
+    if scale[4] > 0.0:
+        aim = np.array([geometry.L_M, 0.0, 0.0]) - np.asarray(WORK_LAMP_POS)
+        spec.worldbody.add_light(
+            name="work_lamp",
+            pos=list(WORK_LAMP_POS),
+            dir=list(aim / np.linalg.norm(aim)),
+            cutoff=22.0,
+            exponent=4.0,
+            diffuse=list(np.asarray(WORK_LAMP_DIFFUSE) * scale[4]),
+            specular=[0.1, 0.1, 0.1],
+            castshadow=True,
+        )
     spec.visual.headlight.diffuse = [headlight] * 3
     spec.visual.headlight.ambient = [0.5 * headlight] * 3
     try:

@@ -24,7 +24,14 @@ from scipy.interpolate import RegularGridInterpolator
 
 from etsearch.errors import ScenarioError
 
-__all__ = ["SIGMA_FLOOR", "GaussianMixtureField", "GridField", "NoiseField", "load_grid_field"]
+__all__ = [
+    "SIGMA_FLOOR",
+    "GaussianMixtureField",
+    "GridField",
+    "NodeField",
+    "NoiseField",
+    "load_grid_field",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -131,3 +138,32 @@ def load_grid_field(path: str | Path) -> GridField:
             field="noise.field",
         ) from exc
     return GridField(arrays["x"], arrays["y"], arrays["z"], arrays["sigma"])
+
+
+@dataclass(frozen=True)
+class NodeField:
+    """σ given at the nodes themselves (a rendered truth map); elsewhere, the nearest node's σ.
+
+    Attributes:
+        positions: Node positions, shape (n, 3), in [m].
+        values: σ at each node, shape (n,).
+    """
+
+    positions: FloatArray
+    values: FloatArray
+
+    def __post_init__(self) -> None:
+        if np.shape(self.values) != (np.shape(self.positions)[0],):
+            raise ScenarioError(
+                f"a node field needs one σ per node: {np.shape(self.values)[0]} values for "
+                f"{np.shape(self.positions)[0]} nodes",
+                field="noise",
+            )
+
+    def sigma(self, positions: ArrayLike) -> FloatArray:
+        """σ at positions, shape (n, 3) in [m] -> (n,): the nearest node's value."""
+        from scipy.spatial import cKDTree
+
+        p = np.atleast_2d(np.asarray(positions, dtype=float))
+        _, idx = cKDTree(self.positions).query(p)
+        return np.maximum(np.asarray(self.values, dtype=float)[idx], SIGMA_FLOOR)

@@ -1,22 +1,26 @@
-"""The MuJoCo world: every move of the search is simulated, and its measured energy is debited.
+"""The MuJoCo world: every move is simulated, every node is measured from rendered frames.
 
 Same interface as :class:`etsearch.world.AnalyticWorld`. The policy still plans with the energy
 model (its rows); the world moves the simulated arm with the paper's controller
-(:mod:`etsearch.sim`) and reports the energy the simulated motors drew. N still comes from the
-scenario's noise field, evaluated where the simulated camera's optical centre actually is (the
-frames issue replaces this with rendered frames).
+(:mod:`etsearch.sim`) and reports the energy the simulated motors drew. At each visited node it
+renders both eyes of the stereo camera where the simulated camera actually is, corrupts them
+(the sensor model, or the analytic field's σ; see :mod:`etsearch.frames`), estimates σ̂ with the
+scenario's estimator and returns N = ⌈(σ̂ / σ_target)²⌉. ``noise.estimator_noise`` does not apply
+here: the estimator's own error is the measurement noise.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
+import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
 from etsearch.assets import load_pinocchio_arm
 from etsearch.cell import build_cell
 from etsearch.fields import NoiseField
+from etsearch.frames import FrameTaker, NodeFrames
 from etsearch.rows import EnergyRows
 from etsearch.scenario import Scenario
 from etsearch.sim import CellSimulator
@@ -34,7 +38,12 @@ class MujocoWorld:
         positions: Node positions, shape (n, 3), in [m].
         configurations: Node configurations, shape (n, 6), in [rad].
         rows: The energy model's rows (the planned cost of each move).
-        field: The noise field σ(p).
+        field: The noise field σ(p) (used when ``noise.source`` is ``field``).
+
+    Attributes:
+        last_frames: What the camera saw at the last measured node (None before the first).
+        measurements: The numbers of every measurement (:meth:`NodeFrames.summary`).
+        moves: The simulation figures of every move.
     """
 
     def __init__(
@@ -49,8 +58,6 @@ class MujocoWorld:
         self.configurations = configurations
         self.rows = rows
         self.field = field
-        self.sigma_target = scenario.noise.sigma_target
-        self.estimator_noise = scenario.noise.estimator_noise
         sim_cfg, scene, energy = scenario.simulation, scenario.scene, scenario.energy
         motors = energy.motors.parameters()
         balanced = energy.gravity == "balanced"
@@ -78,20 +85,29 @@ class MujocoWorld:
             timeout_s=sim_cfg.timeout_s,
             gravity_balanced=balanced,
         )
+        self.frames = FrameTaker(
+            scenario, self.cell.model, field if scenario.noise.source == "field" else None
+        )
         self.last_move: dict[str, Any] | None = None
         self.moves: list[dict[str, Any]] = []
+        self.last_frames: NodeFrames | None = None
+        self.measurements: list[dict[str, Any]] = []
+
+    def close(self) -> None:
+        """Free the renderer."""
+        self.frames.close()
 
     def begin(self, node: int) -> None:
         """Put the simulated arm at rest at ``node``."""
         self.sim.reset(self.configurations[node])
 
     def measure(self, node: int, rng: np.random.Generator) -> float:
-        """N from one frame where the simulated camera is (near ``node``)."""
-        del node
-        sigma = float(self.field.sigma(self.sim.optical_centre()[None, :])[0])
-        if self.estimator_noise > 0.0:
-            sigma *= max(1.0 + self.estimator_noise * rng.standard_normal(), 1e-3)
-        return (sigma / self.sigma_target) ** 2
+        """N from the frames the camera takes where the simulated arm is (near ``node``)."""
+        mujoco.mj_forward(self.sim.model, self.sim.data)
+        frames = self.frames.measure(self.sim.data, rng, node)
+        self.last_frames = frames
+        self.measurements.append(frames.summary())
+        return frames.N
 
     def move(self, source: int, target: int) -> float:
         """Simulate the move; returns the measured energy, in [J]."""

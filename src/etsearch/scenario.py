@@ -34,13 +34,16 @@ from etsearch.energy import EnergyModel, EnergySettings
 from etsearch.errors import ScenarioError
 from etsearch.fields import GaussianMixtureField, GridField, load_grid_field
 from etsearch.motors import MOTOR_PRESETS, MotorParameters
+from etsearch.sensor import Interferer, Sensor, SensorParameters
 from etsearch.space import NodeGrid, SpaceGeometry, SpaceParameters, build_nodes, compute_geometry
 
 __all__ = [
+    "ESTIMATOR_CHOICES",
     "EnergyConfig",
     "GaussianTerm",
     "GaussiansField",
     "GridFieldConfig",
+    "InterfererConfig",
     "MismatchConfig",
     "MotorsConfig",
     "NoiseConfig",
@@ -48,6 +51,7 @@ __all__ = [
     "RobotConfig",
     "Scenario",
     "SceneConfig",
+    "SensorConfig",
     "SimulationConfig",
     "SpaceConfig",
     "StartConfig",
@@ -297,23 +301,116 @@ FieldConfig = Annotated[
 ]
 
 
+class SensorConfig(_Section):
+    """The camera sensor (EMVA 1288 linear model, :mod:`etsearch.sensor`).
+
+    Attributes:
+        bits: Bit depth: 8, 10 or 12.
+        quantum_efficiency: Electrons per photon, in (0, 1].
+        full_well_e: Saturation capacity at unit gain, in [e⁻].
+        read_noise_e: Read noise, in [e⁻].
+        dark_current_e_s: Dark current, in [e⁻/s].
+        photon_flux: Photons per pixel per second at a rendered value of 1, in [1/s].
+        exposure_min_s, exposure_max_s: Exposure-time range, in [s].
+        max_gain_db: Largest analogue gain, in [dB].
+        ae_target: Metered mean grey level the auto-exposure aims at, fraction of full scale.
+        metering: ``"mean"`` (whole frame), ``"centre"`` (central half of each side) or
+            ``"marker"`` (a square around the marker's image, ``roi_fraction`` of the frame
+            height on a side).
+        roi_fraction: Side of the marker metering region, a fraction of the frame height.
+    """
+
+    bits: Literal[8, 10, 12] = 8
+    quantum_efficiency: Annotated[float, Field(gt=0.0, le=1.0)] = 0.6
+    full_well_e: Annotated[float, Field(gt=0.0)] = 6000.0
+    read_noise_e: Annotated[float, Field(ge=0.0)] = 3.0
+    dark_current_e_s: Annotated[float, Field(ge=0.0)] = 25.0
+    photon_flux: Annotated[float, Field(gt=0.0)] = 1.0e5
+    exposure_min_s: Annotated[float, Field(gt=0.0)] = 1.0e-4
+    exposure_max_s: Annotated[float, Field(gt=0.0)] = 1.0 / 30.0
+    max_gain_db: Annotated[float, Field(ge=0.0, le=60.0)] = 30.0
+    ae_target: Annotated[float, Field(gt=0.0, lt=1.0)] = 0.45
+    metering: Literal["mean", "centre", "marker"] = "mean"
+    roi_fraction: Annotated[float, Field(gt=0.0, le=1.0)] = 0.2
+
+    @model_validator(mode="after")
+    def _exposure_range(self) -> SensorConfig:
+        if self.exposure_min_s > self.exposure_max_s:
+            raise ValueError(
+                f"exposure_min_s ({self.exposure_min_s}) must not exceed exposure_max_s "
+                f"({self.exposure_max_s})"
+            )
+        return self
+
+    def parameters(self) -> SensorParameters:
+        """The sensor parameters."""
+        return SensorParameters(**self.model_dump(exclude={"roi_fraction"}))
+
+
+class InterfererConfig(_Section):
+    """An interference source: a machine that adds image noise falling off with distance.
+
+    Attributes:
+        name: A label.
+        position: Where the source is, (x, y, z) in [m], visual-system frame.
+        sigma: Noise it adds at distance 0, in [DN] on the 0–255 scale, >= 0.
+        falloff_m: Distance at which its noise has halved, in [m], > 0.
+    """
+
+    name: str = ""
+    position: tuple[float, float, float]
+    sigma: Annotated[float, Field(ge=0.0)]
+    falloff_m: Annotated[float, Field(gt=0.0)]
+
+
+#: Single-image (and two-frame) noise estimators of :mod:`etsearch.noise`.
+ESTIMATOR_CHOICES = ("liu2013", "immerkaer", "wavelet_mad", "chen2015", "two_frame")
+
+
 class NoiseConfig(_Section):
     """The image-noise side of the search.
 
     Attributes:
-        sigma_target: Noise level σ_noise_reduced the averaged image must reach, in intensity
-            units; a node needs N = (σ / σ_target)² frames.
-        field: The spatial noise field σ(p).
+        source: Where a node's noise comes from. ``"field"``: the analytic field σ(p) (in the
+            MuJoCo backend, rendered frames get Gaussian noise of that σ). ``"sensor"``: the
+            rendered scene through the sensor model (lighting, shade, gain, interference); the
+            true N map then comes from ``etsearch truth``.
+        sigma_target: Noise level σ_noise_reduced the averaged image must reach, in [DN] on the
+            0–255 scale of ``channel``; a node needs N = ⌈(σ / σ_target)²⌉ frames.
+        field: The spatial noise field σ(p) (``source: field``).
         estimator_noise: Relative standard deviation of a single-frame σ estimate (the analytic
             world's estimator-noise model), >= 0.
         global_min_tolerance: A run "reaches the global minimum" when the true N at its final
             node is within this relative margin of the smallest true N, >= 0.
+        estimator: The estimator the MuJoCo backend runs on every frame (:mod:`etsearch.noise`).
+        eye: Which eye's frame is measured: ``"left"``, ``"right"`` or ``"both"`` (the RMS of the
+            two estimates).
+        channel: The colour channel σ is measured on: ``"grey"``, ``"red"``, ``"green"``,
+            ``"blue"``.
+        sensor: The sensor model (``source: sensor``).
+        interference: Interference sources (``source: sensor``).
     """
 
+    source: Literal["field", "sensor"] = "field"
     sigma_target: Annotated[float, Field(gt=0.0)] = 1.0
     field: FieldConfig = GaussiansField()
     estimator_noise: Annotated[float, Field(ge=0.0, le=1.0)] = 0.0
     global_min_tolerance: Annotated[float, Field(ge=0.0)] = 0.05
+    estimator: Literal["liu2013", "immerkaer", "wavelet_mad", "chen2015", "two_frame"] = "liu2013"
+    eye: Literal["left", "right", "both"] = "left"
+    channel: Literal["grey", "red", "green", "blue"] = "grey"
+    sensor: SensorConfig = SensorConfig()
+    interference: tuple[InterfererConfig, ...] = ()
+
+    def sensor_model(self) -> Sensor:
+        """The sensor with the scenario's interference sources."""
+        return Sensor(
+            self.sensor.parameters(),
+            tuple(
+                Interferer(tuple(i.position), i.sigma, i.falloff_m, i.name)
+                for i in self.interference
+            ),
+        )
 
 
 class StartConfig(_Section):
@@ -387,12 +484,13 @@ class SceneConfig(_Section):
     """The cell's lights (so that lighting varies across the space).
 
     Attributes:
-        light_rig: ``"workshop"`` (default), ``"uniform"`` or ``"dim"``.
+        light_rig: ``"workshop"`` (default), ``"uniform"``, ``"dim"`` or ``"shaded"`` (a work
+            lamp behind the camera arm throws its shadow on the marker from some nodes).
         light_scale: Multiplier on every light's intensity, > 0.
         headlight: MuJoCo's headlight intensity, in [0, 1] (dimmed by default).
     """
 
-    light_rig: Literal["workshop", "uniform", "dim"] = "workshop"
+    light_rig: Literal["workshop", "uniform", "dim", "shaded"] = "workshop"
     light_scale: Annotated[float, Field(gt=0.0, le=10.0)] = 1.0
     headlight: Annotated[float, Field(ge=0.0, le=1.0)] = 0.1
 

@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from etsearch.baselines import make_policy
+from etsearch.fields import NoiseField
 from etsearch.policy import boundary_nodes, initial_nodes
 from etsearch.rows import EnergyRows
 from etsearch.scenario import Scenario
@@ -38,6 +39,7 @@ __all__ = [
     "SearchSetup",
     "analytic_world",
     "run_search",
+    "scenario_field",
     "setup_search",
 ]
 
@@ -60,6 +62,9 @@ class PathRecord:
         energy_measured_J: Energy the simulated motors drew (MuJoCo backend), in [J].
         settling_s: Simulated settling time of the move (MuJoCo backend), in [s].
         tracking_error_rad: Largest deviation from the designed response (MuJoCo), in [rad].
+        sigma_estimate: The estimator's σ̂ of the frame(s) taken here (rendered worlds), in [DN]
+            on the 0–255 scale; None on a revisit (nothing is measured again).
+        sigma_true: The noise model's expected σ of those frames, same units.
     """
 
     index: int
@@ -72,6 +77,8 @@ class PathRecord:
     energy_measured_J: float | None = None
     settling_s: float | None = None
     tracking_error_rad: float | None = None
+    sigma_estimate: float | None = None
+    sigma_true: float | None = None
 
 
 @dataclass(frozen=True)
@@ -211,11 +218,16 @@ def _streams(seed: int) -> list[np.random.Generator]:
     return [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(4)]
 
 
+def scenario_field(scenario: Scenario) -> NoiseField:
+    """The scenario's noise field σ(p) for its seed (the field jitter comes from the seed)."""
+    return scenario.noise.field.build(_streams(scenario.seed)[2])
+
+
 def analytic_world(scenario: Scenario, setup: SearchSetup) -> AnalyticWorld:
     """The scenario's analytic world for its seed (the field jitter comes from the seed)."""
     return AnalyticWorld(
         positions=setup.positions,
-        field=scenario.noise.field.build(_streams(scenario.seed)[2]),
+        field=scenario_field(scenario),
         sigma_target=scenario.noise.sigma_target,
         rows=setup.rows,
         estimator_noise=scenario.noise.estimator_noise,
@@ -318,9 +330,11 @@ def _search(
         decision: Decision | None = None,
     ) -> None:
         measured = policy.explored.get(node)
+        frames = None
         if measured is None:
             measured = world.measure(node, rng_measure)
             policy.observe(node, measured)
+            frames = getattr(world, "last_frames", None)
         p = positions[node]
         info = getattr(world, "last_move", None) if source is not None else None
         model_cost = float(setup.rows.row(source)[node]) if source is not None else None
@@ -336,6 +350,8 @@ def _search(
                 energy_measured_J=info["energy_measured_J"] if info else None,
                 settling_s=info["settling_s"] if info else None,
                 tracking_error_rad=info["tracking_error_rad"] if info else None,
+                sigma_estimate=float(frames.sigma_estimate) if frames is not None else None,
+                sigma_true=float(frames.sigma_true) if frames is not None else None,
             )
         )
         if observer is not None:

@@ -8,6 +8,7 @@ answers both from simulation, behind the same interface.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -53,6 +54,8 @@ class AnalyticWorld:
         sigma_target: σ_noise_reduced, in intensity units.
         rows: Energy rows over the same nodes (the cost of a move).
         estimator_noise: Relative standard deviation of σ̂, >= 0.
+        whole_frames: Report N = ⌈(σ̂ / σ_target)²⌉, the frames a camera averages (as the
+            rendered worlds do), instead of the paper's real-valued (σ̂ / σ_target)².
     """
 
     positions: FloatArray
@@ -60,10 +63,13 @@ class AnalyticWorld:
     sigma_target: float
     rows: EnergyRows
     estimator_noise: float = 0.0
+    whole_frames: bool = False
 
     def __post_init__(self) -> None:
         self.sigma = self.field.sigma(self.positions)
         self.true_n = (self.sigma / self.sigma_target) ** 2
+        if self.whole_frames:
+            self.true_n = np.maximum(np.ceil(self.true_n - 1e-9), 1.0)
 
     @property
     def global_min_node(self) -> int:
@@ -84,7 +90,10 @@ class AnalyticWorld:
         sigma = self.sigma[node]
         if self.estimator_noise > 0.0:
             sigma = sigma * max(1.0 + self.estimator_noise * rng.standard_normal(), 1e-3)
-        return float((sigma / self.sigma_target) ** 2)
+        n = (sigma / self.sigma_target) ** 2
+        if self.whole_frames:
+            return float(max(math.ceil(n - 1e-9), 1))
+        return float(n)
 
     def move(self, source: int, target: int) -> float:
         """The model energy of the move, in [J]."""
