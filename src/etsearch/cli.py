@@ -747,6 +747,91 @@ def denoise(
     _err.print(f"wrote {out / 'denoise.json'} and {', '.join(p.name for p in figures.values())}")
 
 
+@app.command()
+def estimate(
+    image: Annotated[
+        str, typer.Argument(help="Image file: grey, BGR or BGRA, 8 or 16 bit (cv2.imread).")
+    ],
+    estimator: Annotated[
+        str,
+        typer.Option(
+            "--estimator",
+            help="liu2013 (default), immerkaer, wavelet_mad, chen2015 or two_frame.",
+        ),
+    ] = "liu2013",
+    second: Annotated[
+        str | None, typer.Option("--second", help="Second frame of the same pose (two_frame).")
+    ] = None,
+    channel: Annotated[
+        str, typer.Option("--channel", help="grey (BT.709, default), red, green or blue.")
+    ] = "grey",
+    as_json: _JsonOption = False,
+) -> None:
+    """Estimate the noise σ of one image, on the 0–255 scale (16-bit files too)."""
+    from etsearch.errors import ImageError
+    from etsearch.noise import ESTIMATOR_NAMES, estimate_sigma, read_image
+
+    if estimator not in ESTIMATOR_NAMES:
+        raise ImageError(
+            f"--estimator {estimator!r} is unknown; choose one of {', '.join(ESTIMATOR_NAMES)}"
+        )
+    first = read_image(image)
+    other = read_image(second) if second is not None else None
+    if other is not None and other.bit_depth != first.bit_depth:
+        raise ImageError(f"--second is {other.bit_depth} bit, IMAGE is {first.bit_depth} bit")
+    result = estimate_sigma(
+        first.pixels,
+        estimator,
+        second=None if other is None else other.pixels,
+        channel=channel,
+    )
+    report = result.to_dict()
+    report["sigma"] = result.sigma / first.scale
+    report.update(
+        sigma_native=result.sigma,
+        scale="0-255" if first.bit_depth == 8 else "0-255 (sigma_native: 0-65535)",
+        bit_depth=first.bit_depth,
+        layout=first.layout,
+        shape=list(first.pixels.shape),
+        file=str(first.path),
+    )
+    if as_json:
+        typer.echo(json.dumps(report, indent=2))
+        return
+    patches = f", {result.patches} patches" if result.patches is not None else ""
+    native = f" ({result.sigma:.4g} on the 16-bit scale)" if first.bit_depth == 16 else ""
+    _out.print(
+        f"{first.path}: σ = {report['sigma']:.4f} on 0–255{native} "
+        f"({estimator}, {channel} channel{patches})"
+    )
+
+
+@bench_app.command("noise")
+def bench_noise_cmd(
+    file: Annotated[
+        str | None, typer.Argument(help="Scenario of the renders (default: paper.yaml).")
+    ] = None,
+    quick: Annotated[
+        bool, typer.Option("--quick", help="One render, three skimage images, one seed.")
+    ] = False,
+    seeds: Annotated[
+        int | None, typer.Option("--seeds", help="Noise draws per image and σ (default 10).")
+    ] = None,
+    set_: _SetOption = None,
+    as_json: _JsonOption = False,
+) -> None:
+    """Accuracy (renders, skimage.data) and 1080p speed of every noise estimator; targets."""
+    from etsearch.noise_bench import bench_noise, noise_table_markdown
+
+    scenario = _load(file or str(_default_scenario()), set_)
+    with _stage_progress() as progress:
+        result = bench_noise(seeds=seeds, quick=quick, scenario=scenario, progress=progress)
+    if as_json:
+        typer.echo(json.dumps(result, indent=2))
+    else:
+        _out.print(noise_table_markdown(result), markup=False)
+
+
 def _default_scenario() -> Path:
     from etsearch.assets import scenario_path
 
