@@ -31,6 +31,7 @@ __all__ = [
     "SKIMAGE_GROUPS",
     "bench_noise",
     "noise_metrics",
+    "noise_table_markdown",
     "skimage_images",
     "spread_nodes",
     "testbed_renders",
@@ -449,3 +450,57 @@ def _targets(groups: dict[str, Any], summary: dict[str, Any], names: tuple[str, 
     }
     out["all_pass"] = all(t["pass"] for t in out.values() if isinstance(t, dict))
     return out
+
+
+def noise_table_markdown(result: dict[str, Any]) -> str:
+    """The bench as Markdown: the summary, the breakdown by group and σ, and the targets.
+
+    Args:
+        result: What :func:`bench_noise` returned.
+
+    Returns:
+        Markdown text, ending with a newline.
+    """
+    names = list(result["estimators"])
+    lines = [
+        "| estimator | mae | median_rel_error | n_error | median_bias | clean floor | ms_1080p |",
+        "|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    for name, row in result["estimators"].items():
+        lines.append(
+            f"| {name} | {row['mae']:.3f} | {row['median_rel_error']:.4f} | "
+            f"{row['n_error']:.4f} | {row['median_bias']:+.4f} | {row['clean_floor']:.3f} | "
+            f"{row['ms_1080p']:.0f} |"
+        )
+    for group, per_name in result["groups"].items():
+        lines += [
+            "",
+            f"median_rel_error on **{group}**, float / uint8 (clean floor σ̂ last):",
+            "",
+            "| σ | " + " | ".join(names) + " |",
+            "|---:|" + "---:|" * len(names),
+        ]
+        for key in per_name[names[0]]["by_sigma"]:
+            cells = [
+                f"{per_name[n]['by_sigma'][key]['float']['median_rel_error']:.3f} / "
+                f"{per_name[n]['by_sigma'][key]['uint8']['median_rel_error']:.3f}"
+                for n in names
+            ]
+            lines.append(f"| {key} | " + " | ".join(cells) + " |")
+        floors = [f"{per_name[n]['clean_floor']:.3f}" for n in names]
+        lines.append("| clean | " + " | ".join(floors) + " |")
+    lines += ["", "| target | value | pass |", "|---|---|---|"]
+    for target in result["targets"].values():
+        if not isinstance(target, dict):
+            continue
+        if "value" in target:
+            value = f"{target['value']:.0f} ms"
+        elif "worst" in target:
+            value = f"worst {target['worst']:.4f}"
+        else:
+            worse = [
+                k for k, c in target["cells"].items() if c[DEFAULT_ESTIMATOR] > c["wavelet_mad"]
+            ]
+            value = "worse at " + ", ".join(worse) if worse else "never worse"
+        lines.append(f"| {target['what']} | {value} | {'pass' if target['pass'] else 'FAIL'} |")
+    return "\n".join(lines) + "\n"

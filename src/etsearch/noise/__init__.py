@@ -24,6 +24,7 @@ from etsearch.noise._types import NoiseEstimate
 from etsearch.noise.channels import CHANNELS, GREY_WEIGHTS, to_channel
 from etsearch.noise.chen2015 import chen2015
 from etsearch.noise.immerkaer import immerkaer
+from etsearch.noise.io import ImageFile, read_image
 from etsearch.noise.liu2013 import liu2013
 from etsearch.noise.two_frame import two_frame
 from etsearch.noise.wavelet import wavelet_mad
@@ -35,11 +36,13 @@ __all__ = [
     "ESTIMATOR_NAMES",
     "GREY_WEIGHTS",
     "Estimator",
+    "ImageFile",
     "NoiseEstimate",
     "chen2015",
     "estimate_sigma",
     "immerkaer",
     "liu2013",
+    "read_image",
     "to_channel",
     "two_frame",
     "wavelet_mad",

@@ -10,7 +10,7 @@ from numpy.typing import NDArray
 
 from etsearch.errors import ImageError
 
-__all__ = ["box_sums", "check_size", "covariance", "grid_stride", "patch_matrix"]
+__all__ = ["check_size", "covariance", "grid_stride", "patch_matrix"]
 
 FloatArray = NDArray[np.float64]
 
@@ -43,35 +43,6 @@ def patch_matrix(img: FloatArray, size: int, stride: int) -> FloatArray:
     """
     windows = sliding_window_view(img, (size, size))[::stride, ::stride]
     return windows.reshape(-1, size * size)
-
-
-def box_sums(
-    values: FloatArray, rows: int, cols: int, stride: int, count: tuple[int, ...]
-) -> FloatArray:
-    """Sums of ``values`` over ``rows`` × ``cols`` boxes whose corners lie on a strided grid.
-
-    Args:
-        values: The summand, shape (H', W').
-        rows: Box height, in [px].
-        cols: Box width, in [px].
-        stride: Grid pitch, in [px].
-        count: Number of grid rows and columns to return.
-
-    Returns:
-        The box sums, shape count, from an integral image (no loop over boxes).
-    """
-    integral = np.zeros((values.shape[0] + 1, values.shape[1] + 1))
-    np.cumsum(values, axis=0, out=integral[1:, 1:])
-    np.cumsum(integral[1:, 1:], axis=1, out=integral[1:, 1:])
-    r0 = np.arange(count[0]) * stride
-    c0 = np.arange(count[1]) * stride
-    r1, c1 = r0 + rows, c0 + cols
-    return (
-        integral[np.ix_(r1, c1)]
-        - integral[np.ix_(r0, c1)]
-        - integral[np.ix_(r1, c0)]
-        + integral[np.ix_(r0, c0)]
-    )
 
 
 def covariance(patches: FloatArray) -> FloatArray:

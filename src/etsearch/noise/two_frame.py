@@ -38,7 +38,9 @@ def two_frame(
         ImageError: ``second`` is missing or of another shape, or a bad image or channel.
     """
     if second is None:
-        raise ImageError("second: two_frame needs a second frame of the same pose (second=...)")
+        raise ImageError(
+            "second: two_frame needs a second frame of the same pose (second=..., or --second)"
+        )
     a = to_channel(image, channel)
     b = to_channel(second, channel)
     if a.shape != b.shape:
