@@ -140,7 +140,7 @@ def test_analytic_run_reads_back_with_entities_and_times(tmp_path: Path) -> None
         k = np.asarray(pinhole["batch"].column("Pinhole:image_from_camera").to_pylist()[0][0])
         cam = scenario.camera()
         assert k[0] == pytest.approx(cam.focal_length * 640 / cam.sensor_width, rel=1e-5)
-        assert _has(chunks, "Transform3D:mat3x3", static=False)
+        assert _has(chunks, "Transform3D:quaternion", static=False)
 
     # the node cloud
     for name in ("visited", "surrogate", "explorable", "best"):

@@ -304,14 +304,44 @@ class PaperPolicy(BasePolicy):
     k_est: float
     k_sd: float
     evaluation: Literal["expected", "sampled"] = "expected"
+    _d2: list[FloatArray] = field(default_factory=list, repr=False, compare=False)
+    _d2_nodes: list[int] = field(default_factory=list, repr=False, compare=False)
 
     def surrogate(self) -> FloatArray | None:
-        """Ñ of eq. (4) at every node, shape (n,) (the measured N at explored nodes), or None."""
+        """Ñ of eq. (4) at every node, shape (n,) (the measured N at explored nodes), or None.
+
+        The same numbers as :func:`idw_estimate` over all nodes, computed for many calls: the
+        squared distances to each explored node are kept (one column per node, added as the
+        map grows), and the weights are (d_j / d_min)^(−K_est), which neither overflows nor
+        underflows to all zeros.
+        """
         if not self.explored:
             return None
-        idx = np.fromiter(self.explored, dtype=np.int64)
+        nodes = list(self.explored)
+        if nodes[: len(self._d2_nodes)] != self._d2_nodes:  # the map was replaced: start over
+            self._d2.clear()
+            self._d2_nodes.clear()
+        n, k = self.positions.shape[0], len(nodes)
+        if not self._d2 or self._d2[0].shape[1] < k:  # grow the column store by doubling
+            grown = np.empty((n, max(16, 2 * k)))
+            if self._d2:
+                grown[:, : len(self._d2_nodes)] = self._d2[0][:, : len(self._d2_nodes)]
+            self._d2[:] = [grown]
+        store = self._d2[0]
+        for node in nodes[len(self._d2_nodes) :]:
+            diff = self.positions - self.positions[node]
+            store[:, len(self._d2_nodes)] = np.einsum("nd,nd->n", diff, diff)
+            self._d2_nodes.append(node)
+        d2 = store[:, :k]
         vals = np.fromiter(self.explored.values(), dtype=float)
-        return idw_estimate(self.positions, idx, vals, self.k_est)[0]
+        nearest = d2.min(axis=1)
+        out = np.empty(d2.shape[0])
+        zero = nearest == 0.0  # an explored node takes its own value (erratum 10)
+        out[zero] = vals[d2[zero].argmin(axis=1)]
+        rest = ~zero
+        w = (d2[rest] / nearest[rest, None]) ** (-0.5 * self.k_est)
+        out[rest] = (w @ vals) / w.sum(axis=1)
+        return out
 
     def decide(self, current: int, energy_left: float) -> Decision:
         """Choose the next node from ``current`` with ``energy_left`` [J]."""

@@ -14,6 +14,7 @@ one).
 
 from __future__ import annotations
 
+import math
 import os
 import time
 import uuid
@@ -93,18 +94,24 @@ def check_record_path(path: str | Path) -> Path:
 
 
 def _colours(values: FloatArray, lo: float, hi: float, alpha: int = 255) -> NDArray[np.uint8]:
-    """Viridis colours of ``values`` on [lo, hi], shape (n, 4), uint8 RGBA."""
+    """Viridis colours of ``values`` on [lo, hi], shape (n, 4), uint8 RGBA (256-entry table)."""
     v = np.asarray(values, dtype=float)
-    span = hi - lo if hi > lo else 1.0
-    x = np.clip((v - lo) / span, 0.0, 1.0) * (len(_VIRIDIS) - 1)
-    x = np.where(np.isfinite(x), x, 0.0)
+    scale = 255.0 / (hi - lo) if hi > lo else 0.0
+    idx = np.clip((v - lo) * scale, 0.0, 255.0)
+    idx = np.where(np.isfinite(idx), idx, 0.0).astype(np.intp)
+    table = _LUT if alpha == 255 else np.concatenate([_LUT[:, :3], np.full((256, 1), alpha)], 1)
+    return table[idx].astype(np.uint8, copy=False)
+
+
+def _viridis_lut() -> NDArray[np.uint8]:
+    x = np.linspace(0.0, len(_VIRIDIS) - 1, 256)
     k = np.minimum(x.astype(int), len(_VIRIDIS) - 2)
     f = (x - k)[:, None]
     rgb = _VIRIDIS[k] * (1.0 - f) + _VIRIDIS[k + 1] * f
-    out = np.empty((v.size, 4), dtype=np.uint8)
-    out[:, :3] = np.round(rgb).astype(np.uint8)
-    out[:, 3] = alpha
-    return out
+    return np.concatenate([np.round(rgb), np.full((256, 1), 255.0)], axis=1).astype(np.uint8)
+
+
+_LUT = _viridis_lut()
 
 
 def default_blueprint() -> rrb.Blueprint:
@@ -632,7 +639,9 @@ def _move_timing(rows: Any, source: int, target: int) -> tuple[float, float]:
 
     The speed-limit rule of :meth:`etsearch.energy.EnergyModel.energies`: a move whose peak
     joint speed would pass a limit is slowed to the smallest τ_delay on the 5 % ladder that
-    respects it (``speed_limit: time_scale``).
+    respects it (``speed_limit: time_scale``). The peak speed falls about as 1/τ_delay, so the
+    search starts at the rung that rule predicts and steps from there (two or three unit
+    responses instead of one per rung).
     """
     from etsearch.energy import TIME_SCALE_LADDER
 
@@ -646,11 +655,22 @@ def _move_timing(rows: Any, source: int, target: int) -> tuple[float, float]:
     ratio = float((dq / np.asarray(model.robot.max_speed, dtype=float)).max())
     tau = prof.tau_delay
     if s.speed_limit == "time_scale" and ratio * prof.peak_speed > 1.0 + 1e-12:
-        tau = s.tau_delay if s.tau_delay > 0.0 else s.tau_in
-        for _ in range(2000):
-            if model.profile(tau).peak_speed * ratio <= 1.0:
-                break
-            tau *= TIME_SCALE_LADDER
+        start = s.tau_delay if s.tau_delay > 0.0 else s.tau_in
+
+        def ok(k: int) -> bool:
+            return bool(model.profile(start * TIME_SCALE_LADDER**k).peak_speed * ratio <= 1.0)
+
+        # peak speed × τ_delay is nearly constant: start next to the answer, then step
+        k = max(0, math.floor(math.log(ratio * model.profile(start).peak_speed, TIME_SCALE_LADDER)))
+        k = min(k, 2000)
+        if ok(k):
+            while k > 0 and ok(k - 1):
+                k -= 1
+        else:
+            while k < 2000 and not ok(k + 1):
+                k += 1
+            k += 1
+        tau = start * TIME_SCALE_LADDER**k
     return float(tau), float(model.profile(tau).settling_s)
 
 

@@ -239,16 +239,16 @@ class SceneLogger:
         k, d = q.shape[0], self.data
         nb, nc = len(self.moving), len(self._camera_ids)
         out = ScenePoses(
-            np.empty((k, nb, 3)), np.empty((k, nb, 4)), np.empty((k, nc, 3)), np.empty((k, nc, 9))
+            np.empty((k, nb, 3)), np.empty((k, nb, 4)), np.empty((k, nc, 3)), np.empty((k, nc, 4))
         )
         cids = list(self._camera_ids.values())
         for i in range(k):
             self._forward(q[i])
             out.body_pos[i] = d.xpos[self.moving]
             out.body_quat[i] = d.xquat[self.moving]
-            if nc:
-                out.cam_pos[i] = d.cam_xpos[cids]
-                out.cam_mat[i] = d.cam_xmat[cids]
+            for c, cid in enumerate(cids):
+                out.cam_pos[i, c] = d.cam_xpos[cid]
+                mujoco.mju_mat2Quat(out.cam_quat[i, c], d.cam_xmat[cid])
         return out
 
     def send_poses(
@@ -270,7 +270,7 @@ class SceneLogger:
                 self.cameras[name],
                 indexes=indexes,
                 columns=rr.Transform3D.columns(
-                    translation=poses.cam_pos[:, c], mat3x3=poses.cam_mat[:, c]
+                    translation=poses.cam_pos[:, c], quaternion=_xyzw(poses.cam_quat[:, c])
                 ),
             )
 
@@ -285,11 +285,14 @@ class SceneLogger:
         d = self.data
         for b in self.moving:
             rec.log(self.paths[b], self._transform(b))
+        quat = np.empty(4)
         for name, cid in self._camera_ids.items():
+            mujoco.mju_mat2Quat(quat, d.cam_xmat[cid])
             rec.log(
                 self.cameras[name],
                 rr.Transform3D(
-                    translation=np.array(d.cam_xpos[cid]), mat3x3=d.cam_xmat[cid].reshape(3, 3)
+                    translation=np.array(d.cam_xpos[cid]),
+                    quaternion=rr.Quaternion(xyzw=_xyzw(quat)),
                 ),
             )
 
@@ -322,13 +325,13 @@ class ScenePoses:
         body_pos: Body positions, shape (k, b, 3), in [m], world frame.
         body_quat: Body orientations, (w, x, y, z), shape (k, b, 4).
         cam_pos: Camera positions, shape (k, c, 3), in [m].
-        cam_mat: Camera orientations, row-major 3 × 3, shape (k, c, 9).
+        cam_quat: Camera orientations, (w, x, y, z), shape (k, c, 4).
     """
 
     body_pos: FloatArray
     body_quat: FloatArray
     cam_pos: FloatArray
-    cam_mat: FloatArray
+    cam_quat: FloatArray
 
     @staticmethod
     def concat(parts: list[ScenePoses]) -> ScenePoses:
