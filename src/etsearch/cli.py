@@ -568,6 +568,14 @@ def bench_record_cmd(
     ] = None,
     repeats: Annotated[int, typer.Option("--repeats", help="Timed runs of each kind.")] = 3,
     backend: Annotated[str, typer.Option("--backend", help="analytic or mujoco.")] = "analytic",
+    cache: Annotated[
+        bool,
+        typer.Option(
+            "--cache/--no-cache",
+            help="Read a cached energy matrix as etsearch run does (--no-cache: rows computed "
+            "during each run).",
+        ),
+    ] = True,
     set_: _SetOption = None,
     as_json: _JsonOption = False,
 ) -> None:
@@ -582,7 +590,7 @@ def bench_record_cmd(
             _load(file or str(scenario_path("paper_fig22")), set_),
             repeats=repeats,
             backend=backend,
-            cache_dir=default_cache_dir(),
+            cache_dir=default_cache_dir() if cache else None,
         )
     _print_figures(result, as_json)
 
