@@ -281,6 +281,17 @@ def run(
         recorder = RerunRecorder(record)  # checks the path before any work
     with _status("building the node grid and the energy model"):
         setup = setup_search(scenario, cache_dir=default_cache_dir())
+    from etsearch.backends import make_world
+
+    _choice("--backend", backend, ("analytic", "mujoco"))
+    with _stage_progress() as update:
+        run_world = make_world(
+            scenario,
+            setup,
+            backend,
+            cache_dir=default_cache_dir(),
+            progress=lambda done, total: update("rendering the true N map", done, total),
+        )
     columns = (SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn())
     with Progress(*columns, console=_err, transient=True, disable=not _progress_enabled()) as bar:
         task = bar.add_task("searching", total=None)
@@ -292,21 +303,31 @@ def run(
                 f"{energy_left:.4g} J of {scenario.energy.e_bound:.4g} J left",
             )
 
-        world = None
-        if _choice("--backend", backend, ("analytic", "mujoco")) == "mujoco":
-            from etsearch.mujoco_world import MujocoWorld
-
-            field = analytic_world(scenario, setup).field
-            world = MujocoWorld(scenario, setup.positions, setup.configurations, setup.rows, field)
-        result = run_search(
-            scenario, setup=setup, progress=progress, world=world, observer=recorder
-        )
+        world = run_world.world
+        try:
+            result = run_search(
+                scenario,
+                setup=setup,
+                progress=progress,
+                world=world,
+                observer=recorder,
+                true_n=run_world.true_n,
+            )
+        finally:
+            run_world.close()
     report = result.to_dict()
     report["backend"] = backend
+    report["noise_source"] = scenario.noise.source
+    if run_world.truth is not None:
+        report["truth"] = run_world.truth.summary()
+    measurements = getattr(world, "measurements", None)
+    if measurements:
+        report["frames"] = measurements
     report["scenario_file"] = str(Path(file).resolve())
     report["scenario_config"] = scenario.model_dump(mode="json")
-    if world is not None and world.moves:
-        ratios = np.array([m["energy_ratio"] for m in world.moves])
+    moves = getattr(world, "moves", None)
+    if moves:
+        ratios = np.array([m["energy_ratio"] for m in moves])
         report["energy_ratio"] = {
             "moves": int(ratios.size),
             "min": float(ratios.min()),
@@ -319,12 +340,14 @@ def run(
         from etsearch.plotting import plot_result
 
         with _status("drawing the figures"):
-            figures = plot_result(report, out, scenario=scenario)
+            figures = plot_result(report, out, scenario=scenario, true_n=run_world.true_n)
     elif plot:
         from etsearch.plotting import plot_search
 
-        world = analytic_world(scenario, setup)
-        figures = [plot_search(report, setup.positions, world.true_n, out / "path.png")]
+        true_n = run_world.true_n
+        if true_n is None:
+            true_n = analytic_world(scenario, setup).true_n
+        figures = [plot_search(report, setup.positions, true_n, out / "path.png")]
     if as_json:
         typer.echo(json.dumps(report, indent=2))
     summary = Table(title=f"search: {scenario.name} (seed {scenario.seed})")
@@ -753,6 +776,122 @@ def denoise(
         table.add_row(m.label, f"{m.psnr_db:.2f}", *ratios)
     _out.print(table)
     _err.print(f"wrote {out / 'denoise.json'} and {', '.join(p.name for p in figures.values())}")
+
+
+@app.command()
+def truth(
+    file: Annotated[str, typer.Argument(help="Scenario YAML file.")],
+    out: Annotated[
+        Path | None, typer.Option("--out", help="Also write OUT/truth.npz and OUT/truth.json.")
+    ] = None,
+    set_: _SetOption = None,
+    as_json: _JsonOption = False,
+) -> None:
+    """Render every realistic node once and give the true N map (cached on disk)."""
+    from rich.markup import escape
+
+    from etsearch.rows import default_cache_dir
+    from etsearch.search import scenario_field
+    from etsearch.space import camera_configurations
+    from etsearch.truth import compute_truth
+
+    scenario = _load(file, set_)
+    with _status("building the node grid"):
+        positions = scenario.nodes().realistic_positions
+        q = camera_configurations(positions, camera=scenario.camera())
+    field = scenario_field(scenario) if scenario.noise.source == "field" else None
+    with _stage_progress() as update:
+        tm = compute_truth(
+            scenario,
+            positions,
+            q,
+            field=field,
+            cache_dir=default_cache_dir(),
+            progress=lambda done, total: update("rendering the nodes", done, total),
+        )
+    report = tm.summary(scenario.space.grid_resolution)
+    report["scenario"] = scenario.name
+    if out is not None:
+        tm.save(out / "truth.npz")
+        _write_json_atomic(out / "truth.json", report)
+    if as_json:
+        typer.echo(json.dumps(report, indent=2))
+        return
+    table = Table(title=f"true N map: {scenario.name} ({report['source']})")
+    table.add_column("quantity")
+    table.add_column("value", justify="right")
+    rows = [
+        ("nodes", str(report["nodes"])),
+        (
+            "σ_true [DN] min / median / max",
+            f"{report['sigma_min']:.3f} / {report['sigma_median']:.3f} / {report['sigma_max']:.3f}",
+        ),
+        (
+            "N min / median / max",
+            f"{report['N_min']:g} / {report['N_median']:g} / {report['N_max']:g}",
+        ),
+        ("global minimum", f"node {report['global_min_node']}"),
+        ("local minima", str(len(report["local_minima"]))),
+        ("gain [dB]", "{:.2f} to {:.2f}".format(*report["gain_db_range"])),
+        ("interference σ [DN]", "{:.3f} to {:.3f}".format(*report["interference_range"])),
+    ]
+    for key, value in rows:
+        table.add_row(escape(key), value)
+    _out.print(table)
+
+
+@app.command()
+def average(
+    file: Annotated[str, typer.Argument(help="Scenario YAML file.")],
+    node: Annotated[int, typer.Option("--node", help="Realistic node index.")] = 0,
+    frames: Annotated[
+        str, typer.Option("--frames", help="Comma-separated frame counts N to average.")
+    ] = "1,4,16,64",
+    eye: Annotated[str, typer.Option("--eye", help="left or right.")] = "left",
+    set_: _SetOption = None,
+    as_json: _JsonOption = False,
+) -> None:
+    """Average N frames at a node and check the achieved σ against σ/√N."""
+    from rich.markup import escape
+
+    from etsearch.averaging import average_at_node
+
+    scenario = _load(file, set_)
+    try:
+        ns = [int(v) for v in frames.split(",") if v.strip()]
+    except ValueError:
+        raise EtsearchError(
+            f"--frames {frames!r}: give comma-separated whole numbers, e.g. 1,4,16,64"
+        ) from None
+    _choice("--eye", eye, ("left", "right"))
+    with _stage_progress() as update:
+        result = average_at_node(
+            scenario,
+            node,
+            ns,
+            eye=eye,
+            progress=lambda done, total: update("averaging frames", done, total),
+        )
+    report = result.to_dict()
+    if as_json:
+        typer.echo(json.dumps(report, indent=2))
+        return
+    table = Table(
+        title=f"averaging at node {result.node} ({result.eye} eye, {result.channel}): "
+        f"σ_true {result.sigma_true:.3f}, σ̂ {result.sigma_estimate:.3f} DN, "
+        f"N needed {result.N_needed}"
+    )
+    for col in ("N", "σ/√N [DN]", "two_frame [DN]", "ratio", f"{result.estimator} [DN]"):
+        table.add_column(escape(col), justify="right")
+    for pt in result.points:
+        table.add_row(
+            str(pt.n),
+            f"{pt.sigma_expected:.4f}",
+            f"{pt.sigma_two_frame:.4f}",
+            f"{pt.ratio:.4f}",
+            f"{pt.sigma_estimate:.4f}",
+        )
+    _out.print(table)
 
 
 @app.command()

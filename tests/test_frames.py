@@ -1,0 +1,228 @@
+"""Frames in the loop: rendering, the noise shaders, the truth map, averaging, the MuJoCo run."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from etsearch import scenario_path
+from etsearch.averaging import average_at_node
+from etsearch.errors import EtsearchError
+from etsearch.frames import FrameTaker, frames_needed, render_cell
+from etsearch.scenario import load_scenario
+from etsearch.search import scenario_field
+from etsearch.space import camera_configurations
+from etsearch.truth import TruthMap, compute_truth, local_minima, truth_key
+
+# A coarse grid and the Zed 2's VGA mode keep rendering cheap.
+SMALL = ["space.grid_resolution=0.08", "robot.resolution=[672, 376]"]
+CELL = str(scenario_path("cell_lighting"))
+FIG22 = str(scenario_path("paper_fig22"))
+
+
+@pytest.fixture(scope="module")
+def cell_scenario():
+    return load_scenario(CELL, SMALL)
+
+
+@pytest.fixture(scope="module")
+def nodes(cell_scenario):
+    pos = cell_scenario.nodes().realistic_positions
+    return pos, camera_configurations(pos, camera=cell_scenario.camera())
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return tmp_path_factory.mktemp("etsearch-cache")
+
+
+@pytest.fixture(scope="module")
+def truth(cell_scenario, nodes, cache) -> TruthMap:
+    pos, q = nodes
+    return compute_truth(cell_scenario, pos, q, cache_dir=cache)
+
+
+def test_frames_needed() -> None:
+    assert frames_needed(3.0, 1.0) == 9
+    assert frames_needed(3.01, 1.0) == 10
+    assert frames_needed(0.2, 1.0) == 1
+
+
+def test_taker_renders_both_eyes_and_finds_the_marker(cell_scenario, nodes) -> None:
+    _, q = nodes
+    cell = render_cell(cell_scenario)
+    data = mujoco.MjData(cell.model)
+    taker = FrameTaker(cell_scenario, cell.model)
+    try:
+        for k in range(q.shape[0]):  # a node that sees the marker well inside the frame
+            cell.reset(data, q[k])
+            px = taker.marker_pixel(data, "left")
+            if px is not None and 20 < px[0] < 650 and 20 < px[1] < 356:
+                break
+        frames = taker.render(data)
+        assert set(frames) == {"left", "right"}
+        assert frames["left"].shape == (376, 672, 3) and frames["left"].dtype == np.uint8
+        assert not np.array_equal(frames["left"], frames["right"])  # a stereo pair
+        # the marker projects onto its red dot
+        u, v = taker.marker_pixel(data, "left")
+        img = frames["left"].astype(int)
+        red = (img[..., 0] > img[..., 1] + 40) & (img[..., 0] > img[..., 2] + 40)
+        rows, cols = np.nonzero(red)
+        assert rows.size > 0
+        assert np.hypot(cols.mean() - u, rows.mean() - v) < 6.0
+        r0, r1, c0, c1 = taker.metering_roi(data, "left")
+        assert r0 <= v <= r1 and c0 <= u <= c1
+        # a measurement: σ̂ near the model's σ, N from σ̂
+        m = taker.measure(data, np.random.default_rng(0), node=0)
+        assert m.noisy["left"].shape == frames["left"].shape
+        assert m.sigma_estimate == pytest.approx(m.sigma_true, rel=0.25)
+        assert frames_needed(m.sigma_estimate, cell_scenario.noise.sigma_target) == m.N
+        assert m.exposures["left"].gain >= 1.0
+        assert m.summary()["exposure"]["left"]["gain_db"] >= 0.0
+    finally:
+        taker.close()
+
+
+def test_truth_map_has_structure_and_shade_matters(truth, nodes, cell_scenario) -> None:
+    pos, _ = nodes
+    assert truth.source == "sensor" and truth.sigma.shape == (pos.shape[0],)
+    assert np.all(truth.N >= 1) and np.all(np.ceil(truth.N) == truth.N)
+    # the gain the auto-exposure needs varies across the space: shade on the marker
+    assert np.ptp(truth.gain_db_left) > 3.0
+    assert np.corrcoef(truth.gain_db_left, truth.sigma_left)[0, 1] > 0.8
+    assert truth.N.max() >= 2 * truth.N.min()
+    assert len(local_minima(pos, truth.sigma, cell_scenario.space.grid_resolution)) >= 2
+    summary = truth.summary(cell_scenario.space.grid_resolution)
+    assert summary["nodes"] == pos.shape[0] and summary["N_min"] == truth.N.min()
+
+
+def test_truth_is_cached_and_keyed(truth, nodes, cell_scenario, cache) -> None:
+    pos, q = nodes
+    files = list(cache.glob("truth-*.npz"))
+    assert [f.name for f in files] == [f"truth-{truth.key}.npz"]
+    again = compute_truth(cell_scenario, pos, q, cache_dir=cache)  # no rendering: loaded
+    np.testing.assert_array_equal(again.sigma, truth.sigma)
+    brighter = load_scenario(CELL, [*SMALL, "scene.light_scale=1.5"])
+    assert truth_key(brighter) != truth.key
+    assert truth_key(load_scenario(CELL, [*SMALL, "noise.estimator_noise=0.1"])) == truth.key
+
+
+def test_field_truth_is_the_field() -> None:
+    sc = load_scenario(FIG22, SMALL)
+    pos = sc.nodes().realistic_positions
+    field = scenario_field(sc)
+    tm = compute_truth(sc, pos, np.zeros((pos.shape[0], 6)), field=field)
+    np.testing.assert_allclose(tm.sigma, field.sigma(pos))
+    assert tm.source == "field"
+
+
+def test_local_minima_on_a_lattice() -> None:
+    x = np.arange(5) * 0.1
+    pos = np.array([[a, 0.0, 0.0] for a in x])
+    vals = np.array([1.0, 2.0, 0.5, 3.0, 2.5])
+    assert local_minima(pos, vals, 0.1).tolist() == [2, 0, 4]
+
+
+@pytest.mark.parametrize("scenario", [CELL, FIG22], ids=["sensor", "field"])
+def test_averaging_achieves_sigma_over_sqrt_n(scenario: str) -> None:
+    sc = load_scenario(scenario, SMALL)
+    result = average_at_node(sc, node=2, ns=(1, 4, 16, 64))
+    assert [p.n for p in result.points] == [1, 4, 16, 64]
+    for p in result.points:
+        assert p.sigma_two_frame == pytest.approx(p.sigma_expected, rel=0.10)
+        assert p.sigma_expected == pytest.approx(result.sigma_true / np.sqrt(p.n))
+    assert result.N_needed == frames_needed(result.sigma_estimate, sc.noise.sigma_target)
+    assert json.loads(json.dumps(result.to_dict()))["points"][3]["n"] == 64
+
+
+def test_averaging_errors(cell_scenario) -> None:
+    with pytest.raises(EtsearchError, match="does not exist"):
+        average_at_node(cell_scenario, node=10_000)
+    with pytest.raises(EtsearchError, match=">= 1"):
+        average_at_node(cell_scenario, ns=(0,))
+    with pytest.raises(EtsearchError, match="eye"):
+        average_at_node(cell_scenario, eye="middle")
+
+
+def _cli(*args: str, cache: Path) -> subprocess.CompletedProcess[str]:
+    env = dict(os.environ, ETSEARCH_CACHE=str(cache))
+    return subprocess.run(
+        [sys.executable, "-m", "etsearch", *args],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=False,
+        env=env,
+    )
+
+
+def _sets() -> list[str]:
+    out = []
+    for s in SMALL:
+        out += ["--set", s]
+    return out
+
+
+def test_cli_truth_json(truth, cache, tmp_path: Path) -> None:
+    proc = _cli("truth", CELL, *_sets(), "--json", "--out", str(tmp_path), cache=cache)
+    assert proc.returncode == 0, proc.stderr
+    report = json.loads(proc.stdout)
+    for key in ("nodes", "sigma_min", "N_min", "N_max", "global_min_node", "local_minima"):
+        assert key in report
+    assert report["key"] == truth.key
+    assert TruthMap.load(tmp_path / "truth.npz").N.tolist() == truth.N.tolist()
+
+
+def test_cli_average_json(cache) -> None:
+    proc = _cli("average", CELL, *_sets(), "--frames", "1,4", "--node", "1", "--json", cache=cache)
+    assert proc.returncode == 0, proc.stderr
+    report = json.loads(proc.stdout)
+    assert [p["n"] for p in report["points"]] == [1, 4]
+    bad = _cli("average", CELL, *_sets(), "--frames", "one", cache=cache)
+    assert bad.returncode == 2 and "--frames" in bad.stderr
+
+
+def test_mujoco_run_from_rendered_frames_to_regret(truth, cache, tmp_path: Path) -> None:
+    """cell_lighting end to end: rendered noisy frames → σ̂ → N → decisions → final node."""
+    proc = _cli(
+        "run",
+        CELL,
+        *_sets(),
+        "--set",
+        "policy.max_iterations=3",
+        "--backend",
+        "mujoco",
+        "--no-plot",
+        "--out",
+        str(tmp_path),
+        cache=cache,
+    )
+    assert proc.returncode == 0, proc.stderr
+    report = json.loads((tmp_path / "result.json").read_text())
+    assert report["noise_source"] == "sensor" and report["backend"] == "mujoco"
+    # regret against the rendered truth
+    assert report["final_true_N"] == truth.N[report["final_node"]]
+    assert report["global_min_N"] == truth.N.min()
+    assert report["regret_N"] == report["final_true_N"] - truth.N.min()
+    assert report["truth"]["key"] == truth.key
+    # every first visit was measured from frames: σ̂ next to the ground truth
+    measured = [p for p in report["path"] if p["sigma_estimate"] is not None]
+    assert len(measured) == len(report["frames"]) == report["explored_nodes"]
+    for p in measured:
+        assert p["sigma_estimate"] == pytest.approx(p["sigma_true"], rel=0.3)
+        assert p["N"] == frames_needed(p["sigma_estimate"], 1.0)
+
+
+def test_analytic_run_on_the_rendered_truth(truth, cache, tmp_path: Path) -> None:
+    proc = _cli("run", CELL, *_sets(), "--no-plot", "--out", str(tmp_path), cache=cache)
+    assert proc.returncode == 0, proc.stderr
+    report = json.loads((tmp_path / "result.json").read_text())
+    assert report["backend"] == "analytic" and report["global_min_N"] == truth.N.min()
+    assert all(p["N"] == truth.N[p["index"]] for p in report["path"])  # no estimator noise
