@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from etsearch.noise._patches import check_size
 from etsearch.noise._types import NoiseEstimate
 from etsearch.noise.channels import to_channel
 
@@ -34,11 +35,12 @@ def wavelet_mad(
         the image, so the channel is passed on that scale).
 
     Raises:
-        ImageError: A bad image or channel.
+        ImageError: A bad image or channel, or an image smaller than 8 × 8 px.
     """
     from skimage.restoration import estimate_sigma
 
     del second
     img = to_channel(image, channel)
+    check_size(img, 7, "wavelet_mad")
     sigma = float(estimate_sigma(img, channel_axis=None))
     return NoiseEstimate(sigma, "wavelet_mad", channel, None)
