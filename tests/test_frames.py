@@ -226,3 +226,25 @@ def test_analytic_run_on_the_rendered_truth(truth, cache, tmp_path: Path) -> Non
     report = json.loads((tmp_path / "result.json").read_text())
     assert report["backend"] == "analytic" and report["global_min_N"] == truth.N.min()
     assert all(p["N"] == truth.N[p["index"]] for p in report["path"])  # no estimator noise
+
+
+def test_rendering_works_when_mujoco_is_imported_first() -> None:
+    """mujoco picks its GL backend at import; etsearch still renders through EGL."""
+    code = (
+        "import mujoco\n"
+        "import etsearch\n"
+        "from etsearch.render import make_renderer\n"
+        "m = mujoco.MjModel.from_xml_string("
+        "'<mujoco><worldbody><geom size=\"1\"/></worldbody></mujoco>')\n"
+        "r = make_renderer(m, 64, 48)\n"
+        "d = mujoco.MjData(m)\n"
+        "mujoco.mj_forward(m, d)\n"
+        "r.update_scene(d)\n"
+        "print(r.render().shape)\n"
+    )
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY")}
+    proc = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "(48, 64, 3)"

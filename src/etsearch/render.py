@@ -6,6 +6,7 @@ then renders through EGL (Mesa's software rasteriser on a machine without a GPU)
 
 from __future__ import annotations
 
+import importlib
 import os
 
 import mujoco
@@ -17,12 +18,36 @@ from etsearch.errors import RenderError
 __all__ = ["make_renderer", "render_camera"]
 
 
+def _use_offscreen_backend() -> None:
+    """Honour ``MUJOCO_GL=egl|osmesa`` even when mujoco was imported before it was set.
+
+    MuJoCo picks its GL backend once, when ``mujoco`` is first imported; a program that imports
+    mujoco before etsearch (which sets ``MUJOCO_GL=egl`` on a machine without a display) would
+    otherwise try GLFW and fail without a display.
+    """
+    want = os.environ.get("MUJOCO_GL", "").lower().strip()
+    if want not in ("egl", "osmesa"):
+        return
+    try:
+        from mujoco.rendering.classic import gl_context
+    except ImportError:  # another MuJoCo layout: leave its choice alone
+        return
+    current = getattr(gl_context, "GLContext", None)
+    if current is not None and current.__module__.startswith(f"mujoco.{want}"):
+        return
+    try:
+        gl_context.GLContext = importlib.import_module(f"mujoco.{want}").GLContext
+    except (ImportError, AttributeError, OSError):
+        return  # the renderer's own error (below) then says what is missing
+
+
 def make_renderer(model: mujoco.MjModel, width: int, height: int) -> mujoco.Renderer:
     """An offscreen renderer of ``width`` × ``height`` pixels.
 
     Raises:
         RenderError: No OpenGL context could be made; the message says what to try.
     """
+    _use_offscreen_backend()
     try:
         return mujoco.Renderer(model, height=int(height), width=int(width))
     except Exception as exc:  # MuJoCo raises several types depending on the GL backend
