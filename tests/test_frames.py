@@ -216,7 +216,8 @@ def test_mujoco_run_from_rendered_frames_to_regret(truth, cache, tmp_path: Path)
     measured = [p for p in report["path"] if p["sigma_estimate"] is not None]
     assert len(measured) == len(report["frames"]) == report["explored_nodes"]
     for p in measured:
-        assert p["sigma_estimate"] == pytest.approx(p["sigma_true"], rel=0.3)
+        # liu2013 reads signal-dependent noise low (docs/frames.md): within 40 %
+        assert p["sigma_estimate"] == pytest.approx(p["sigma_true"], rel=0.4)
         assert p["N"] == frames_needed(p["sigma_estimate"], 1.0)
 
 
