@@ -404,6 +404,11 @@ def test_mujoco_backend_two_moves_then_interrupted(tmp_path: Path) -> None:
     assert sim[-1] == pytest.approx(total, abs=1e-6)
     assert sim.size >= 25 * total
     assert world.sim.last_move is not None and world.sim.last_move.trajectory_q.shape[1] == 6
+    if getattr(world, "last_frames", None) is not None:  # the world renders frames
+        for side in ("left", "right"):
+            noisy = ent[f"/world/camera/{side}/noisy"]
+            np.testing.assert_array_equal(_times(noisy, "iteration"), [0, 1, 2])
+        assert _times(ent["/plots/sigma/estimate"], "iteration").size == 3
 
 
 # --- the scene logger on every geom type --------------------------------------------------------
@@ -511,10 +516,11 @@ def test_surrogate_is_none_without_a_model_and_leaves_gp_state_alone() -> None:
 
 def test_bench_record_reports_the_ratio(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     result = bench_record(_scenario(), repeats=1, folder=tmp_path)
-    for key in ("run_s", "record_s", "ratio", "per_visit_ms", "rrd_bytes", "search_ratio"):
+    keys = ("run_s", "record_s", "ratio", "recorder_s", "ratio_recorder", "search_ratio")
+    for key in (*keys, "per_visit_ms", "rrd_bytes"):
         assert np.isfinite(result[key]), key
     assert result["ratio"] == pytest.approx(result["record_s"] / result["run_s"])
-    assert result["visits"] >= 2 and result["rrd_bytes"] > 0
+    assert result["visits"] >= 2 and result["rrd_bytes"] > 0 and result["recorder_s"] > 0
     with pytest.raises(RecordingError, match="repeats"):
         bench_record(_scenario(), repeats=0)
     with pytest.raises(SystemExit) as exc:

@@ -244,6 +244,8 @@ class RerunRecorder:
         self.application_id = application_id
         #: Number of visits logged so far.
         self.visits = 0
+        #: Wall time spent inside the recorder's callbacks, in [s].
+        self.busy_s = 0.0
         self._rec: rr.RecordingStream | None = None
         self._finished = False
 
@@ -251,6 +253,36 @@ class RerunRecorder:
 
     def on_start(self, setup: SearchSetup, world: World, policy: BasePolicy) -> None:
         """Open the file, log the static scene (geometry, frusta, initial nodes, plot styles)."""
+        t0 = time.perf_counter()
+        try:
+            self._on_start(setup, world, policy)
+        finally:
+            self.busy_s += time.perf_counter() - t0
+
+    def on_visit(
+        self,
+        record: PathRecord,
+        iteration: int,
+        world: World,
+        policy: BasePolicy,
+        decision: Decision | None,
+    ) -> None:
+        """Log the move that arrived (arm poses over ``sim_time``) and the state at the node."""
+        t0 = time.perf_counter()
+        try:
+            self._on_visit(record, iteration, world, policy, decision)
+        finally:
+            self.busy_s += time.perf_counter() - t0
+
+    def on_finish(self, result: SearchResult | None) -> None:
+        """Log the outcome (or that the run was interrupted), flush and close the file."""
+        t0 = time.perf_counter()
+        try:
+            self._on_finish(result)
+        finally:
+            self.busy_s += time.perf_counter() - t0
+
+    def _on_start(self, setup: SearchSetup, world: World, policy: BasePolicy) -> None:
         import rerun as rr
 
         from etsearch.rerun_scene import SceneLogger, camera_pinhole
@@ -360,7 +392,7 @@ class RerunRecorder:
         )
         del policy
 
-    def on_visit(
+    def _on_visit(
         self,
         record: PathRecord,
         iteration: int,
@@ -368,7 +400,6 @@ class RerunRecorder:
         policy: BasePolicy,
         decision: Decision | None,
     ) -> None:
-        """Log the move that arrived (arm poses over ``sim_time``) and the state at the node."""
         rec = self._rec
         if rec is None:
             return
@@ -407,8 +438,7 @@ class RerunRecorder:
         if time.perf_counter() - self._last_send >= self.flush_s:
             self._send()
 
-    def on_finish(self, result: SearchResult | None) -> None:
-        """Log the outcome (or that the run was interrupted), flush and close the file."""
+    def _on_finish(self, result: SearchResult | None) -> None:
         rec = self._rec
         if rec is None or self._finished:
             return
@@ -707,6 +737,9 @@ def bench_record(
 
     Returns:
         ``run_s``, ``record_s`` (medians, in [s]), ``ratio`` (record_s / run_s), ``overhead_s``,
+        ``recorder_s`` (time spent inside the recorder's callbacks, median) and
+        ``ratio_recorder`` ((run_s + recorder_s) / run_s, the same ratio without the noise of
+        two separate timings on a shared machine),
         ``per_visit_ms``, ``visits``, ``rrd_bytes``, ``import_s`` (importing rerun, once per
         process, not in the timed runs), and the same for the warm search
         (``search_run_s``, ``search_record_s``, ``search_ratio``).
@@ -737,6 +770,8 @@ def bench_record(
         out = Path(folder) if folder is not None else Path(tmp)
         files: list[Path] = []
 
+        busy: list[float] = []
+
         def one(record: bool, setup: SearchSetup | None = None) -> tuple[float, int]:
             t0 = time.perf_counter()
             s = setup if setup is not None else setup_search(scenario, cache_dir=cache_dir)
@@ -744,7 +779,13 @@ def bench_record(
             if record:
                 files.append(out / f"bench-{len(files)}.rrd")
                 observer = RerunRecorder(files[-1])
-            result = run_search(scenario, setup=s, world=make_world(s), observer=observer)
+            world = make_world(s)
+            result = run_search(scenario, setup=s, world=world, observer=observer)
+            close = getattr(world, "close", None)
+            if close is not None:  # MujocoWorld frees its renderer
+                close()
+            if observer is not None:
+                busy.append(observer.busy_s)
             return time.perf_counter() - t0, len(result.path)
 
         plain: list[float] = []
@@ -755,6 +796,7 @@ def bench_record(
             for record in order:
                 dt, visits = one(record)
                 (recorded if record else plain).append(dt)
+        recorder_s = float(np.median(busy))
         warm = setup_search(scenario, cache_dir=cache_dir)
         one(False, warm)  # fill the rows cache
         warm_plain: list[float] = []
@@ -775,6 +817,8 @@ def bench_record(
         "record_s": record_s,
         "ratio": record_s / run_s,
         "overhead_s": record_s - run_s,
+        "recorder_s": recorder_s,
+        "ratio_recorder": (run_s + recorder_s) / run_s,
         "per_visit_ms": 1e3 * (search_record_s - search_run_s) / max(visits, 1),
         "rrd_bytes": rrd_bytes,
         "import_s": import_s,
