@@ -210,22 +210,25 @@ class FrameTaker:
         position: ArrayLike,
         rng: np.random.Generator,
         roi: tuple[int, int, int, int] | None = None,
-    ) -> tuple[NDArray[np.float64], Image, float, Exposure | None]:
+    ) -> tuple[NDArray[np.generic], Image, float, Exposure | None]:
         """One noisy frame of a clean view (``roi``: the sensor's metering region).
 
         Returns:
-            The frame on the 0–255 scale (H, W, 3), its 8-bit view, its expected σ on the
-            channel in [DN] (0–255 scale), and the sensor's exposure (None for ``field``).
+            The frame for the estimator, shape (H, W, 3) on the 0–255 scale (uint8 for 8-bit
+            frames, float64 for 10 and 12 bit), its 8-bit view, its expected σ on the channel
+            in [DN] (0–255 scale), and the sensor's exposure (None for ``field``).
         """
         position = np.asarray(position, dtype=float)
         if self.sensor is not None:
             frame = self.sensor.capture(clean, position, rng, channel=self.channel, roi=roi)
-            return frame.image_255, frame.display, frame.sigma_true, frame.exposure
+            # 8-bit frames go to the estimator as integers, so it can tell clipped pixels
+            image = frame.dn if frame.bits == 8 else frame.image_255
+            return image, frame.display, frame.sigma_true, frame.exposure
         sigma = self._field_sigma(position)
         per_channel = sigma / float(np.linalg.norm(CHANNELS[self.channel]))
         noisy = clean.astype(np.float64) + rng.normal(0.0, per_channel, size=clean.shape)
         out = np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
-        return out.astype(np.float64), out, sigma, None
+        return out, out, sigma, None
 
     def average(
         self,
