@@ -246,6 +246,9 @@ class RerunRecorder:
         self.visits = 0
         #: Wall time spent inside the recorder's callbacks, in [s].
         self.busy_s = 0.0
+        #: Part of ``busy_s`` spent pricing energy rows for the explorable set, in [s]: rows the
+        #: policy's next decision reads from the cache instead (extra only after the last visit).
+        self.rows_s = 0.0
         self._rec: rr.RecordingStream | None = None
         self._finished = False
 
@@ -578,7 +581,10 @@ class RerunRecorder:
                 rec.log("world/nodes/surrogate", rr.Points3D.from_fields(positions=p), static=True)
                 self._surrogate_positions = True
             rows["surrogate"].add(times, p.shape[0], colors=_colours(estimate, lo, hi))
+        misses, t0 = policy.rows.misses, time.perf_counter()
         mask, _, _ = policy.explorable(record.index, record.energy_left_J)
+        if policy.rows.misses != misses:  # a row the next decision would have priced anyway
+            self.rows_s += time.perf_counter() - t0
         rows["explorable"].add(times, int(mask.sum()), positions=p[mask])
         best = int(idx[np.lexsort((idx, vals))[0]])
         rows["best"].add(
@@ -737,7 +743,9 @@ def bench_record(
 
     Returns:
         ``run_s``, ``record_s`` (medians, in [s]), ``ratio`` (record_s / run_s), ``overhead_s``,
-        ``recorder_s`` (time spent inside the recorder's callbacks, median) and
+        ``recorder_s`` (time spent inside the recorder's callbacks, median, less the energy
+        rows it priced first for the explorable set, which the policy then reads from the
+        cache) and
         ``ratio_recorder`` ((run_s + recorder_s) / run_s, the same ratio without the noise of
         two separate timings on a shared machine),
         ``per_visit_ms``, ``visits``, ``rrd_bytes``, ``import_s`` (importing rerun, once per
@@ -785,7 +793,7 @@ def bench_record(
             if close is not None:  # MujocoWorld frees its renderer
                 close()
             if observer is not None:
-                busy.append(observer.busy_s)
+                busy.append(observer.busy_s - observer.rows_s)
             return time.perf_counter() - t0, len(result.path)
 
         plain: list[float] = []
