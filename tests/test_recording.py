@@ -105,6 +105,18 @@ def test_cli_bad_record_path_is_one_line_exit_2(
     assert not (tmp_path / "result.json").exists()  # checked before any work
 
 
+def test_cli_run_record_writes_a_recording(tmp_path: Path) -> None:
+    path = tmp_path / "run.rrd"
+    overrides = [arg for o in OVERRIDES for arg in ("--set", o)]
+    args = ["run", str(scenario_path("paper_fig22")), *overrides, "--out", str(tmp_path)]
+    with pytest.raises(SystemExit) as exc:
+        main([*args, "--no-plot", "--record", str(path)])
+    assert exc.value.code == 0
+    result = json.loads((tmp_path / "result.json").read_text())
+    visits = _times(_read(path)["/plots/N/current"], "iteration")
+    np.testing.assert_array_equal(visits, np.arange(len(result["path"])))
+
+
 # --- a real short analytic run, read back ---------------------------------------------------------
 
 
@@ -175,9 +187,31 @@ def test_analytic_run_reads_back_with_entities_and_times(tmp_path: Path) -> None
     assert "/events" in ent
 
 
-def test_blueprint_has_the_3d_view_the_cameras_and_the_plots() -> None:
-    blueprint = default_blueprint()
-    assert isinstance(blueprint, rr.blueprint.Blueprint)
+def test_blueprint_has_the_3d_view_the_cameras_and_the_plots(tmp_path: Path) -> None:
+    assert isinstance(default_blueprint(), rr.blueprint.Blueprint)
+    path = tmp_path / "bp.rrd"
+    run_search(_scenario(), setup=_setup(), observer=RerunRecorder(path))
+    reader = RrdReader(path)
+    views: dict[str, list[str]] = {}
+    timeline = None
+    for chunk in reader.stream(store=reader.blueprints()[0]).collect().stream():
+        batch = chunk.to_record_batch()
+        names = batch.schema.names
+        if "ViewBlueprint:class_identifier" in names:
+            kind = batch.column("ViewBlueprint:class_identifier").to_pylist()[0][0]
+            origin = batch.column("ViewBlueprint:space_origin").to_pylist()[0][0]
+            views.setdefault(kind, []).append(origin.strip("/"))
+        if "TimePanelBlueprint:timeline" in names:
+            timeline = batch.column("TimePanelBlueprint:timeline").to_pylist()[0][0]
+    assert views["3D"] == ["world"]
+    assert sorted(views["2D"]) == ["world/camera/left"] * 2 + ["world/camera/right"] * 2
+    assert sorted(views["TimeSeries"]) == [
+        "plots/N",
+        "plots/energy_left",
+        "plots/move_energy",
+        "plots/sigma",
+    ]
+    assert timeline == "iteration"
 
 
 # --- frames (a fake world with last_frames, as MujocoWorld exposes them) ------------------------

@@ -130,7 +130,11 @@ def default_blueprint() -> rrb.Blueprint:
             rrb.Spatial3DView(
                 name="cell",
                 origin="world",
-                contents=["+ $origin/**", "- world/camera/*/clean"],
+                contents=[
+                    "+ $origin/**",
+                    "- world/camera/left/clean",
+                    "- world/camera/right/clean",
+                ],
             ),
             rrb.Vertical(
                 rrb.Horizontal(eye("left"), eye("right")),
