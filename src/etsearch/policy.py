@@ -311,9 +311,9 @@ class PaperPolicy(BasePolicy):
         """Ñ of eq. (4) at every node, shape (n,) (the measured N at explored nodes), or None.
 
         The same numbers as :func:`idw_estimate` over all nodes, computed for many calls: the
-        squared distances to each explored node are kept (one column per node, added as the
-        map grows), and the weights are (d_j / d_min)^(−K_est), which neither overflows nor
-        underflows to all zeros.
+        log squared distances to each explored node are kept (one column per node, added as
+        the map grows), and the weights are (d_j / d_min)^(−K_est), which neither overflow nor
+        underflow to all zeros.
         """
         if not self.explored:
             return None
@@ -330,17 +330,17 @@ class PaperPolicy(BasePolicy):
         store = self._d2[0]
         for node in nodes[len(self._d2_nodes) :]:
             diff = self.positions - self.positions[node]
-            store[:, len(self._d2_nodes)] = np.einsum("nd,nd->n", diff, diff)
+            with np.errstate(divide="ignore"):  # log 0 = -inf at the node itself
+                store[:, len(self._d2_nodes)] = np.log(np.einsum("nd,nd->n", diff, diff))
             self._d2_nodes.append(node)
-        d2 = store[:, :k]
+        logd2 = store[:, :k]
         vals = np.fromiter(self.explored.values(), dtype=float)
-        nearest = d2.min(axis=1)
-        out = np.empty(d2.shape[0])
-        zero = nearest == 0.0  # an explored node takes its own value (erratum 10)
-        out[zero] = vals[d2[zero].argmin(axis=1)]
-        rest = ~zero
-        w = (d2[rest] / nearest[rest, None]) ** (-0.5 * self.k_est)
-        out[rest] = (w @ vals) / w.sum(axis=1)
+        nearest = logd2.min(axis=1)
+        with np.errstate(invalid="ignore"):  # rows of explored nodes: fixed below
+            w = np.exp(-0.5 * self.k_est * (logd2 - nearest[:, None]))
+            out = (w @ vals) / w.sum(axis=1)
+        zero = np.isneginf(nearest)  # an explored node takes its own value (erratum 10)
+        out[zero] = vals[logd2[zero].argmin(axis=1)]
         return out
 
     def decide(self, current: int, energy_left: float) -> Decision:
