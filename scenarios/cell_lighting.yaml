@@ -7,7 +7,7 @@
 #   AEC/AGC region of interest), so a shaded marker means more gain and more noise everywhere.
 # - Interference: a servo-drive cabinet and a welding station add noise that falls off with
 #   the camera's distance from them.
-# - The true N map is rendered once per scenario and cached: `etsearch truth` (about 1 s per
+# - The true N map is rendered once per scenario and cached: `etsearch truth` (about 2.5 s per
 #   node here at 1280x720, both eyes).
 #
 # A 40 mm grid keeps the truth and the energy matrix small (notebook 06 shows the map).
