@@ -26,8 +26,11 @@ def check_size(img: FloatArray, size: int, estimator: str) -> None:
 
 def grid_stride(shape: tuple[int, ...], size: int, max_patches: int) -> int:
     """The smallest patch stride, in [px], that keeps the patch count at most ``max_patches``."""
-    count = (shape[0] - size + 1) * (shape[1] - size + 1)
-    return max(1, math.ceil(math.sqrt(count / max_patches)))
+    rows, cols = shape[0] - size + 1, shape[1] - size + 1
+    stride = max(1, math.floor(math.sqrt(rows * cols / max_patches)))
+    while math.ceil(rows / stride) * math.ceil(cols / stride) > max_patches:
+        stride += 1
+    return stride
 
 
 def patch_matrix(img: FloatArray, size: int, stride: int) -> FloatArray:

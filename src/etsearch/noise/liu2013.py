@@ -19,9 +19,10 @@ __all__ = ["liu2013"]
 #: Patch side d, in [px]. The paper uses 7; 5 halves the small-sample bias of the smallest
 #: eigenvalue and measured better on the testbed's renders and on brick, grass and gravel.
 PATCH_SIZE = 5
-#: Confidence δ of the texture threshold (the paper's code uses 1 - 10⁻⁶; 1 - 10⁻⁴ lets fewer
-#: textured patches in and measured better).
-CONFIDENCE = 1.0 - 1e-4
+#: Confidence δ of the texture threshold. The paper's code uses 1 - 10⁻⁶; a lower δ lets fewer
+#: textured patches in, and 1 - 3·10⁻⁴ measured best of {1 - 10⁻³, 1 - 3·10⁻⁴, 1 - 10⁻⁴, 1 - 10⁻⁶}
+#: on the bench's textured images (docs/noise.md).
+CONFIDENCE = 1.0 - 3e-4
 #: Most re-selections of the weak-texture patches.
 ITERATIONS = 5
 #: Relative change of σ² below which the iteration stops.
@@ -63,14 +64,6 @@ class _Gram:
                 gram, total = chosen.T @ chosen, chosen.sum(axis=0)
         cov = (gram - np.outer(total, total) / m) / (m - 1)
         return max(float(np.linalg.eigvalsh(cov)[0]), 0.0)
-
-
-def _texture_strength(patches: NDArray[np.float64], d: int) -> NDArray[np.float64]:
-    """ξ = ‖D_h y‖² + ‖D_v y‖² of each patch row y (forward differences), shape (n,)."""
-    y = patches.reshape(-1, d, d)
-    gh = np.diff(y, axis=2)
-    gv = np.diff(y, axis=1)
-    return np.einsum("ijk,ijk->i", gh, gh) + np.einsum("ijk,ijk->i", gv, gv)
 
 
 def _texture_strength(patches: NDArray[np.float64], d: int) -> NDArray[np.float64]:
