@@ -21,7 +21,7 @@ PATCH_SIZE = 8
 MAX_PATCHES = 131_072
 
 
-def noise_eigenvalue_mean(eigenvalues: NDArray[np.float64]) -> float:
+def noise_eigenvalue_mean(eigenvalues: NDArray[np.floating]) -> float:
     """σ² from patch-covariance eigenvalues: the mean of the noise eigenvalues.
 
     The paper's criterion: drop the largest eigenvalues (the image's own structure) one by one

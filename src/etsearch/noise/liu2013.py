@@ -78,7 +78,7 @@ def _clip_limit(image: NDArray[np.generic]) -> float | None:
     """The top of an integer image's range when the image reaches 0 or it, else ``None``."""
     if not np.issubdtype(image.dtype, np.integer):
         return None
-    top = np.iinfo(image.dtype).max
+    top = np.iinfo(image.dtype.type).max  # type: ignore[type-var]
     return float(top) if image.min() == 0 or image.max() == top else None
 
 
