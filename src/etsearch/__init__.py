@@ -28,9 +28,11 @@ from etsearch.camera import ZED2_RESOLUTIONS, StereoCamera
 from etsearch.errors import (
     EtsearchError,
     ExecutorError,
+    ImageError,
     ModelError,
     RenderError,
     ScenarioError,
+    SensorError,
     UnreachableError,
 )
 from etsearch.kinematics import (
@@ -62,12 +64,14 @@ __all__ = [
     "EtsearchError",
     "ExecutorError",
     "IKSolutions",
+    "ImageError",
     "ModelError",
     "NodeGrid",
     "Pose",
     "RenderError",
     "Scenario",
     "ScenarioError",
+    "SensorError",
     "SpaceGeometry",
     "SpaceParameters",
     "StereoCamera",

@@ -13,6 +13,7 @@ __all__ = [
     "ModelError",
     "RenderError",
     "ScenarioError",
+    "SensorError",
     "UnreachableError",
 ]
 
@@ -79,3 +80,7 @@ class ExecutorError(EtsearchError, RuntimeError):
         self.index = index
         self.job = job
         self.attempts = attempts
+
+
+class SensorError(EtsearchError, ValueError):
+    """Bad sensor-model parameters, or a frame the sensor model cannot take."""

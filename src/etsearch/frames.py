@@ -257,9 +257,7 @@ class FrameTaker:
             total += frame
         return total / n, sigma
 
-    def measure(
-        self, data: mujoco.MjData, rng: np.random.Generator, node: int = -1
-    ) -> NodeFrames:
+    def measure(self, data: mujoco.MjData, rng: np.random.Generator, node: int = -1) -> NodeFrames:
         """Render both eyes, corrupt them, and estimate σ on the measured eye(s).
 
         Args:

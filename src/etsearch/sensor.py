@@ -37,7 +37,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.special import ndtr
 
-from etsearch.errors import EtsearchError
+from etsearch.errors import SensorError
+from etsearch.noise.channels import GREY_WEIGHTS
 
 __all__ = [
     "CHANNELS",
@@ -53,9 +54,6 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 
-#: BT.709 luma weights (those of ``skimage.color.rgb2gray``) of the grey channel.
-GREY_WEIGHTS = (0.2125, 0.7154, 0.0721)
-
 #: Auto-exposure metering modes.
 METERING = ("mean", "centre", "marker")
 
@@ -66,10 +64,6 @@ CHANNELS: dict[str, tuple[float, float, float]] = {
     "green": (0.0, 1.0, 0.0),
     "blue": (0.0, 0.0, 1.0),
 }
-
-
-class SensorError(EtsearchError):
-    """Bad sensor parameters or a frame the sensor cannot take."""
 
 
 @dataclass(frozen=True)
