@@ -249,3 +249,15 @@ def test_rendering_works_when_mujoco_is_imported_first() -> None:
     )
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip() == "(48, 64, 3)"
+
+
+def test_plot_finds_the_rendered_truth_in_the_cache(
+    truth, nodes, cache, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from etsearch.plotting import _cached_truth
+
+    pos, _ = nodes
+    monkeypatch.setenv("ETSEARCH_CACHE", str(cache))
+    np.testing.assert_array_equal(_cached_truth({"truth": {"key": truth.key}}, pos), truth.N)
+    assert _cached_truth({"truth": {"key": "0000"}}, pos) is None
+    assert _cached_truth({}, pos) is None

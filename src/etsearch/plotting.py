@@ -519,6 +519,23 @@ def plot_joint_responses(
     return _save(fig, path, dpi)
 
 
+def _cached_truth(result: dict[str, Any], positions: np.ndarray) -> np.ndarray | None:
+    """The rendered true N map a result was scored on, if it is in the cache (else None)."""
+    from etsearch.rows import default_cache_dir
+    from etsearch.truth import TruthMap
+
+    key = (result.get("truth") or {}).get("key")
+    if not key:
+        return None
+    path = default_cache_dir() / f"truth-{key}.npz"
+    if not path.is_file():
+        return None
+    truth = TruthMap.load(path)
+    if truth.positions.shape != positions.shape:
+        return None
+    return truth.N
+
+
 def plot_result(
     result_dict: dict[str, Any],
     out_dir: str | Path,
@@ -569,6 +586,8 @@ def plot_result(
             )
     elif getattr(scenario.noise, "source", "field") == "field":
         true_n = analytic_world(scenario, setup).true_n
+    else:
+        true_n = _cached_truth(result, setup.positions)
     out = Path(out_dir)
     names = dict(zip(("path", "history", "space", "joints"), RESULT_FIGURES, strict=True))
     taus = sorted({*FIG10_TAU_DELAYS, scenario.energy.tau_delay})
