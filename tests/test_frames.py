@@ -261,3 +261,21 @@ def test_plot_finds_the_rendered_truth_in_the_cache(
     np.testing.assert_array_equal(_cached_truth({"truth": {"key": truth.key}}, pos), truth.N)
     assert _cached_truth({"truth": {"key": "0000"}}, pos) is None
     assert _cached_truth({}, pos) is None
+
+
+def test_measurements_are_deterministic(cell_scenario, nodes) -> None:
+    """Same state and seed: the same noisy frames, σ̂ and N (rendering included)."""
+    _, q = nodes
+    cell = render_cell(cell_scenario)
+    data = mujoco.MjData(cell.model)
+    cell.reset(data, q[1])
+    taker = FrameTaker(cell_scenario, cell.model)
+    try:
+        a = taker.measure(data, np.random.default_rng(5), node=1)
+        b = taker.measure(data, np.random.default_rng(5), node=1)
+        c = taker.measure(data, np.random.default_rng(6), node=1)
+    finally:
+        taker.close()
+    np.testing.assert_array_equal(a.noisy["left"], b.noisy["left"])
+    assert (a.sigma_estimate, a.N) == (b.sigma_estimate, b.N)
+    assert not np.array_equal(a.noisy["left"], c.noisy["left"])
