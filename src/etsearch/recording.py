@@ -758,7 +758,7 @@ def bench_record(
     """
     import tempfile
 
-    from etsearch.search import analytic_world, run_search, setup_search
+    from etsearch.search import run_search, setup_search
 
     if repeats < 1:
         raise RecordingError(f"repeats = {repeats}; need >= 1")
@@ -771,12 +771,9 @@ def bench_record(
     del rerun
 
     def make_world(setup: SearchSetup) -> Any:
-        if backend == "analytic":
-            return None
-        from etsearch.mujoco_world import MujocoWorld
+        from etsearch.backends import make_world as backend_world
 
-        field = analytic_world(scenario, setup).field
-        return MujocoWorld(scenario, setup.positions, setup.configurations, setup.rows, field)
+        return backend_world(scenario, setup, backend, cache_dir=cache_dir)
 
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(folder) if folder is not None else Path(tmp)
@@ -791,11 +788,15 @@ def bench_record(
             if record:
                 files.append(out / f"bench-{len(files)}.rrd")
                 observer = RerunRecorder(files[-1])
-            world = make_world(s)
-            result = run_search(scenario, setup=s, world=world, observer=observer)
-            close = getattr(world, "close", None)
-            if close is not None:  # MujocoWorld frees its renderer
-                close()
+            run_world = make_world(s)
+            result = run_search(
+                scenario,
+                setup=s,
+                world=run_world.world,
+                observer=observer,
+                true_n=run_world.true_n,
+            )
+            run_world.close()  # the MuJoCo world frees its renderer
             if observer is not None:
                 busy.append(observer.busy_s - observer.rows_s)
             return time.perf_counter() - t0, len(result.path)
