@@ -26,7 +26,7 @@ from numpy.typing import NDArray
 from etsearch.errors import ScenarioError
 from etsearch.fields import NodeField
 from etsearch.scenario import Scenario
-from etsearch.search import SearchSetup, analytic_world
+from etsearch.search import SearchSetup, analytic_world, scenario_field
 from etsearch.truth import TruthMap, compute_truth
 from etsearch.world import AnalyticWorld, World
 
@@ -84,7 +84,6 @@ def make_world(
         raise ScenarioError(
             f"unknown backend {backend!r}; choose one of {', '.join(BACKENDS)}", field="backend"
         )
-    field = analytic_world(scenario, setup).field
     truth = None
     true_n = None
     if scenario.noise.source == "sensor":
@@ -100,6 +99,7 @@ def make_world(
     if backend == "mujoco":
         from etsearch.mujoco_world import MujocoWorld
 
+        field = scenario_field(scenario)
         world = MujocoWorld(scenario, setup.positions, setup.configurations, setup.rows, field)
     elif truth is not None:
         world = AnalyticWorld(

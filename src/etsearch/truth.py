@@ -156,7 +156,7 @@ def truth_key(scenario: Scenario) -> str:
         "space": dump["space"],
         "scene": dump["scene"],
         "noise": {k: v for k, v in dump["noise"].items() if k not in ("estimator_noise",)},
-        "tool_payload": dump["simulation"]["mismatch"],
+        "mismatch": dump["simulation"]["mismatch"],  # the camera's extra payload is rendered
     }
     h = hashlib.sha256(json.dumps(relevant, sort_keys=True).encode())
     for path in sorted(models_dir().glob("*.xml")):
