@@ -24,6 +24,9 @@ BASE: dict[str, frozenset[str]] = {
     "choices": frozenset({"errors"}),
     "settings": frozenset({"errors"}),
     "assets": frozenset({"errors", "_version"}),
+    "files": frozenset({"errors"}),
+    "glenv": frozenset(),
+    "cachefile": frozenset({"errors", "files"}),
 }
 _BASE = frozenset(BASE)
 
@@ -164,7 +167,10 @@ def test_the_checker_sees_lazy_relative_and_type_checking_imports() -> None:
     ]
     bad = violations(found)
     assert len(bad) == 4
-    assert all("vision may import only _version, assets, choices, errors" in b for b in bad)
+    assert all(
+        "vision may import only _version, assets, cachefile, choices, errors, files, glenv" in b
+        for b in bad
+    )
 
 
 @pytest.mark.parametrize(

@@ -329,7 +329,10 @@ def test_an_interrupted_write_leaves_no_result_file(
     def broken(*args: object, **kwargs: object) -> None:
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(cli.json, "dump", broken)
+    import etsearch.files
+
+    # interrupted after the new bytes went to the temporary file, before the rename
+    monkeypatch.setattr(etsearch.files.os, "fsync", broken)
     with pytest.raises(KeyboardInterrupt):
         cli.write_json_atomic(target, {"a": 2})
     assert target.read_bytes() == before  # the old file is intact, no partial file replaced it

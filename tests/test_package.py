@@ -44,9 +44,14 @@ def test_every_error_class_is_rooted_and_exported() -> None:
         and obj.__module__ == "etsearch.errors"
     }
     assert len(classes) >= 13
+    assert not issubclass(etsearch.Interrupted, Exception | KeyboardInterrupt)
     assert sorted(classes) == sorted(etsearch.errors.__all__)
     for name, exc in classes.items():
-        assert issubclass(exc, etsearch.EtsearchError), name
+        # errors under EtsearchError, warnings under EtsearchWarning; Interrupted (Ctrl-C) is
+        # the one BaseException that must not be caught by `except Exception`
+        root = etsearch.EtsearchWarning if issubclass(exc, Warning) else etsearch.EtsearchError
+        if name != "Interrupted":
+            assert issubclass(exc, root), name
         assert name in etsearch.__all__, name
         assert getattr(etsearch, name) is exc, name
 

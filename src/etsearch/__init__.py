@@ -9,11 +9,11 @@ already set, so that offscreen rendering works on headless machines.
 
 from __future__ import annotations
 
-import os as _os
+from etsearch import glenv as _glenv
 
-if not _os.environ.get("DISPLAY") and "MUJOCO_GL" not in _os.environ:
-    _os.environ["MUJOCO_GL"] = "egl"
+_glenv.prepare()  # before anything imports mujoco
 
+# ruff: noqa: E402 (the imports below must follow glenv.prepare())
 from etsearch._version import __version__
 from etsearch.assets import (
     arm_xml,
@@ -28,10 +28,13 @@ from etsearch.config.scenario import Scenario, load_scenario, parse_scenario
 from etsearch.errors import (
     ArgumentError,
     CacheError,
+    CacheWarning,
     DenoiseError,
     EtsearchError,
+    EtsearchWarning,
     ExecutorError,
     ImageError,
+    Interrupted,
     ModelError,
     PlotInputError,
     RecordingError,
@@ -68,11 +71,14 @@ __all__ = [
     "ZED2_RESOLUTIONS",
     "ArgumentError",
     "CacheError",
+    "CacheWarning",
     "DenoiseError",
     "EtsearchError",
+    "EtsearchWarning",
     "ExecutorError",
     "IKSolutions",
     "ImageError",
+    "Interrupted",
     "ModelError",
     "NodeGrid",
     "PlotInputError",

@@ -18,10 +18,13 @@ from __future__ import annotations
 __all__ = [
     "ArgumentError",
     "CacheError",
+    "CacheWarning",
     "DenoiseError",
     "EtsearchError",
+    "EtsearchWarning",
     "ExecutorError",
     "ImageError",
+    "Interrupted",
     "ModelError",
     "PlotInputError",
     "RecordingError",
@@ -110,10 +113,30 @@ class ArgumentError(EtsearchError, ValueError):
 
 
 class CacheError(EtsearchError, ValueError):
-    """A cached file (energy matrix, rendered truth map) exists but cannot be read.
+    """A cached file (energy matrix, rendered truth map) cannot be used.
 
-    The message names the file; deleting it makes etsearch compute the data again.
+    Missing, unreadable, not a cache file, truncated, written for another key (a foreign file)
+    or failing its checksum. The message names the file and what is wrong with it; the callers
+    that fill a cache report it as a :class:`CacheWarning` and compute the data again.
     """
+
+
+class Interrupted(BaseException):
+    """Ctrl-C (SIGINT) during a command, raised in the main thread by the CLI's handler.
+
+    The one class here that is not an :class:`EtsearchError`: like :class:`KeyboardInterrupt` it
+    is a :class:`BaseException`, so ``except Exception`` does not swallow it, but it is not a
+    KeyboardInterrupt, so the CLI library does not turn it into a silent exit. The CLI prints
+    one line and exits with code 130.
+    """
+
+
+class EtsearchWarning(UserWarning):
+    """Root of the warnings etsearch gives; the CLI prints each as one ``warning:`` line."""
+
+
+class CacheWarning(EtsearchWarning):
+    """A cache file was refused (corrupt, truncated, foreign) and its data is computed again."""
 
 
 class DenoiseError(EtsearchError, ValueError):

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from enum import StrEnum
@@ -16,6 +14,7 @@ from rich.console import Console
 
 from etsearch._version import __version__
 from etsearch.config.scenario import Scenario, load_scenario
+from etsearch.files import atomic_write_json
 
 E = TypeVar("E", bound=StrEnum)
 
@@ -151,17 +150,11 @@ def load(path: str, overrides: list[str] | None = None, seed: int | None = None)
 
 
 def write_json_atomic(path: Path, obj: Any) -> None:
-    """Write JSON so that an interrupted run never leaves a half-written file."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=path.name, suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            json.dump(obj, fh, indent=2)
-            fh.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    """Write JSON so that an interrupted run never leaves a half-written file.
+
+    Mode 0644 under umask 022 (:func:`etsearch.files.atomic_write_json`).
+    """
+    atomic_write_json(path, obj)
 
 
 def complete_choices(choices: type[StrEnum]) -> Callable[[str], list[str]]:

@@ -1,40 +1,147 @@
 """The ``etsearch`` command line.
 
-Every deliberate error (:class:`~etsearch.errors.EtsearchError`) is printed as one line on
-standard error and exits with code 2; usage errors also exit with 2. The commands live one group
-a module (``space``, ``run``, ``energy``, ``bench``, ``sweep``, ``vision``); importing them
-registers them on :data:`app` in the order ``etsearch --help`` lists them.
+Every way a command can fail ends in one line on standard error:
+
+* etsearch's own errors (:class:`~etsearch.errors.EtsearchError`) and usage errors (an unknown
+  option, a bad choice): ``etsearch: error: ...``, exit code 2;
+* Ctrl-C (SIGINT): ``etsearch: interrupted ...`` (with a ``--resume`` hint where the command has
+  one), exit code 130 within a second, even while worker processes are still busy;
+* a bad ``MUJOCO_GL`` value: exit code 2 before any command runs.
+
+Warnings of etsearch (:class:`~etsearch.errors.EtsearchWarning`, e.g. a refused cache file) are
+printed as one ``etsearch: warning: ...`` line. The commands live one group a module (``space``,
+``run``, ``energy``, ``bench``, ``sweep``, ``vision``, ``cache``); importing them registers them
+on :data:`app` in the order ``etsearch --help`` lists them.
 """
 
 from __future__ import annotations
 
 import importlib
+import os
+import signal
 import sys
+import threading
+import warnings
+from types import FrameType
+from typing import Any, NoReturn, TextIO
 
-from etsearch.cli._common import app
-from etsearch.errors import EtsearchError
+import typer
 
-__all__ = ["COMMAND_MODULES", "app", "main"]
+from etsearch import glenv
+from etsearch.cli._common import STATE, app
+from etsearch.errors import EtsearchError, EtsearchWarning, Interrupted
+
+__all__ = ["COMMAND_MODULES", "INTERRUPT_GRACE_S", "app", "main"]
 
 #: The command modules, in the order ``etsearch --help`` lists their commands; importing one
 #: registers its commands on :data:`app`.
-COMMAND_MODULES: tuple[str, ...] = ("space", "run", "sweep", "vision", "energy", "bench")
+COMMAND_MODULES: tuple[str, ...] = ("space", "run", "sweep", "vision", "energy", "bench", "cache")
 for _name in COMMAND_MODULES:
     importlib.import_module(f"etsearch.cli.{_name}")
+
+#: Seconds a command may take to unwind after Ctrl-C before the process exits anyway, in [s].
+INTERRUPT_GRACE_S = 0.7
+
+
+def _say(line: str) -> None:
+    print(f"etsearch: {' '.join(line.split())}", file=sys.stderr, flush=True)
+
+
+_SAID = threading.Event()
+
+
+def _say_interrupted() -> None:
+    """Print the interrupt line once (the graceful path and the hard exit may both get here)."""
+    if _SAID.is_set():
+        return
+    _SAID.set()
+    hint = STATE.get("resume_hint")
+    _say(f"interrupted{f'; {hint}' if hint else ''}")
+
+
+def _on_sigint(signum: int, frame: FrameType | None) -> None:
+    """First Ctrl-C: unwind the command; if that takes too long, exit anyway."""
+    del signum, frame
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C changes nothing
+
+    def hard_exit() -> None:
+        _say_interrupted()
+        sys.stdout.flush()
+        os._exit(130)
+
+    timer = threading.Timer(INTERRUPT_GRACE_S, hard_exit)
+    timer.daemon = True
+    timer.start()
+    raise Interrupted
+
+
+def _show_warning(
+    message: Warning | str,
+    category: type[Warning],
+    filename: str,
+    lineno: int,
+    file: TextIO | None = None,
+    line: str | None = None,
+    *,
+    _default: Any = warnings.showwarning,
+) -> None:
+    if issubclass(category, EtsearchWarning):
+        _say(f"warning: {message}")
+    else:
+        _default(message, category, filename, lineno, file, line)
+
+
+def _usage_line(exc: Any) -> str:
+    """One line for a usage error of the CLI library: the problem and where the help is."""
+    text = exc.format_message() if hasattr(exc, "format_message") else str(exc)
+    ctx = getattr(exc, "ctx", None)
+    if ctx is not None:
+        text += f" (see '{ctx.command_path} --help')"
+    return f"error: {text}"
+
+
+def _exit(code: int) -> NoReturn:
+    sys.stdout.flush()
+    sys.exit(code)
 
 
 def main(argv: list[str] | None = None) -> None:
     """Entry point of the ``etsearch`` console script.
 
-    Usage errors are reported by the CLI library (exit code 2); etsearch's own errors are
-    printed here as one line, also with exit code 2.
+    Every failure is one line on standard error: exit code 2 for usage errors and etsearch's
+    own errors, 130 for Ctrl-C (see the module docstring).
     """
+    if glenv.MUJOCO_GL_ERROR is not None:
+        _say(f"error: {glenv.MUJOCO_GL_ERROR}")
+        _exit(2)
+    STATE["resume_hint"] = None
+    previous = signal.getsignal(signal.SIGINT)
+    main_thread = threading.current_thread() is threading.main_thread()
+    if main_thread:
+        signal.signal(signal.SIGINT, _on_sigint)
     try:
-        app(args=argv)
+        with warnings.catch_warnings():
+            warnings.showwarning = _show_warning
+            code = app(args=argv, prog_name="etsearch", standalone_mode=False)
+    except Interrupted:
+        _say_interrupted()
+        _exit(130)
     except EtsearchError as exc:
-        message = " ".join(str(exc).split())
-        print(f"etsearch: error: {message}", file=sys.stderr)
-        sys.exit(2)
+        _say(f"error: {exc}")
+        _exit(2)
+    except typer.Abort:
+        _say_interrupted()
+        _exit(130)
+    except typer.TyperException as exc:
+        if type(exc).__name__ == "NoArgsIsHelpError":  # bare `etsearch` or a group: the help
+            exc.show()  # type: ignore[attr-defined]
+        else:
+            _say(_usage_line(exc))
+        _exit(int(getattr(exc, "exit_code", 2)))
+    finally:
+        if main_thread:
+            signal.signal(signal.SIGINT, previous)
+    _exit(code if isinstance(code, int) else 0)
 
 
 if __name__ == "__main__":

@@ -22,6 +22,7 @@ from etsearch.cli._common import (
     status,
     write_json_atomic,
 )
+from etsearch.files import atomic_write_text, check_output_dir
 
 
 @bench_app.command("energy")
@@ -97,7 +98,9 @@ def bench_record_cmd(
 @bench_app.command("policies")
 def bench_policies_cmd(
     suite: Annotated[str, typer.Argument(help="Suite YAML file (scenarios/policy_suite.yaml).")],
-    seeds: Annotated[int | None, typer.Option("--seeds", help="Seeds per cell.")] = None,
+    seeds: Annotated[
+        int | None, typer.Option("--seeds", min=1, max=10_000, help="Seeds per cell.")
+    ] = None,
     workers: Annotated[int | None, typer.Option("--workers", help="Worker processes.")] = None,
     executor: Annotated[
         Executor, choice_option(Executor, "--executor", help="local or ray.")
@@ -107,8 +110,14 @@ def bench_policies_cmd(
     as_json: Annotated[bool, typer.Option("--json", help="Print the JSON to stdout.")] = False,
 ) -> None:
     """Run every policy on every scenario of a suite; mean and 95 % interval per metric."""
-    from etsearch.experiments.policy_benchmark import bench_policies, policies_table_markdown
+    from etsearch.experiments.policy_benchmark import (
+        bench_policies,
+        load_suite,
+        policies_table_markdown,
+    )
 
+    folder = out or Path("runs") / "bench" / load_suite(suite)[0].name
+    check_output_dir(folder, "--out")
     with stage_progress() as progress:
         result = bench_policies(
             suite,
@@ -118,10 +127,9 @@ def bench_policies_cmd(
             address=address,
             progress=progress,
         )
-    folder = out or Path("runs") / "bench" / result["suite"]
     write_json_atomic(folder / "policies.json", result)
     table = policies_table_markdown(result)
-    (folder / "policies.md").write_text(table, encoding="utf-8")
+    atomic_write_text(folder / "policies.md", table)
     if as_json:
         typer.echo(json.dumps(result, indent=2))
     else:

@@ -25,7 +25,7 @@ from etsearch.cli.reports import (
     quantity_table,
     table1_table,
 )
-from etsearch.errors import UnreachableError
+from etsearch.errors import ArgumentError, UnreachableError
 
 #: ``--scenario FILE`` of the commands that read only the motor parameters from a scenario.
 MotorsScenarioOption = Annotated[
@@ -72,6 +72,13 @@ def energy(
     if from_ is None or to is None:
         raise typer.BadParameter("give both --from X Y Z and --to X Y Z", param_hint="--from/--to")
     from etsearch.robot.space import camera_configurations
+
+    for option, point in (("--from", from_), ("--to", to)):
+        if not np.isfinite(np.asarray(point, dtype=float)).all():
+            raise ArgumentError(
+                f"{option} {' '.join(str(v) for v in point)}: coordinates must be finite "
+                "numbers in [m]"
+            )
 
     items = list(set_ or [])
     if tau_delay is not None:  # τ_delay belongs to the paper's delayed step

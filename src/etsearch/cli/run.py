@@ -21,6 +21,7 @@ from etsearch.cli._common import (
     write_json_atomic,
 )
 from etsearch.cli.reports import quantity_table, run_report, run_summary_rows
+from etsearch.files import check_output_dir
 
 
 @app.command()
@@ -59,6 +60,7 @@ def run(
     from etsearch.search.loop import analytic_world, run_search, setup_search
 
     scenario = load(file, set_, seed)
+    check_output_dir(out, "--out")  # before any work: a run is never lost to its output folder
     recorder = None
     if record is not None:
         from etsearch.viz.recording import RerunRecorder

@@ -73,11 +73,20 @@ def validate(
     file: Annotated[str, typer.Argument(help="Scenario YAML file.")],
     set_: SetOption = None,
 ) -> None:
-    """Check a scenario file; exit 0 when it is valid, 2 with a one-line reason otherwise."""
+    """Check a scenario file; exit 0 when it is valid, 2 with a one-line reason otherwise.
+
+    Everything etsearch run checks before its search is checked here (the node grid and the
+    noise field on it included), so validate accepts exactly what run accepts.
+    """
+    from etsearch.search.loop import check_field
+
     scenario = load(file, set_)
     geometry = scenario.geometry()
+    nodes = scenario.nodes()
+    check_field(scenario, nodes.realistic_positions)
     ui.console.print(
-        f"{file}: ok (scenario {scenario.name!r}, seed {scenario.seed}, "
+        f"{file}: ok (scenario {scenario.name!r}, seed {scenario.seed}, {nodes.nodes_realistic} "
+        "nodes, "
         f"L_M {geometry.L_M} m in [{geometry.L_M_min:.4f}, {geometry.L_M_max:.4f}) m)"
     )
 

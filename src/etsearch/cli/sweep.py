@@ -12,6 +12,7 @@ from rich.table import Table
 from etsearch.choices import Executor
 from etsearch.cli import _common as ui
 from etsearch.cli._common import app, choice_option, stage_progress, write_json_atomic
+from etsearch.files import atomic_write_text, check_output_dir
 
 
 @app.command()
@@ -44,6 +45,11 @@ def sweep(
     if address is not None and executor != "ray":
         raise typer.BadParameter("only used with --executor ray", param_hint="--address")
     folder = out or Path("runs") / "sweeps" / load_sweep(file)[0].name
+    check_output_dir(folder, "--out")
+    ui.STATE["resume_hint"] = (
+        f"the finished runs are in {folder / 'runs.jsonl'}; "
+        "rerun with --resume to run only the rest"
+    )
     with stage_progress() as progress:
         result = run_sweep(
             file,
@@ -54,8 +60,9 @@ def sweep(
             executor=executor,
             address=address,
         ).to_dict()
+    ui.STATE["resume_hint"] = None
     write_json_atomic(folder / "sweep.json", result)
-    (folder / "sweep.md").write_text(sweep_table_markdown(result), encoding="utf-8")
+    atomic_write_text(folder / "sweep.md", sweep_table_markdown(result))
     if as_json:
         typer.echo(json.dumps(result, indent=2))
     head, cells = sweep_table(result)

@@ -53,6 +53,7 @@ from etsearch.robot.space import (
     SpaceSettings,
     build_nodes,
     compute_geometry,
+    lattice_bounds,
 )
 from etsearch.settings import SETTINGS_CONFIG, error_text
 from etsearch.vision.fields import GaussianMixtureField, GridField, load_grid_field
@@ -60,6 +61,10 @@ from etsearch.vision.sensor import Interferer, Sensor, SensorParameters
 
 __all__ = [
     "FIELDS",
+    "MAX_YAML_BYTES",
+    "MAX_YAML_DEPTH",
+    "MAX_YAML_NODES",
+    "MIN_NODES",
     "EnergyBudget",
     "EnergyConfig",
     "GaussianTerm",
@@ -81,7 +86,13 @@ __all__ = [
     "apply_overrides",
     "load_scenario",
     "parse_scenario",
+    "parse_yaml",
+    "read_yaml_file",
 ]
+
+
+#: Fewest realistic nodes a scenario's grid may have (a search needs somewhere to go).
+MIN_NODES = 2
 
 
 class _Section(BaseModel):
@@ -568,13 +579,23 @@ class Scenario(_Section):
         """The node grid at ``space.grid_resolution``, ideal and realistic.
 
         Raises:
-            ScenarioError: The geometry is invalid, or ``space.grid_resolution`` is too fine.
+            ScenarioError: The geometry is invalid, or ``space.grid_resolution`` is too fine
+                (too many lattice points) or too coarse (fewer than :data:`MIN_NODES`
+                realistic nodes).
         """
         geometry = self.geometry()
         try:
-            return build_nodes(geometry, self.space.grid_resolution, camera=self.camera())
+            nodes = build_nodes(geometry, self.space.grid_resolution, camera=self.camera())
         except ScenarioError as exc:
             raise _in_section("space", exc) from exc
+        if nodes.nodes_realistic < MIN_NODES:
+            raise ScenarioError(
+                f"space.grid_resolution = {self.space.grid_resolution} m leaves "
+                f"{nodes.nodes_realistic} realistic node(s); a search needs at least "
+                f"{MIN_NODES}: use a finer grid",
+                field="space.grid_resolution",
+            )
+        return nodes
 
     def energy_model(self, threads: int | None = None) -> EnergyModel:
         """The motor-energy model of the camera arm, as the ``energy`` section sets it."""
@@ -589,8 +610,76 @@ class Scenario(_Section):
 # --- loading ----------------------------------------------------------------------------------
 
 
+#: Largest YAML file or ``--set`` value read, in [bytes] (scenarios are a few kB).
+MAX_YAML_BYTES = 1 << 20
+
+#: Deepest nesting of lists and mappings a YAML document may have.
+MAX_YAML_DEPTH = 64
+
+#: Most nodes a YAML document may hold once its aliases are expanded (an alias bomb of nine
+#: nested levels expands to about 10⁹).
+MAX_YAML_NODES = 100_000
+
+
 class _StrictLoader(yaml.SafeLoader):
-    """SafeLoader that rejects duplicate keys instead of keeping the last one."""
+    """SafeLoader that rejects duplicate keys, deep nesting and alias bombs.
+
+    Nesting deeper than :data:`MAX_YAML_DEPTH` and documents that expand to more than
+    :data:`MAX_YAML_NODES` nodes (aliases counted as often as they are used) are a
+    ``yaml.composer.ComposerError`` before anything is constructed.
+    """
+
+    def __init__(self, stream: Any) -> None:
+        super().__init__(stream)
+        self._depth = 0
+
+    def compose_node(self, parent: Any, index: Any) -> Any:
+        self._depth += 1
+        try:
+            if self._depth > MAX_YAML_DEPTH:
+                event = self.peek_event()
+                raise yaml.composer.ComposerError(
+                    None, None, f"nesting deeper than {MAX_YAML_DEPTH} levels", event.start_mark
+                )
+            return super().compose_node(parent, index)
+        finally:
+            self._depth -= 1
+
+    def get_single_node(self) -> Any:
+        node = super().get_single_node()
+        if node is not None and _expanded_nodes(node, {}, set()) > MAX_YAML_NODES:
+            raise yaml.composer.ComposerError(
+                None,
+                None,
+                f"the document expands to more than {MAX_YAML_NODES} nodes (aliases counted "
+                "each time they are used)",
+                node.start_mark,
+            )
+        return node
+
+
+def _expanded_nodes(node: yaml.Node, memo: dict[int, int], busy: set[int]) -> int:
+    """How many nodes ``node`` stands for once every alias is expanded (memoised per node)."""
+    known = memo.get(id(node))
+    if known is not None:
+        return known
+    if id(node) in busy:  # a recursive alias: infinite once expanded
+        return MAX_YAML_NODES + 1
+    busy.add(id(node))
+    count = 1
+    if isinstance(node, yaml.SequenceNode):
+        for child in node.value:
+            count += _expanded_nodes(child, memo, busy)
+            if count > MAX_YAML_NODES:
+                break
+    elif isinstance(node, yaml.MappingNode):
+        for key, value in node.value:
+            count += _expanded_nodes(key, memo, busy) + _expanded_nodes(value, memo, busy)
+            if count > MAX_YAML_NODES:
+                break
+    busy.discard(id(node))
+    memo[id(node)] = count
+    return count
 
 
 def _construct_mapping(loader: _StrictLoader, node: yaml.MappingNode) -> dict[Any, Any]:
@@ -687,7 +776,11 @@ def parse_scenario(data: Any, source: str = "<scenario>") -> Scenario:
     except ValidationError as exc:
         raise ScenarioError(_format_error(source, exc)) from exc
     try:
-        scenario.geometry()
+        geometry = scenario.geometry()
+        try:
+            lattice_bounds(geometry, scenario.space.grid_resolution)
+        except ScenarioError as exc:
+            raise _in_section("space", exc) from exc
         scenario.energy.motors.parameters()
         if scenario.noise.field.kind == FieldKind.GRID:
             scenario.noise.field.build(np.random.default_rng(0))
@@ -725,10 +818,17 @@ def apply_overrides(data: Mapping[str, Any], overrides: Sequence[str]) -> dict[s
         key, sep, raw = item.partition("=")
         if not sep or not key.strip():
             raise ScenarioError(f"--set {item!r}: expected section.field=value")
+        if len(raw) > MAX_YAML_BYTES:
+            raise ScenarioError(
+                f"--set {key.strip()!r}: the value is longer than {MAX_YAML_BYTES} bytes"
+            )
         try:
             value = yaml.load(raw, Loader=_StrictLoader)
         except yaml.YAMLError as exc:
-            raise ScenarioError(f"--set {item!r}: cannot parse the value: {exc}") from exc
+            problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+            raise ScenarioError(
+                f"--set {key.strip()!r}: cannot parse the value: {problem}"
+            ) from exc
         _set_path(out, key.strip(), value)
     return out
 
@@ -748,21 +848,7 @@ def load_scenario(path: str | Path, overrides: Sequence[str] = ()) -> Scenario:
     """
     path = Path(path)
     source = str(path)
-    if not path.exists():
-        raise ScenarioError(f"{source}: scenario file not found")
-    if not path.is_file():
-        raise ScenarioError(f"{source}: not a file")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError(f"{source}: cannot read the file: {exc}") from exc
-    try:
-        data = yaml.load(text, Loader=_StrictLoader)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise ScenarioError(f"{source}: malformed YAML{where}: {problem}") from exc
+    data = read_yaml_file(path, "scenario")
     if data is None:
         raise ScenarioError(f"{source}: the file is empty")
     if overrides:
@@ -771,6 +857,64 @@ def load_scenario(path: str | Path, overrides: Sequence[str] = ()) -> Scenario:
         data = apply_overrides(data, overrides)
     _resolve_relative_files(data, path.parent)
     return parse_scenario(data, source)
+
+
+def parse_yaml(text: str, source: str) -> Any:
+    """Parse YAML text with the strict loader: no duplicate keys; bounded size, depth, aliases.
+
+    The limits are :data:`MAX_YAML_BYTES`, :data:`MAX_YAML_DEPTH` and :data:`MAX_YAML_NODES`.
+
+    Args:
+        text: The YAML document.
+        source: Name used in error messages (usually the file path).
+
+    Raises:
+        ScenarioError: The text is too long or not valid YAML within those limits.
+    """
+    if len(text) > MAX_YAML_BYTES:
+        raise ScenarioError(f"{source}: the file is larger than {MAX_YAML_BYTES} bytes")
+    try:
+        return yaml.load(text, Loader=_StrictLoader)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise ScenarioError(f"{source}: malformed YAML{where}: {problem}") from exc
+    except RecursionError as exc:  # a safety net below MAX_YAML_DEPTH's own check
+        raise ScenarioError(f"{source}: malformed YAML: nested too deeply") from exc
+
+
+def read_yaml_file(path: str | Path, what: str) -> Any:
+    """Read a YAML file (a scenario, a sweep, a suite) with :func:`parse_yaml`'s limits.
+
+    Args:
+        path: The file.
+        what: What the file is, for the messages (``"scenario"``, ``"sweep"``).
+
+    Raises:
+        ScenarioError: The file is missing, not a file, too large, not UTF-8 text (a binary
+            file), unreadable or not valid YAML.
+    """
+    path = Path(path)
+    source = str(path)
+    if not path.exists():
+        raise ScenarioError(f"{source}: {what} file not found")
+    if not path.is_file():
+        raise ScenarioError(f"{source}: not a file")
+    try:
+        size = path.stat().st_size
+        if size > MAX_YAML_BYTES:
+            raise ScenarioError(
+                f"{source}: the {what} file is {size} bytes, more than {MAX_YAML_BYTES}"
+            )
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(
+            f"{source}: not a text file (not UTF-8 at byte {exc.start}); a {what} file is YAML"
+        ) from exc
+    except OSError as exc:
+        raise ScenarioError(f"{source}: cannot read the file: {exc.strerror or exc}") from exc
+    return parse_yaml(text, source)
 
 
 def _resolve_relative_files(data: Any, base: Path) -> None:

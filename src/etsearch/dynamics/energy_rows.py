@@ -11,6 +11,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import warnings
 from collections import OrderedDict
 from collections.abc import Callable
 from pathlib import Path
@@ -18,8 +19,9 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from etsearch.cachefile import cache_path, read_cache, write_cache
 from etsearch.dynamics.energy import EnergyBatch, EnergyModel
-from etsearch.errors import ArgumentError, CacheError
+from etsearch.errors import ArgumentError, CacheError, CacheWarning
 
 __all__ = ["EnergyRows", "default_cache_dir"]
 
@@ -129,22 +131,38 @@ class EnergyRows:
         h.update(np.ascontiguousarray(self.configurations).tobytes())
         return h.hexdigest()[:20]
 
+    def cache_file(self, cache_dir: str | Path) -> Path:
+        """The file of this matrix in ``cache_dir``: ``energy-<key>.cache``."""
+        return cache_path(cache_dir, "energy", self.cache_key())
+
     def load_cached(self, cache_dir: str | Path) -> bool:
         """Serve rows from a matrix saved by :meth:`precompute`, if one exists for this key.
 
-        Raises:
-            CacheError: The cached file exists but cannot be read.
+        The file must carry this key, the shape (n, n) and a matching checksum
+        (:func:`etsearch.cachefile.read_cache`). A file that fails any check is never used: a
+        :class:`~etsearch.errors.CacheWarning` says why, and False is returned, so that
+        :meth:`precompute` computes the matrix again and replaces the file.
+
+        Returns:
+            Whether the matrix was loaded.
         """
-        path = Path(cache_dir) / f"energy-{self.cache_key()}.npy"
+        path = self.cache_file(cache_dir)
         if not path.is_file():
             return False
+        key = self.cache_key()
         try:
-            matrix = np.load(path, mmap_mode="r")
-        except (OSError, ValueError, EOFError) as exc:
-            raise CacheError(
-                f"energy cache {str(path)!r} cannot be read ({exc}); delete it to compute again"
-            ) from exc
-        if matrix.shape != (self.size, self.size):
+            arrays, _ = read_cache(path, "energy", key)
+            matrix = arrays.get("matrix")
+            if matrix is None or matrix.shape != (self.size, self.size):
+                shape = None if matrix is None else matrix.shape
+                raise CacheError(
+                    f"cache file {str(path)!r} holds a matrix of shape {shape}, "
+                    f"expected {(self.size, self.size)}"
+                )
+            if matrix.dtype != np.float64 or not np.isfinite(matrix).all():
+                raise CacheError(f"cache file {str(path)!r} holds non-finite energies")
+        except CacheError as exc:
+            warnings.warn(f"{exc}; computing the energy matrix again", CacheWarning, stacklevel=2)
             return False
         self.matrix = matrix
         return True
@@ -157,27 +175,28 @@ class EnergyRows:
         """Compute (or load) the whole matrix E[i, j] and serve rows from it from now on.
 
         Args:
-            cache_dir: Folder for ``energy-<key>.npy``; reused when present. ``None``: no disk.
+            cache_dir: Folder for ``energy-<key>.cache``; reused when present and valid (a
+                corrupt or foreign file is reported and replaced). ``None``: no disk.
             progress: Called as ``progress(done, total)`` after each row.
 
         Returns:
             The matrix, shape (n, n), in [J].
         """
-        path = None
-        if cache_dir is not None:
-            path = Path(cache_dir) / f"energy-{self.cache_key()}.npy"
-            if self.load_cached(cache_dir) and self.matrix is not None:
-                return self.matrix
+        if cache_dir is not None and self.load_cached(cache_dir) and self.matrix is not None:
+            return self.matrix
         n = self.size
         out = np.empty((n, n))
         for i in range(n):
             out[i] = self.model.energies(self.configurations[i], self.configurations).energy_J
             if progress is not None:
                 progress(i + 1, n)
-        if path is not None:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            tmp = path.with_suffix(f".{os.getpid()}.tmp.npy")
-            np.save(tmp, out)
-            os.replace(tmp, path)
+        if cache_dir is not None:
+            write_cache(
+                self.cache_file(cache_dir),
+                "energy",
+                self.cache_key(),
+                {"matrix": out},
+                meta={"nodes": n, "what": "energy matrix E[i, j] in J"},
+            )
         self.matrix = out
         return out

@@ -36,6 +36,7 @@ import importlib
 import logging
 import multiprocessing
 import os
+import signal
 import socket
 import sys
 from collections import deque
@@ -120,11 +121,29 @@ def run_tasks(
     # "spawn", not fork: a forked child inherits Pinocchio's OpenMP thread pool and can deadlock
     # in it.
     context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
-        try:
-            return _drive(_Pool(fn, pool), jobs, len(jobs), retries, progress, on_result)
-        finally:
-            pool.shutdown(wait=True, cancel_futures=True)
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_ignore_sigint)
+    try:
+        result = _drive(_Pool(fn, pool), jobs, len(jobs), retries, progress, on_result)
+    except BaseException:
+        # Interrupted or failed: do not wait for the jobs still running; stop the workers.
+        _stop_pool(pool)
+        raise
+    pool.shutdown(wait=True)
+    return result
+
+
+def _ignore_sigint() -> None:
+    """Worker initializer: Ctrl-C is the parent's to handle (it stops the workers)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _stop_pool(pool: ProcessPoolExecutor) -> None:
+    """Cancel the queued jobs and terminate the worker processes at once."""
+    processes = list(getattr(pool, "_processes", {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        if process.is_alive():
+            process.terminate()
 
 
 # --- the driver loop, shared by every backend -----------------------------------------------

@@ -27,14 +27,14 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import numpy as np
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from scipy import stats
 
 from etsearch.choices import Executor
-from etsearch.config.scenario import Scenario, _StrictLoader, load_scenario
+from etsearch.config.scenario import Scenario, load_scenario, read_yaml_file
 from etsearch.dynamics.energy_rows import default_cache_dir
-from etsearch.errors import ScenarioError
+from etsearch.errors import ArgumentError, ScenarioError
+from etsearch.files import check_name
 from etsearch.search.baselines import POLICY_NAMES
 
 __all__ = [
@@ -90,13 +90,9 @@ def load_suite(path: str | Path) -> tuple[SuiteConfig, list[tuple[str, Path, dic
         ScenarioError: Missing file, unknown policy or scenario, or invalid overrides.
     """
     path = Path(path)
-    if not path.is_file():
-        raise ScenarioError(f"{path}: suite file not found")
+    data = read_yaml_file(path, "suite")
     try:
-        data = yaml.load(path.read_text(encoding="utf-8"), Loader=_StrictLoader)
         cfg = SuiteConfig.model_validate_json(json.dumps(data, default=str))
-    except (OSError, yaml.YAMLError) as exc:
-        raise ScenarioError(f"{path}: cannot read the suite: {exc}") from exc
     except ValidationError as exc:
         err = exc.errors(include_url=False)[0]
         where = ".".join(str(p) for p in err["loc"]) or "(top level)"
@@ -108,6 +104,12 @@ def load_suite(path: str | Path) -> tuple[SuiteConfig, list[tuple[str, Path, dic
         )
     if not cfg.name:
         cfg = cfg.model_copy(update={"name": path.stem})
+    try:
+        check_name(cfg.name, "suite name")
+        for sc in cfg.scenarios:
+            check_name(sc.name, "suite scenario name")
+    except ArgumentError as exc:
+        raise ScenarioError(f"{path}: {exc}") from exc
     entries: list[tuple[str, Path, dict[str, Any]]] = []
     for sc in cfg.scenarios:
         file = (path.parent / sc.scenario).resolve()
@@ -262,8 +264,10 @@ def bench_policies(
     """
     from etsearch.experiments.executors import run_tasks
 
+    if seeds is not None and not 1 <= seeds <= 10_000:
+        raise ArgumentError(f"--seeds {seeds}: need 1 to 10000 seeds per cell")
     cfg, entries = load_suite(path)
-    n_seeds = seeds or cfg.seeds
+    n_seeds = cfg.seeds if seeds is None else seeds
     cache_dir = str(default_cache_dir())
     # Every energy matrix the suite needs is computed (or loaded) once, before the workers.
     done_keys: set[str] = set()

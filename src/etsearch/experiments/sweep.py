@@ -25,20 +25,19 @@ import itertools
 import json
 import os
 import statistics
-import tempfile
 from collections import Counter
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any
 
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from etsearch.choices import Executor
-from etsearch.config.scenario import Scenario, _StrictLoader, load_scenario
+from etsearch.config.scenario import Scenario, load_scenario, read_yaml_file
 from etsearch.dynamics.energy_rows import default_cache_dir
-from etsearch.errors import ScenarioError
+from etsearch.errors import ArgumentError, ScenarioError
+from etsearch.files import atomic_write_text, check_name
 
 __all__ = [
     "RUNS_FILE",
@@ -191,12 +190,7 @@ def load_sweep(path: str | Path) -> tuple[SweepConfig, Path]:
         ScenarioError: The file or its scenario is missing or invalid.
     """
     path = Path(path)
-    if not path.is_file():
-        raise ScenarioError(f"{path}: sweep file not found")
-    try:
-        data = yaml.load(path.read_text(encoding="utf-8"), Loader=_StrictLoader)
-    except (OSError, yaml.YAMLError) as exc:
-        raise ScenarioError(f"{path}: cannot read the sweep file: {exc}") from exc
+    data = read_yaml_file(path, "sweep")
     try:
         cfg = SweepConfig.model_validate_json(json.dumps(data, default=str))
     except ValidationError as exc:
@@ -205,6 +199,10 @@ def load_sweep(path: str | Path) -> tuple[SweepConfig, Path]:
         raise ScenarioError(f"{path}: {where}: {err['msg']} (got {err.get('input')!r})") from exc
     if not cfg.name:
         cfg = cfg.model_copy(update={"name": path.stem})
+    try:
+        check_name(cfg.name, "sweep name")
+    except ArgumentError as exc:
+        raise ScenarioError(f"{path}: name: {exc}", field="name") from exc
     if any(len(v) == 0 for v in cfg.vary.values()):
         raise ScenarioError(f"{path}: every 'vary' entry needs at least one value")
     scenario = (path.parent / cfg.scenario).resolve()
@@ -326,16 +324,7 @@ class _RunLog:
         path.parent.mkdir(parents=True, exist_ok=True)
         # Start from a clean file holding only whole lines (a killed run may have left half of
         # one at the end, which the next append would otherwise glue onto).
-        fd, tmp = tempfile.mkstemp(prefix=path.name, suffix=".tmp", dir=path.parent)
-        try:
-            with os.fdopen(fd, "w", encoding="utf-8") as fh:
-                fh.writelines(json.dumps(entry) + "\n" for entry in keep)
-                fh.flush()
-                os.fsync(fh.fileno())
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        atomic_write_text(path, "".join(json.dumps(entry) + "\n" for entry in keep))
         self.fh = path.open("a", encoding="utf-8")
 
     def append(self, entry: dict[str, Any]) -> None:

@@ -47,6 +47,7 @@ __all__ = [
     "camera_configurations",
     "camera_flange_pose",
     "compute_geometry",
+    "lattice_bounds",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -428,6 +429,48 @@ class NodeGrid:
         return self.positions[self.realistic]
 
 
+def lattice_bounds(
+    geometry: SpaceGeometry, resolution: float, *, max_nodes: int = 2_000_000
+) -> tuple[tuple[int, int], tuple[int, int], tuple[int, int]]:
+    """The integer lattice ranges (k: Z̄_V, j: Ȳ_V, i: X̄_V) :func:`build_nodes` tests, checked.
+
+    Only arithmetic: nothing of the lattice's size is allocated, so a grid far too fine is
+    refused at once (a scenario's validation calls this).
+
+    Args:
+        geometry: Output of :func:`compute_geometry`.
+        resolution: Lattice spacing h, in [m].
+        max_nodes: Most lattice points the bounding box may hold.
+
+    Returns:
+        ``((k_lo, k_hi), (j_lo, j_hi), (i_lo, i_hi))``, inclusive.
+
+    Raises:
+        ScenarioError: ``resolution`` is not a positive finite number, or the bounding box holds
+            more than ``max_nodes`` lattice points.
+    """
+    if not (math.isfinite(resolution) and resolution > 0.0):
+        raise ScenarioError(
+            f"grid_resolution = {resolution} m must be a positive number",
+            field="grid_resolution",
+        )
+    g = geometry
+    y_half = float(np.nanmax(g.y_bounds(np.linspace(g.Z_min_op, g.Z_max_op, 257))))
+    x_lo = g.L_M - g.tan_half_alpha * (g.Z_max_op - g.d)
+    x_hi = g.a1 + g.r_V
+    ks = (math.floor(g.Z_min_op / resolution), math.ceil(g.Z_max_op / resolution))
+    jy = math.ceil(1.01 * y_half / resolution)
+    i_s = (math.floor(x_lo / resolution), math.ceil(x_hi / resolution))
+    total = (ks[1] - ks[0] + 1) * (2 * jy + 1) * (i_s[1] - i_s[0] + 1)
+    if total > max_nodes:
+        raise ScenarioError(
+            f"grid_resolution = {resolution} m gives {total} lattice points to test, "
+            f"more than {max_nodes}; use a coarser grid",
+            field="grid_resolution",
+        )
+    return ks, (-jy, jy), i_s
+
+
 def build_nodes(
     geometry: SpaceGeometry,
     resolution: float,
@@ -451,27 +494,9 @@ def build_nodes(
     Raises:
         ScenarioError: ``resolution`` is not a positive finite number, or the grid is too big.
     """
-    if not (math.isfinite(resolution) and resolution > 0.0):
-        raise ScenarioError(
-            f"grid_resolution = {resolution} m must be a positive number",
-            field="grid_resolution",
-        )
     g = geometry
-    y_half = float(np.nanmax(g.y_bounds(np.linspace(g.Z_min_op, g.Z_max_op, 257))))
-    x_lo = g.L_M - g.tan_half_alpha * (g.Z_max_op - g.d)
-    x_hi = g.a1 + g.r_V
-    ks = np.arange(math.floor(g.Z_min_op / resolution), math.ceil(g.Z_max_op / resolution) + 1)
-    js = np.arange(
-        -math.ceil(1.01 * y_half / resolution), math.ceil(1.01 * y_half / resolution) + 1
-    )
-    i_s = np.arange(math.floor(x_lo / resolution), math.ceil(x_hi / resolution) + 1)
-    total = ks.size * js.size * i_s.size
-    if total > max_nodes:
-        raise ScenarioError(
-            f"grid_resolution = {resolution} m gives {total} lattice points to test, "
-            f"more than {max_nodes}; use a coarser grid",
-            field="grid_resolution",
-        )
+    (k0, k1), (j0, j1), (i0, i1) = lattice_bounds(g, resolution, max_nodes=max_nodes)
+    ks, js, i_s = np.arange(k0, k1 + 1), np.arange(j0, j1 + 1), np.arange(i0, i1 + 1)
     kk, jj, ii = np.meshgrid(ks, js, i_s, indexing="ij")
     lattice = np.stack([ii.ravel(), jj.ravel(), kk.ravel()], axis=-1).astype(np.int64)
     positions = (lattice * resolution).astype(np.float64)

@@ -24,11 +24,12 @@ from numpy.typing import ArrayLike, NDArray
 
 from etsearch.config.scenario import Scenario
 from etsearch.dynamics.energy_rows import EnergyRows
+from etsearch.errors import ScenarioError
 from etsearch.robot.space import NodeGrid, camera_configurations
 from etsearch.search.baselines import make_policy
 from etsearch.search.policy import boundary_nodes, initial_nodes
 from etsearch.search.world import AnalyticWorld, MoveOutcome, World
-from etsearch.vision.fields import NoiseField
+from etsearch.vision.fields import SIGMA_FLOOR, NoiseField
 
 if TYPE_CHECKING:
     from etsearch.search.policy import BasePolicy, Decision
@@ -39,6 +40,7 @@ __all__ = [
     "SearchResult",
     "SearchSetup",
     "analytic_world",
+    "check_field",
     "run_search",
     "scenario_field",
     "setup_search",
@@ -206,8 +208,13 @@ def setup_search(
         rows: Energy rows to reuse (same grid and energy settings).
         cache_dir: Where a precomputed energy matrix may be (``etsearch sweep`` writes them);
             it is used when its key matches, and nothing is computed ahead otherwise.
+
+    Raises:
+        ScenarioError: The grid has too few realistic nodes, or the noise field is unusable
+            on them (:func:`check_field`).
     """
     nodes = scenario.nodes()
+    check_field(scenario, nodes.realistic_positions)
     q = camera_configurations(nodes.realistic_positions, camera=scenario.camera())
     if rows is None:
         rows = EnergyRows(scenario.energy_model(), q)
@@ -219,6 +226,37 @@ def setup_search(
         nodes.realistic_positions, boundary, scenario.policy.perpendicular_tolerance
     )
     return SearchSetup(scenario, nodes, q, rows, initial)
+
+
+def check_field(scenario: Scenario, positions: FloatArray) -> None:
+    """Refuse a noise field that gives no usable N at the realistic nodes.
+
+    With ``noise.source: field`` every node's σ must be finite and above
+    :data:`~etsearch.vision.fields.SIGMA_FLOOR` (a well deeper than the base would make N = 0
+    there, a global minimum of nothing), and N = (σ / σ_target)² finite. ``etsearch validate``
+    runs the same check, so it accepts exactly what ``etsearch run`` accepts.
+
+    Args:
+        scenario: The scenario (its seed draws the field's jitter).
+        positions: Realistic node positions, shape (n, 3), in [m].
+
+    Raises:
+        ScenarioError: Naming ``noise.field``, how many nodes are affected and the σ range.
+    """
+    if scenario.noise.source != "field":
+        return
+    sigma = np.asarray(scenario_field(scenario).sigma(positions), dtype=float)
+    with np.errstate(over="ignore", invalid="ignore"):
+        n = (sigma / scenario.noise.sigma_target) ** 2
+    bad = ~np.isfinite(n) | ~(sigma > SIGMA_FLOOR)
+    if bad.any():
+        raise ScenarioError(
+            f"noise.field gives sigma outside ({SIGMA_FLOOR}, finite) or a non-finite N at "
+            f"{int(bad.sum())} of {sigma.size} realistic nodes (sigma from {np.nanmin(sigma):.4g} "
+            f"to {np.nanmax(sigma):.4g}); keep every well shallower than the base and the "
+            "amplitudes moderate",
+            field="noise.field",
+        )
 
 
 def _streams(seed: int) -> list[np.random.Generator]:

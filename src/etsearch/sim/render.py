@@ -13,6 +13,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from etsearch import glenv
 from etsearch.errors import RenderError
 
 __all__ = ["make_renderer", "render_camera"]
@@ -47,6 +48,8 @@ def make_renderer(model: mujoco.MjModel, width: int, height: int) -> mujoco.Rend
     Raises:
         RenderError: No OpenGL context could be made; the message says what to try.
     """
+    if glenv.MUJOCO_GL_ERROR is not None:
+        raise RenderError(glenv.MUJOCO_GL_ERROR)
     _use_offscreen_backend()
     try:
         return mujoco.Renderer(model, height=int(height), width=int(width))

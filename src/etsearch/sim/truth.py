@@ -14,9 +14,9 @@ For ``noise.source: field`` the truth is the field itself and nothing is rendere
 from __future__ import annotations
 
 import hashlib
+import io
 import json
-import os
-import tempfile
+import warnings
 import zipfile
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -28,12 +28,21 @@ import numpy as np
 from numpy.typing import NDArray
 
 from etsearch.assets import models_dir
+from etsearch.cachefile import cache_path, read_cache, write_cache
 from etsearch.config.scenario import Scenario
-from etsearch.errors import CacheError
+from etsearch.errors import CacheError, CacheWarning
+from etsearch.files import atomic_write_bytes
 from etsearch.sim.frames import FrameTaker, frames_needed, render_cell
 from etsearch.vision.fields import NoiseField
 
-__all__ = ["TRUTH_VERSION", "TruthMap", "compute_truth", "local_minima", "truth_key"]
+__all__ = [
+    "TRUTH_VERSION",
+    "TruthMap",
+    "compute_truth",
+    "load_cached_truth",
+    "local_minima",
+    "truth_key",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -85,31 +94,67 @@ class TruthMap:
     )
 
     def save(self, path: str | Path) -> Path:
-        """Write the map to an ``.npz`` file (atomically)."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
+        """Export the map to an ``.npz`` file (atomically, 0644 under umask 022).
+
+        The export is for people and other tools (``etsearch truth --out``); the cache uses
+        :meth:`write_cache`, whose file carries the key and a checksum.
+        """
         arrays = {name: getattr(self, name) for name in self._ARRAYS}
-        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npz")
-        os.close(fd)
-        np.savez(tmp, source=np.array(self.source), key=np.array(self.key), **arrays)
-        Path(tmp).replace(path)
-        return path
+        buffer = io.BytesIO()
+        np.savez(buffer, source=np.array(self.source), key=np.array(self.key), **arrays)
+        return atomic_write_bytes(path, buffer.getvalue())
 
     @classmethod
     def load(cls, path: str | Path) -> TruthMap:
-        """Read a map written by :meth:`save`.
+        """Read a map exported by :meth:`save` (never unpickling anything).
 
         Raises:
-            CacheError: The file cannot be read or lacks an array of the map.
+            CacheError: The file cannot be read, lacks an array of the map, or its arrays do not
+                have one value per node.
         """
         try:
-            with np.load(path) as z:
+            with np.load(path, allow_pickle=False) as z:
                 arrays = {name: np.asarray(z[name], dtype=float) for name in cls._ARRAYS}
-                return cls(**arrays, source=str(z["source"]), key=str(z["key"]))
+                out = cls(**arrays, source=str(z["source"]), key=str(z["key"]))
         except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as exc:
             raise CacheError(
                 f"truth map {str(path)!r} cannot be read ({exc}); delete it to render again"
             ) from exc
+        out._check_shapes(str(path))
+        return out
+
+    def _check_shapes(self, source: str) -> None:
+        n = self.positions.shape[0] if self.positions.ndim == 2 else -1
+        if self.positions.shape != (n, 3) or any(
+            getattr(self, name).shape != (n,) for name in self._ARRAYS[1:]
+        ):
+            raise CacheError(f"truth map {source!r} has arrays of inconsistent shapes")
+
+    def write_cache(self, path: str | Path) -> Path:
+        """Write the map as a checksummed cache file under its key (:mod:`etsearch.cachefile`)."""
+        arrays = {name: np.asarray(getattr(self, name), dtype=float) for name in self._ARRAYS}
+        meta = {"source": self.source, "nodes": int(self.sigma.size)}
+        return write_cache(path, "truth", self.key, arrays, meta=meta)
+
+    @classmethod
+    def read_cache(cls, path: str | Path, key: str) -> TruthMap:
+        """Read a map from a cache file written by :meth:`write_cache` for ``key``.
+
+        Raises:
+            CacheError: The file is not a valid cache file for ``key`` (missing, truncated,
+                corrupt, foreign), or lacks an array of the map.
+        """
+        arrays, header = read_cache(path, "truth", key)
+        missing = [name for name in cls._ARRAYS if name not in arrays]
+        if missing:
+            raise CacheError(f"cache file {str(path)!r} lacks the arrays {', '.join(missing)}")
+        out = cls(
+            **{name: arrays[name] for name in cls._ARRAYS},
+            source=str(header.meta.get("source", "sensor")),
+            key=header.key,
+        )
+        out._check_shapes(str(path))
+        return out
 
     def summary(self, lattice_step: float | None = None) -> dict[str, Any]:
         """Plain-JSON figures of the map (with the local minima when ``lattice_step`` is given)."""
@@ -192,7 +237,9 @@ def compute_truth(
         positions: Realistic node positions, shape (n, 3), in [m].
         configurations: Their joint configurations, shape (n, 6), in [rad].
         field: The analytic field (``noise.source: field``; the truth is then the field).
-        cache_dir: Where cached maps live (``truth-<key>.npz``); None disables the cache.
+        cache_dir: Where cached maps live (``truth-<key>.cache``); None disables the cache. A
+            cached map that fails its checks (corrupt, truncated, another key, other nodes) is
+            reported as a :class:`~etsearch.errors.CacheWarning`, rendered again and replaced.
         progress: Called as ``progress(done, total)`` while rendering.
         stride: The sensor's per-pixel variance is evaluated on every ``stride``-th pixel.
 
@@ -220,10 +267,10 @@ def compute_truth(
             source="field",
             key=key,
         )
-    cache = None if cache_dir is None else Path(cache_dir) / f"truth-{key}.npz"
+    cache = None if cache_dir is None else cache_path(cache_dir, "truth", key)
     if cache is not None and cache.exists():
-        cached = TruthMap.load(cache)
-        if cached.positions.shape == positions.shape and np.allclose(cached.positions, positions):
+        cached = load_cached_truth(cache, key, positions)
+        if cached is not None:
             return cached
     cell = render_cell(scenario)
     data = mujoco.MjData(cell.model)
@@ -265,5 +312,30 @@ def compute_truth(
         key=key,
     )
     if cache is not None:
-        truth.save(cache)
+        truth.write_cache(cache)
     return truth
+
+
+def load_cached_truth(path: Path, key: str, positions: FloatArray) -> TruthMap | None:
+    """The cached map at ``path`` if it is valid for ``key`` and these node positions.
+
+    A file that fails any check is reported as a :class:`~etsearch.errors.CacheWarning` and
+    None is returned (the caller renders the map again).
+
+    Args:
+        path: The cache file.
+        key: The expected :func:`truth_key`.
+        positions: The node positions the map must cover, shape (n, 3), in [m].
+    """
+    try:
+        cached = TruthMap.read_cache(path, key)
+        if cached.positions.shape != positions.shape or not np.allclose(
+            cached.positions, positions
+        ):
+            raise CacheError(f"cache file {str(path)!r} holds a map of other nodes")
+        if not (np.isfinite(cached.N).all() and (cached.N > 0).all()):
+            raise CacheError(f"cache file {str(path)!r} holds non-positive or non-finite N")
+    except CacheError as exc:
+        warnings.warn(f"{exc}; rendering the truth map again", CacheWarning, stacklevel=2)
+        return None
+    return cached

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import io
 import json
+import math
 import statistics
 from collections import Counter
 from collections.abc import Iterable, Sequence
@@ -101,7 +102,39 @@ def _check_result(data: Any, source: str) -> dict[str, Any]:
         )
     if not isinstance(data["path"], list) or not data["path"]:
         raise PlotInputError(f"{source}: result.json has an empty or invalid 'path'")
+    for i, rec in enumerate(data["path"]):
+        problem = _path_entry_problem(rec)
+        if problem:
+            raise PlotInputError(f"{source}: path[{i}] {problem}")
+    for key in ("global_min_N", "final_position"):
+        if not _is_number(data[key]) and not _is_point(data[key]):
+            raise PlotInputError(f"{source}: {key} = {data[key]!r} is not a number or a point")
     return data
+
+
+def _is_number(x: Any) -> bool:
+    return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def _is_point(x: Any) -> bool:
+    return isinstance(x, list) and len(x) == 3 and all(_is_number(v) for v in x)
+
+
+def _path_entry_problem(rec: Any) -> str:
+    """What is wrong with one entry of a result's ``path`` ("" when nothing is)."""
+    if not isinstance(rec, dict):
+        return f"is {rec!r}, not an object with index, position, N and energy_left_J"
+    idx = rec.get("index")
+    if not isinstance(idx, int) or isinstance(idx, bool) or idx < 0:
+        return f"has index {idx!r}; need a node index >= 0"
+    if not _is_point(rec.get("position")):
+        return f"has position {rec.get('position')!r}; need [x, y, z] in m"
+    for key in ("N", "energy_left_J"):
+        if not _is_number(rec.get(key)):
+            return f"has {key} = {rec.get(key)!r}; need a finite number"
+    if not isinstance(rec.get("phase", "search"), str):
+        return f"has phase {rec.get('phase')!r}; need start, initial or search"
+    return ""
 
 
 def load_result(path: str | Path) -> dict[str, Any]:
@@ -290,7 +323,13 @@ def plot_search(
     sc = ax3.scatter(*p.T, s=3, alpha=0.35, linewidths=0, **cloud)
     ax3.plot(*visited.T, "-", color="tab:red", lw=1.0)
     ax3.scatter(*visited.T, color="tab:red", s=10)
-    gmin = p[int(result["global_min_node"])]
+    g = result["global_min_node"]
+    if not isinstance(g, int) or isinstance(g, bool) or not 0 <= g < p.shape[0]:
+        raise PlotInputError(
+            f"global_min_node = {g!r} is not a node of this scenario's {p.shape[0]} nodes "
+            "(was the result made with another grid?)"
+        )
+    gmin = p[g]
     ax3.scatter(*gmin, marker="*", s=180, color="gold", edgecolors="k", label="global minimum")
     ax3.scatter(*visited[0], marker="o", s=60, color="white", edgecolors="k", label="start")
     fin = np.asarray(result["final_position"], dtype=float)
@@ -519,19 +558,18 @@ def plot_joint_responses(
 
 def _cached_truth(result: dict[str, Any], positions: np.ndarray) -> np.ndarray | None:
     """The rendered true N map a result was scored on, if it is in the cache (else None)."""
+    from etsearch.cachefile import cache_path
     from etsearch.dynamics.energy_rows import default_cache_dir
-    from etsearch.sim.truth import TruthMap
+    from etsearch.sim.truth import load_cached_truth
 
     key = (result.get("truth") or {}).get("key")
-    if not key:
+    if not isinstance(key, str) or not key:
         return None
-    path = default_cache_dir() / f"truth-{key}.npz"
+    path = cache_path(default_cache_dir(), "truth", key)
     if not path.is_file():
         return None
-    truth = TruthMap.load(path)
-    if truth.positions.shape != positions.shape:
-        return None
-    return truth.N
+    truth = load_cached_truth(path, key, positions)
+    return None if truth is None else truth.N
 
 
 def plot_result(

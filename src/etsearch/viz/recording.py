@@ -15,7 +15,6 @@ one).
 from __future__ import annotations
 
 import math
-import os
 import time
 import uuid
 from pathlib import Path
@@ -24,7 +23,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from etsearch.errors import RecordingError
+from etsearch.errors import ArgumentError, RecordingError
+from etsearch.files import check_output_dir
 
 if TYPE_CHECKING:
     import rerun as rr
@@ -84,8 +84,10 @@ def check_record_path(path: str | Path) -> Path:
         raise RecordingError(
             f"recording file {str(p)!r}: folder {str(parent)!r} does not exist; create it first"
         )
-    if not os.access(parent, os.W_OK):
-        raise RecordingError(f"recording file {str(p)!r}: folder {str(parent)!r} is not writable")
+    try:  # a probe file, not os.access: that says yes to root on a read-only file system
+        check_output_dir(parent, "recording folder")
+    except ArgumentError as exc:
+        raise RecordingError(f"recording file {str(p)!r}: {exc}") from exc
     return p
 
 

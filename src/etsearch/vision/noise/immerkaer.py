@@ -18,6 +18,10 @@ from etsearch.vision.noise.channels import to_channel
 __all__ = ["immerkaer"]
 
 
+#: Smallest image side immerkaer accepts, in [px] (the patch estimators' minimum too).
+MIN_SIDE = 6
+
+
 def immerkaer(
     image: NDArray[np.generic],
     second: NDArray[np.generic] | None = None,
@@ -40,11 +44,13 @@ def immerkaer(
         The estimate (``patches`` is ``None``).
 
     Raises:
-        ImageError: A bad image or channel, or an image smaller than 3 × 3 px.
+        ImageError: A bad image or channel, or an image smaller than 6 × 6 px
+            (:data:`MIN_SIDE`; 16 mask responses).
     """
     del second
     img = to_channel(image, channel)
-    check_size(img, 2, "immerkaer")
+    # At least 6 × 6 px, as the patch estimators: a 3 × 3 image has one response, no estimate.
+    check_size(img, MIN_SIDE - 1, "immerkaer")
     # M is separable: [1, -2, 1]ᵀ [1, -2, 1].
     rows = img[:-2, :] - 2.0 * img[1:-1, :] + img[2:, :]
     response = rows[:, :-2] - 2.0 * rows[:, 1:-1] + rows[:, 2:]
