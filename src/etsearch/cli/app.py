@@ -122,6 +122,7 @@ def main(argv: list[str] | None = None) -> None:
     try:
         with warnings.catch_warnings():
             warnings.showwarning = _show_warning
+            warnings.simplefilter("always", EtsearchWarning)  # shown, never an error
             code = app(args=argv, prog_name="etsearch", standalone_mode=False)
     except Interrupted:
         _say_interrupted()

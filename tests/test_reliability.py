@@ -1,0 +1,373 @@
+"""Bad inputs and faults end in one line on stderr and exit 2 (130 for Ctrl-C), before the work.
+
+Issue 17's cases, each run through the command line (in process where possible, so the suite
+stays fast; in a fresh process where the case needs one: MUJOCO_GL, SIGINT).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import stat
+import subprocess
+import sys
+import time
+import tracemalloc
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+import etsearch.search.loop
+from etsearch import scenario_path
+from etsearch.cli.app import main
+from etsearch.config.scenario import MAX_YAML_BYTES, MAX_YAML_DEPTH, load_scenario
+from etsearch.errors import ArgumentError, ScenarioError
+from etsearch.files import atomic_write_bytes, check_name, check_output_dir
+from helpers import write_small_sweep
+
+FIG22 = str(scenario_path("paper_fig22"))
+PAPER = str(scenario_path("paper"))
+SUITE = str(scenario_path("policy_suite"))
+SMALL = "space.grid_resolution=0.1"
+
+
+def cli(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str, str]:
+    """Run ``etsearch ARGS`` in this process; (exit code, stdout, stderr)."""
+    with pytest.raises(SystemExit) as exc:
+        main(list(args))
+    out = capsys.readouterr()
+    code = exc.value.code
+    return (code if isinstance(code, int) else 0), out.out, out.err
+
+
+def one_error_line(err: str) -> str:
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("etsearch: error: "), err
+    assert "Traceback" not in err
+    return lines[0]
+
+
+def alias_bomb(levels: int = 9) -> str:
+    """A YAML list that expands to 9**levels items (the issue's "billion laughs")."""
+    items = ["&a0 [x, x, x, x, x, x, x, x, x]"]
+    items += [f"&a{i} [{', '.join([f'*a{i - 1}'] * 9)}]" for i in range(1, levels + 1)]
+    return "[" + ", ".join(items) + "]"
+
+
+@pytest.fixture
+def no_search(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Fail the test if a command starts the expensive part (the node grid and energy rows)."""
+
+    def forbidden(*args: object, **kwargs: object) -> None:
+        raise AssertionError("the search setup ran before the input was refused")
+
+    monkeypatch.setattr(etsearch.search.loop, "setup_search", forbidden)
+
+
+# --- YAML limits ------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("where", ["scenario", "sweep", "suite", "set"])
+def test_an_alias_bomb_is_refused_at_once(
+    where: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    bomb = alias_bomb()
+    file = tmp_path / "bomb.yaml"
+    file.write_text(f"name: bomb\ndescription: {bomb}\n")
+    args = {
+        "scenario": ["validate", str(file)],
+        "sweep": ["sweep", str(file)],
+        "suite": ["bench", "policies", str(file)],
+        "set": ["validate", PAPER, "--set", f"description={bomb}"],
+    }[where]
+    start = time.perf_counter()
+    code, _, err = cli(capsys, *args)
+    assert time.perf_counter() - start < 5.0
+    assert code == 2
+    assert "expands to more than" in one_error_line(err)
+
+
+def test_deep_nesting_is_refused_without_recursion_error(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    file = tmp_path / "deep.yaml"
+    file.write_text("name: " + "[" * 5000 + "]" * 5000 + "\n")
+    code, _, err = cli(capsys, "validate", str(file))
+    assert code == 2 and f"nesting deeper than {MAX_YAML_DEPTH}" in one_error_line(err)
+    # the limit is not in the way of ordinary nesting
+    ok = tmp_path / "ok.yaml"
+    ok.write_text("name: ok\ndescription: " + "[" * 10 + "]" * 10 + "\n")
+    with pytest.raises(ScenarioError, match="description"):  # a list is not a string
+        load_scenario(ok)
+
+
+def test_an_oversized_file_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    file = tmp_path / "big.yaml"
+    file.write_text("name: big\ndescription: '" + "x" * (MAX_YAML_BYTES + 10) + "'\n")
+    code, _, err = cli(capsys, "validate", str(file))
+    assert code == 2 and "more than" in one_error_line(err)
+
+
+@pytest.mark.parametrize(
+    "args",
+    [["validate"], ["sweep"], ["bench", "policies"], ["run"]],
+    ids=["validate", "sweep", "bench-policies", "run"],
+)
+def test_a_binary_file_is_one_line(
+    args: list[str], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    file = tmp_path / "blob.yaml"
+    file.write_bytes(bytes(range(256)) * 8)
+    code, _, err = cli(capsys, *args, str(file))
+    assert code == 2 and "not a text file" in one_error_line(err)
+
+
+# --- output paths checked before the work ---------------------------------------------------
+
+
+def test_run_out_an_existing_file_is_refused_before_the_search(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], no_search: None
+) -> None:
+    file = tmp_path / "taken"
+    file.write_text("x")
+    code, _, err = cli(capsys, "run", FIG22, "--set", SMALL, "--out", str(file))
+    assert code == 2 and "is an existing file" in one_error_line(err)
+
+
+def test_run_out_in_an_unwritable_place_is_refused_before_the_search(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], no_search: None
+) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    code, _, err = cli(capsys, "run", FIG22, "--set", SMALL, "--out", str(blocker / "sub"))
+    assert code == 2 and "cannot be written" in one_error_line(err)
+
+
+def test_run_record_in_an_unwritable_place_is_refused_before_the_search(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], no_search: None
+) -> None:
+    code, _, err = cli(
+        capsys, "run", FIG22, "--out", str(tmp_path / "o"), "--record", "/proc/nope/x.rrd"
+    )
+    assert code == 2 and "x.rrd" in one_error_line(err)
+
+
+def test_a_probe_write_not_os_access_decides(tmp_path: Path) -> None:
+    """Root passes os.access everywhere; the probe file tells the truth (and leaves nothing)."""
+    folder = check_output_dir(tmp_path / "new" / "deep", "--out")
+    assert folder.is_dir() and list(folder.iterdir()) == []
+    with pytest.raises(ArgumentError, match=r"--out '/proc/.*cannot be written"):
+        check_output_dir("/proc/etsearch-nope", "--out")
+
+
+# --- grids, fields and numbers checked up front ---------------------------------------------
+
+
+def test_a_grid_too_fine_allocates_nothing(capsys: pytest.CaptureFixture[str]) -> None:
+    tracemalloc.start()
+    try:
+        code, _, err = cli(capsys, "space", PAPER, "--set", "space.grid_resolution=1e-9")
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert code == 2 and "lattice points" in one_error_line(err)
+    assert peak < 50e6, f"{peak / 1e6:.0f} MB allocated before the guard"
+
+
+@pytest.mark.parametrize("resolution", ["0.0005", "1e-9", "0.6"])
+def test_validate_refuses_the_grids_run_refuses(
+    resolution: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    setting = f"space.grid_resolution={resolution}"
+    v_code, _, v_err = cli(capsys, "validate", FIG22, "--set", setting)
+    r_code, _, r_err = cli(capsys, "run", FIG22, "--set", setting, "--no-plot", "--out", "/tmp")
+    assert v_code == r_code == 2
+    assert one_error_line(v_err) == one_error_line(r_err)
+    assert "grid_resolution" in v_err
+
+
+def test_a_field_deeper_than_its_base_is_refused(capsys: pytest.CaptureFixture[str]) -> None:
+    terms = "noise.field.terms=[{center: [1.35, 0.15, 1.70], amplitude: -1e308, width: 0.08}]"
+    code, _, err = cli(capsys, "validate", PAPER, "--set", terms)
+    assert code == 2 and "noise.field" in one_error_line(err)
+    with pytest.raises(ScenarioError, match=r"noise\.field"):
+        etsearch.search.loop.setup_search(load_scenario(PAPER, [terms]))
+    # a field that goes through zero at only a few nodes is refused too
+    code, _, err = cli(
+        capsys,
+        "validate",
+        PAPER,
+        "--set",
+        "noise.field.terms=[{center: [1.35, 0.15, 1.70], amplitude: -9.0, width: 0.08}]",
+    )
+    assert code == 2 and "of 2185 realistic nodes" in one_error_line(err)
+
+
+def test_bench_policies_refuses_zero_and_negative_seeds(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    for seeds in ("-5", "0"):
+        code, _, err = cli(capsys, "bench", "policies", SUITE, "--seeds", seeds)
+        assert code == 2 and "--seeds" in one_error_line(err)
+    from etsearch.experiments.policy_benchmark import bench_policies
+
+    with pytest.raises(ArgumentError, match="--seeds 0"):
+        bench_policies(SUITE, seeds=0)
+
+
+def test_nan_coordinates_are_not_called_unreachable(capsys: pytest.CaptureFixture[str]) -> None:
+    code, _, err = cli(capsys, "energy", "--from", "nan", "0", "1", "--to", "1", "0", "1")
+    line = one_error_line(err)
+    assert code == 2 and "--from nan 0.0 1.0: coordinates must be finite" in line
+    assert "IK" not in line
+
+
+def test_immerkaer_refuses_a_tiny_image(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    import cv2
+
+    file = tmp_path / "tiny.png"
+    cv2.imwrite(str(file), (np.arange(9).reshape(3, 3) * 20).astype(np.uint8))
+    code, _, err = cli(capsys, "estimate", str(file), "--estimator", "immerkaer")
+    assert code == 2 and "too small for immerkaer" in one_error_line(err)
+
+
+def test_a_bad_choice_is_one_line_at_once(capsys: pytest.CaptureFixture[str]) -> None:
+    start = time.perf_counter()
+    code, _, err = cli(capsys, "run", FIG22, "--backend", "nonsense")
+    assert time.perf_counter() - start < 2.0
+    line = one_error_line(err)
+    assert code == 2 and "'nonsense'; choose one of analytic, mujoco" in line
+    code, _, err = cli(capsys, "run", "--no-such-option")
+    assert code == 2 and "No such option" in one_error_line(err)
+
+
+def test_plot_names_a_bad_path_entry(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "run"
+    code, _, err = cli(capsys, "-q", "run", FIG22, "--set", SMALL, "--out", str(out), "--no-plot")
+    assert code == 0, err
+    good = json.loads((out / "result.json").read_text())
+    for bad_entry, message in (
+        ({"index": "x"}, "path[1] has index 'x'"),
+        ([1, 2], "path[1] is [1, 2]"),
+        ({**good["path"][1], "N": None}, "path[1] has N = None"),
+    ):
+        bad = dict(good, path=[good["path"][0], bad_entry, *good["path"][2:]])
+        file = tmp_path / "bad.json"
+        file.write_text(json.dumps(bad))
+        code, _, err = cli(capsys, "plot", str(file), "--out", str(tmp_path / "p"))
+        assert code == 2 and message in one_error_line(err)
+    file.write_text(json.dumps(dict(good, global_min_node=10**6)))
+    code, _, err = cli(capsys, "plot", str(file), "--out", str(tmp_path / "p"))
+    assert code == 2 and "global_min_node = 1000000" in one_error_line(err)
+
+
+# --- names from files that become paths -----------------------------------------------------
+
+
+@pytest.mark.parametrize("name", ["../../evil", "/abs/path", "a/b", ".hidden", "", "x" * 200])
+def test_unsafe_names_are_refused(name: str) -> None:
+    with pytest.raises(ArgumentError, match="cannot be used in an output path"):
+        check_name(name, "sweep name")
+
+
+def test_sweep_and_suite_names_from_files_are_checked(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    sweep = write_small_sweep(tmp_path)
+    data = yaml.safe_load(sweep.read_text())
+    sweep.write_text(yaml.safe_dump({**data, "name": "../../escape"}))
+    code, _, err = cli(capsys, "sweep", str(sweep))
+    assert code == 2 and "sweep name '../../escape'" in one_error_line(err)
+    assert not (tmp_path.parent / "escape").exists()
+    suite = yaml.safe_load(Path(SUITE).read_text())
+    suite["scenarios"][0]["name"] = "/etc/owned"
+    for sc in suite["scenarios"]:
+        sc["scenario"] = str(Path(SUITE).parent / sc["scenario"])
+    file = tmp_path / "suite.yaml"
+    file.write_text(yaml.safe_dump(suite))
+    code, _, err = cli(capsys, "bench", "policies", str(file))
+    assert code == 2 and "'/etc/owned'" in one_error_line(err)
+
+
+# --- files others can read -------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(("umask", "mode"), [(0o022, 0o644), (0o077, 0o600), (0o002, 0o664)])
+def test_results_are_created_with_the_umask_not_0600(umask: int, mode: int, tmp_path: Path) -> None:
+    old = os.umask(umask)
+    try:
+        path = atomic_write_bytes(tmp_path / "r.json", b"{}")
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE(path.stat().st_mode) == mode
+    assert [p.name for p in tmp_path.iterdir()] == ["r.json"]  # no temporary file left
+
+
+def test_run_writes_a_result_others_can_read(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    old = os.umask(0o022)
+    try:
+        code, _, err = cli(capsys, "-q", "run", FIG22, "--set", SMALL, "--out", str(tmp_path))
+    finally:
+        os.umask(old)
+    assert code == 0, err
+    assert stat.S_IMODE((tmp_path / "result.json").stat().st_mode) == 0o644
+
+
+# --- the environment, and Ctrl-C (fresh processes) ------------------------------------------
+
+
+def _etsearch(*args: str, env: dict[str, str] | None = None) -> subprocess.Popen[str]:
+    return subprocess.Popen(
+        [sys.executable, "-m", "etsearch", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, **(env or {})},
+    )
+
+
+def test_a_bad_mujoco_gl_is_one_line() -> None:
+    proc = _etsearch("validate", PAPER, env={"MUJOCO_GL": "bogus"})
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 2
+    assert "MUJOCO_GL='bogus' is not a MuJoCo GL backend" in one_error_line(err)
+
+
+def _interrupt(proc: subprocess.Popen[str], after_s: float) -> tuple[float, str]:
+    time.sleep(after_s)
+    assert proc.poll() is None, proc.communicate()
+    sent = time.perf_counter()
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=30)
+    return time.perf_counter() - sent, err
+
+
+@pytest.mark.slow
+def test_ctrl_c_during_a_run_exits_130_within_a_second(tmp_path: Path) -> None:
+    proc = _etsearch("run", FIG22, "--out", str(tmp_path), "--no-plot")
+    took, err = _interrupt(proc, 6.0)
+    assert proc.returncode == 130, err
+    assert took < 1.0
+    assert err.strip().splitlines() == ["etsearch: interrupted"]
+    assert not (tmp_path / "result.json").exists()
+
+
+@pytest.mark.slow
+def test_ctrl_c_during_a_sweep_says_resume_and_stops_the_workers(tmp_path: Path) -> None:
+    sweep = write_small_sweep(tmp_path)
+    data = yaml.safe_load(sweep.read_text())
+    sweep.write_text(yaml.safe_dump({**data, "seeds": 40}))
+    out = tmp_path / "out"
+    proc = _etsearch("sweep", str(sweep), "--workers", "2", "--out", str(out))
+    took, err = _interrupt(proc, 10.0)
+    assert proc.returncode == 130, err
+    assert took < 1.0
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "rerun with --resume" in lines[0], err
+    assert "Traceback" not in err
