@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from scipy import integrate
 
-from etsearch import CacheError, ScenarioError, load_scenario, scenario_path
+from etsearch import CacheWarning, ScenarioError, load_scenario, scenario_path
 from etsearch.dynamics.energy import EnergyModel, EnergySettings
 from etsearch.dynamics.energy_rows import EnergyRows
 from etsearch.dynamics.trajectory import joint_response, settling_time
@@ -241,13 +241,14 @@ def test_rows_are_cached_and_consistent(paper_nodes: np.ndarray) -> None:
         rows.row(300)
 
 
-def test_an_unreadable_energy_cache_is_one_readable_error(
+def test_an_unreadable_energy_cache_is_reported_and_not_used(
     paper_nodes: np.ndarray, tmp_path
 ) -> None:
     rows = EnergyRows(_paper_form(EnergySettings()), paper_nodes[:20])
-    (tmp_path / f"energy-{rows.cache_key()}.npy").write_bytes(b"not a numpy file")
-    with pytest.raises(CacheError, match=r"energy cache .*delete it"):
-        rows.load_cached(tmp_path)
+    rows.cache_file(tmp_path).write_bytes(b"not a numpy file")
+    with pytest.warns(CacheWarning, match=r"not an etsearch cache file .*; computing the energy"):
+        assert not rows.load_cached(tmp_path)
+    assert rows.matrix is None
 
 
 def test_rows_are_deterministic(paper_nodes: np.ndarray) -> None:

@@ -105,8 +105,8 @@ def test_truth_map_has_structure_and_shade_matters(truth, nodes, cell_scenario) 
 
 def test_truth_is_cached_and_keyed(truth, nodes, cell_scenario, cache) -> None:
     pos, q = nodes
-    files = list(cache.glob("truth-*.npz"))
-    assert [f.name for f in files] == [f"truth-{truth.key}.npz"]
+    files = list(cache.glob("truth-*.cache"))
+    assert [f.name for f in files] == [f"truth-{truth.key}.cache"]
     again = compute_truth(cell_scenario, pos, q, cache_dir=cache)  # no rendering: loaded
     np.testing.assert_array_equal(again.sigma, truth.sigma)
     brighter = load_scenario(CELL, [*SMALL, "scene.light_scale=1.5"])

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -195,9 +196,14 @@ def read_header(path: str | Path) -> CacheHeader:
         with path.open("rb") as fh:
             magic = fh.read(len(CACHE_MAGIC))
             line = fh.readline(_MAX_HEADER)
-        size = path.stat().st_size
+            size = os.fstat(fh.fileno()).st_size
     except OSError as exc:
         raise _bad(path, f"cannot be read ({exc.strerror or exc})") from exc
+    return _parse_header(path, magic, line, size)
+
+
+def _parse_header(path: Path, magic: bytes, line: bytes, size: int) -> CacheHeader:
+    """Check the magic line and the header line of a file of ``size`` bytes."""
     if magic != CACHE_MAGIC:
         raise _bad(path, "is not an etsearch cache file (no ETSEARCH-CACHE header)")
     if not line.endswith(b"\n"):
@@ -237,6 +243,9 @@ def read_cache(
 ) -> tuple[dict[str, NDArray[Any]], CacheHeader]:
     """Read a cache file written by :func:`write_cache` and check that it is what was asked for.
 
+    The file is read whole through one open file, so a writer replacing it meanwhile (another
+    process filling the same cache) is never seen half old, half new.
+
     Args:
         path: The file.
         kind: The kind expected.
@@ -249,20 +258,19 @@ def read_cache(
         CacheError: The file is missing, unreadable, not a cache file, truncated, of another
             kind or key, or its checksum does not match its data.
     """
-    header = read_header(path)
-    path = header.path
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise _bad(path, f"cannot be read ({exc.strerror or exc})") from exc
+    end = data.find(b"\n", len(CACHE_MAGIC), len(CACHE_MAGIC) + _MAX_HEADER)
+    line = data[len(CACHE_MAGIC) : end + 1] if end >= 0 else data[len(CACHE_MAGIC) :][:_MAX_HEADER]
+    header = _parse_header(path, data[: len(CACHE_MAGIC)], line, len(data))
     if header.kind != kind:
         raise _bad(path, f"holds {header.kind!r} data, not {kind!r}")
     if header.key != key:
         raise _bad(path, f"was written for key {header.key!r}, not {key!r} (a foreign file)")
-    try:
-        with path.open("rb") as fh:
-            fh.seek(header.header_bytes)
-            payload = fh.read()
-    except OSError as exc:
-        raise _bad(path, f"cannot be read ({exc.strerror or exc})") from exc
-    if len(payload) != header.payload_bytes:
-        raise _bad(path, "changed while it was read")
+    payload = memoryview(data)[header.header_bytes :]
     if hashlib.sha256(payload).hexdigest() != header.sha256:
         raise _bad(path, "fails its checksum (corrupt data)")
     arrays = {
