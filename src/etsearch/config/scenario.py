@@ -226,6 +226,19 @@ class EnergyConfig(EnergySettings, EnergyBudget):
         return EnergySettings(**{k: getattr(self, k) for k in EnergySettings.model_fields})
 
 
+#: A coordinate of a point in the cell, in [m] (the cell is a few metres across).
+Coordinate = Annotated[float, Field(ge=-100.0, le=100.0)]
+
+#: A point (x, y, z) in the cell, in [m], visual-system frame.
+Point = tuple[Coordinate, Coordinate, Coordinate]
+
+#: A noise level or a change of it, in [DN] on the 0–255 scale (bounded so σ² stays finite).
+NoiseLevel = Annotated[float, Field(ge=-1.0e4, le=1.0e4)]
+
+#: A well's width, in [m], > 0 and at most 100 m.
+Width = Annotated[float, Field(gt=0.0, le=100.0)]
+
+
 class GaussianTerm(_Section):
     """One Gaussian well (negative amplitude) or bump (positive) of a noise field.
 
@@ -235,9 +248,9 @@ class GaussianTerm(_Section):
         width: Standard deviation of the Gaussian, in [m].
     """
 
-    center: tuple[float, float, float]
-    amplitude: float
-    width: Annotated[float, Field(gt=0.0)]
+    center: Point
+    amplitude: NoiseLevel
+    width: Width
 
 
 class GaussiansField(_Section):
@@ -250,7 +263,7 @@ class GaussiansField(_Section):
     """
 
     kind: Literal["gaussians"] = "gaussians"
-    base: Annotated[float, Field(gt=0.0)] = 8.0
+    base: Annotated[float, Field(gt=0.0, le=1.0e4)] = 8.0
     terms: tuple[GaussianTerm, ...] = ()
 
     def build(self, rng: np.random.Generator) -> GaussianMixtureField:
@@ -274,14 +287,14 @@ class TwoMinimumField(_Section):
     """
 
     kind: Literal["two_minimum"]
-    base: Annotated[float, Field(gt=0.0)] = 8.0
-    global_center: tuple[float, float, float]
-    global_depth: Annotated[float, Field(gt=0.0)] = 6.0
-    global_width: Annotated[float, Field(gt=0.0)] = 0.08
-    local_center: tuple[float, float, float]
-    local_depth: Annotated[float, Field(gt=0.0)] = 4.0
-    local_width: Annotated[float, Field(gt=0.0)] = 0.08
-    jitter: Annotated[float, Field(ge=0.0)] = 0.0
+    base: Annotated[float, Field(gt=0.0, le=1.0e4)] = 8.0
+    global_center: Point
+    global_depth: Annotated[float, Field(gt=0.0, le=1.0e4)] = 6.0
+    global_width: Width = 0.08
+    local_center: Point
+    local_depth: Annotated[float, Field(gt=0.0, le=1.0e4)] = 4.0
+    local_width: Width = 0.08
+    jitter: Annotated[float, Field(ge=0.0, le=10.0)] = 0.0
 
     @model_validator(mode="after")
     def _global_is_deeper(self) -> TwoMinimumField:
@@ -404,9 +417,9 @@ class InterfererConfig(_Section):
     """
 
     name: str = ""
-    position: tuple[float, float, float]
-    sigma: Annotated[float, Field(ge=0.0)]
-    falloff_m: Annotated[float, Field(gt=0.0)]
+    position: Point
+    sigma: Annotated[float, Field(ge=0.0, le=1.0e4)]
+    falloff_m: Width
 
 
 class NoiseConfig(_Section):
@@ -461,8 +474,8 @@ class StartConfig(_Section):
         radius: Radius of the ball, in [m]; the nearest node is used if none lies inside.
     """
 
-    center: tuple[float, float, float] | None = None
-    radius: Annotated[float, Field(gt=0.0)] = 0.1
+    center: Point | None = None
+    radius: Annotated[float, Field(gt=0.0, le=100.0)] = 0.1
 
 
 class PolicyConfig(_Section):

@@ -245,8 +245,8 @@ def check_field(scenario: Scenario, positions: FloatArray) -> None:
     """
     if scenario.noise.source != "field":
         return
-    sigma = np.asarray(scenario_field(scenario).sigma(positions), dtype=float)
-    with np.errstate(over="ignore", invalid="ignore"):
+    with np.errstate(over="ignore", invalid="ignore", under="ignore"):
+        sigma = np.asarray(scenario_field(scenario).sigma(positions), dtype=float)
         n = (sigma / scenario.noise.sigma_target) ** 2
     bad = ~np.isfinite(n) | ~(sigma > SIGMA_FLOOR)
     if bad.any():
