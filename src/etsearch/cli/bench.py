@@ -137,6 +137,32 @@ def bench_policies_cmd(
     ui.err_console.print(f"wrote {folder / 'policies.json'} and {folder / 'policies.md'}")
 
 
+@bench_app.command("invariants")
+def bench_invariants_cmd(
+    runs: Annotated[int, typer.Option("--runs", min=1, help="Random configurations.")] = 100,
+    seed: Annotated[int, typer.Option("--seed", min=0, help="Seed of the configurations.")] = 0,
+    reruns: Annotated[
+        int | None,
+        typer.Option(
+            "--reruns", min=0, help="Runs repeated in a fresh process (default: 1 in 20, <= 50)."
+        ),
+    ] = None,
+    as_json: JsonOption = False,
+) -> None:
+    """Budget, return, crash and determinism checks over N random configurations."""
+    from etsearch.bench.invariants import bench_invariants
+
+    with stage_progress() as progress:
+        report = bench_invariants(runs, seed=seed, reruns=reruns, progress=progress).to_dict()
+    if as_json:
+        typer.echo(json.dumps(report, indent=2))
+        return
+    keys = ("runs", "budget_violations", "return_violations", "crashes", "nondeterministic")
+    print_figures({k: report[k] for k in (*keys, "reruns", "runs_per_s", "wall_s")}, False)
+    for name, counts in report["by_policy"].items():
+        ui.console.print(f"  {name}: " + ", ".join(f"{k} {v}" for k, v in counts.items()))
+
+
 @bench_app.command("search")
 def bench_search_cmd(
     file: Annotated[
