@@ -371,3 +371,22 @@ def test_ctrl_c_during_a_sweep_says_resume_and_stops_the_workers(tmp_path: Path)
     lines = err.strip().splitlines()
     assert len(lines) == 1 and "rerun with --resume" in lines[0], err
     assert "Traceback" not in err
+
+
+def test_truth_and_denoise_check_out_before_rendering(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import etsearch.sim.truth
+    import etsearch.vision.denoise
+
+    def forbidden(*args: object, **kwargs: object) -> None:
+        raise AssertionError("the work started before --out was checked")
+
+    monkeypatch.setattr(etsearch.sim.truth, "compute_truth", forbidden)
+    monkeypatch.setattr(etsearch.vision.denoise, "compare_denoising", forbidden)
+    taken = tmp_path / "taken"
+    taken.write_text("x")
+    cell = str(scenario_path("cell_lighting"))
+    for args in (["truth", cell, "--out", str(taken)], ["denoise", "--out", str(taken)]):
+        code, _, err = cli(capsys, *args)
+        assert code == 2 and "is an existing file" in one_error_line(err)

@@ -24,6 +24,7 @@ from etsearch.cli._common import (
 )
 from etsearch.cli.reports import quantity_table, truth_rows
 from etsearch.errors import ArgumentError
+from etsearch.files import check_output_dir
 
 
 @app.command()
@@ -46,6 +47,7 @@ def denoise(
     from etsearch.vision.denoise import compare_denoising, load_image, write_figures
 
     pixels = load_image(image) if image is not None else None
+    check_output_dir(out, "--out")
     with stage_progress() as update:
         result = compare_denoising(
             pixels,
@@ -84,6 +86,8 @@ def truth(
     from etsearch.sim.truth import compute_truth
 
     scenario = load(file, set_)
+    if out is not None:
+        check_output_dir(out, "--out")
     with status("building the node grid"):
         positions = scenario.nodes().realistic_positions
         q = camera_configurations(positions, camera=scenario.camera())
