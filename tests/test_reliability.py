@@ -390,3 +390,16 @@ def test_truth_and_denoise_check_out_before_rendering(
     for args in (["truth", cell, "--out", str(taken)], ["denoise", "--out", str(taken)]):
         code, _, err = cli(capsys, *args)
         assert code == 2 and "is an existing file" in one_error_line(err)
+
+
+def test_ik_calls_nan_an_argument_error_not_unreachable() -> None:
+    from etsearch.errors import UnreachableError
+    from etsearch.robot.kinematics import fk, ik
+
+    pose = fk([0.1, 0.2, -0.3, 0.4, 0.5, 0.6])
+    assert ik(pose.position, pose.rotation).shape[1] == 6
+    with pytest.raises(ArgumentError, match="must be finite") as exc:
+        ik([float("nan"), 0.0, 1.0], pose.rotation)
+    assert not isinstance(exc.value, UnreachableError)
+    with pytest.raises(UnreachableError):
+        ik([9.0, 9.0, 9.0], pose.rotation)

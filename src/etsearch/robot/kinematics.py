@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from etsearch.errors import UnreachableError
+from etsearch.errors import ArgumentError, UnreachableError
 
 __all__ = [
     "IRB4600",
@@ -387,12 +387,17 @@ def ik(
         Joint angles, shape (k, 6), in [rad], in branch order (see :class:`IKSolutions`).
 
     Raises:
+        ArgumentError: The position or the rotation holds NaN or an infinity.
         UnreachableError: No branch exists inside the joint limits.
     """
     pos = np.asarray(position, dtype=float).reshape(3)
-    sols = ik_batch(
-        pos, np.asarray(rotation, dtype=float).reshape(3, 3), robot, all_turns=all_turns
-    )
+    rot = np.asarray(rotation, dtype=float).reshape(3, 3)
+    if not (np.isfinite(pos).all() and np.isfinite(rot).all()):
+        raise ArgumentError(
+            f"ik: position {pos.tolist()} m and rotation must be finite numbers (NaN is not a "
+            "pose, and not an unreachable one)"
+        )
+    sols = ik_batch(pos, rot, robot, all_turns=all_turns)
     q = sols.q[0][sols.valid[0]]
     if q.shape[0] == 0:
         exists = np.isfinite(sols.q[0]).all(axis=-1).any()
