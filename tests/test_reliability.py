@@ -337,6 +337,21 @@ def test_a_bad_mujoco_gl_is_one_line() -> None:
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 2
     assert "MUJOCO_GL='bogus' is not a MuJoCo GL backend" in one_error_line(err)
+    # the library still imports; only rendering refuses, with the same message
+    script = (
+        "from etsearch.sim.render import make_renderer\n"
+        "from etsearch.errors import RenderError\n"
+        "try:\n    make_renderer(None, 8, 8)\nexcept RenderError as e:\n    print(e)\n"
+    )
+    lib = subprocess.run(
+        [sys.executable, "-c", script],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "MUJOCO_GL": "bogus"},
+        timeout=120,
+        check=False,
+    )
+    assert lib.returncode == 0 and "is not a MuJoCo GL backend" in lib.stdout, lib.stderr
 
 
 def _interrupt(proc: subprocess.Popen[str], after_s: float) -> tuple[float, str]:
