@@ -131,11 +131,11 @@ def test_the_energy_matrix_is_rebuilt_when_its_file_is_bad(small_setup, tmp_path
         else:
             _damaged(path, how)
         rows.matrix = None
-        with pytest.warns(CacheWarning, match="computing the energy matrix again"):
+        with pytest.warns(CacheWarning, match="removed it, computing the energy matrix again"):
             assert not rows.load_cached(tmp_path)
         assert rows.matrix is None  # never used
-        with pytest.warns(CacheWarning):
-            again = rows.precompute(tmp_path)  # rebuilt and replaced
+        assert not path.exists()  # and not read again
+        again = rows.precompute(tmp_path)  # rebuilt
         np.testing.assert_array_equal(again, matrix)
         rows.matrix = None
         assert rows.load_cached(tmp_path)  # the file is good again

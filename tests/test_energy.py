@@ -246,7 +246,7 @@ def test_an_unreadable_energy_cache_is_reported_and_not_used(
 ) -> None:
     rows = EnergyRows(_paper_form(EnergySettings()), paper_nodes[:20])
     rows.cache_file(tmp_path).write_bytes(b"not a numpy file")
-    with pytest.warns(CacheWarning, match=r"not an etsearch cache file .*; computing the energy"):
+    with pytest.warns(CacheWarning, match=r"not an etsearch cache file .*; removed it, computing"):
         assert not rows.load_cached(tmp_path)
     assert rows.matrix is None
 

@@ -140,8 +140,8 @@ class EnergyRows:
 
         The file must carry this key, the shape (n, n) and a matching checksum
         (:func:`etsearch.cachefile.read_cache`). A file that fails any check is never used: a
-        :class:`~etsearch.errors.CacheWarning` says why, and False is returned, so that
-        :meth:`precompute` computes the matrix again and replaces the file.
+        :class:`~etsearch.errors.CacheWarning` says why, the file is removed and False is
+        returned, so that the rows are computed (and :meth:`precompute` writes a good file).
 
         Returns:
             Whether the matrix was loaded.
@@ -162,7 +162,14 @@ class EnergyRows:
             if matrix.dtype != np.float64 or not np.isfinite(matrix).all():
                 raise CacheError(f"cache file {str(path)!r} holds non-finite energies")
         except CacheError as exc:
-            warnings.warn(f"{exc}; computing the energy matrix again", CacheWarning, stacklevel=2)
+            try:  # never used, so never read again: the next precompute writes a good one
+                path.unlink(missing_ok=True)
+                what = "removed it"
+            except OSError:
+                what = "could not remove it"
+            warnings.warn(
+                f"{exc}; {what}, computing the energy matrix again", CacheWarning, stacklevel=2
+            )
             return False
         self.matrix = matrix
         return True
