@@ -284,3 +284,28 @@ def test_cache_info_and_clean(
         main(["cache", "clean"])
     assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt"]  # others' files stay
     assert clean_cache(tmp_path / "missing") == []
+
+
+def test_run_with_a_zeroed_cache_warns_once_and_spends_real_energy(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The issue's case: zeros of the right shape made a run report "energy used 0 J"."""
+    monkeypatch.setenv("ETSEARCH_CACHE", str(tmp_path / "cache"))
+    overrides = ["space.grid_resolution=0.1", "energy.samples=32"]
+    setup = setup_search(load_scenario(FIG22, overrides))
+    matrix = setup.rows.precompute(tmp_path / "cache")
+    path = setup.rows.cache_file(tmp_path / "cache")
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) - matrix.nbytes] + bytes(matrix.nbytes))
+    out = tmp_path / "run"
+    args = ["-q", "run", FIG22, "--no-plot", "--out", str(out), "--json"]
+    for item in overrides:
+        args += ["--set", item]
+    with pytest.raises(SystemExit) as exc:
+        main(args)
+    captured = capsys.readouterr()
+    assert exc.value.code == 0, captured.err
+    warnings_ = [line for line in captured.err.splitlines() if line.startswith("etsearch: warning")]
+    assert len(warnings_) == 1 and "fails its checksum" in warnings_[0]
+    result = json.loads((out / "result.json").read_text())
+    assert result["energy_used_J"] > 0.0
