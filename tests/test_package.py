@@ -128,6 +128,20 @@ def test_assets_resolve_from_an_unpacked_wheel(wheel: Path, tmp_path: Path) -> N
     out = _python(code, env, cwd=tmp_path)
     assert out.returncode == 0, out.stderr
     models, scenarios, name = out.stdout.strip().splitlines()
+    # bundled files by name, from a folder that holds no scenarios
+    by_name = (
+        "from etsearch.config.scenario import load_scenario;"
+        "from etsearch.experiments.sweep import load_sweep;"
+        "from etsearch.experiments.policy_benchmark import load_suite;"
+        "print(load_scenario('paper_fig22').name); print(load_sweep('fig22_e_threshold')[1]);"
+        "print(load_suite('policy_suite')[0].name)"
+    )
+    out = _python(by_name, env, cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    scenario_name, sweep_scenario, suite_name = out.stdout.strip().splitlines()
+    assert scenario_name == "paper_fig22"
+    assert Path(sweep_scenario) == site / "etsearch" / "scenarios" / "paper_fig22.yaml"
+    assert suite_name == "policy_suite"
     assert Path(models) == site / "etsearch" / "models"
     assert Path(scenarios) == site / "etsearch" / "scenarios"
     assert name == "paper"

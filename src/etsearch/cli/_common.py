@@ -53,6 +53,10 @@ SetOption = Annotated[
 
 #: ``--json``: print a JSON object instead of a table.
 JsonOption = Annotated[bool, typer.Option("--json", help="Print a JSON object.")]
+#: A scenario argument: a path, or the name of a bundled scenario (``etsearch scenarios``).
+ScenarioArgument = Annotated[
+    str, typer.Argument(help="Scenario YAML file, or a bundled name (etsearch scenarios).")
+]
 
 
 def _version_callback(value: bool) -> None:

@@ -96,7 +96,9 @@ def bench_record_cmd(
 
 @bench_app.command("policies")
 def bench_policies_cmd(
-    suite: Annotated[str, typer.Argument(help="Suite YAML file (scenarios/policy_suite.yaml).")],
+    suite: Annotated[
+        str, typer.Argument(help="Suite YAML file, or a bundled name (policy_suite).")
+    ],
     seeds: Annotated[int | None, typer.Option("--seeds", help="Seeds per cell.")] = None,
     workers: Annotated[int | None, typer.Option("--workers", help="Worker processes.")] = None,
     executor: Annotated[

@@ -11,6 +11,7 @@ import typer
 from etsearch.choices import Backend
 from etsearch.cli import _common as ui
 from etsearch.cli._common import (
+    ScenarioArgument,
     SetOption,
     app,
     choice_option,
@@ -25,7 +26,7 @@ from etsearch.cli.reports import quantity_table, run_report, run_summary_rows
 
 @app.command()
 def run(
-    file: Annotated[str, typer.Argument(help="Scenario YAML file.")],
+    file: ScenarioArgument,
     out: Annotated[Path, typer.Option("--out", help="Output folder.")] = Path("runs/latest"),
     seed: Annotated[
         int | None, typer.Option("--seed", help="Override the scenario's seed.")

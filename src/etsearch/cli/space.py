@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import json
-from typing import Annotated, Any
+from typing import Any
 
 import typer
 from rich.table import Table
 
 from etsearch.cli import _common as ui
-from etsearch.cli._common import JsonOption, SetOption, app, load
+from etsearch.cli._common import JsonOption, ScenarioArgument, SetOption, app, load
 from etsearch.config.scenario import Scenario
 
 #: Keys of ``etsearch space --json`` that other tools read; keep the names.
@@ -70,7 +70,7 @@ def _space_table(report: dict[str, Any]) -> Table:
 
 @app.command()
 def validate(
-    file: Annotated[str, typer.Argument(help="Scenario YAML file.")],
+    file: ScenarioArgument,
     set_: SetOption = None,
 ) -> None:
     """Check a scenario file; exit 0 when it is valid, 2 with a one-line reason otherwise."""
@@ -84,7 +84,7 @@ def validate(
 
 @app.command()
 def space(
-    file: Annotated[str, typer.Argument(help="Scenario YAML file.")],
+    file: ScenarioArgument,
     as_json: JsonOption = False,
     set_: SetOption = None,
 ) -> None:

@@ -16,7 +16,9 @@ from etsearch.cli._common import app, choice_option, stage_progress, write_json_
 
 @app.command()
 def sweep(
-    file: Annotated[str, typer.Argument(help="Sweep YAML file.")],
+    file: Annotated[
+        str, typer.Argument(help="Sweep YAML file, or a bundled name (etsearch scenarios).")
+    ],
     workers: Annotated[
         int | None, typer.Option("--workers", help="Parallel runs (worker processes or Ray CPUs).")
     ] = None,

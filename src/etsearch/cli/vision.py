@@ -13,6 +13,7 @@ from etsearch.choices import Channel, EstimatorName, Eye
 from etsearch.cli import _common as ui
 from etsearch.cli._common import (
     JsonOption,
+    ScenarioArgument,
     SetOption,
     app,
     choice_option,
@@ -70,7 +71,7 @@ def denoise(
 
 @app.command()
 def truth(
-    file: Annotated[str, typer.Argument(help="Scenario YAML file.")],
+    file: ScenarioArgument,
     out: Annotated[
         Path | None, typer.Option("--out", help="Also write OUT/truth.npz and OUT/truth.json.")
     ] = None,
@@ -112,7 +113,7 @@ def truth(
 
 @app.command()
 def average(
-    file: Annotated[str, typer.Argument(help="Scenario YAML file.")],
+    file: ScenarioArgument,
     node: Annotated[int, typer.Option("--node", help="Realistic node index.")] = 0,
     frames: Annotated[
         str, typer.Option("--frames", help="Comma-separated frame counts N to average.")

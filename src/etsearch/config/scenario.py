@@ -737,7 +737,8 @@ def load_scenario(path: str | Path, overrides: Sequence[str] = ()) -> Scenario:
     """Read and validate a scenario file.
 
     Args:
-        path: The YAML file.
+        path: The YAML file, or the name of a bundled scenario (``"paper"``; see
+            :func:`etsearch.config.bundled.bundled_files`). An existing path wins over a name.
         overrides: ``section.field=value`` strings applied before validation.
 
     Returns:
@@ -746,10 +747,12 @@ def load_scenario(path: str | Path, overrides: Sequence[str] = ()) -> Scenario:
     Raises:
         ScenarioError: The file is missing, unreadable, not YAML, or invalid.
     """
-    path = Path(path)
+    from etsearch.config.bundled import FileKind, not_found_hint, resolve_file
+
+    path = resolve_file(path, FileKind.SCENARIO)
     source = str(path)
     if not path.exists():
-        raise ScenarioError(f"{source}: scenario file not found")
+        raise ScenarioError(f"{source}: scenario file not found{not_found_hint(FileKind.SCENARIO)}")
     if not path.is_file():
         raise ScenarioError(f"{source}: not a file")
     try:

@@ -32,6 +32,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from scipy import stats
 
 from etsearch.choices import Executor
+from etsearch.config.bundled import FileKind, not_found_hint, resolve_file
 from etsearch.config.scenario import Scenario, _StrictLoader, load_scenario
 from etsearch.dynamics.energy_rows import default_cache_dir
 from etsearch.errors import ScenarioError
@@ -89,9 +90,9 @@ def load_suite(path: str | Path) -> tuple[SuiteConfig, list[tuple[str, Path, dic
     Raises:
         ScenarioError: Missing file, unknown policy or scenario, or invalid overrides.
     """
-    path = Path(path)
+    path = resolve_file(path, FileKind.SUITE)
     if not path.is_file():
-        raise ScenarioError(f"{path}: suite file not found")
+        raise ScenarioError(f"{path}: suite file not found{not_found_hint(FileKind.SUITE)}")
     try:
         data = yaml.load(path.read_text(encoding="utf-8"), Loader=_StrictLoader)
         cfg = SuiteConfig.model_validate_json(json.dumps(data, default=str))

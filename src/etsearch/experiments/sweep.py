@@ -36,6 +36,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from etsearch.choices import Executor
+from etsearch.config.bundled import FileKind, not_found_hint, resolve_file
 from etsearch.config.scenario import Scenario, _StrictLoader, load_scenario
 from etsearch.dynamics.energy_rows import default_cache_dir
 from etsearch.errors import ScenarioError
@@ -190,9 +191,9 @@ def load_sweep(path: str | Path) -> tuple[SweepConfig, Path]:
     Raises:
         ScenarioError: The file or its scenario is missing or invalid.
     """
-    path = Path(path)
+    path = resolve_file(path, FileKind.SWEEP)
     if not path.is_file():
-        raise ScenarioError(f"{path}: sweep file not found")
+        raise ScenarioError(f"{path}: sweep file not found{not_found_hint(FileKind.SWEEP)}")
     try:
         data = yaml.load(path.read_text(encoding="utf-8"), Loader=_StrictLoader)
     except (OSError, yaml.YAMLError) as exc:
