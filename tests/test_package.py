@@ -145,3 +145,26 @@ def test_assets_resolve_from_an_unpacked_wheel(wheel: Path, tmp_path: Path) -> N
     assert Path(models) == site / "etsearch" / "models"
     assert Path(scenarios) == site / "etsearch" / "scenarios"
     assert name == "paper"
+
+
+def test_import_and_help_do_not_load_the_heavy_libraries() -> None:
+    """``import etsearch`` and ``etsearch --help`` stay fast: SciPy's big subpackages, Pinocchio,
+    MuJoCo, OpenCV, Matplotlib and Rerun are imported where they are used, not up front."""
+    heavy = ("scipy", "pinocchio", "mujoco", "cv2", "matplotlib", "rerun", "pydantic")
+    code = (
+        "import sys, etsearch;"
+        "first = set(sys.modules);"
+        "import etsearch.cli.app;"
+        f"heavy = {heavy!r};"
+        "print(','.join(h for h in heavy if h in first));"
+        "print(','.join(h for h in heavy[:-1] if h in sys.modules))"
+    )
+    out = _python(code, dict(os.environ))
+    assert out.returncode == 0, out.stderr
+    after_import, after_cli = [*out.stdout.splitlines(), "", ""][:2]
+    assert after_import == "", f"import etsearch loads {after_import}"
+    assert after_cli == "", f"the CLI loads {after_cli} before any command runs"
+    # the lazy names still resolve
+    assert etsearch.load_scenario is not None and "load_scenario" in dir(etsearch)
+    with pytest.raises(AttributeError, match="no attribute 'nope'"):
+        _ = etsearch.nope  # type: ignore[attr-defined]

@@ -9,22 +9,14 @@ already set, so that offscreen rendering works on headless machines.
 
 from __future__ import annotations
 
+import importlib
 import os as _os
+from typing import TYPE_CHECKING, Any
 
 if not _os.environ.get("DISPLAY") and "MUJOCO_GL" not in _os.environ:
     _os.environ["MUJOCO_GL"] = "egl"
 
 from etsearch._version import __version__
-from etsearch.assets import (
-    arm_xml,
-    load_mujoco_arm,
-    load_pinocchio_arm,
-    model_path,
-    models_dir,
-    scenario_path,
-    scenarios_dir,
-)
-from etsearch.config.scenario import Scenario, load_scenario, parse_scenario
 from etsearch.errors import (
     ArgumentError,
     CacheError,
@@ -40,27 +32,93 @@ from etsearch.errors import (
     SensorError,
     UnreachableError,
 )
-from etsearch.robot.camera import ZED2_RESOLUTIONS, StereoCamera
-from etsearch.robot.kinematics import (
-    IRB4600,
-    IKSolutions,
-    Pose,
-    fk,
-    fk_nsad,
-    ik,
-    ik_batch,
-    nsa_from_rotation,
-    rotation_from_nsa,
-)
-from etsearch.robot.space import (
-    CAMERA_DOWN_ROTATION,
-    NodeGrid,
-    SpaceGeometry,
-    SpaceParameters,
-    build_nodes,
-    camera_flange_pose,
-    compute_geometry,
-)
+
+if TYPE_CHECKING:
+    from etsearch.assets import (
+        arm_xml,
+        load_mujoco_arm,
+        load_pinocchio_arm,
+        model_path,
+        models_dir,
+        scenario_path,
+        scenarios_dir,
+    )
+    from etsearch.config.scenario import (
+        Scenario,
+        load_scenario,
+        parse_scenario,
+    )
+    from etsearch.robot.camera import (
+        ZED2_RESOLUTIONS,
+        StereoCamera,
+    )
+    from etsearch.robot.kinematics import (
+        IRB4600,
+        IKSolutions,
+        Pose,
+        fk,
+        fk_nsad,
+        ik,
+        ik_batch,
+        nsa_from_rotation,
+        rotation_from_nsa,
+    )
+    from etsearch.robot.space import (
+        CAMERA_DOWN_ROTATION,
+        NodeGrid,
+        SpaceGeometry,
+        SpaceParameters,
+        build_nodes,
+        camera_flange_pose,
+        compute_geometry,
+    )
+
+#: Public name -> module that defines it; imported on first access (PEP 562), so that
+#: ``import etsearch`` (and ``etsearch --help``) do not pay for NumPy-heavy modules.
+_LAZY: dict[str, str] = {
+    "arm_xml": "etsearch.assets",
+    "load_mujoco_arm": "etsearch.assets",
+    "load_pinocchio_arm": "etsearch.assets",
+    "model_path": "etsearch.assets",
+    "models_dir": "etsearch.assets",
+    "scenario_path": "etsearch.assets",
+    "scenarios_dir": "etsearch.assets",
+    "Scenario": "etsearch.config.scenario",
+    "load_scenario": "etsearch.config.scenario",
+    "parse_scenario": "etsearch.config.scenario",
+    "ZED2_RESOLUTIONS": "etsearch.robot.camera",
+    "StereoCamera": "etsearch.robot.camera",
+    "IRB4600": "etsearch.robot.kinematics",
+    "IKSolutions": "etsearch.robot.kinematics",
+    "Pose": "etsearch.robot.kinematics",
+    "fk": "etsearch.robot.kinematics",
+    "fk_nsad": "etsearch.robot.kinematics",
+    "ik": "etsearch.robot.kinematics",
+    "ik_batch": "etsearch.robot.kinematics",
+    "nsa_from_rotation": "etsearch.robot.kinematics",
+    "rotation_from_nsa": "etsearch.robot.kinematics",
+    "CAMERA_DOWN_ROTATION": "etsearch.robot.space",
+    "NodeGrid": "etsearch.robot.space",
+    "SpaceGeometry": "etsearch.robot.space",
+    "SpaceParameters": "etsearch.robot.space",
+    "build_nodes": "etsearch.robot.space",
+    "camera_flange_pose": "etsearch.robot.space",
+    "compute_geometry": "etsearch.robot.space",
+}
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'etsearch' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)
+
 
 __all__ = [
     "CAMERA_DOWN_ROTATION",

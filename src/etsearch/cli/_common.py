@@ -9,13 +9,15 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from enum import StrEnum
 from pathlib import Path
-from typing import Annotated, Any, TypeVar
+from typing import TYPE_CHECKING, Annotated, Any, TypeVar
 
 import typer
 from rich.console import Console
 
 from etsearch._version import __version__
-from etsearch.config.scenario import Scenario, load_scenario
+
+if TYPE_CHECKING:
+    from etsearch.config.scenario import Scenario
 
 E = TypeVar("E", bound=StrEnum)
 
@@ -151,6 +153,8 @@ def load(path: str, overrides: list[str] | None = None, seed: int | None = None)
     items = list(overrides or [])
     if seed is not None:
         items.append(f"seed={seed}")
+    from etsearch.config.scenario import load_scenario  # imported on use: --help stays fast
+
     return load_scenario(path, items)
 
 

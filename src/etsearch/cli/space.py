@@ -3,14 +3,16 @@
 from __future__ import annotations
 
 import json
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import typer
 from rich.table import Table
 
 from etsearch.cli import _common as ui
 from etsearch.cli._common import JsonOption, ScenarioArgument, SetOption, app, load
-from etsearch.config.scenario import Scenario
+
+if TYPE_CHECKING:
+    from etsearch.config.scenario import Scenario
 
 #: Keys of ``etsearch space --json`` that other tools read; keep the names.
 SPACE_KEYS: tuple[str, ...] = (

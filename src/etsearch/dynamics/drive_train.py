@@ -22,16 +22,18 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from functools import lru_cache
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import NDArray
 
 from etsearch.assets import load_pinocchio_arm
 from etsearch.errors import ScenarioError
 from etsearch.robot.kinematics import IRB4600
 from etsearch.robot.motors import MotorParameters
+
+if TYPE_CHECKING:
+    import pinocchio as pin
 
 __all__ = [
     "GRID_STEP",
@@ -79,6 +81,8 @@ def arm_with_payload(payload_kg: float) -> pin.Model:
     Returns:
         A Pinocchio model; the payload is added to the inertia of joint 6's body.
     """
+    import pinocchio as pin  # imported on first use (0.12 s of CPU)
+
     model = load_pinocchio_arm("camera")
     if payload_kg > 0.0:
         flange = model.frames[model.getFrameId("link6")]
@@ -95,6 +99,8 @@ def _gravity(model: pin.Model, q: FloatArray) -> FloatArray:
     qT = np.asfortranarray(q.T)
     zeros = np.zeros_like(qT, order="F")
     tau = np.empty_like(qT, order="F")
+    import pinocchio as pin
+
     pin.rneaInParallel(1, pin.ModelPool(model, 1), qT, zeros, zeros, tau)
     return np.asarray(tau.T)
 
@@ -347,6 +353,8 @@ def check_drive_train(
     motor_speed = _read_only(motors.r * np.asarray(robot.max_speed, dtype=float))
     holds, _, current = holds_the_arm(motors, load.torque)
     model = arm_with_payload(float(payload_kg))
+    import pinocchio as pin
+
     inertia = pin.crba(model, model.createData(), np.asarray(TYPICAL_POSE, dtype=float))
     link = _read_only(np.diag(inertia).copy())
     return DriveTrainCheck(

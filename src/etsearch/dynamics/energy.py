@@ -38,7 +38,6 @@ from functools import cached_property
 from typing import Annotated, Literal
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 from pydantic import Field
 
@@ -352,6 +351,8 @@ class EnergyModel:
         if self.settings.gravity == "balanced":
             self._model.gravity.linear = np.zeros(3)
         self._threads = max(1, self.threads or os.cpu_count() or 1)
+        import pinocchio as pin  # imported on first use: it costs 0.12 s of CPU
+
         self._pool = pin.ModelPool(self._model, self._threads)
         self._profiles: dict[tuple[float, int], MoveProfile] = {}
         self._speed_limit = np.asarray(self.robot.max_speed, dtype=float)
@@ -501,6 +502,8 @@ class EnergyModel:
         vT = np.asfortranarray(qd.T)
         aT = np.asfortranarray(qdd.T)
         tau = np.empty_like(qT, order="F")
+        import pinocchio as pin
+
         pin.rneaInParallel(self._threads, self._pool, qT, vT, aT, tau)
         return tau.T
 

@@ -28,7 +28,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy import signal
 
 from etsearch.errors import ArgumentError
 
@@ -143,6 +142,8 @@ def smooth_response(
     dense = np.linspace(0.0, end, (samples - 1) * _REFINE + 1)
     s, sd, sdd = min_jerk(dense, duration)
     tau = tau_in
+    from scipy import signal  # imported here: scipy.signal costs 0.8 s of CPU to import
+
     loop = signal.lti([3.0 * tau, 1.0], [tau**3, 3.0 * tau**2, 3.0 * tau, 1.0])
     q = signal.lsim(loop, s, dense)[1]
     qd = signal.lsim(loop, sd, dense)[1]

@@ -32,7 +32,6 @@ from numbers import Real
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.optimize import brentq
 
 from etsearch.errors import ScenarioError
 
@@ -422,6 +421,8 @@ def _settling_time(tau_in: float, tau_delay: float, band: float) -> float:
     fast = _fast_scale(tau_in, tau_delay)
     slow = max(tau_in, tau_delay)
     xtol = 1e-15 * fast
+
+    from scipy.optimize import brentq  # imported here: scipy.optimize costs 0.29 s of CPU
 
     def err(time: float) -> float:
         return float(_unit_response(np.array([time]), tau_in, tau_delay)[0][0])

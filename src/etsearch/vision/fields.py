@@ -20,7 +20,6 @@ from typing import Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.interpolate import RegularGridInterpolator
 
 from etsearch.errors import ScenarioError
 
@@ -111,6 +110,8 @@ class GridField:
         p = np.atleast_2d(np.asarray(positions, dtype=float)).copy()
         for k, axis in enumerate((self.x, self.y, self.z)):
             p[:, k] = np.clip(p[:, k], axis[0], axis[-1])
+        from scipy.interpolate import RegularGridInterpolator  # 0.34 s of CPU to import
+
         interp = RegularGridInterpolator((self.x, self.y, self.z), self.values, method="linear")
         return np.maximum(interp(p), SIGMA_FLOOR)
 

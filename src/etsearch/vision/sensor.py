@@ -35,7 +35,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.special import ndtr
 
 from etsearch.choices import Channel, Metering
 from etsearch.errors import SensorError
@@ -218,6 +217,8 @@ def clipped_normal_variance(mu: ArrayLike, var: ArrayLike, lo: float, hi: float)
     sd = np.sqrt(np.maximum(np.asarray(var, dtype=float), 1e-30))
     a = (lo - mu) / sd
     b = (hi - mu) / sd
+    from scipy.special import ndtr  # imported here: scipy.special costs 0.18 s of CPU
+
     pa, pb = ndtr(a), ndtr(b)
     inv_sqrt_2pi = 1.0 / math.sqrt(2.0 * math.pi)
     fa, fb = np.exp(-0.5 * a * a) * inv_sqrt_2pi, np.exp(-0.5 * b * b) * inv_sqrt_2pi

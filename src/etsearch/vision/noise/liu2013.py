@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.stats import gamma
 
 from etsearch.vision.noise._patches import check_size, grid_stride, patch_matrix
 from etsearch.vision.noise._types import NoiseEstimate
@@ -129,6 +128,8 @@ def liu2013(
     patches = patch_matrix(img, d, stride)
     xi = _texture_strength(patches, d)
     trace = 2.0 * 2.0 * d * (d - 1)  # tr(D_hᵀD_h) + tr(D_vᵀD_v) for forward differences
+    from scipy.stats import gamma  # imported here: scipy.stats costs 0.26 s of CPU
+
     tau_per_sigma2 = float(gamma.ppf(CONFIDENCE, a=n / 2.0, scale=2.0 * trace / n))
     sums = _Gram(patches)
     fewest = MIN_PATCHES_PER_DIM * n
