@@ -7,15 +7,19 @@
 # 2 185 realistic), and it agrees with the 0.04-0.13 m Avg_Dis_new of Tables 2-3 (2 to 7 steps).
 #
 # Energy, noise and policy: section 6's K_est = 5 and K_sd = 50 1/m. The paper's E_bound = 12 ws
-# and E_T are in its own energy units (erratum 15); here they are joules of the physical motor
-# model with Table A4, translated as in paper_fig22.yaml (E_bound = 2e7 J, a mid-range
-# E_T = 6e6 J; docs/search.md). The noise field has two wells, the deeper one the global
-# minimum.
+# and E_T are in its own energy units (erratum 15); here they are joules of the realistic
+# irb4600 drive train (E_bound = 1e4 J, E_T = 3e3 J, as in paper_fig22.yaml; docs/search.md).
+# The noise field has two wells, the deeper one the global minimum.
+#
+# Backend: the whole loop. Every move is simulated in MuJoCo, every measurement renders the
+# Zed 2's left eye under the cell's lights, adds the field's noise, and estimates sigma from that
+# one frame (liu2013); N comes from the estimate. `--backend analytic` gives the fast surrogate.
 name: paper
 description: >-
   ABB IRB 4600 camera arm with a Zed 2 watching a marker at L_M = 2.83 m; the operational space,
   grid and parameters of the paper.
 seed: 0
+backend: mujoco
 robot:
   model: irb4600
   camera: zed2

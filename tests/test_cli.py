@@ -154,6 +154,24 @@ RESULT_KEYS = [
 ]
 
 
+def test_backend_flag_overrides_the_scenarios_backend(tmp_path: Path) -> None:
+    """paper.yaml runs in MuJoCo by default; --backend analytic gives the fast surrogate."""
+    out = etsearch(
+        "run",
+        "paper",
+        "--backend",
+        "analytic",
+        "--no-plot",
+        "--json",
+        *FAST,
+        "--out",
+        str(tmp_path),
+        cwd=tmp_path,
+    )
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout)["backend"] == "analytic"
+
+
 def test_run_writes_result_json_and_a_plot(tmp_path: Path) -> None:
     fig22 = str(scenario_path("paper_fig22"))
     out_dir = tmp_path / "out"

@@ -204,8 +204,8 @@ def test_mujoco_run_from_rendered_frames_to_regret(truth, cache, tmp_path: Path)
         *_sets(),
         "--set",
         "policy.max_iterations=3",
-        "--backend",
-        "mujoco",
+        "--set",
+        "backend=mujoco",  # the scenario chooses its backend
         "--no-plot",
         "--out",
         str(tmp_path),
@@ -286,3 +286,43 @@ def test_measurements_are_deterministic(cell_scenario, nodes) -> None:
     np.testing.assert_array_equal(a.noisy["left"], b.noisy["left"])
     assert (a.sigma_estimate, a.N) == (b.sigma_estimate, b.N)
     assert not np.array_equal(a.noisy["left"], c.noisy["left"])
+
+
+def test_only_the_measured_eye_is_rendered_and_both_eyes_change_nothing(
+    cell_scenario, nodes
+) -> None:
+    """The estimator reads the left eye, so only it is rendered; rendering both (a recording
+    shows them) gives the very same left frame, σ̂ and N, and the same next measurement."""
+    _, q = nodes
+    cell = render_cell(cell_scenario)
+    data = mujoco.MjData(cell.model)
+    cell.reset(data, q[1])
+    taker = FrameTaker(cell_scenario, cell.model)
+    try:
+        assert cell_scenario.noise.eye == "left" and taker.rendered_eyes == ("left",)
+        rng = np.random.default_rng(5)
+        one = [taker.measure(data, rng, node=1) for _ in range(2)]
+        taker.rendered_eyes = ("left", "right")
+        rng = np.random.default_rng(5)
+        both = [taker.measure(data, rng, node=1) for _ in range(2)]
+    finally:
+        taker.close()
+    assert set(one[0].clean) == {"left"} and set(both[0].clean) == {"left", "right"}
+    for a, b in zip(one, both, strict=True):
+        np.testing.assert_array_equal(a.noisy["left"], b.noisy["left"])
+        assert (a.sigma_estimate, a.N) == (b.sigma_estimate, b.N)
+    assert not np.array_equal(one[0].noisy["left"], one[1].noisy["left"])
+
+
+def test_scene_sets_the_shadow_map_and_msaa(cell_scenario) -> None:
+    assert (cell_scenario.scene.shadow_size, cell_scenario.scene.msaa_samples) == (2048, 0)
+    scenario = load_scenario(CELL, [*SMALL, "scene.shadow_size=1024", "scene.msaa_samples=4"])
+    cell = render_cell(scenario)
+    taker = FrameTaker(scenario, cell.model)
+    try:
+        assert cell.model.vis.quality.shadowsize == 1024
+        assert cell.model.vis.quality.offsamples == 4
+    finally:
+        taker.close()
+    with pytest.raises(EtsearchError, match=r"scene\.shadow_size"):
+        load_scenario(CELL, [*SMALL, "scene.shadow_size=1000"])

@@ -37,6 +37,8 @@ def test_paper_scenario_is_the_papers_setup() -> None:
     assert s.space.chain == "paper"
     assert s.policy.k_est == 5.0 and s.policy.k_sd == 50.0
     assert s.robot.resolution == (1920, 1080)
+    assert s.backend == "mujoco"  # the default scenario runs the whole loop
+    assert load_scenario(scenario_path("paper_fig22")).backend == "analytic"
 
 
 def test_scenarios_are_frozen() -> None:

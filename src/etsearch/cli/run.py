@@ -43,11 +43,14 @@ def run(
         ),
     ] = False,
     backend: Annotated[
-        Backend,
+        Backend | None,
         choice_option(
-            Backend, "--backend", help="analytic (model energy) or mujoco (simulated moves)."
+            Backend,
+            "--backend",
+            help="analytic (model energy) or mujoco (simulated moves, rendered frames); "
+            "default: the scenario's backend.",
         ),
-    ] = Backend.ANALYTIC,
+    ] = None,
     record: Annotated[
         Path | None,
         typer.Option("--record", help="Write a Rerun recording of the run (FILE.rrd)."),
@@ -73,8 +76,9 @@ def run(
         run_world = make_world(
             scenario,
             setup,
-            backend,
+            backend or scenario.backend,
             cache_dir=default_cache_dir(),
+            both_eyes=recorder is not None,
             progress=lambda done, total: update("rendering the true N map", done, total),
         )
     columns = (SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn())

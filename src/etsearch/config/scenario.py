@@ -30,6 +30,7 @@ import yaml
 from pydantic import BaseModel, Field, ValidationError, field_validator, model_validator
 
 from etsearch.choices import (
+    Backend,
     Channel,
     EstimatorName,
     Evaluation,
@@ -517,11 +518,18 @@ class SceneConfig(_Section):
             lamp behind the camera arm throws its shadow on the marker from some nodes).
         light_scale: Multiplier on every light's intensity, > 0.
         headlight: MuJoCo's headlight intensity, in [0, 1] (dimmed by default).
+        shadow_size: Side of each light's shadow map, in [px] (a power of two, 256–8192).
+            2048 renders a 1080p frame in half the CPU time of 4096 on Mesa's software
+            rasteriser, and changes the frame by 0.09 DN on average (docs/frames.md).
+        msaa_samples: Multisample anti-aliasing samples of the offscreen buffer (0: off, the
+            default; MSAA only softens edges, which the sensor's noise swamps).
     """
 
     light_rig: LightRig = LightRig.WORKSHOP
     light_scale: Annotated[float, Field(gt=0.0, le=10.0)] = 1.0
     headlight: Annotated[float, Field(ge=0.0, le=1.0)] = 0.1
+    shadow_size: Literal[256, 512, 1024, 2048, 4096, 8192] = 2048
+    msaa_samples: Literal[0, 2, 4, 8] = 0
 
 
 class Scenario(_Section):
@@ -531,12 +539,18 @@ class Scenario(_Section):
         name: Short identifier, used in output names.
         description: Free text.
         seed: Seed of every random draw of a run, >= 0.
+        backend: The world ``etsearch run`` uses: ``"analytic"`` (every move costs the energy
+            model's joules and every measurement comes from the noise model; the fast
+            surrogate for sweeps and benchmarks) or ``"mujoco"`` (the camera arm driven through
+            MuJoCo physics, every rendered frame through the noise estimator). ``--backend``
+            overrides it; sweeps and ``bench policies`` always use the analytic world.
         robot, space, energy, noise, policy, scene, simulation: The sections.
     """
 
     name: Annotated[str, Field(min_length=1)]
     description: str = ""
     seed: Annotated[int, Field(ge=0)] = 0
+    backend: Backend = Backend.ANALYTIC
     robot: RobotConfig = RobotConfig()
     space: SpaceConfig = SpaceConfig()
     energy: EnergyConfig = EnergyConfig()

@@ -130,7 +130,7 @@ def average_at_node(
     rng = np.random.default_rng(np.random.SeedSequence([scenario.seed, node, 7]))
     channel = scenario.noise.channel
     try:
-        clean = taker.render(data)[eye]
+        clean = taker.render(data, (eye,))[eye]
         position = taker.optical_centre(data)
         roi = taker.metering_roi(data, eye)
         single, _, sigma_true, _ = taker.corrupt(clean, position, rng, roi)

@@ -65,6 +65,7 @@ def make_world(
     *,
     cache_dir: str | Path | None = None,
     progress: Callable[[int, int], None] | None = None,
+    both_eyes: bool = False,
 ) -> RunWorld:
     """Build the world of a run.
 
@@ -74,6 +75,8 @@ def make_world(
         backend: ``"analytic"`` or ``"mujoco"``.
         cache_dir: Where the rendered truth map is cached (``noise.source: sensor``).
         progress: Called as ``progress(done, total)`` while the truth is rendered.
+        both_eyes: Render both eyes at every measurement even when the estimator reads one
+            (a recording shows them); the results are the same either way.
 
     Raises:
         ScenarioError: Unknown backend.
@@ -100,6 +103,8 @@ def make_world(
 
         field = scenario_field(scenario)
         world = MujocoWorld(scenario, setup.positions, setup.configurations, setup.rows, field)
+        if both_eyes:
+            world.frames.rendered_eyes = ("left", "right")
     elif truth is not None:
         world = AnalyticWorld(
             positions=setup.positions,

@@ -145,9 +145,15 @@ class FrameTaker:
         self.estimator = noise.estimator
         self.channel = noise.channel
         self.sigma_target = noise.sigma_target
-        self.eyes = ("left", "right") if noise.eye == "both" else (noise.eye,)
+        self.eyes: tuple[str, ...] = ("left", "right") if noise.eye == "both" else (noise.eye,)
+        #: The eyes :meth:`measure` renders: the measured ones, or both when a recording shows
+        #: them (each eye's noise has its own random stream, so this never changes a result).
+        self.rendered_eyes: tuple[str, ...] = self.eyes
         width, height = scenario.robot.resolution
         self.width, self.height = int(width), int(height)
+        # Shadow-map size and MSAA are read when the GL context is made (scene section).
+        model.vis.quality.shadowsize = int(scenario.scene.shadow_size)
+        model.vis.quality.offsamples = int(scenario.scene.msaa_samples)
         self.renderer = make_renderer(model, width, height)
         self._site = model.site("cam_optical_center").id
         self._marker = model.site("marker").id
@@ -195,9 +201,11 @@ class FrameTaker:
             return None
         return r0, r1, c0, c1
 
-    def render(self, data: mujoco.MjData) -> dict[str, Image]:
-        """Clean frames of both eyes at the current state, uint8 RGB (H, W, 3) each."""
-        return {eye: render_camera(self.renderer, data, cam).copy() for eye, cam in EYES.items()}
+    def render(
+        self, data: mujoco.MjData, eyes: tuple[str, ...] = ("left", "right")
+    ) -> dict[str, Image]:
+        """Clean frames of ``eyes`` (default both) at the current state, uint8 RGB (H, W, 3)."""
+        return {eye: render_camera(self.renderer, data, EYES[eye]).copy() for eye in eyes}
 
     def _field_sigma(self, position: FloatArray) -> float:
         if self.field is None:
@@ -226,8 +234,14 @@ class FrameTaker:
             return image, frame.display, frame.sigma_true, frame.exposure
         sigma = self._field_sigma(position)
         per_channel = sigma / float(np.linalg.norm(CHANNELS[self.channel]))
-        noisy = clean.astype(np.float64) + rng.normal(0.0, per_channel, size=clean.shape)
-        out = np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
+        # float32 draws: half the CPU time of float64 on a 1080p frame, and far finer than the
+        # 8-bit rounding that follows
+        noisy = rng.standard_normal(size=clean.shape, dtype=np.float32)
+        noisy *= np.float32(per_channel)
+        noisy += clean
+        np.rint(noisy, out=noisy)
+        np.clip(noisy, 0.0, 255.0, out=noisy)
+        out = noisy.astype(np.uint8)
         return out, out, sigma, None
 
     def average(
@@ -258,17 +272,21 @@ class FrameTaker:
         return total / n, sigma
 
     def measure(self, data: mujoco.MjData, rng: np.random.Generator, node: int = -1) -> NodeFrames:
-        """Render both eyes, corrupt them, and estimate σ on the measured eye(s).
+        """Render :attr:`rendered_eyes`, corrupt them, and estimate σ on the measured eye(s).
 
         Args:
             data: The cell's state (the camera arm where the frame is taken).
-            rng: The random generator of the measurement noise.
+            rng: The random generator of the measurement noise. Two seeds are drawn from it
+                on every call, one noise stream per eye, so which eyes are rendered never
+                changes the noise of another eye or of a later measurement.
             node: The node index, for the record.
         """
         from etsearch.vision.noise import estimate_sigma
 
+        seeds = rng.integers(0, 2**63, size=len(EYES))
+        streams = {eye: np.random.default_rng(int(s)) for eye, s in zip(EYES, seeds, strict=True)}
         position = self.optical_centre(data)
-        clean = self.render(data)
+        clean = self.render(data, self.rendered_eyes)
         noisy: dict[str, Image] = {}
         truths: dict[str, float] = {}
         estimates: dict[str, float] = {}
@@ -277,7 +295,8 @@ class FrameTaker:
         has_patches = False
         for eye, img in clean.items():
             roi = self.metering_roi(data, eye)
-            frame, view, truth, exposure = self.corrupt(img, position, rng, roi)
+            eye_rng = streams[eye]
+            frame, view, truth, exposure = self.corrupt(img, position, eye_rng, roi)
             noisy[eye] = view
             truths[eye] = truth
             if exposure is not None:
@@ -286,7 +305,7 @@ class FrameTaker:
                 continue
             second = None
             if self.estimator == "two_frame":
-                second = self.corrupt(img, position, rng, roi)[0]
+                second = self.corrupt(img, position, eye_rng, roi)[0]
             est = estimate_sigma(frame, self.estimator, second=second, channel=self.channel)
             estimates[eye] = float(est.sigma)
             if est.patches is not None:
