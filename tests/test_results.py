@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from functools import cache
 
@@ -10,7 +11,7 @@ import pytest
 
 from etsearch import load_scenario, scenario_path
 from etsearch.bench.noise import NoiseBenchReport
-from etsearch.cli.reports import energy_ratio_summary, run_summary_rows
+from etsearch.cli.reports import energy_ratio_summary, outcome, run_summary_rows
 from etsearch.experiments.policy_benchmark import METRICS, PolicyMetrics, run_metrics
 from etsearch.experiments.sweep import SweepReport, SweepRow
 from etsearch.search.loop import SearchSetup, analytic_world, run_search, setup_search
@@ -129,7 +130,8 @@ def test_run_summary_rows_show_the_energy_ratio_only_when_simulated() -> None:
     scenario, setup = _small()
     result = run_search(scenario, setup=setup)  # type: ignore[arg-type]
     rows = run_summary_rows(result, result.to_dict())
-    assert rows[0] == (
+    assert rows[0][0] == "outcome"
+    assert rows[1] == (
         "iterations",
         f"{result.iterations} (+{result.initial_moves} to initial nodes)",
     )
@@ -200,3 +202,30 @@ def test_noise_bench_report_keeps_the_json_order() -> None:
     report = NoiseBenchReport(estimators={"a": {"mae": 1.0}}, groups={}, targets={}, config={})
     assert list(report.to_dict()) == ["estimators", "groups", "targets", "config"]
     assert report.to_dict()["estimators"] == {"a": {"mae": 1.0}}
+
+
+def test_outcome_says_where_the_camera_ended_and_why_it_stopped() -> None:
+    scenario, setup = _small()
+    result = run_search(scenario, setup=setup)  # type: ignore[arg-type]
+    true_n = np.array([9.2, 9.5, 12.4, 10.0, 30.0])
+    missed = dataclasses.replace(
+        result,
+        final_true_N=12.4,
+        global_min_N=9.2,
+        reached_global_min=False,
+        stop_reason="no_affordable_move",
+    )
+    assert outcome(missed, true_n) == (
+        "3.2 frames above the best node (true N 12.4 against 9.2; 3 of 5 nodes are better); "
+        "stopped because the energy left could pay for no further move"
+    )
+    assert outcome(missed).startswith("3.2 frames above the best node (true N 12.4 against 9.2)")
+    hit = dataclasses.replace(
+        missed, final_true_N=9.3, reached_global_min=True, stop_reason="converged"
+    )
+    assert outcome(hit) == (
+        "at the global minimum (true N 9.3, within the tolerance of the best 9.2); stopped "
+        "because no unexplored node was expected to need fewer frames than the best one seen"
+    )
+    odd = dataclasses.replace(hit, final_true_N=9.2, stop_reason="a_new_reason")
+    assert outcome(odd) == "at the global minimum (true N 9.2); stopped because a new reason"

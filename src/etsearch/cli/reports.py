@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 from rich.markup import escape
 from rich.table import Table
 
@@ -98,9 +98,59 @@ def run_report(
     return report
 
 
-def run_summary_rows(result: SearchResult, report: dict[str, Any]) -> list[tuple[str, str]]:
-    """The (quantity, value) rows of the summary table ``etsearch run`` prints."""
+#: Why a run stopped, in words (:attr:`SearchResult.stop_reason` -> sentence).
+STOP_REASONS: dict[str, str] = {
+    "converged": "no unexplored node was expected to need fewer frames than the best one seen",
+    "no_affordable_move": "the energy left could pay for no further move",
+    "max_iterations": "it reached policy.max_iterations",
+    "budget_overrun": "a simulated move drew more energy than the budget had left",
+}
+
+
+def _plural(n: int, word: str) -> str:
+    return f"{n} {word}" if n == 1 else f"{n} {word}s"
+
+
+def outcome(result: SearchResult, true_n: ArrayLike | None = None) -> str:
+    """Where the camera ended, relative to the best node, and why it stopped, in one sentence.
+
+    Args:
+        result: The run.
+        true_n: The true N at every realistic node, shape (n,); with it the sentence counts the
+            nodes better than the final one.
+
+    Returns:
+        For example "at the global minimum (true N 9.23); stopped because the energy left could
+        pay for no further move", or "3.2 frames above the best node (true N 12.4 against 9.23;
+        2 of 2 185 nodes are better); stopped because ...".
+    """
+    final, best = float(result.final_true_N), float(result.global_min_N)
+    if result.reached_global_min:
+        where = f"at the global minimum (true N {final:.3g}"
+        if final > best:
+            where += f", within the tolerance of the best {best:.3g}"
+        where += ")"
+    else:
+        where = f"{final - best:.3g} frames above the best node "
+        where += f"(true N {final:.3g} against {best:.3g}"
+        if true_n is not None:
+            values = np.asarray(true_n, dtype=float)
+            better = int(np.count_nonzero(values < final))
+            where += f"; {better:,} of {values.size:,} nodes are better".replace(",", " ")
+        where += ")"
+    why = STOP_REASONS.get(result.stop_reason, result.stop_reason.replace("_", " "))
+    return f"{where}; stopped because {why}"
+
+
+def run_summary_rows(
+    result: SearchResult, report: dict[str, Any], true_n: ArrayLike | None = None
+) -> list[tuple[str, str]]:
+    """The (quantity, value) rows of the summary table ``etsearch run`` prints.
+
+    The first row, ``outcome``, is :func:`outcome`'s sentence.
+    """
     rows = [
+        ("outcome", outcome(result, true_n)),
         ("iterations", f"{result.iterations} (+{result.initial_moves} to initial nodes)"),
         ("stop reason", result.stop_reason),
         ("final node", f"{result.final_node} at {np.round(result.final_position, 3).tolist()} m"),

@@ -124,7 +124,10 @@ def run(
     if as_json:
         typer.echo(json.dumps(report, indent=2))
     title = f"search: {scenario.name} (seed {scenario.seed})"
-    summary = quantity_table(title, run_summary_rows(result, report))
+    truth_n = run_world.true_n
+    if truth_n is None and scenario.noise.source == "field":
+        truth_n = analytic_world(scenario, setup).true_n  # the field at the nodes: cheap
+    summary = quantity_table(title, run_summary_rows(result, report, truth_n))
     (ui.err_console if as_json else ui.console).print(summary)
     written = [out / "result.json", *figures, *([record] if record is not None else [])]
     ui.err_console.print(f"wrote {', '.join(str(p) for p in written)}")
