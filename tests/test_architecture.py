@@ -24,6 +24,7 @@ BASE: dict[str, frozenset[str]] = {
     "choices": frozenset({"errors"}),
     "settings": frozenset({"errors"}),
     "assets": frozenset({"errors", "_version"}),
+    "stages": frozenset(),
 }
 _BASE = frozenset(BASE)
 

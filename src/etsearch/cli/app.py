@@ -9,10 +9,12 @@ registers them on :data:`app` in the order ``etsearch --help`` lists them.
 from __future__ import annotations
 
 import importlib
+import os
 import sys
 
 from etsearch.cli._common import app
 from etsearch.errors import EtsearchError
+from etsearch.stages import STAGES_FILE_ENV, clock_from_environment
 
 __all__ = ["COMMAND_MODULES", "app", "main"]
 
@@ -37,8 +39,16 @@ def main(argv: list[str] | None = None) -> None:
     Usage errors are reported by the CLI library (exit code 2); etsearch's own errors are
     printed here as one line, also with exit code 2.
     """
+    clock = clock_from_environment()  # etsearch bench run times this process's stages
     try:
-        app(args=argv)
+        if clock is None:
+            app(args=argv)
+        else:
+            with clock.activate():
+                try:
+                    app(args=argv)
+                finally:
+                    clock.write(os.environ[STAGES_FILE_ENV])
     except EtsearchError as exc:
         message = " ".join(str(exc).split())
         print(f"etsearch: error: {message}", file=sys.stderr)

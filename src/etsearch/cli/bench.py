@@ -180,3 +180,26 @@ def bench_noise_cmd(
         typer.echo(json.dumps(result, indent=2))
     else:
         ui.console.print(noise_table_markdown(result), markup=False)
+
+
+@bench_app.command("run")
+def bench_run_cmd(
+    file: Annotated[
+        str,
+        typer.Argument(help="Scenario path or bundled name (default: paper, README command 1)."),
+    ] = "paper",
+    set_: SetOption = None,
+    as_json: JsonOption = False,
+) -> None:
+    """Time `etsearch run FILE` from an empty cache and again warm, stage by stage.
+
+    Prints cold_s, warm_s, cpu_s and stages (setup, energy, moves, render, sensor, estimate,
+    truth, plots; wall and CPU seconds each), and the CPU time of `etsearch --help`. The runs
+    write into a temporary folder and a temporary cache, never into the checkout.
+    """
+    from etsearch.bench.run_job import bench_run
+
+    load(file, set_)  # a bad scenario fails here, in one line, before minutes of work
+    with status("benchmarking etsearch run (cold, then warm)"):
+        result = bench_run(file, set_ or ())
+    print_figures(result.to_dict(), as_json)

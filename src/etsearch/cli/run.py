@@ -22,6 +22,7 @@ from etsearch.cli._common import (
     write_json_atomic,
 )
 from etsearch.cli.reports import quantity_table, run_report, run_summary_rows
+from etsearch.stages import stage
 
 
 @app.command()
@@ -68,11 +69,11 @@ def run(
         from etsearch.viz.recording import RerunRecorder
 
         recorder = RerunRecorder(record)  # checks the path before any work
-    with status("building the node grid and the energy model"):
+    with status("building the node grid and the energy model"), stage("setup"):
         setup = setup_search(scenario, cache_dir=default_cache_dir())
     from etsearch.sim.backends import make_world
 
-    with stage_progress() as update:
+    with stage_progress() as update, stage("setup"):
         run_world = make_world(
             scenario,
             setup,
@@ -112,7 +113,7 @@ def run(
     if plots:
         from etsearch.viz.figures import plot_result
 
-        with status("drawing the figures"):
+        with status("drawing the figures"), stage("plots"):
             figures = plot_result(report, out, scenario=scenario, true_n=run_world.true_n)
     elif plot:
         from etsearch.viz.figures import plot_search
@@ -120,7 +121,8 @@ def run(
         true_n = run_world.true_n
         if true_n is None:
             true_n = analytic_world(scenario, setup).true_n
-        figures = [plot_search(report, setup.positions, true_n, out / "path.png")]
+        with stage("plots"):
+            figures = [plot_search(report, setup.positions, true_n, out / "path.png")]
     if as_json:
         typer.echo(json.dumps(report, indent=2))
     title = f"search: {scenario.name} (seed {scenario.seed})"

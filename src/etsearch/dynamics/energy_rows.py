@@ -20,6 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from etsearch.dynamics.energy import EnergyBatch, EnergyModel
 from etsearch.errors import ArgumentError, CacheError
+from etsearch.stages import stage
 
 __all__ = ["EnergyRows", "default_cache_dir"]
 
@@ -91,10 +92,11 @@ class EnergyRows:
             return hit
         self.misses += 1
         q = self.configurations
-        if kind == "row":
-            batch = self.model.energies(q[key[1]], q)
-        else:
-            batch = self.model.energies(q, np.broadcast_to(q[key[1]], q.shape))
+        with stage("energy"):
+            if kind == "row":
+                batch = self.model.energies(q[key[1]], q)
+            else:
+                batch = self.model.energies(q, np.broadcast_to(q[key[1]], q.shape))
         self._cache[key] = batch
         if len(self._cache) > self.max_cached:
             self._cache.popitem(last=False)
@@ -171,7 +173,8 @@ class EnergyRows:
         n = self.size
         out = np.empty((n, n))
         for i in range(n):
-            out[i] = self.model.energies(self.configurations[i], self.configurations).energy_J
+            with stage("energy"):
+                out[i] = self.model.energies(self.configurations[i], self.configurations).energy_J
             if progress is not None:
                 progress(i + 1, n)
         if path is not None:

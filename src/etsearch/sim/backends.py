@@ -16,9 +16,10 @@ The report's true N is the field's (``field``) or the rendered truth map's (``se
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -27,8 +28,9 @@ from etsearch.choices import Backend
 from etsearch.config.scenario import Scenario
 from etsearch.errors import ScenarioError
 from etsearch.search.loop import SearchSetup, analytic_world, scenario_field
-from etsearch.search.world import AnalyticWorld, World
+from etsearch.search.world import AnalyticWorld, MeasuredMove, Measurement, MoveOutcome, World
 from etsearch.sim.truth import TruthMap, compute_truth
+from etsearch.stages import active_clock, stage
 from etsearch.vision.fields import NodeField
 
 __all__ = ["BACKENDS", "RunWorld", "make_world"]
@@ -56,6 +58,37 @@ class RunWorld:
     def close(self) -> None:
         """Free what the world holds (the renderer of the MuJoCo world)."""
         self.world.close()
+
+
+class _TimedMoves:
+    """A world whose moves count as the ``moves`` stage (``etsearch bench run``)."""
+
+    def __init__(self, world: Any) -> None:
+        self._world = world
+
+    @property
+    def moves(self) -> Sequence[MeasuredMove]:
+        return self._world.moves
+
+    @property
+    def measurements(self) -> Sequence[Measurement]:
+        return self._world.measurements
+
+    def begin(self, node: int) -> None:
+        self._world.begin(node)
+
+    def measure(self, node: int, rng: np.random.Generator) -> Measurement:
+        return self._world.measure(node, rng)
+
+    def move(self, source: int, target: int) -> MoveOutcome:
+        with stage("moves"):
+            return self._world.move(source, target)
+
+    def close(self) -> None:
+        self._world.close()
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._world, name)  # frames, sim, cell: read by recordings
 
 
 def make_world(
@@ -89,22 +122,26 @@ def make_world(
     truth = None
     true_n = None
     if scenario.noise.source == "sensor":
-        truth = compute_truth(
-            scenario,
-            setup.positions,
-            setup.configurations,
-            cache_dir=cache_dir,
-            progress=progress,
-        )
+        with stage("truth"):
+            truth = compute_truth(
+                scenario,
+                setup.positions,
+                setup.configurations,
+                cache_dir=cache_dir,
+                progress=progress,
+            )
         true_n = truth.N
     world: World
     if backend == "mujoco":
         from etsearch.sim.world import MujocoWorld
 
         field = scenario_field(scenario)
-        world = MujocoWorld(scenario, setup.positions, setup.configurations, setup.rows, field)
+        mujoco_world = MujocoWorld(
+            scenario, setup.positions, setup.configurations, setup.rows, field
+        )
         if both_eyes:
-            world.frames.rendered_eyes = ("left", "right")
+            mujoco_world.frames.rendered_eyes = ("left", "right")
+        world = _TimedMoves(mujoco_world) if active_clock() is not None else mujoco_world
     elif truth is not None:
         world = AnalyticWorld(
             positions=setup.positions,

@@ -25,6 +25,7 @@ from numpy.typing import ArrayLike, NDArray
 from etsearch.config.scenario import Scenario
 from etsearch.sim.cell import Cell
 from etsearch.sim.render import make_renderer, render_camera
+from etsearch.stages import stage
 from etsearch.vision.fields import NoiseField
 from etsearch.vision.sensor import CHANNELS, Exposure, Sensor
 
@@ -205,7 +206,8 @@ class FrameTaker:
         self, data: mujoco.MjData, eyes: tuple[str, ...] = ("left", "right")
     ) -> dict[str, Image]:
         """Clean frames of ``eyes`` (default both) at the current state, uint8 RGB (H, W, 3)."""
-        return {eye: render_camera(self.renderer, data, EYES[eye]).copy() for eye in eyes}
+        with stage("render"):
+            return {eye: render_camera(self.renderer, data, EYES[eye]).copy() for eye in eyes}
 
     def _field_sigma(self, position: FloatArray) -> float:
         if self.field is None:
@@ -226,7 +228,16 @@ class FrameTaker:
             frames, float64 for 10 and 12 bit), its 8-bit view, its expected σ on the channel
             in [DN] (0–255 scale), and the sensor's exposure (None for ``field``).
         """
-        position = np.asarray(position, dtype=float)
+        with stage("sensor"):
+            return self._corrupt(clean, np.asarray(position, dtype=float), rng, roi)
+
+    def _corrupt(
+        self,
+        clean: Image,
+        position: FloatArray,
+        rng: np.random.Generator,
+        roi: tuple[int, int, int, int] | None,
+    ) -> tuple[NDArray[np.generic], Image, float, Exposure | None]:
         if self.sensor is not None:
             frame = self.sensor.capture(clean, position, rng, channel=self.channel, roi=roi)
             # 8-bit frames go to the estimator as integers, so it can tell clipped pixels
@@ -306,7 +317,8 @@ class FrameTaker:
             second = None
             if self.estimator == "two_frame":
                 second = self.corrupt(img, position, eye_rng, roi)[0]
-            est = estimate_sigma(frame, self.estimator, second=second, channel=self.channel)
+            with stage("estimate"):
+                est = estimate_sigma(frame, self.estimator, second=second, channel=self.channel)
             estimates[eye] = float(est.sigma)
             if est.patches is not None:
                 patches += int(est.patches)

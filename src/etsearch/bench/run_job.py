@@ -1,0 +1,158 @@
+"""``etsearch bench run``: the README's first command, timed cold and warm, stage by stage.
+
+The benchmark runs ``etsearch run SCENARIO`` twice in child processes that share one fresh,
+empty cache folder (``ETSEARCH_CACHE``): the first run starts cold (no energy rows, no truth
+map, no compiled caches of its own), the second finds what the first left. Each child times its
+stages (:mod:`etsearch.stages`) and writes them to a file the benchmark reads back. Everything
+goes to a temporary folder, so nothing is written into the checkout.
+
+Wall time and CPU time are both reported: the machines are shared, and CPU time (the child's
+user + system time, all threads) is the steadier figure.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from etsearch.errors import ExecutorError
+from etsearch.stages import STAGES_FILE_ENV
+
+__all__ = ["COLD_TARGET_S", "HELP_TARGET_CPU_S", "WARM_TARGET_S", "RunBench", "bench_run"]
+
+#: The issue's targets for README command 1 on a 2-core CPU machine, in [s].
+COLD_TARGET_S = 120.0
+WARM_TARGET_S = 45.0
+#: ``etsearch --help`` CPU time target, in [s].
+HELP_TARGET_CPU_S = 0.5
+
+
+@dataclass(frozen=True)
+class ChildRun:
+    """One timed child process.
+
+    Attributes:
+        wall_s: Its wall time, in [s].
+        cpu_s: Its user + system CPU time (all threads), in [s].
+        stages: Its stage totals (:meth:`etsearch.stages.StageClock.to_dict`), or empty.
+    """
+
+    wall_s: float
+    cpu_s: float
+    stages: dict[str, dict[str, Any]] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class RunBench:
+    """The figures of ``etsearch bench run``.
+
+    Attributes:
+        scenario: The scenario reference given to ``etsearch run``.
+        command: The command line timed (without the output and cache folders).
+        cold, warm: The two runs.
+        help: ``etsearch --help``.
+    """
+
+    scenario: str
+    command: list[str]
+    cold: ChildRun
+    warm: ChildRun
+    help: ChildRun
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON contract: ``cold_s``, ``warm_s``, ``cpu_s``, ``stages`` (the cold run's).
+
+        Then the warm run's CPU time and stages, ``--help``'s CPU time and the targets.
+        """
+        return {
+            "cold_s": self.cold.wall_s,
+            "warm_s": self.warm.wall_s,
+            "cpu_s": self.cold.cpu_s,
+            "stages": self.cold.stages,
+            "warm_cpu_s": self.warm.cpu_s,
+            "warm_stages": self.warm.stages,
+            "help_cpu_s": self.help.cpu_s,
+            "warm_over_cold": self.warm.wall_s / self.cold.wall_s if self.cold.wall_s else None,
+            "targets": {
+                "cold_s": COLD_TARGET_S,
+                "warm_s": WARM_TARGET_S,
+                "help_cpu_s": HELP_TARGET_CPU_S,
+                "cold_met": self.cold.wall_s <= COLD_TARGET_S,
+                "warm_met": self.warm.wall_s <= WARM_TARGET_S,
+                "help_met": self.help.cpu_s <= HELP_TARGET_CPU_S,
+            },
+            "scenario": self.scenario,
+            "command": self.command,
+        }
+
+
+def _child_cpu_s() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return float(usage.ru_utime + usage.ru_stime)
+
+
+def _timed(cmd: Sequence[str], env: dict[str, str], stages_file: Path | None) -> ChildRun:
+    if stages_file is not None:
+        env = {**env, STAGES_FILE_ENV: str(stages_file)}
+    cpu0, wall0 = _child_cpu_s(), time.perf_counter()
+    proc = subprocess.run(list(cmd), env=env, capture_output=True, text=True, check=False)
+    wall, cpu = time.perf_counter() - wall0, _child_cpu_s() - cpu0
+    if proc.returncode != 0:
+        last = (proc.stderr.strip().splitlines() or ["(no output)"])[-1]
+        raise ExecutorError(f"{' '.join(cmd[2:])} exited with {proc.returncode}: {last}")
+    stages: dict[str, dict[str, Any]] = {}
+    if stages_file is not None and stages_file.is_file():
+        stages = json.loads(stages_file.read_text(encoding="utf-8"))
+    return ChildRun(wall_s=wall, cpu_s=cpu, stages=stages)
+
+
+def bench_run(
+    scenario: str = "paper",
+    overrides: Sequence[str] = (),
+    *,
+    progress: Callable[[str], None] | None = None,
+) -> RunBench:
+    """Time ``etsearch run SCENARIO`` cold and warm, and ``etsearch --help``.
+
+    Args:
+        scenario: A scenario path or bundled name (default: README command 1's ``paper``).
+        overrides: ``--set`` values passed on to both runs.
+        progress: Called with a short label as each timed command starts.
+
+    Returns:
+        The figures.
+
+    Raises:
+        ExecutorError: A timed command failed; the message has its last line of stderr.
+    """
+    base = [sys.executable, "-m", "etsearch"]
+    sets = [arg for item in overrides for arg in ("--set", item)]
+    with tempfile.TemporaryDirectory(prefix="etsearch-bench-run-") as tmp:
+        root = Path(tmp)
+        env = {**os.environ, "ETSEARCH_CACHE": str(root / "cache")}
+        env.pop(STAGES_FILE_ENV, None)
+        runs: list[ChildRun] = []
+        for label in ("cold", "warm"):
+            if progress is not None:
+                progress(f"{label} run of etsearch run {scenario}")
+            cmd = [*base, "run", scenario, *sets, "--out", str(root / label)]
+            runs.append(_timed(cmd, env, root / f"stages-{label}.json"))
+        if progress is not None:
+            progress("etsearch --help")
+        help_run = _timed([*base, "--help"], env, None)
+    return RunBench(
+        scenario=scenario,
+        command=["etsearch", "run", scenario, *sets],
+        cold=runs[0],
+        warm=runs[1],
+        help=help_run,
+    )
