@@ -79,7 +79,6 @@ def run(
             setup,
             backend or scenario.backend,
             cache_dir=default_cache_dir(),
-            both_eyes=recorder is not None,
             progress=lambda done, total: update("rendering the true N map", done, total),
         )
     columns = (SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn())

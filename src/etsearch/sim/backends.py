@@ -98,7 +98,6 @@ def make_world(
     *,
     cache_dir: str | Path | None = None,
     progress: Callable[[int, int], None] | None = None,
-    both_eyes: bool = False,
 ) -> RunWorld:
     """Build the world of a run.
 
@@ -108,8 +107,6 @@ def make_world(
         backend: ``"analytic"`` or ``"mujoco"``.
         cache_dir: Where the rendered truth map is cached (``noise.source: sensor``).
         progress: Called as ``progress(done, total)`` while the truth is rendered.
-        both_eyes: Render both eyes at every measurement even when the estimator reads one
-            (a recording shows them); the results are the same either way.
 
     Raises:
         ScenarioError: Unknown backend.
@@ -139,8 +136,6 @@ def make_world(
         mujoco_world = MujocoWorld(
             scenario, setup.positions, setup.configurations, setup.rows, field
         )
-        if both_eyes:
-            mujoco_world.frames.rendered_eyes = ("left", "right")
         world = _TimedMoves(mujoco_world) if active_clock() is not None else mujoco_world
     elif truth is not None:
         world = AnalyticWorld(

@@ -298,6 +298,10 @@ class RerunRecorder:
         rec.save(self.path, default_blueprint=default_blueprint())
         self._rec = rec
         self._sim = _simulator(world)
+        frames = getattr(world, "frames", None)
+        if frames is not None and hasattr(frames, "rendered_eyes"):
+            # show both eyes; each eye has its own noise stream, so the run does not change
+            frames.rendered_eyes = ("left", "right")
         backend = "mujoco" if self._sim is not None else "analytic"
         rec.send_recording_name(f"{scenario.name} seed {scenario.seed} ({backend})")
         self._setup = setup
