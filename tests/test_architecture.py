@@ -27,6 +27,7 @@ BASE: dict[str, frozenset[str]] = {
     "files": frozenset({"errors"}),
     "glenv": frozenset(),
     "cachefile": frozenset({"errors", "files"}),
+    "stages": frozenset(),
 }
 _BASE = frozenset(BASE)
 

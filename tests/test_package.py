@@ -133,6 +133,43 @@ def test_assets_resolve_from_an_unpacked_wheel(wheel: Path, tmp_path: Path) -> N
     out = _python(code, env, cwd=tmp_path)
     assert out.returncode == 0, out.stderr
     models, scenarios, name = out.stdout.strip().splitlines()
+    # bundled files by name, from a folder that holds no scenarios
+    by_name = (
+        "from etsearch.config.scenario import load_scenario;"
+        "from etsearch.experiments.sweep import load_sweep;"
+        "from etsearch.experiments.policy_benchmark import load_suite;"
+        "print(load_scenario('paper_fig22').name); print(load_sweep('fig22_e_threshold')[1]);"
+        "print(load_suite('policy_suite')[0].name)"
+    )
+    out = _python(by_name, env, cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    scenario_name, sweep_scenario, suite_name = out.stdout.strip().splitlines()
+    assert scenario_name == "paper_fig22"
+    assert Path(sweep_scenario) == site / "etsearch" / "scenarios" / "paper_fig22.yaml"
+    assert suite_name == "policy_suite"
     assert Path(models) == site / "etsearch" / "models"
     assert Path(scenarios) == site / "etsearch" / "scenarios"
     assert name == "paper"
+
+
+def test_import_and_help_do_not_load_the_heavy_libraries() -> None:
+    """``import etsearch`` and ``etsearch --help`` stay fast: SciPy's big subpackages, Pinocchio,
+    MuJoCo, OpenCV, Matplotlib and Rerun are imported where they are used, not up front."""
+    heavy = ("scipy", "pinocchio", "mujoco", "cv2", "matplotlib", "rerun", "pydantic")
+    code = (
+        "import sys, etsearch;"
+        "first = set(sys.modules);"
+        "import etsearch.cli.app;"
+        f"heavy = {heavy!r};"
+        "print(','.join(h for h in heavy if h in first));"
+        "print(','.join(h for h in heavy[:-1] if h in sys.modules))"
+    )
+    out = _python(code, dict(os.environ))
+    assert out.returncode == 0, out.stderr
+    after_import, after_cli = [*out.stdout.splitlines(), "", ""][:2]
+    assert after_import == "", f"import etsearch loads {after_import}"
+    assert after_cli == "", f"the CLI loads {after_cli} before any command runs"
+    # the lazy names still resolve
+    assert etsearch.load_scenario is not None and "load_scenario" in dir(etsearch)
+    with pytest.raises(AttributeError, match="no attribute 'nope'"):
+        _ = etsearch.nope  # type: ignore[attr-defined]

@@ -7,14 +7,16 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from enum import StrEnum
 from pathlib import Path
-from typing import Annotated, Any, TypeVar
+from typing import TYPE_CHECKING, Annotated, Any, TypeVar
 
 import typer
 from rich.console import Console
 
 from etsearch._version import __version__
-from etsearch.config.scenario import Scenario, load_scenario
 from etsearch.files import atomic_write_json
+
+if TYPE_CHECKING:
+    from etsearch.config.scenario import Scenario
 
 E = TypeVar("E", bound=StrEnum)
 
@@ -52,6 +54,10 @@ SetOption = Annotated[
 
 #: ``--json``: print a JSON object instead of a table.
 JsonOption = Annotated[bool, typer.Option("--json", help="Print a JSON object.")]
+#: A scenario argument: a path, or the name of a bundled scenario (``etsearch scenarios``).
+ScenarioArgument = Annotated[
+    str, typer.Argument(help="Scenario YAML file, or a bundled name (etsearch scenarios).")
+]
 
 
 def _version_callback(value: bool) -> None:
@@ -146,6 +152,8 @@ def load(path: str, overrides: list[str] | None = None, seed: int | None = None)
     items = list(overrides or [])
     if seed is not None:
         items.append(f"seed={seed}")
+    from etsearch.config.scenario import load_scenario  # imported on use: --help stays fast
+
     return load_scenario(path, items)
 
 

@@ -30,12 +30,22 @@ import typer
 from etsearch import glenv
 from etsearch.cli._common import STATE, app
 from etsearch.errors import EtsearchError, EtsearchWarning, Interrupted
+from etsearch.stages import STAGES_FILE_ENV, clock_from_environment
 
 __all__ = ["COMMAND_MODULES", "INTERRUPT_GRACE_S", "app", "main"]
 
 #: The command modules, in the order ``etsearch --help`` lists their commands; importing one
 #: registers its commands on :data:`app`.
-COMMAND_MODULES: tuple[str, ...] = ("space", "run", "sweep", "vision", "energy", "bench", "cache")
+COMMAND_MODULES: tuple[str, ...] = (
+    "space",
+    "run",
+    "sweep",
+    "vision",
+    "energy",
+    "bench",
+    "cache",
+    "scenarios",
+)
 for _name in COMMAND_MODULES:
     importlib.import_module(f"etsearch.cli.{_name}")
 
@@ -119,11 +129,19 @@ def main(argv: list[str] | None = None) -> None:
     main_thread = threading.current_thread() is threading.main_thread()
     if main_thread:
         signal.signal(signal.SIGINT, _on_sigint)
+    clock = clock_from_environment()  # etsearch bench run times this process's stages
     try:
         with warnings.catch_warnings():
             warnings.showwarning = _show_warning
             warnings.simplefilter("always", EtsearchWarning)  # shown, never an error
-            code = app(args=argv, prog_name="etsearch", standalone_mode=False)
+            if clock is None:
+                code = app(args=argv, prog_name="etsearch", standalone_mode=False)
+            else:
+                with clock.activate():
+                    try:
+                        code = app(args=argv, prog_name="etsearch", standalone_mode=False)
+                    finally:
+                        clock.write(os.environ[STAGES_FILE_ENV])
     except Interrupted:
         _say_interrupted()
         _exit(130)

@@ -11,6 +11,7 @@ import typer
 from etsearch.choices import Backend
 from etsearch.cli import _common as ui
 from etsearch.cli._common import (
+    ScenarioArgument,
     SetOption,
     app,
     choice_option,
@@ -22,11 +23,12 @@ from etsearch.cli._common import (
 )
 from etsearch.cli.reports import quantity_table, run_report, run_summary_rows
 from etsearch.files import check_output_dir
+from etsearch.stages import stage
 
 
 @app.command()
 def run(
-    file: Annotated[str, typer.Argument(help="Scenario YAML file.")],
+    file: ScenarioArgument,
     out: Annotated[Path, typer.Option("--out", help="Output folder.")] = Path("runs/latest"),
     seed: Annotated[
         int | None, typer.Option("--seed", help="Override the scenario's seed.")
@@ -43,11 +45,14 @@ def run(
         ),
     ] = False,
     backend: Annotated[
-        Backend,
+        Backend | None,
         choice_option(
-            Backend, "--backend", help="analytic (model energy) or mujoco (simulated moves)."
+            Backend,
+            "--backend",
+            help="analytic (model energy) or mujoco (simulated moves, rendered frames); "
+            "default: the scenario's backend.",
         ),
-    ] = Backend.ANALYTIC,
+    ] = None,
     record: Annotated[
         Path | None,
         typer.Option("--record", help="Write a Rerun recording of the run (FILE.rrd)."),
@@ -66,15 +71,15 @@ def run(
         from etsearch.viz.recording import RerunRecorder
 
         recorder = RerunRecorder(record)  # checks the path before any work
-    with status("building the node grid and the energy model"):
+    with status("building the node grid and the energy model"), stage("setup"):
         setup = setup_search(scenario, cache_dir=default_cache_dir())
     from etsearch.sim.backends import make_world
 
-    with stage_progress() as update:
+    with stage_progress() as update, stage("setup"):
         run_world = make_world(
             scenario,
             setup,
-            backend,
+            backend or scenario.backend,
             cache_dir=default_cache_dir(),
             progress=lambda done, total: update("rendering the true N map", done, total),
         )
@@ -109,7 +114,7 @@ def run(
     if plots:
         from etsearch.viz.figures import plot_result
 
-        with status("drawing the figures"):
+        with status("drawing the figures"), stage("plots"):
             figures = plot_result(report, out, scenario=scenario, true_n=run_world.true_n)
     elif plot:
         from etsearch.viz.figures import plot_search
@@ -117,11 +122,15 @@ def run(
         true_n = run_world.true_n
         if true_n is None:
             true_n = analytic_world(scenario, setup).true_n
-        figures = [plot_search(report, setup.positions, true_n, out / "path.png")]
+        with stage("plots"):
+            figures = [plot_search(report, setup.positions, true_n, out / "path.png")]
     if as_json:
         typer.echo(json.dumps(report, indent=2))
     title = f"search: {scenario.name} (seed {scenario.seed})"
-    summary = quantity_table(title, run_summary_rows(result, report))
+    truth_n = run_world.true_n
+    if truth_n is None and scenario.noise.source == "field":
+        truth_n = analytic_world(scenario, setup).true_n  # the field at the nodes: cheap
+    summary = quantity_table(title, run_summary_rows(result, report, truth_n))
     (ui.err_console if as_json else ui.console).print(summary)
     written = [out / "result.json", *figures, *([record] if record is not None else [])]
     ui.err_console.print(f"wrote {', '.join(str(p) for p in written)}")

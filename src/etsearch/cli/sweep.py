@@ -17,7 +17,9 @@ from etsearch.files import atomic_write_text, check_output_dir
 
 @app.command()
 def sweep(
-    file: Annotated[str, typer.Argument(help="Sweep YAML file.")],
+    file: Annotated[
+        str, typer.Argument(help="Sweep YAML file, or a bundled name (etsearch scenarios).")
+    ],
     workers: Annotated[
         int | None, typer.Option("--workers", help="Parallel runs (worker processes or Ray CPUs).")
     ] = None,

@@ -31,6 +31,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from scipy import stats
 
 from etsearch.choices import Executor
+from etsearch.config.bundled import FileKind, not_found_hint, resolve_file
 from etsearch.config.scenario import Scenario, load_scenario, read_yaml_file
 from etsearch.dynamics.energy_rows import default_cache_dir
 from etsearch.errors import ArgumentError, ScenarioError
@@ -89,7 +90,9 @@ def load_suite(path: str | Path) -> tuple[SuiteConfig, list[tuple[str, Path, dic
     Raises:
         ScenarioError: Missing file, unknown policy or scenario, or invalid overrides.
     """
-    path = Path(path)
+    path = resolve_file(path, FileKind.SUITE)
+    if not path.exists():
+        raise ScenarioError(f"{path}: suite file not found{not_found_hint(FileKind.SUITE)}")
     data = read_yaml_file(path, "suite")
     try:
         cfg = SuiteConfig.model_validate_json(json.dumps(data, default=str))

@@ -34,6 +34,7 @@ from typing import Annotated, Any
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from etsearch.choices import Executor
+from etsearch.config.bundled import FileKind, not_found_hint, resolve_file
 from etsearch.config.scenario import Scenario, load_scenario, read_yaml_file
 from etsearch.dynamics.energy_rows import default_cache_dir
 from etsearch.errors import ArgumentError, ScenarioError
@@ -189,7 +190,9 @@ def load_sweep(path: str | Path) -> tuple[SweepConfig, Path]:
     Raises:
         ScenarioError: The file or its scenario is missing or invalid.
     """
-    path = Path(path)
+    path = resolve_file(path, FileKind.SWEEP)
+    if not path.exists():
+        raise ScenarioError(f"{path}: sweep file not found{not_found_hint(FileKind.SWEEP)}")
     data = read_yaml_file(path, "sweep")
     try:
         cfg = SweepConfig.model_validate_json(json.dumps(data, default=str))
