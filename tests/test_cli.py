@@ -269,7 +269,7 @@ def test_energy_drive_train_json_and_table() -> None:
     assert weak.returncode == 0, weak.stderr
     assert "irb4600: fails the checks (a)-(c)" in weak.stdout
     bad = etsearch("energy", "drive-train", "--preset", "frobnicate")
-    assert bad.returncode == 2 and "choose one of table_a4, irb4600" in bad.stderr
+    assert bad.returncode == 2 and "'frobnicate' is not one of 'table_a4', 'irb4600'" in bad.stderr
 
 
 def test_validate_refuses_motors_that_cannot_hold_the_arm(tmp_path: Path) -> None:

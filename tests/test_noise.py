@@ -361,8 +361,6 @@ def test_cli_estimate_table(image_files: dict[str, tuple[str, float]]) -> None:
     [
         (["estimate", "/no/such/image.png"], "no such file"),
         (["estimate", "JUNK"], "cannot read it as an image"),
-        (["estimate", "GREY", "--estimator", "bogus"], "'bogus' is unknown; choose one of"),
-        (["estimate", "GREY", "--channel", "cyan"], "channel 'cyan' is unknown"),
         (["estimate", "GREY", "--estimator", "two_frame"], "second frame"),
     ],
 )
@@ -382,3 +380,22 @@ def test_cli_estimate_errors_one_line_exit_2(
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and err.startswith("etsearch: error:")
     assert pytest.importorskip("re").search(match, err)
+
+
+@pytest.mark.parametrize(
+    ("args", "match"),
+    [
+        (["--estimator", "bogus"], "'bogus' is not one of 'liu2013', 'immerkaer'"),
+        (["--channel", "cyan"], "'cyan' is not one of 'grey', 'red', 'green', 'blue'"),
+    ],
+)
+def test_cli_estimate_unknown_choices_are_usage_errors(
+    image_files: dict[str, tuple[str, float]],
+    capsys: pytest.CaptureFixture[str],
+    args: list[str],
+    match: str,
+) -> None:
+    with pytest.raises(SystemExit) as info:
+        main(["estimate", image_files["grey8"][0], *args])
+    assert info.value.code == 2
+    assert match in capsys.readouterr().err

@@ -232,7 +232,7 @@ def test_sweep_cli_resume(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("args", "pattern"),
     [
-        (["--executor", "dask"], "'dask'; choose one of local, ray"),
+        (["--executor", "dask"], "'dask' is not one of 'local', 'ray'"),
         (["--address", "auto"], "only used with --executor ray"),
     ],
 )
@@ -240,3 +240,69 @@ def test_sweep_cli_bad_executor_options(tmp_path: Path, args: list[str], pattern
     out = _cli(str(write_small_sweep(tmp_path)), *args)
     assert out.returncode == 2
     assert pattern in out.stderr and "Traceback" not in out.stderr
+
+
+def test_set_and_seeds_act_like_the_same_keys_in_the_file(tmp_path: Path) -> None:
+    path = write_small_sweep(tmp_path)
+    data = yaml.safe_load(path.read_text())
+    data["seeds"] = 2
+    data["set"]["policy.k_est"] = 10
+    edited = tmp_path / "edited.yaml"
+    edited.write_text(yaml.safe_dump(data))
+    by_flags = run_sweep(path, workers=1, overrides=["policy.k_est=10"], seeds=2).to_dict()
+    by_file = run_sweep(edited, workers=1).to_dict()
+    assert by_flags["seeds"] == [0, 1] and by_flags["set"]["policy.k_est"] == 10
+    assert by_flags["runs"] == by_file["runs"]
+    # The same effective overrides give the same job keys, so --resume finds the runs.
+    sha = "0" * 64
+    assert job_key(sha, {**data["set"]}, 0) == job_key(sha, {**by_flags["set"]}, 0)
+
+
+@pytest.mark.parametrize(
+    ("overrides", "seeds", "pattern"),
+    [
+        (["policy.k_sd=3"], None, r"varies policy\.k_sd over \[5\.0, 50\.0\]"),
+        (["policy.k_est"], None, "expected section.field=value"),
+        ([], 0, "--seeds 0: need a number of seeds from 1 to 100000"),
+        (["policy.k_est=-2"], None, r"policy\.k_est = -2"),
+    ],
+)
+def test_bad_set_or_seeds_are_refused_before_running(
+    tmp_path: Path, overrides: list[str], seeds: int | None, pattern: str
+) -> None:
+    with pytest.raises(ScenarioError, match=pattern):
+        run_sweep(write_small_sweep(tmp_path), workers=1, overrides=overrides, seeds=seeds)
+
+
+def test_sweep_cli_set_and_seeds(tmp_path: Path) -> None:
+    path, out = str(write_small_sweep(tmp_path)), str(tmp_path / "o")
+    done = _cli(path, "--workers", "1", "--out", out, "--seeds", "1",
+                "--set", "policy.k_est=10", "--json")  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    result = json.loads(done.stdout)
+    assert result["seeds"] == [0] and result["set"]["policy.k_est"] == 10
+    assert [row["runs"] for row in result["rows"]] == [1, 1]
+    bad = _cli(path, "--set", "policy.k_sd=3")
+    assert bad.returncode == 2 and "varies policy.k_sd" in bad.stderr
+
+
+def test_ctrl_c_on_a_sweep_tells_how_to_resume(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from etsearch.cli import main
+
+    out = tmp_path / "o"
+
+    def interrupted(*args: object, **kwargs: object) -> None:
+        out.mkdir()
+        (out / RUNS_FILE).write_text(json.dumps({"key": "k", "run": {}}) + "\n")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(sweep_module, "run_sweep", interrupted)
+    with pytest.raises(SystemExit) as info:
+        main(["sweep", "s.yaml", "--out", str(out), "--seeds", "4", "--set", "policy.k_est=10"])
+    assert info.value.code == 130
+    err = " ".join(capsys.readouterr().err.split())
+    assert f"1 finished runs are kept in {out / RUNS_FILE}" in err
+    expected = f"etsearch sweep s.yaml --out {out} --set policy.k_est=10 --seeds 4 --resume"
+    assert expected in err

@@ -19,19 +19,28 @@ from etsearch.config.scenario import Scenario, load_scenario
 
 E = TypeVar("E", bound=StrEnum)
 
+#: Help texts are plain text, not Rich markup: units such as ``[m]`` and ``[s]`` must show.
+MARKUP_MODE = None
+
 app = typer.Typer(
     name="etsearch",
     help="Energy-aware camera location search: a MuJoCo/Pinocchio testbed.",
-    add_completion=False,
     no_args_is_help=True,
     pretty_exceptions_enable=False,
+    rich_markup_mode=MARKUP_MODE,
 )
 
 
+#: Its help is the docstring of its callback, ``etsearch.cli.energy.energy``.
 energy_app = typer.Typer(
-    help="Motor energy of camera moves (section 4.4).", invoke_without_command=True
+    invoke_without_command=True,
+    rich_markup_mode=MARKUP_MODE,
 )
-bench_app = typer.Typer(help="Benchmarks that print figures as JSON.", no_args_is_help=True)
+bench_app = typer.Typer(
+    help="Benchmarks that print figures as JSON.",
+    no_args_is_help=True,
+    rich_markup_mode=MARKUP_MODE,
+)
 app.add_typer(energy_app, name="energy")
 app.add_typer(bench_app, name="bench")
 
@@ -164,40 +173,22 @@ def write_json_atomic(path: Path, obj: Any) -> None:
         raise
 
 
-def complete_choices(choices: type[StrEnum]) -> Callable[[str], list[str]]:
-    """Shell completion of an option that takes one of ``choices``' values."""
-    names = [c.value for c in choices]
-    return lambda incomplete: [n for n in names if n.startswith(incomplete)]
-
-
 def choice_option(choices: type[E], name: str, *, help: str) -> Any:
     """A ``typer.Option`` that takes one of ``choices``' values and passes on the member.
 
-    ``--help`` lists the values (``[analytic|mujoco]``) and shells complete them; any other
-    value is a usage error (exit code 2) naming the value and the choices.
+    The parameter is annotated with the enum itself, so Typer makes it a ``click.Choice``:
+    ``--help`` lists the values (``[analytic|mujoco]``), shells complete them (after
+    ``etsearch --install-completion``), and any other value is a usage error (exit code 2)
+    naming the value and the choices.
 
     Args:
-        choices: The enum of :mod:`etsearch.choices` the option takes.
+        choices: The enum of :mod:`etsearch.choices` the option takes; the parameter's
+            annotation must be this enum (or the enum or ``None``).
         name: The option's flag, e.g. ``"--backend"``.
         help: The option's help text.
     """
-    names = [c.value for c in choices]
-
-    def parse(value: Any) -> E:
-        if isinstance(value, choices):
-            return value
-        try:
-            return choices(value)
-        except ValueError:
-            raise typer.BadParameter(f"{value!r}; choose one of {', '.join(names)}") from None
-
-    return typer.Option(
-        name,
-        parser=parse,
-        metavar=f"[{'|'.join(names)}]",
-        autocompletion=complete_choices(choices),
-        help=help,
-    )
+    del choices  # the annotation carries the enum; the argument documents the call site
+    return typer.Option(name, help=help, case_sensitive=True)
 
 
 def print_figures(result: dict[str, Any], as_json: bool) -> None:

@@ -30,7 +30,7 @@ def main(argv: list[str] | None = None) -> None:
     printed here as one line, also with exit code 2.
     """
     try:
-        app(args=argv)
+        app(args=argv, prog_name="etsearch")
     except EtsearchError as exc:
         message = " ".join(str(exc).split())
         print(f"etsearch: error: {message}", file=sys.stderr)

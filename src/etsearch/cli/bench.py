@@ -32,7 +32,10 @@ def bench_energy_cmd(
     set_: SetOption = None,
     as_json: JsonOption = False,
 ) -> None:
-    """Time one energy row of 2 000 targets against batched inverse dynamics alone."""
+    """Time one energy row of 2 000 targets against batched inverse dynamics alone.
+
+    Example: etsearch bench energy --targets 500 --json
+    """
     from etsearch.bench.runs import bench_energy
 
     with status("benchmarking the energy row"):
@@ -50,7 +53,10 @@ def bench_sim_cmd(
     set_: SetOption = None,
     as_json: JsonOption = False,
 ) -> None:
-    """Wall time of one simulated move and the real-time factor of the MuJoCo cell."""
+    """Wall time of one simulated move and the real-time factor of the MuJoCo cell.
+
+    Example: etsearch bench sim --moves 5 --json
+    """
     from etsearch.assets import scenario_path
     from etsearch.bench.runs import bench_sim
 
@@ -79,7 +85,10 @@ def bench_record_cmd(
     set_: SetOption = None,
     as_json: JsonOption = False,
 ) -> None:
-    """Time the same run with and without --record in one process; print the ratio."""
+    """Time the same run with and without --record in one process; print the ratio.
+
+    Example: etsearch bench record --repeats 2 --json
+    """
     from etsearch.assets import scenario_path
     from etsearch.dynamics.energy_rows import default_cache_dir
     from etsearch.viz.recording import bench_record
@@ -106,7 +115,10 @@ def bench_policies_cmd(
     out: Annotated[Path | None, typer.Option("--out", help="Output folder.")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the JSON to stdout.")] = False,
 ) -> None:
-    """Run every policy on every scenario of a suite; mean and 95 % interval per metric."""
+    """Run every policy on every scenario of a suite; mean and 95 % interval per metric.
+
+    Example: etsearch bench policies scenarios/policy_suite.yaml --seeds 5 --workers 2
+    """
     from etsearch.experiments.policy_benchmark import bench_policies, policies_table_markdown
 
     with stage_progress() as progress:
@@ -139,7 +151,10 @@ def bench_search_cmd(
     set_: SetOption = None,
     as_json: JsonOption = False,
 ) -> None:
-    """Median time of one policy decision, and the wall time of one run."""
+    """Median time of one policy decision, and the wall time of one run.
+
+    Example: etsearch bench search --decisions 20 --json
+    """
     from etsearch.assets import scenario_path
     from etsearch.bench.runs import bench_search
 
@@ -166,7 +181,10 @@ def bench_noise_cmd(
     set_: SetOption = None,
     as_json: JsonOption = False,
 ) -> None:
-    """Accuracy (renders, skimage.data) and 1080p speed of every noise estimator; targets."""
+    """Accuracy (renders, skimage.data) and 1080p speed of every noise estimator; targets.
+
+    Example: etsearch bench noise --quick --json
+    """
     from etsearch.bench.noise import bench_noise, noise_table_markdown
 
     scenario = load(file or str(default_scenario()), set_)

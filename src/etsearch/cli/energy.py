@@ -66,7 +66,10 @@ def energy(
     set_: SetOption = None,
     as_json: JsonOption = False,
 ) -> None:
-    """Cost one move from --from to --to (camera facing down), or run a subcommand."""
+    """Motor energy (section 4.4): one move from --from to --to (camera down), or a subcommand.
+
+    Example: etsearch energy --from -0.30 0.05 1.20 --to -0.45 0.45 1.20 --json
+    """
     if ctx.invoked_subcommand is not None:
         return
     if from_ is None or to is None:
@@ -122,7 +125,10 @@ def energy_table1(
     set_: SetOption = None,
     as_json: JsonOption = False,
 ) -> None:
-    """Reproduce Table 1: energy and settling time of the paper's move against τ_delay."""
+    """Reproduce Table 1: energy and settling time of the paper's move against τ_delay.
+
+    Example: etsearch energy table1 --gravity full --json
+    """
     from etsearch.experiments.table1 import TABLE1_SETTINGS, table1
 
     motors = None
@@ -166,7 +172,10 @@ def energy_drive_train(
     set_: SetOption = None,
     as_json: JsonOption = False,
 ) -> None:
-    """Check a drive train: axis speed, holding torque and current, reflected inertia."""
+    """Check a drive train: axis speed, holding torque and current, reflected inertia.
+
+    Example: etsearch energy drive-train --preset irb4600 --payload 20
+    """
     from etsearch.dynamics.drive_train import check_drive_train
 
     items = ([f"energy.motors.preset={preset}"] if preset is not None else []) + list(set_ or [])

@@ -52,7 +52,10 @@ def run(
         typer.Option("--record", help="Write a Rerun recording of the run (FILE.rrd)."),
     ] = None,
 ) -> None:
-    """Run one search and write OUT/result.json (and OUT/path.png, or every figure with --plots)."""
+    """Run one search and write OUT/result.json (and OUT/path.png, or every figure with --plots).
+
+    Example: etsearch run scenarios/paper_fig22.yaml --out runs/a --seed 3 --set policy.k_est=10
+    """
     from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
     from etsearch.dynamics.energy_rows import default_cache_dir
@@ -147,6 +150,8 @@ def plot(
 
     For a result.json the scenario is rebuilt from its scenario_config key (or --scenario).
     For a sweep: line plots of each metric against one varied field, heat maps for two.
+
+    Example: etsearch plot runs/latest/result.json --out runs/latest --dpi 150
     """
     from etsearch.viz.figures import plot_file
 

@@ -73,7 +73,10 @@ def validate(
     file: Annotated[str, typer.Argument(help="Scenario YAML file.")],
     set_: SetOption = None,
 ) -> None:
-    """Check a scenario file; exit 0 when it is valid, 2 with a one-line reason otherwise."""
+    """Check a scenario file; exit 0 when it is valid, 2 with a one-line reason otherwise.
+
+    Example: etsearch validate scenarios/paper.yaml
+    """
     scenario = load(file, set_)
     geometry = scenario.geometry()
     ui.console.print(
@@ -88,7 +91,10 @@ def space(
     as_json: JsonOption = False,
     set_: SetOption = None,
 ) -> None:
-    """Compute the camera operational space of section 5 and its node counts."""
+    """Compute the camera operational space of section 5 and its node counts.
+
+    Example: etsearch space scenarios/paper.yaml --set space.grid_resolution=0.03 --json
+    """
     report = space_report(load(file, set_))
     if as_json:
         typer.echo(json.dumps(report, indent=2))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shlex
 from pathlib import Path
 from typing import Annotated
 
@@ -11,7 +12,13 @@ from rich.table import Table
 
 from etsearch.choices import Executor
 from etsearch.cli import _common as ui
-from etsearch.cli._common import app, choice_option, stage_progress, write_json_atomic
+from etsearch.cli._common import (
+    SetOption,
+    app,
+    choice_option,
+    stage_progress,
+    write_json_atomic,
+)
 
 
 @app.command()
@@ -33,27 +40,43 @@ def sweep(
     out: Annotated[
         Path | None, typer.Option("--out", help="Output folder (default runs/sweeps/NAME).")
     ] = None,
+    set_: SetOption = None,
+    seeds: Annotated[
+        int | None,
+        typer.Option(
+            "--seeds", min=1, max=100_000, help="Seeds 0..N-1 per row instead of the file's."
+        ),
+    ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the JSON to stdout.")] = False,
 ) -> None:
     """Run a grid of overrides × seeds in parallel; print and write the table.
 
     Each finished run is appended to OUT/runs.jsonl at once; --resume skips those runs.
+    --set adds to the file's set (and wins over it); it cannot fix a field the file varies.
+
+    Example: etsearch sweep scenarios/sweeps/table2_k_est.yaml --seeds 5 --set policy.k_sd=30
     """
     from etsearch.experiments.sweep import load_sweep, run_sweep, sweep_table, sweep_table_markdown
 
     if address is not None and executor != "ray":
         raise typer.BadParameter("only used with --executor ray", param_hint="--address")
     folder = out or Path("runs") / "sweeps" / load_sweep(file)[0].name
-    with stage_progress() as progress:
-        result = run_sweep(
-            file,
-            workers=workers,
-            progress=progress,
-            out_dir=folder,
-            resume=resume,
-            executor=executor,
-            address=address,
-        ).to_dict()
+    try:
+        with stage_progress() as progress:
+            result = run_sweep(
+                file,
+                workers=workers,
+                progress=progress,
+                out_dir=folder,
+                resume=resume,
+                executor=executor,
+                address=address,
+                overrides=set_ or (),
+                seeds=seeds,
+            ).to_dict()
+    except KeyboardInterrupt:
+        ui.err_console.print(_resume_hint(file, folder, set_, seeds), markup=False)
+        raise typer.Exit(130) from None
     write_json_atomic(folder / "sweep.json", result)
     (folder / "sweep.md").write_text(sweep_table_markdown(result), encoding="utf-8")
     if as_json:
@@ -67,4 +90,18 @@ def sweep(
     (ui.err_console if as_json else ui.console).print(table)
     ui.err_console.print(
         f"wrote {folder / 'sweep.json'}, {folder / 'sweep.md'} and {folder / 'runs.jsonl'}"
+    )
+
+
+def _resume_hint(file: str, folder: Path, set_: list[str] | None, seeds: int | None) -> str:
+    """What to tell the user after Ctrl-C: how many runs are kept and the command to resume."""
+    from etsearch.experiments.sweep import RUNS_FILE, read_runs
+
+    kept = len(read_runs(folder / RUNS_FILE))
+    args = ["etsearch", "sweep", file, "--out", str(folder)]
+    args += [a for item in set_ or [] for a in ("--set", item)]
+    args += ["--seeds", str(seeds)] if seeds is not None else []
+    return (
+        f"interrupted: {kept} finished runs are kept in {folder / RUNS_FILE}; "
+        f"to run only the rest: {shlex.join([*args, '--resume'])}"
     )

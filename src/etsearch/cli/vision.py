@@ -16,7 +16,6 @@ from etsearch.cli._common import (
     SetOption,
     app,
     choice_option,
-    complete_choices,
     load,
     stage_progress,
     status,
@@ -37,12 +36,15 @@ def denoise(
     ] = None,
     snr_db: Annotated[
         float,
-        typer.Option("--snr-db", help="SNR in dB, 10·log10(mean(x²)/σ²), from -20 to 60."),
+        typer.Option("--snr-db", help="SNR in [dB], 10·log10(mean(x²)/σ²), from -20 to 60."),
     ] = 5.0,
     out: Annotated[Path, typer.Option("--out", help="Output folder.")] = Path("runs/denoise"),
     seed: Annotated[int, typer.Option("--seed", help="Seed of the noise.")] = 0,
 ) -> None:
-    """Section 2: filters against averaging N frames; write Figures 2-4 and OUT/denoise.json."""
+    """Section 2: filters against averaging N frames; write Figures 2-4 and OUT/denoise.json.
+
+    Example: etsearch denoise --snr-db 10 --out runs/denoise
+    """
     from etsearch.vision.denoise import compare_denoising, load_image, write_figures
 
     pixels = load_image(image) if image is not None else None
@@ -77,7 +79,10 @@ def truth(
     set_: SetOption = None,
     as_json: JsonOption = False,
 ) -> None:
-    """Render every realistic node once and give the true N map (cached on disk)."""
+    """Render every realistic node once and give the true N map (cached on disk).
+
+    Example: etsearch truth scenarios/cell_lighting.yaml --out runs/truth --json
+    """
     from etsearch.dynamics.energy_rows import default_cache_dir
     from etsearch.robot.space import camera_configurations
     from etsearch.search.loop import scenario_field
@@ -121,7 +126,10 @@ def average(
     set_: SetOption = None,
     as_json: JsonOption = False,
 ) -> None:
-    """Average N frames at a node and check the achieved σ against σ/√N."""
+    """Average N frames at a node and check the achieved σ against σ/√N.
+
+    Example: etsearch average scenarios/cell_lighting.yaml --node 3 --frames 1,4,16
+    """
     from rich.markup import escape
 
     from etsearch.experiments.averaging import average_at_node
@@ -169,10 +177,10 @@ def estimate(
         str, typer.Argument(help="Image file: grey, BGR or BGRA, 8 or 16 bit (cv2.imread).")
     ],
     estimator: Annotated[
-        str,
-        typer.Option(
+        EstimatorName,
+        choice_option(
+            EstimatorName,
             "--estimator",
-            autocompletion=complete_choices(EstimatorName),
             help="liu2013 (default), immerkaer, wavelet_mad, chen2015 or two_frame.",
         ),
     ] = EstimatorName.LIU2013,
@@ -180,23 +188,18 @@ def estimate(
         str | None, typer.Option("--second", help="Second frame of the same pose (two_frame).")
     ] = None,
     channel: Annotated[
-        str,
-        typer.Option(
-            "--channel",
-            autocompletion=complete_choices(Channel),
-            help="grey (BT.709, default), red, green or blue.",
-        ),
+        Channel,
+        choice_option(Channel, "--channel", help="grey (BT.709, default), red, green or blue."),
     ] = Channel.GREY,
     as_json: JsonOption = False,
 ) -> None:
-    """Estimate the noise σ of one image, on the 0–255 scale (16-bit files too)."""
-    from etsearch.errors import ImageError
-    from etsearch.vision.noise import ESTIMATOR_NAMES, estimate_sigma, read_image
+    """Estimate the noise σ of one image, on the 0–255 scale (16-bit files too).
 
-    if estimator not in ESTIMATOR_NAMES:
-        raise ImageError(
-            f"--estimator {estimator!r} is unknown; choose one of {', '.join(ESTIMATOR_NAMES)}"
-        )
+    Example: etsearch estimate frame.png --estimator immerkaer --channel green --json
+    """
+    from etsearch.errors import ImageError
+    from etsearch.vision.noise import estimate_sigma, read_image
+
     first = read_image(image)
     other = read_image(second) if second is not None else None
     if other is not None and other.bit_depth != first.bit_depth:

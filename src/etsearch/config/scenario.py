@@ -80,6 +80,7 @@ __all__ = [
     "TwoMinimumField",
     "apply_overrides",
     "load_scenario",
+    "parse_override",
     "parse_scenario",
 ]
 
@@ -722,15 +723,27 @@ def apply_overrides(data: Mapping[str, Any], overrides: Sequence[str]) -> dict[s
     """
     out: dict[str, Any] = json.loads(json.dumps(data, default=str))
     for item in overrides:
-        key, sep, raw = item.partition("=")
-        if not sep or not key.strip():
-            raise ScenarioError(f"--set {item!r}: expected section.field=value")
-        try:
-            value = yaml.load(raw, Loader=_StrictLoader)
-        except yaml.YAMLError as exc:
-            raise ScenarioError(f"--set {item!r}: cannot parse the value: {exc}") from exc
-        _set_path(out, key.strip(), value)
+        key, value = parse_override(item)
+        _set_path(out, key, value)
     return out
+
+
+def parse_override(item: str) -> tuple[str, Any]:
+    """Split one ``section.field=value`` override into its key and its parsed value.
+
+    Values are parsed as YAML scalars or lists (``3``, ``0.5``, ``true``, ``[1920, 1080]``).
+
+    Raises:
+        ScenarioError: ``item`` is not of the form ``key=value`` or its value is not YAML.
+    """
+    key, sep, raw = item.partition("=")
+    if not sep or not key.strip():
+        raise ScenarioError(f"--set {item!r}: expected section.field=value")
+    try:
+        value = yaml.load(raw, Loader=_StrictLoader)
+    except yaml.YAMLError as exc:
+        raise ScenarioError(f"--set {item!r}: cannot parse the value: {exc}") from exc
+    return key.strip(), value
 
 
 def load_scenario(path: str | Path, overrides: Sequence[str] = ()) -> Scenario:

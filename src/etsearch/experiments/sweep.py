@@ -36,7 +36,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from etsearch.choices import Executor
-from etsearch.config.scenario import Scenario, _StrictLoader, load_scenario
+from etsearch.config.scenario import Scenario, _StrictLoader, load_scenario, parse_override
 from etsearch.dynamics.energy_rows import default_cache_dir
 from etsearch.errors import ScenarioError
 
@@ -51,6 +51,7 @@ __all__ = [
     "run_sweep",
     "sweep_table",
     "sweep_table_markdown",
+    "with_overrides",
 ]
 
 #: The file in a sweep's output folder that holds one JSON line per finished run.
@@ -213,6 +214,40 @@ def load_sweep(path: str | Path) -> tuple[SweepConfig, Path]:
     return cfg, scenario
 
 
+def with_overrides(
+    cfg: SweepConfig, overrides: Sequence[str] = (), seeds: int | None = None
+) -> SweepConfig:
+    """The sweep with ``--set`` overrides added to its ``set`` and its seeds replaced.
+
+    Args:
+        cfg: The sweep as read by :func:`load_sweep`.
+        overrides: ``section.field=value`` strings; values parse as YAML (``3``, ``0.5``,
+            ``true``). They take precedence over the file's ``set``.
+        seeds: Number of seeds (``0..seeds-1``), 1 to 100 000; ``None`` keeps the file's.
+
+    Raises:
+        ScenarioError: An override is malformed or names a field the sweep varies, or
+            ``seeds`` is out of range.
+    """
+    extra: dict[str, Any] = {}
+    for item in overrides:
+        key, value = parse_override(item)
+        if key in cfg.vary:
+            raise ScenarioError(
+                f"--set {item!r}: the sweep varies {key} over {list(cfg.vary[key])}; "
+                f"set only fields it does not vary ({', '.join(cfg.vary)})"
+            )
+        extra[key] = value
+    update: dict[str, Any] = {}
+    if extra:
+        update["set"] = {**cfg.set, **extra}
+    if seeds is not None:
+        if not 1 <= seeds <= 100_000:
+            raise ScenarioError(f"--seeds {seeds}: need a number of seeds from 1 to 100000")
+        update["seeds"] = seeds
+    return cfg.model_copy(update=update) if update else cfg
+
+
 def _overrides(values: dict[str, Any]) -> list[str]:
     return [f"{k}={json.dumps(v)}" for k, v in values.items()]
 
@@ -357,6 +392,8 @@ def run_sweep(
     executor: Executor | str = Executor.LOCAL,
     address: str | None = None,
     retries: int = 2,
+    overrides: Sequence[str] = (),
+    seeds: int | None = None,
 ) -> SweepReport:
     """Run a sweep.
 
@@ -375,6 +412,9 @@ def run_sweep(
         address: Ray cluster address for ``executor="ray"`` (``"HEAD:6379"``, ``"auto"``);
             ``None`` starts a local Ray runtime.
         retries: How many times a failed run is tried again.
+        overrides: ``section.field=value`` strings (``etsearch sweep --set``) added to the
+            file's ``set``, taking precedence over it; a field the file varies cannot be set.
+        seeds: Run seeds ``0..seeds-1`` instead of the file's ``seeds``.
 
     Returns:
         The report (:meth:`SweepReport.to_dict` is ``sweep.json``): one :class:`SweepRow` per
@@ -391,8 +431,9 @@ def run_sweep(
     if resume and out_dir is None:
         raise ScenarioError("resume needs out_dir, the folder that holds runs.jsonl")
     cfg, scenario_file = load_sweep(path)
+    cfg = with_overrides(cfg, overrides, seeds)
     scenario_sha = hashlib.sha256(scenario_file.read_bytes()).hexdigest()
-    seeds = cfg.seed_list()
+    seed_list = cfg.seed_list()
     combos = cfg.combinations() or [{}]
     cache_dir = str(default_cache_dir()) if cfg.cache else None
     jobs: list[tuple[str, list[str], str | None]] = []
@@ -402,7 +443,7 @@ def run_sweep(
         overrides = _overrides(dict(cfg.set)) + _overrides(combo)
         firsts.append(load_scenario(scenario_file, overrides))  # validates every combination
         effective = {**cfg.set, **combo}
-        for s in seeds:
+        for s in seed_list:
             jobs.append((str(scenario_file), [*overrides, f"seed={s}"], cache_dir))
             keys.append(job_key(scenario_sha, effective, s))
     log_path = Path(out_dir) / RUNS_FILE if out_dir is not None else None
@@ -414,7 +455,7 @@ def run_sweep(
     if cache_dir is not None and todo:
         setups: dict[str, Scenario] = {}
         for i in todo:
-            sc = firsts[i // len(seeds)]
+            sc = firsts[i // len(seed_list)]
             setups.setdefault(_energy_key(sc), sc)
         for k, sc in enumerate(setups.values()):
             setup = _setup_for(sc, cache_dir)
@@ -433,8 +474,8 @@ def run_sweep(
         i = todo[n]
         results[i] = run
         if log is not None:
-            combo = combos[i // len(seeds)]
-            seed = seeds[i % len(seeds)]
+            combo = combos[i // len(seed_list)]
+            seed = seed_list[i % len(seed_list)]
             overrides = {**cfg.set, **combo}
             log.append({"key": keys[i], "seed": seed, "overrides": overrides, "run": run})
 
@@ -459,14 +500,14 @@ def run_sweep(
     runs_all = [r for r in results if r is not None]
     rows = []
     for c, combo in enumerate(combos):
-        runs = runs_all[c * len(seeds) : (c + 1) * len(seeds)]
+        runs = runs_all[c * len(seed_list) : (c + 1) * len(seed_list)]
         rows.append(SweepRow.from_runs(combo, runs))
         for r in runs:
             r.update(combo)
     return SweepReport(
         name=cfg.name,
         scenario=str(scenario_file),
-        seeds=tuple(seeds),
+        seeds=tuple(seed_list),
         vary=dict(cfg.vary),
         set=dict(cfg.set),
         rows=tuple(rows),
