@@ -163,6 +163,7 @@ def test_run_writes_result_json_and_a_plot(tmp_path: Path) -> None:
     assert json.loads((out_dir / "result.json").read_text()) == report
     for key in RESULT_KEYS:
         assert key in report, key
+    assert next(iter(report)) == "schema_version" and report["schema_version"] == 1
     assert report["seed"] == 3
     for rec in report["path"]:
         assert {"index", "position", "N", "energy_left_J"} <= set(rec)

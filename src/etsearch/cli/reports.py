@@ -17,6 +17,8 @@ from numpy.typing import NDArray
 from rich.markup import escape
 from rich.table import Table
 
+from etsearch.config.schema import RESULT_SCHEMA_VERSION
+
 if TYPE_CHECKING:
     from etsearch.config.scenario import Scenario
     from etsearch.dynamics.drive_train import DriveTrainCheck
@@ -77,12 +79,13 @@ def run_report(
         run_world: The world it ran in (backend, truth, the frames and moves it recorded).
 
     Returns:
+        ``schema_version`` (:data:`etsearch.config.schema.RESULT_SCHEMA_VERSION`), then
         :meth:`SearchResult.to_dict` followed by ``backend``, ``noise_source``, ``truth``
         (rendered truth only), ``frames`` (rendered measurements only), ``scenario_file``,
         ``scenario_config`` and ``energy_ratio`` (simulated moves only), in that order.
     """
     world = run_world.world
-    report = result.to_dict()
+    report = {"schema_version": RESULT_SCHEMA_VERSION, **result.to_dict()}
     report["backend"] = run_world.backend
     report["noise_source"] = scenario.noise.source
     if run_world.truth is not None:
