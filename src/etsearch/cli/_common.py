@@ -50,8 +50,9 @@ console = Console()
 err_console = Console(stderr=True)
 
 
-#: Settings of the root callback that every command reads: ``quiet`` (``--quiet/-q``).
-STATE: dict[str, Any] = {"quiet": False}
+#: Settings of the root callback that every command reads: ``quiet`` (``--quiet/-q``) and
+#: ``progress`` (``--progress/--no-progress``: True or False forces it, None decides by terminal).
+STATE: dict[str, Any] = {"quiet": False, "progress": None}
 
 
 #: ``--set section.field=value``, repeatable, on every command that reads a scenario.
@@ -81,9 +82,24 @@ def _root(
     quiet: Annotated[
         bool, typer.Option("--quiet", "-q", help="Draw no progress bars or spinners.")
     ] = False,
+    progress: Annotated[
+        bool | None,
+        typer.Option(
+            "--progress/--no-progress",
+            help="Draw progress on stderr, or not, whatever stderr is (default: only when "
+            "stderr is a terminal).",
+            show_default=False,
+        ),
+    ] = None,
 ) -> None:
-    """Energy-aware camera location search: a MuJoCo/Pinocchio testbed."""
+    """Energy-aware camera location search: a MuJoCo/Pinocchio testbed.
+
+    Example: etsearch --no-progress run scenarios/paper_fig22.yaml --json
+    """
+    if quiet and progress:
+        raise typer.BadParameter("--quiet and --progress contradict each other", param_hint="-q")
     STATE["quiet"] = quiet
+    STATE["progress"] = progress
 
 
 #: Labels of the bars of :func:`stage_progress`, by stage name; other stages show their name.
@@ -91,8 +107,22 @@ STAGE_LABELS: dict[str, str] = {"energy": "energy matrix rows", "runs": "runs"}
 
 
 def progress_enabled() -> bool:
-    """Whether to draw progress: not ``--quiet``, and both stdout and stderr are terminals."""
-    return not STATE["quiet"] and console.is_terminal and err_console.is_terminal
+    """Whether to draw progress on stderr.
+
+    ``--progress`` and ``--no-progress`` decide when given; otherwise progress is drawn unless
+    ``--quiet``, whenever stderr is a terminal, whatever stdout is (so
+    ``etsearch truth ... --json > t.json`` still shows its bar).
+    """
+    if STATE["progress"] is not None:
+        return bool(STATE["progress"])
+    return not STATE["quiet"] and err_console.is_terminal
+
+
+def progress_console() -> Console:
+    """The console progress is drawn on: stderr, as a terminal even when forced onto a file."""
+    if err_console.is_terminal or not progress_enabled():
+        return err_console
+    return Console(stderr=True, force_terminal=True, width=err_console.width)
 
 
 def no_progress(stage: str, done: int, total: int) -> None:
@@ -104,9 +134,10 @@ def stage_progress() -> Iterator[Callable[[str, int, int], None]]:
     """A progress callback ``update(stage, done, total)`` drawing one bar per stage on stderr.
 
     Each bar shows the count, the elapsed time and the estimated time left. Nothing is drawn
-    under ``--quiet`` or when stdout or stderr is not a terminal (see :func:`progress_enabled`);
-    the callback is then a no-op. Stage names are free: ``"energy"`` and ``"runs"`` get the
-    labels of :data:`STAGE_LABELS`, any other stage is labelled with its name.
+    under ``--quiet`` or ``--no-progress``, or when stderr is not a terminal and ``--progress``
+    is not given (see :func:`progress_enabled`); the callback is then a no-op. Stage names are
+    free: ``"energy"`` and ``"runs"`` get the labels of :data:`STAGE_LABELS`, any other stage is
+    labelled with its name.
 
     Yields:
         ``update(stage, done, total)``: ``done`` of ``total`` items of ``stage`` are finished.
@@ -131,7 +162,7 @@ def stage_progress() -> Iterator[Callable[[str, int, int], None]]:
         TextColumn("ETA"),
         TimeRemainingColumn(),
     )
-    with Progress(*columns, console=err_console, transient=True) as bar:
+    with Progress(*columns, console=progress_console(), transient=True) as bar:
         tasks: dict[str, Any] = {}
 
         def progress(stage: str, done: int, total: int) -> None:
@@ -148,8 +179,61 @@ def status(message: str) -> Iterator[None]:
     if not progress_enabled():
         yield
         return
-    with err_console.status(message):
+    with progress_console().status(message):
         yield
+
+
+def search_label(initial: int, moves: int, energy_left: float, e_bound: float) -> str:
+    """The text of the search's progress bar: the moves so far and the energy left in [J]."""
+    return f"search: {initial} initial + {moves} moves, {energy_left:.4g} of {e_bound:.4g} J left"
+
+
+@contextmanager
+def search_progress(e_bound: float) -> Iterator[Callable[[int, float], None]]:
+    """A bar over the energy budget for one search, fed as ``progress(iteration, energy_left)``.
+
+    :func:`etsearch.search.loop.run_search` calls it after every move, the initial tour's
+    included (``iteration`` 0 there). The label counts both kinds of move, the bar fills with
+    the energy spent out of ``e_bound`` [J] and the ETA is the time until the budget would be
+    spent at the rate so far (the search may stop sooner, when no move is affordable).
+
+    Args:
+        e_bound: The scenario's energy budget E_bound in [J].
+
+    Yields:
+        ``progress(iteration, energy_left_J)``.
+    """
+    from rich.progress import (
+        BarColumn,
+        Progress,
+        SpinnerColumn,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
+
+    columns = (
+        SpinnerColumn(),
+        TextColumn("{task.description}"),
+        BarColumn(bar_width=16),
+        TimeElapsedColumn(),
+        TextColumn("ETA"),
+        TimeRemainingColumn(),
+    )
+    enabled = progress_enabled()
+    with Progress(*columns, console=progress_console(), transient=True, disable=not enabled) as bar:
+        total = max(float(e_bound), 1e-12)
+        task = bar.add_task("search: measuring the start node", total=total)
+        counts = {"initial": 0, "search": 0}
+
+        def progress(iteration: int, energy_left: float) -> None:
+            counts["initial" if iteration == 0 else "search"] += 1
+            spent = min(max(e_bound - energy_left, 0.0), total)
+            label = search_label(counts["initial"], counts["search"], energy_left, e_bound)
+            # Drawn at once: a move can take less than the 0.1 s between automatic refreshes.
+            bar.update(task, completed=spent, description=label, refresh=True)
+
+        yield progress
 
 
 def load(path: str, overrides: list[str] | None = None, seed: int | None = None) -> Scenario:

@@ -15,7 +15,7 @@ from etsearch.cli._common import (
     app,
     choice_option,
     load,
-    progress_enabled,
+    search_progress,
     stage_progress,
     status,
     write_json_atomic,
@@ -56,8 +56,6 @@ def run(
 
     Example: etsearch run scenarios/paper_fig22.yaml --out runs/a --seed 3 --set policy.k_est=10
     """
-    from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
-
     from etsearch.dynamics.energy_rows import default_cache_dir
     from etsearch.search.loop import analytic_world, run_search, setup_search
 
@@ -79,19 +77,7 @@ def run(
             cache_dir=default_cache_dir(),
             progress=lambda done, total: update("rendering the true N map", done, total),
         )
-    columns = (SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn())
-    with Progress(
-        *columns, console=ui.err_console, transient=True, disable=not progress_enabled()
-    ) as bar:
-        task = bar.add_task("searching", total=None)
-
-        def progress(iterations: int, energy_left: float) -> None:
-            bar.update(
-                task,
-                description=f"searching: {iterations} iterations, "
-                f"{energy_left:.4g} J of {scenario.energy.e_bound:.4g} J left",
-            )
-
+    with search_progress(scenario.energy.e_bound) as progress:
         world = run_world.world
         try:
             result = run_search(
