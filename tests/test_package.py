@@ -131,3 +131,26 @@ def test_assets_resolve_from_an_unpacked_wheel(wheel: Path, tmp_path: Path) -> N
     assert Path(models) == site / "etsearch" / "models"
     assert Path(scenarios) == site / "etsearch" / "scenarios"
     assert name == "paper"
+
+
+def test_wheel_ships_the_license_and_the_metadata(wheel: Path) -> None:
+    archive = zipfile.ZipFile(wheel)
+    names = archive.namelist()
+    (license_file,) = [n for n in names if n.endswith(".dist-info/licenses/LICENSE")]
+    assert archive.read(license_file).decode().startswith("MIT License")
+    (metadata_file,) = [n for n in names if n.endswith(".dist-info/METADATA")]
+    metadata = archive.read(metadata_file).decode()
+    assert "License-Expression: MIT" in metadata
+    for label in ("Homepage", "Documentation", "Repository", "Issues", "Changelog"):
+        assert f"Project-URL: {label}, https://" in metadata
+    assert "Classifier: Programming Language :: Python :: 3.11" in metadata
+    assert "Requires-Python: >=3.11" in metadata
+
+
+def test_every_dependency_has_a_lower_bound() -> None:
+    import tomllib
+
+    project = tomllib.loads((REPO / "pyproject.toml").read_text(encoding="utf-8"))["project"]
+    extras = project["optional-dependencies"]
+    for requirement in [*project["dependencies"], *extras["test"], *extras["ray"]]:
+        assert ">=" in requirement, f"{requirement}: give the oldest version that works"

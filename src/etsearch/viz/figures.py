@@ -30,6 +30,7 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
     from etsearch.config.scenario import Scenario
+    from etsearch.experiments.intervals import Interval
 
 __all__ = [
     "DEFAULT_DPI",
@@ -46,6 +47,8 @@ __all__ = [
     "plot_space",
     "plot_sweep",
     "scenario_from_result",
+    "search_figure",
+    "sweep_figure",
 ]
 
 #: Resolution of every written PNG, in [dots per inch]; 100 keeps each file below 200 kB.
@@ -122,8 +125,10 @@ def load_result(path: str | Path) -> dict[str, Any]:
     return _check_result(_read_json(path), str(path))
 
 
-def _rows_from_runs(entries: Sequence[dict[str, Any]]) -> tuple[dict[str, list[Any]], list[Any]]:
-    """Group ``runs.jsonl`` lines by their overrides: (vary, rows) as :func:`run_sweep` has."""
+def _rows_from_runs(
+    entries: Sequence[dict[str, Any]],
+) -> tuple[dict[str, list[Any]], list[Any], list[dict[str, Any]]]:
+    """Group ``runs.jsonl`` lines by their overrides: (vary, rows, runs) as :func:`run_sweep`."""
     groups: dict[str, list[dict[str, Any]]] = {}
     overrides: dict[str, dict[str, Any]] = {}
     for entry in entries:
@@ -137,6 +142,11 @@ def _rows_from_runs(entries: Sequence[dict[str, Any]]) -> tuple[dict[str, list[A
         if len({json.dumps(o.get(name)) for o in overrides.values()}) > 1
     }
     rows = []
+    per_run = [
+        {**{name: overrides[key].get(name) for name in vary}, **run}
+        for key, runs in groups.items()
+        for run in runs
+    ]
     for key, runs in groups.items():
         rows.append(
             {
@@ -149,9 +159,11 @@ def _rows_from_runs(entries: Sequence[dict[str, Any]]) -> tuple[dict[str, list[A
                 "stop_reasons": dict(Counter(r["stop_reason"] for r in runs)),
             }
         )
-    return {
-        name: _axis_values(json.loads(v) for v in values) for name, values in vary.items()
-    }, rows
+    return (
+        {name: _axis_values(json.loads(v) for v in values) for name, values in vary.items()},
+        rows,
+        per_run,
+    )
 
 
 def load_sweep_result(path: str | Path) -> dict[str, Any]:
@@ -184,8 +196,14 @@ def load_sweep_result(path: str | Path) -> dict[str, Any]:
                 f"{folder}: no sweep.json and no finished runs in {RUNS_FILE} "
                 "(give the output folder of etsearch sweep, or its sweep.json)"
             )
-        vary, rows = _rows_from_runs(entries)
-        return {"name": folder.name, "vary": vary, "rows": rows, "source": str(runs)}
+        vary, rows, per_run = _rows_from_runs(entries)
+        return {
+            "name": folder.name,
+            "vary": vary,
+            "rows": rows,
+            "runs": per_run,
+            "source": str(runs),
+        }
     data = _read_json(path)
     if not (isinstance(data, dict) and isinstance(data.get("rows"), list) and "vary" in data):
         raise PlotInputError(f"{path}: not a sweep summary (sweep.json of etsearch sweep)")
@@ -278,30 +296,53 @@ def plot_search(
     Returns:
         The written path.
     """
+    return _save(search_figure(result, positions, true_n, title=title), path, dpi)
+
+
+def search_figure(
+    result: dict[str, Any],
+    positions: ArrayLike,
+    true_n: ArrayLike | None,
+    *,
+    title: str | None = None,
+) -> Figure:
+    """The figure of :func:`plot_search`: a 3-D view and the Y-Z side view with its colour bar.
+
+    Args:
+        result: A ``result.json`` object (:meth:`etsearch.search.loop.SearchResult.to_dict`).
+        positions: Realistic node positions, shape (n, 3), in [m].
+        true_n: True N at every node, shape (n,); ``None`` draws the nodes in grey (a rendered
+            truth that is not at hand).
+        title: Figure title; the scenario name and outcome by default.
+
+    Returns:
+        The figure (12.5 x 5.2 in): the 3-D axes, the side view and, with ``true_n``, the
+        colour bar of true N [frames] right of the side view.
+    """
     p = np.asarray(positions, dtype=float)
-    cloud: dict[str, Any] = (
-        {"color": "0.6"}
-        if true_n is None
-        else {"c": np.asarray(true_n, dtype=float), "cmap": "viridis"}
-    )
+    cloud: dict[str, Any] = {"color": "0.6"}
+    if true_n is not None:
+        n_map = np.asarray(true_n, dtype=float)
+        cloud = {"c": n_map, "cmap": "viridis", "vmin": n_map.min(), "vmax": n_map.max()}
     visited, phases = _path_arrays(result)
-    fig = _figure(12, 5.2)
+    fig = _figure(12.5, 5.2)
     ax3 = fig.add_subplot(1, 2, 1, projection="3d")
-    sc = ax3.scatter(*p.T, s=3, alpha=0.35, linewidths=0, **cloud)
-    ax3.plot(*visited.T, "-", color="tab:red", lw=1.0)
-    ax3.scatter(*visited.T, color="tab:red", s=10)
+    ax3.scatter(*p.T, s=7, alpha=0.75, linewidths=0, depthshade=False, **cloud)
+    ax3.plot(*visited.T, "-", color="tab:red", lw=0.9, alpha=0.8)
+    ax3.scatter(*visited.T, color="tab:red", s=10, depthshade=False)
     gmin = p[int(result["global_min_node"])]
     ax3.scatter(*gmin, marker="*", s=180, color="gold", edgecolors="k", label="global minimum")
     ax3.scatter(*visited[0], marker="o", s=60, color="white", edgecolors="k", label="start")
     fin = np.asarray(result["final_position"], dtype=float)
     ax3.scatter(*fin, marker="X", s=90, color="tab:red", edgecolors="k", label="final")
     ax3.set(xlabel="X_V [m]", ylabel="Y_V [m]", zlabel="Z_V [m]")
+    ax3.zaxis.labelpad = 6
     ax3.legend(loc="upper left", fontsize=7)
-    if true_n is not None:
-        fig.colorbar(sc, ax=ax3, shrink=0.6, label="true N [frames]")
 
     ax = fig.add_subplot(1, 2, 2)
-    ax.scatter(p[:, 1], p[:, 2], s=4, alpha=0.35, linewidths=0, **cloud)
+    sc = ax.scatter(p[:, 1], p[:, 2], s=10, alpha=0.85, linewidths=0, **cloud)
+    if true_n is not None:  # on the side view's right: it covers none of the 3-D panel's labels
+        fig.colorbar(sc, ax=ax, fraction=0.05, pad=0.02, label="true N [frames]")
     ax.plot(visited[:, 1], visited[:, 2], "-", color="tab:red", lw=0.8)
     colors = {"start": "white", "initial": "tab:blue", "search": "tab:red"}
     for phase, color in colors.items():
@@ -331,8 +372,8 @@ def plot_search(
         ),
         fontsize=9,
     )
-    fig.tight_layout()
-    return _save(fig, path, dpi)
+    fig.subplots_adjust(left=0.02, right=0.95, bottom=0.1, top=0.9, wspace=0.12)
+    return fig
 
 
 def plot_history(result: dict[str, Any], path: str | Path, *, dpi: int = DEFAULT_DPI) -> Path:
@@ -618,12 +659,39 @@ def _label(value: Any) -> str:
     return f"{value:g}" if isinstance(value, float) else str(value)
 
 
-def plot_sweep(sweep: dict[str, Any], out_dir: str | Path, *, dpi: int = DEFAULT_DPI) -> list[Path]:
-    """Draw a sweep's table: lines for one varied field, heat maps for two.
+#: The per-run key of each sweep metric (``runs`` entries of ``sweep.json``, ``runs.jsonl``).
+_RUN_KEYS: dict[str, str] = {
+    "reached_fraction": "reached_global_min",
+    "iterations": "iterations",
+    "avg_dis_new_m": "avg_dis_new_m",
+    "energy_used_J": "energy_used_J",
+}
 
-    Each panel is one metric of the rows: the fraction of seeds that reached the global
-    minimum, the mean iterations, the mean Avg_Dis_new (eq. (87)) and the mean energy used.
-    With more than two varied fields, the rows are drawn in order along one axis.
+
+def _row_runs(sweep: dict[str, Any], row: dict[str, Any], varied: Sequence[str]) -> list[Any]:
+    """The runs of one sweep row: the entries of ``sweep["runs"]`` with the row's values."""
+    return [
+        run
+        for run in sweep.get("runs") or []
+        if all(run.get(name) == row.get(name) for name in varied)
+    ]
+
+
+def _row_interval(metric: str, runs: Sequence[dict[str, Any]]) -> Interval | None:
+    """The 95 % interval of a row's metric over its runs (Wilson for the fraction of seeds)."""
+    from etsearch.experiments.intervals import mean_interval, wilson_interval
+
+    key = _RUN_KEYS[metric]
+    values = [r[key] for r in runs if key in r]
+    if not values or len(values) != len(runs):
+        return None
+    if metric == "reached_fraction":
+        return wilson_interval(sum(bool(v) for v in values), len(values))
+    return mean_interval([float(v) for v in values])
+
+
+def plot_sweep(sweep: dict[str, Any], out_dir: str | Path, *, dpi: int = DEFAULT_DPI) -> list[Path]:
+    """Draw a sweep's table into ``OUT/sweep_<name>.png`` (see :func:`sweep_figure`).
 
     Args:
         sweep: A sweep summary (:func:`etsearch.experiments.sweep.run_sweep`, ``sweep.json``).
@@ -632,6 +700,28 @@ def plot_sweep(sweep: dict[str, Any], out_dir: str | Path, *, dpi: int = DEFAULT
 
     Returns:
         The written paths (one).
+
+    Raises:
+        PlotInputError: The sweep has no rows.
+    """
+    name = str(sweep.get("name") or "sweep").replace("/", "_")
+    return [_save(sweep_figure(sweep), Path(out_dir) / f"sweep_{name}.png", dpi)]
+
+
+def sweep_figure(sweep: dict[str, Any]) -> Figure:
+    """A sweep's table as a figure: lines for one varied field, heat maps for two.
+
+    Each panel is one metric of the rows: the fraction of seeds that reached the global
+    minimum, the mean iterations, the mean Avg_Dis_new (eq. (87)) and the mean energy used.
+    With more than two varied fields, the rows are drawn in order along one axis. Lines carry
+    the 95 % interval over the row's seeds when the sweep has its runs (Wilson for the
+    fraction, Student t for the means), and every axis but the fraction's starts at zero.
+
+    Args:
+        sweep: A sweep summary (:func:`etsearch.experiments.sweep.run_sweep`, ``sweep.json``).
+
+    Returns:
+        The figure (10 x 7 in), one panel a metric.
 
     Raises:
         PlotInputError: The sweep has no rows.
@@ -673,14 +763,24 @@ def plot_sweep(sweep: dict[str, Any], out_dir: str | Path, *, dpi: int = DEFAULT
         else:
             x = np.arange(len(order), dtype=float)
         ticks = [", ".join(_label(rows[i].get(k)) for k in varied) or "all" for i in order]
+        runs = [_row_runs(sweep, rows[i], varied) for i in order]
         for ax, metric in zip(axes, metrics, strict=False):
-            ax.plot(x, [float(rows[i][metric]) for i in order], "-o", ms=4)
+            y = np.array([float(rows[i][metric]) for i in order])
+            ax.plot(x, y, "-o", ms=4)
+            bands = [_row_interval(metric, r) for r in runs]
+            if all(b is not None for b in bands):
+                low = np.array([b.low for b in bands if b is not None])
+                high = np.array([b.high for b in bands if b is not None])
+                ax.fill_between(x, low, high, alpha=0.2, linewidth=0, label="95 % interval")
+                ax.legend(fontsize=7, loc="best")
             if not numeric:
                 ax.set_xticks(x, ticks, fontsize=7, rotation=30)
             ax.set(xlabel=", ".join(varied) or "row", ylabel=_SWEEP_METRICS[metric])
             ax.grid(alpha=0.3)
             if metric == "reached_fraction":
                 ax.set_ylim(-0.05, 1.05)
+            else:  # from zero, so that a difference of a few per cent looks like one
+                ax.set_ylim(bottom=0.0)
     for ax in axes[len(metrics) :]:
         ax.set_visible(False)
     counts = sorted({int(r.get("runs", 0)) for r in rows})
@@ -689,8 +789,7 @@ def plot_sweep(sweep: dict[str, Any], out_dir: str | Path, *, dpi: int = DEFAULT
     )
     fig.suptitle(f"sweep {sweep.get('name', '')}: {per_row}", fontsize=10)
     fig.tight_layout()
-    name = str(sweep.get("name") or "sweep").replace("/", "_")
-    return [_save(fig, Path(out_dir) / f"sweep_{name}.png", dpi)]
+    return fig
 
 
 # --- dispatch ----------------------------------------------------------------------------------
