@@ -28,6 +28,7 @@ from etsearch.viz.recording import (
     bench_record,
     check_record_path,
     default_blueprint,
+    eye_for_nodes,
 )
 from etsearch.viz.rerun_scene import SceneLogger
 
@@ -188,23 +189,62 @@ def test_analytic_run_reads_back_with_entities_and_times(tmp_path: Path) -> None
     assert "/events" in ent
 
 
-def test_blueprint_has_the_3d_view_the_cameras_and_the_plots(tmp_path: Path) -> None:
+def _blueprint_views(path: Path) -> list[dict[str, Any]]:
+    """Each blueprint of the file, in order: its views by kind, time line and 3-D eye."""
+    reader = RrdReader(path)
+    layouts = []
+    for store in reader.blueprints():
+        views: dict[str, list[str]] = {}
+        layout: dict[str, Any] = {"views": views, "timeline": None, "eye": None}
+        for chunk in reader.stream(store=store).collect().stream():
+            batch = chunk.to_record_batch()
+            names = batch.schema.names
+            if "ViewBlueprint:class_identifier" in names:
+                kind = batch.column("ViewBlueprint:class_identifier").to_pylist()[0][0]
+                origin = batch.column("ViewBlueprint:space_origin").to_pylist()[0][0]
+                views.setdefault(kind, []).append(origin.strip("/"))
+            if "TimePanelBlueprint:timeline" in names:
+                layout["timeline"] = batch.column("TimePanelBlueprint:timeline").to_pylist()[0][0]
+            columns = ("EyeControls3D:position", "EyeControls3D:look_target")
+            if all(c in names for c in columns):
+                layout["eye"] = [np.asarray(batch.column(c).to_pylist()[0][0]) for c in columns]
+        layouts.append(layout)
+    return layouts
+
+
+def test_an_analytic_run_gets_no_image_views_and_an_eye_on_the_nodes(tmp_path: Path) -> None:
     assert isinstance(default_blueprint(), rr.blueprint.Blueprint)
     path = tmp_path / "bp.rrd"
     run_search(_scenario(), setup=_setup(), observer=RerunRecorder(path))
-    reader = RrdReader(path)
-    views: dict[str, list[str]] = {}
-    timeline = None
-    for chunk in reader.stream(store=reader.blueprints()[0]).collect().stream():
-        batch = chunk.to_record_batch()
-        names = batch.schema.names
-        if "ViewBlueprint:class_identifier" in names:
-            kind = batch.column("ViewBlueprint:class_identifier").to_pylist()[0][0]
-            origin = batch.column("ViewBlueprint:space_origin").to_pylist()[0][0]
-            views.setdefault(kind, []).append(origin.strip("/"))
-        if "TimePanelBlueprint:timeline" in names:
-            timeline = batch.column("TimePanelBlueprint:timeline").to_pylist()[0][0]
+    (layout,) = _blueprint_views(path)
+    views = layout["views"]
     assert views["3D"] == ["world"]
+    assert "2D" not in views  # the analytic world renders no frames
+    assert sorted(views["TimeSeries"]) == ["plots/N", "plots/energy_left", "plots/move_energy"]
+    assert layout["timeline"] == "iteration"
+    # The 3-D view looks at the centre of the node cloud from 2.5 m or more away.
+    positions = _setup().positions
+    eye, target = layout["eye"]
+    centre = 0.5 * (positions.min(axis=0) + positions.max(axis=0))
+    np.testing.assert_allclose(target, centre, atol=1e-6)
+    assert np.linalg.norm(eye - target) >= 2.5 - 1e-5 and eye[2] > target[2]  # float32 there
+    np.testing.assert_allclose(eye, eye_for_nodes(positions)[0], atol=1e-5)
+    # The initial nodes carry no labels (they overlapped); the best node keeps its one label.
+    ent = _read(path)
+    assert not _has(ent["/world/nodes/initial"], "Points3D:labels")
+    assert _has(ent["/world/nodes/best"], "Points3D:labels")
+
+
+def test_a_world_with_frames_gets_the_image_views_and_sigma(tmp_path: Path) -> None:
+    path = tmp_path / "frames_bp.rrd"
+    scenario = _scenario()
+    world = _FramedWorld(analytic_world(scenario, _setup()))
+    run_search(scenario, setup=_setup(), world=world, observer=RerunRecorder(path))
+    # The fake world is no FrameTaker: the layout without images went with the file, the one
+    # with images was sent at the first frames (the viewer shows the newest).
+    layouts = _blueprint_views(path)
+    assert len(layouts) == 2
+    (views,) = [layout["views"] for layout in layouts if "2D" in layout["views"]]
     assert sorted(views["2D"]) == ["world/camera/left"] * 2 + ["world/camera/right"] * 2
     assert sorted(views["TimeSeries"]) == [
         "plots/N",
@@ -212,7 +252,6 @@ def test_blueprint_has_the_3d_view_the_cameras_and_the_plots(tmp_path: Path) -> 
         "plots/move_energy",
         "plots/sigma",
     ]
-    assert timeline == "iteration"
 
 
 # --- frames (a fake world whose measurements carry frames, as MujocoWorld's do) -----------------

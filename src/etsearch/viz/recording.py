@@ -43,6 +43,7 @@ __all__ = [
     "bench_record",
     "check_record_path",
     "default_blueprint",
+    "eye_for_nodes",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -110,38 +111,78 @@ def _viridis_lut() -> NDArray[np.uint8]:
 _LUT = _viridis_lut()
 
 
-def default_blueprint() -> rrb.Blueprint:
-    """The layout sent with every recording: the 3-D cell, the two camera views, the plots."""
+def eye_for_nodes(positions: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Where the 3-D view's eye starts: beside the node cloud, looking at its centre.
+
+    The eye stands on the -Y side of the cell and above it, so that the camera arm (at the
+    origin), the nodes and the marker (on +X) are all in view and the path reads from the side.
+
+    Args:
+        positions: The nodes, shape (n, 3), in [m], world frame.
+
+    Returns:
+        ``(eye, target)``, each shape (3,), in [m].
+    """
+    p = np.asarray(positions, dtype=float)
+    target = 0.5 * (p.min(axis=0) + p.max(axis=0))
+    extent = float(np.ptp(p, axis=0).max())
+    distance = max(2.5, 4.0 * extent)  # the arm's base and the marker too, not only the nodes
+    direction = np.array([-0.15, -0.85, 0.5])
+    eye = target + distance * direction / np.linalg.norm(direction)
+    return eye, target
+
+
+def default_blueprint(
+    *, frames: bool = True, eye: tuple[FloatArray, FloatArray] | None = None
+) -> rrb.Blueprint:
+    """The layout sent with a recording, fitted to the run.
+
+    Args:
+        frames: Whether the run renders camera frames (the ``mujoco`` backend): then the two
+            eyes' noisy and clean images and the σ plot get views; an analytic run has none,
+            so it gets no empty panels.
+        eye: ``(eye, target)`` of the 3-D view, in [m] (:func:`eye_for_nodes`); ``None`` leaves
+            the viewer's automatic framing.
+
+    Returns:
+        The blueprint: the 3-D cell on the left; on the right the image tabs (with frames), the
+        energy left, the energy per move, N and (with frames) σ; the time panel on ``iteration``.
+    """
     import rerun.blueprint as rrb
 
-    def eye(side: str) -> rrb.Tabs:
+    def eye_tabs(side: str) -> rrb.Tabs:
         origin = f"world/camera/{side}"
         return rrb.Tabs(
             rrb.Spatial2DView(name=f"{side} (noisy)", origin=origin, contents="$origin/noisy"),
             rrb.Spatial2DView(name=f"{side} (clean)", origin=origin, contents="$origin/clean"),
         )
 
+    eye_controls = None
+    if eye is not None:
+        position, target = eye
+        eye_controls = rrb.EyeControls3D(
+            position=[float(v) for v in position],
+            look_target=[float(v) for v in target],
+            eye_up=[0.0, 0.0, 1.0],
+        )
+    cell = rrb.Spatial3DView(
+        name="cell",
+        origin="world",
+        contents=["+ $origin/**", "- world/camera/left/clean", "- world/camera/right/clean"],
+        eye_controls=eye_controls,
+    )
+    plots: list[Any] = [
+        rrb.TimeSeriesView(name="energy left [J]", origin="plots/energy_left"),
+        rrb.TimeSeriesView(name="energy per move [J]", origin="plots/move_energy"),
+        rrb.TimeSeriesView(name="N [frames]", origin="plots/N"),
+    ]
+    shares = [1.0, 1.0, 1.0]
+    if frames:
+        plots = [rrb.Horizontal(eye_tabs("left"), eye_tabs("right")), *plots]
+        plots.append(rrb.TimeSeriesView(name="σ [DN]", origin="plots/sigma"))
+        shares = [2.0, *shares, 1.0]
     return rrb.Blueprint(
-        rrb.Horizontal(
-            rrb.Spatial3DView(
-                name="cell",
-                origin="world",
-                contents=[
-                    "+ $origin/**",
-                    "- world/camera/left/clean",
-                    "- world/camera/right/clean",
-                ],
-            ),
-            rrb.Vertical(
-                rrb.Horizontal(eye("left"), eye("right")),
-                rrb.TimeSeriesView(name="energy left [J]", origin="plots/energy_left"),
-                rrb.TimeSeriesView(name="energy per move [J]", origin="plots/move_energy"),
-                rrb.TimeSeriesView(name="N", origin="plots/N"),
-                rrb.TimeSeriesView(name="σ estimate", origin="plots/sigma"),
-                row_shares=[2, 1, 1, 1, 1],
-            ),
-            column_shares=[3, 2],
-        ),
+        rrb.Horizontal(cell, rrb.Vertical(*plots, row_shares=shares), column_shares=[3, 2]),
         rrb.TimePanel(timeline="iteration"),
     )
 
@@ -295,7 +336,10 @@ class RerunRecorder:
             raise RecordingError("a RerunRecorder records one run; make a new one for the next")
         scenario = setup.scenario
         rec = rr.RecordingStream(self.application_id, recording_id=str(uuid.uuid4()))
-        rec.save(self.path, default_blueprint=default_blueprint())
+        self._eye = eye_for_nodes(np.asarray(setup.positions))
+        self._frames_layout = _takes_frames(world)
+        blueprint = default_blueprint(frames=self._frames_layout, eye=self._eye)
+        rec.save(self.path, default_blueprint=blueprint)
         self._rec = rec
         self._sim = _simulator(world)
         backend = "mujoco" if self._sim is not None else "analytic"
@@ -360,7 +404,6 @@ class RerunRecorder:
                 p[initial],
                 radii=0.015,
                 colors=[230, 60, 60],
-                labels=[f"initial {k + 1} (node {int(i)})" for k, i in enumerate(initial)],
             ),
             static=True,
         )
@@ -618,6 +661,9 @@ class RerunRecorder:
         if frames is self._last_frames or int(frames.node) != node:
             return
         self._last_frames = frames
+        if not self._frames_layout:  # frames from a world that was not expected to render
+            rec.send_blueprint(default_blueprint(frames=True, eye=self._eye))
+            self._frames_layout = True
         rec.set_time("iteration", sequence=int(times["iteration"]))
         rec.set_time("sim_time", duration=float(times["sim_time"]))
         for side in ("left", "right"):
@@ -655,6 +701,13 @@ class RerunRecorder:
         if not ok:
             raise RecordingError(f"JPEG encoding of a {w}×{h} frame failed")
         return buf.tobytes(), (w, h)
+
+
+def _takes_frames(world: object) -> bool:
+    """Whether the world renders camera frames at every node (a :class:`FrameTaker`)."""
+    from etsearch.sim.frames import FrameTaker
+
+    return isinstance(getattr(world, "frames", None), FrameTaker)
 
 
 def _simulator(world: object) -> Any:
