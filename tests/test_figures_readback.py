@@ -136,3 +136,29 @@ def test_a_sweep_without_runs_draws_lines_without_bands() -> None:
     fig = figures.sweep_figure(sweep)
     assert all(not ax.collections for ax in fig.axes)
     assert all(len(ax.lines) == 1 for ax in fig.axes)
+
+
+def test_true_n_projections_have_units_and_no_overlapping_labels(tmp_path: Path) -> None:
+    p, n = _cloud()
+    minima = [int(np.argmin(n))]
+    fig = figures.truth_projections_figure(p, n, minima, title="projections")
+    *panels, bar = fig.axes
+    assert [(a.get_xlabel(), a.get_ylabel()) for a in panels] == [
+        ("X_V [m]", "Y_V [m]"),
+        ("X_V [m]", "Z_V [m]"),
+        ("Y_V [m]", "Z_V [m]"),
+    ]
+    assert bar.get_ylabel() == "true N [frames]"
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    renderer = FigureCanvasAgg(fig).get_renderer()
+    fig.draw_without_rendering()
+    boxes = [a.get_tightbbox(renderer) for a in fig.axes]
+    for k, box in enumerate(boxes):
+        for other in boxes[k + 1 :]:
+            assert not box.overlaps(other)
+    path = figures.plot_truth_projections(p, n, tmp_path / "truth.png", minima, dpi=100)
+    with Image.open(path) as image:
+        assert image.size == (1500, 460)
+    with pytest.raises(figures.PlotInputError, match=r"true_n has shape \(3,\)"):
+        figures.truth_projections_figure(p, n[:3])

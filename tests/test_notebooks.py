@@ -6,6 +6,7 @@ The kernel runs with ``ETSEARCH_NOTEBOOK_QUICK=1``: the notebooks then use reduc
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import nbformat
@@ -36,6 +37,9 @@ def test_notebook_is_stored_without_outputs(path: Path) -> None:
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
 def test_notebook_runs(path: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv(QUICK_ENV, "1")  # the kernel inherits it; monkeypatch restores it
+    scratch = tmp_path / "tmp"  # the kernel's temporary folder: the notebook must leave it empty
+    scratch.mkdir()
+    monkeypatch.setenv("TMPDIR", str(scratch))
     nb = nbformat.read(path, as_version=4)
     client = NotebookClient(
         nb, timeout=600, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}}
@@ -49,3 +53,15 @@ def test_notebook_runs(path: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPat
         if o.output_type == "error"
     ]
     assert not errors
+    # No stray reprs of matplotlib objects (a cell ending in fig.suptitle(...) shows Text(...)).
+    stray = [
+        o["data"]["text/plain"]
+        for c in nb.cells
+        if c.cell_type == "code"
+        for o in c.get("outputs", [])
+        if o.output_type == "execute_result"
+        and re.match(r"\[?<?(Text|matplotlib|Figure|<Figure)", o["data"].get("text/plain", ""))
+    ]
+    assert not stray, f"{path.name}: stray outputs {stray}"
+    left = [p.name for p in scratch.iterdir()]
+    assert not left, f"{path.name} leaves temporary files behind: {left}"

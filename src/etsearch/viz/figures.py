@@ -46,9 +46,11 @@ __all__ = [
     "plot_search",
     "plot_space",
     "plot_sweep",
+    "plot_truth_projections",
     "scenario_from_result",
     "search_figure",
     "sweep_figure",
+    "truth_projections_figure",
 ]
 
 #: Resolution of every written PNG, in [dots per inch]; 100 keeps each file below 200 kB.
@@ -642,6 +644,83 @@ def plot_result(
             dpi=dpi,
         ),
     ]
+
+
+def truth_projections_figure(
+    positions: ArrayLike, true_n: ArrayLike, minima: Sequence[int] = (), *, title: str = ""
+) -> Figure:
+    """The true N map seen along each axis: X-Y, X-Z and Y-Z projections of the nodes.
+
+    Nodes with a high N are drawn first, so that the low-N nodes (the ones a search looks
+    for) stay on top; the local minima are red stars.
+
+    Args:
+        positions: The nodes, shape (n, 3), in [m], visual-system frame.
+        true_n: True N at every node, shape (n,), in [frames].
+        minima: Indices of the local minima to mark.
+        title: Figure title.
+
+    Returns:
+        The figure (15 x 4.6 in): three panels and one colour bar of true N [frames], laid out
+        so that no label overlaps another (constrained layout).
+
+    Raises:
+        PlotInputError: ``true_n`` does not have one value per node.
+    """
+    from matplotlib.figure import Figure
+
+    p = np.asarray(positions, dtype=float)
+    n = np.asarray(true_n, dtype=float)
+    if p.ndim != 2 or p.shape[1] != 3 or n.shape != (p.shape[0],):
+        raise PlotInputError(
+            f"true_n has shape {n.shape}; need one value per node, ({p.shape[0]},)"
+        )
+    fig = Figure(figsize=(15, 4.6), layout="constrained")
+    axes = fig.subplots(1, 3)
+    order = np.argsort(n)[::-1]
+    marked = np.asarray(list(minima), dtype=int)
+    views = [
+        (0, 1, "X_V [m]", "Y_V [m]"),
+        (0, 2, "X_V [m]", "Z_V [m]"),
+        (1, 2, "Y_V [m]", "Z_V [m]"),
+    ]
+    clouds = []
+    for ax, (i, j, xlabel, ylabel) in zip(axes, views, strict=True):
+        clouds.append(
+            ax.scatter(p[order, i], p[order, j], c=n[order], cmap="viridis", s=30, linewidths=0)
+        )
+        if marked.size:
+            ax.scatter(p[marked, i], p[marked, j], marker="*", s=160, c="red", label="local minima")
+        ax.set(xlabel=xlabel, ylabel=ylabel)
+        ax.set_aspect("equal", adjustable="datalim")
+    if marked.size:
+        axes[0].legend(loc="upper right", fontsize=8)
+    fig.colorbar(clouds[0], ax=axes, label="true N [frames]", shrink=0.9)
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+def plot_truth_projections(
+    positions: ArrayLike,
+    true_n: ArrayLike,
+    path: str | Path,
+    minima: Sequence[int] = (),
+    *,
+    title: str = "",
+    dpi: int = DEFAULT_DPI,
+) -> Path:
+    """Write :func:`truth_projections_figure` as a PNG; returns the written path.
+
+    Args:
+        positions: The nodes, shape (n, 3), in [m].
+        true_n: True N at every node, shape (n,), in [frames].
+        path: Output file (``.png``).
+        minima: Indices of the local minima to mark.
+        title: Figure title.
+        dpi: Resolution, in [dots per inch].
+    """
+    return _save(truth_projections_figure(positions, true_n, minima, title=title), path, dpi)
 
 
 # --- sweeps ------------------------------------------------------------------------------------

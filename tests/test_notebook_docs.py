@@ -1,0 +1,48 @@
+"""scripts/notebooks_to_docs.py: an executed notebook becomes Markdown with its figures."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+from types import ModuleType
+
+import nbformat
+from PIL import Image
+
+SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "notebooks_to_docs.py"
+
+
+def _script() -> ModuleType:
+    spec = importlib.util.spec_from_file_location("notebooks_to_docs", SCRIPT)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_a_notebook_becomes_markdown_with_its_printout_and_figure(tmp_path: Path) -> None:
+    cells = [
+        nbformat.v4.new_markdown_cell("# Tiny\n\nOne figure."),
+        nbformat.v4.new_code_cell(
+            "import os\nprint('quick', os.environ.get('ETSEARCH_NOTEBOOK_QUICK'))"
+        ),
+        nbformat.v4.new_code_cell(
+            "import io\nfrom IPython.display import Image, display\nfrom matplotlib.figure import "
+            "Figure\nfig = Figure(figsize=(2, 1))\nfig.subplots().plot([0, 1])\n"
+            "buffer = io.BytesIO()\nfig.savefig(buffer, format='png', dpi=100)\n"
+            "display(Image(data=buffer.getvalue()))"
+        ),
+    ]
+    source = tmp_path / "tiny.ipynb"
+    nbformat.write(nbformat.v4.new_notebook(cells=cells), source)
+    script = _script()
+    out = tmp_path / "docs"
+    assert script.main([str(source), "--quick", "--out", str(out)]) == 0
+    text = (out / "tiny.md").read_text(encoding="utf-8")
+    assert "# Tiny" in text and "```python\nimport os" in text
+    assert "```text\nquick 1\n```" in text
+    (png,) = sorted((out / "tiny_files").glob("*.png"))
+    assert f"](tiny_files/{png.name})" in text
+    with Image.open(png) as image:
+        assert image.size == (200, 100)
+    assert nbformat.read(source, as_version=4).cells[1].outputs == []  # the source stays clean
