@@ -260,7 +260,7 @@ def test_run_cli_with_the_mujoco_backend(tmp_path) -> None:
 
 def test_bench_sim_prints_its_figures() -> None:
     out = subprocess.run(
-        [sys.executable, "-m", "etsearch", "bench", "sim", "--json", "--moves", "3"],
+        [sys.executable, "-m", "etsearch", "--progress", "bench", "sim", "--json", "--moves", "3"],
         capture_output=True,
         text=True,
         timeout=300,
@@ -270,3 +270,4 @@ def test_bench_sim_prints_its_figures() -> None:
     figures = json.loads(out.stdout)
     assert figures["sim_move_s"] > 0 and figures["realtime_factor"] > 0
     assert 0.95 < figures["energy_ratio_median"] < 1.05
+    assert "moves" in out.stderr and "3/3" in out.stderr and "ETA" in out.stderr  # --progress

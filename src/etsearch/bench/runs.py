@@ -5,6 +5,7 @@ from __future__ import annotations
 import itertools
 import statistics
 import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -170,10 +171,17 @@ def bench_search(scenario: Scenario, *, explored: int = 50, decisions: int = 50)
     }
 
 
-def bench_sim(scenario: Scenario, *, moves: int = 20) -> dict[str, Any]:
+def bench_sim(
+    scenario: Scenario,
+    *,
+    moves: int = 20,
+    progress: Callable[[int, int], None] | None = None,
+) -> dict[str, Any]:
     """Time simulated moves of the camera arm in the MuJoCo cell.
 
     Moves go between nodes drawn from the scenario's seed (each starting where the last ended).
+    ``progress(done, total)`` is called after each of the ``moves`` draws (a draw of the node
+    the arm is at makes no move).
 
     * ``sim_move_s``: median wall time to simulate one move (dwell included), in [s];
     * ``realtime_factor``: simulated seconds per wall second over all moves;
@@ -194,14 +202,15 @@ def bench_sim(scenario: Scenario, *, moves: int = 20) -> dict[str, Any]:
     nodes = rng.choice(setup.positions.shape[0], size=moves + 1, replace=True)
     world.begin(int(nodes[0]))
     walls, sims = [], []
-    for a, b in itertools.pairwise(nodes):
-        if a == b:
-            continue
-        t0 = time.perf_counter()
-        world.move(int(a), int(b))
-        walls.append(time.perf_counter() - t0)
-        move = world.moves[-1]
-        sims.append(move.settling_s + move.dwell_s)
+    for done, (a, b) in enumerate(itertools.pairwise(nodes), start=1):
+        if a != b:
+            t0 = time.perf_counter()
+            world.move(int(a), int(b))
+            walls.append(time.perf_counter() - t0)
+            move = world.moves[-1]
+            sims.append(move.settling_s + move.dwell_s)
+        if progress is not None:
+            progress(done, moves)
     ratios = np.array([m.energy_ratio for m in world.moves])
     return {
         "sim_move_s": statistics.median(walls),

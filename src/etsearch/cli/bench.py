@@ -60,8 +60,11 @@ def bench_sim_cmd(
     from etsearch.assets import scenario_path
     from etsearch.bench.runs import bench_sim
 
-    with status("benchmarking the simulated moves"):
-        result = bench_sim(load(file or str(scenario_path("paper_fig22")), set_), moves=moves)
+    scenario = load(file or str(scenario_path("paper_fig22")), set_)
+    with stage_progress() as update:
+        result = bench_sim(
+            scenario, moves=moves, progress=lambda done, total: update("moves", done, total)
+        )
     print_figures(result, as_json)
 
 
