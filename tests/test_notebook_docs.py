@@ -46,3 +46,19 @@ def test_a_notebook_becomes_markdown_with_its_printout_and_figure(tmp_path: Path
     with Image.open(png) as image:
         assert image.size == (200, 100)
     assert nbformat.read(source, as_version=4).cells[1].outputs == []  # the source stays clean
+
+
+def test_every_notebook_has_its_executed_copy_with_working_image_links() -> None:
+    import re
+
+    repo = SCRIPT.parents[1]
+    for notebook in sorted((repo / "notebooks").glob("*.ipynb")):
+        copy = repo / "docs" / "notebooks" / f"{notebook.stem}.md"
+        assert copy.is_file(), f"run: python scripts/notebooks_to_docs.py {notebook}"
+        text = copy.read_text(encoding="utf-8")
+        first_heading = next(
+            line for line in nbformat.read(notebook, as_version=4).cells[0].source.splitlines()
+        )
+        assert first_heading in text
+        for link in re.findall(r"!\[[^\]]*\]\(([^)]+)\)", text):
+            assert (copy.parent / link).is_file(), f"{copy.name}: {link} is missing"
