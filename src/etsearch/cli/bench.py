@@ -96,12 +96,14 @@ def bench_record_cmd(
     from etsearch.dynamics.energy_rows import default_cache_dir
     from etsearch.viz.recording import bench_record
 
-    with status("benchmarking the recording"):
+    scenario = load(file or str(scenario_path("paper_fig22")), set_)
+    with stage_progress() as update:
         result = bench_record(
-            load(file or str(scenario_path("paper_fig22")), set_),
+            scenario,
             repeats=repeats,
             backend=backend,
             cache_dir=default_cache_dir() if cache else None,
+            progress=lambda done, total: update("timed runs", done, total),
         )
     print_figures(result, as_json)
 

@@ -18,6 +18,7 @@ import math
 import os
 import time
 import uuid
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -797,6 +798,7 @@ def bench_record(
     backend: str = "analytic",
     cache_dir: str | Path | None = None,
     folder: str | Path | None = None,
+    progress: Callable[[int, int], None] | None = None,
 ) -> dict[str, Any]:
     """Time the same run with and without a recording, in one process.
 
@@ -812,6 +814,8 @@ def bench_record(
         backend: ``"analytic"`` or ``"mujoco"``.
         cache_dir: Folder of cached energy matrices (``etsearch sweep`` writes them).
         folder: Where the recordings go (a temporary folder by default).
+        progress: Called as ``progress(done, total)`` after each of the ``4 * repeats + 1``
+            runs, outside the timed part.
 
     Returns:
         ``run_s``, ``record_s`` (medians, in [s]), ``ratio`` (record_s / run_s), ``overhead_s``,
@@ -848,6 +852,7 @@ def bench_record(
         files: list[Path] = []
 
         busy: list[float] = []
+        done: list[int] = []
 
         def one(record: bool, setup: SearchSetup | None = None) -> tuple[float, int]:
             t0 = time.perf_counter()
@@ -867,7 +872,11 @@ def bench_record(
             run_world.close()  # the MuJoCo world frees its renderer
             if observer is not None:
                 busy.append(observer.busy_s - observer.rows_s)
-            return time.perf_counter() - t0, len(result.path)
+            elapsed = time.perf_counter() - t0
+            done.append(1)
+            if progress is not None:
+                progress(len(done), 4 * repeats + 1)
+            return elapsed, len(result.path)
 
         plain: list[float] = []
         recorded: list[float] = []
