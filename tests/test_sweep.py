@@ -306,3 +306,14 @@ def test_ctrl_c_on_a_sweep_tells_how_to_resume(
     assert f"1 finished runs are kept in {out / RUNS_FILE}" in err
     expected = f"etsearch sweep s.yaml --out {out} --set policy.k_est=10 --seeds 4 --resume"
     assert expected in err
+
+
+def test_resume_with_more_seeds_runs_only_the_new_ones(tmp_path: Path) -> None:
+    path, out = write_small_sweep(tmp_path), tmp_path / "out"
+    run_sweep(path, workers=1, out_dir=out, seeds=1, overrides=["policy.k_est=10"])
+    calls: list[tuple[str, int, int]] = []
+    more = run_sweep(path, workers=1, out_dir=out, seeds=2, overrides=["policy.k_est=10"],
+                     resume=True, progress=lambda *a: calls.append(a))  # fmt: skip
+    # 2 rows x 1 seed were kept; only the 2 runs of seed 1 ran (ticks 3 and 4 of 4).
+    assert _run_ticks(calls) == [3, 4]
+    assert [r["seed"] for r in more.to_dict()["runs"]] == [0, 1, 0, 1]
