@@ -181,6 +181,7 @@ def test_run_writes_result_json_and_a_plot(tmp_path: Path) -> None:
     assert json.loads((out_dir / "result.json").read_text()) == report
     for key in RESULT_KEYS:
         assert key in report, key
+    assert next(iter(report)) == "schema_version" and report["schema_version"] == 1
     assert report["seed"] == 3
     for rec in report["path"]:
         assert {"index", "position", "N", "energy_left_J"} <= set(rec)
@@ -287,7 +288,7 @@ def test_energy_drive_train_json_and_table() -> None:
     assert weak.returncode == 0, weak.stderr
     assert "irb4600: fails the checks (a)-(c)" in weak.stdout
     bad = etsearch("energy", "drive-train", "--preset", "frobnicate")
-    assert bad.returncode == 2 and "choose one of table_a4, irb4600" in bad.stderr
+    assert bad.returncode == 2 and "'frobnicate' is not one of 'table_a4', 'irb4600'" in bad.stderr
 
 
 def test_validate_refuses_motors_that_cannot_hold_the_arm(tmp_path: Path) -> None:

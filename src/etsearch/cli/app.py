@@ -45,6 +45,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "bench",
     "cache",
     "scenarios",
+    "schema",
 )
 for _name in COMMAND_MODULES:
     importlib.import_module(f"etsearch.cli.{_name}")
@@ -66,6 +67,11 @@ def _say_interrupted() -> None:
         return
     _SAID.set()
     hint = STATE.get("resume_hint")
+    if callable(hint):  # computed now, e.g. how many runs a sweep has kept
+        try:
+            hint = hint()
+        except Exception:  # the hint must never hide the interrupt itself
+            hint = None
     _say(f"interrupted{f'; {hint}' if hint else ''}")
 
 

@@ -16,7 +16,7 @@ from etsearch.cli._common import (
     app,
     choice_option,
     load,
-    progress_enabled,
+    search_progress,
     stage_progress,
     status,
     write_json_atomic,
@@ -58,9 +58,10 @@ def run(
         typer.Option("--record", help="Write a Rerun recording of the run (FILE.rrd)."),
     ] = None,
 ) -> None:
-    """Run one search and write OUT/result.json (and OUT/path.png, or every figure with --plots)."""
-    from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+    """Run one search and write OUT/result.json (and OUT/path.png, or every figure with --plots).
 
+    Example: etsearch run scenarios/paper_fig22.yaml --out runs/a --seed 3 --set policy.k_est=10
+    """
     from etsearch.dynamics.energy_rows import default_cache_dir
     from etsearch.search.loop import analytic_world, run_search, setup_search
 
@@ -83,19 +84,7 @@ def run(
             cache_dir=default_cache_dir(),
             progress=lambda done, total: update("rendering the true N map", done, total),
         )
-    columns = (SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn())
-    with Progress(
-        *columns, console=ui.err_console, transient=True, disable=not progress_enabled()
-    ) as bar:
-        task = bar.add_task("searching", total=None)
-
-        def progress(iterations: int, energy_left: float) -> None:
-            bar.update(
-                task,
-                description=f"searching: {iterations} iterations, "
-                f"{energy_left:.4g} J of {scenario.energy.e_bound:.4g} J left",
-            )
-
+    with search_progress(scenario.energy.e_bound) as progress:
         world = run_world.world
         try:
             result = run_search(
@@ -158,6 +147,8 @@ def plot(
 
     For a result.json the scenario is rebuilt from its scenario_config key (or --scenario).
     For a sweep: line plots of each metric against one varied field, heat maps for two.
+
+    Example: etsearch plot runs/latest/result.json --out runs/latest --dpi 150
     """
     from etsearch.viz.figures import plot_file
 

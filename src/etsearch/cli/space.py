@@ -79,6 +79,8 @@ def validate(
 
     Everything etsearch run checks before its search is checked here (the node grid and the
     noise field on it included), so validate accepts exactly what run accepts.
+
+    Example: etsearch validate scenarios/paper.yaml
     """
     from etsearch.search.loop import check_field
 
@@ -99,7 +101,10 @@ def space(
     as_json: JsonOption = False,
     set_: SetOption = None,
 ) -> None:
-    """Compute the camera operational space of section 5 and its node counts."""
+    """Compute the camera operational space of section 5 and its node counts.
+
+    Example: etsearch space scenarios/paper.yaml --set space.grid_resolution=0.03 --json
+    """
     report = space_report(load(file, set_))
     if as_json:
         typer.echo(json.dumps(report, indent=2))
