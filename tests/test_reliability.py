@@ -240,7 +240,7 @@ def test_a_bad_choice_is_one_line_at_once(capsys: pytest.CaptureFixture[str]) ->
     code, _, err = cli(capsys, "run", FIG22, "--backend", "nonsense")
     assert time.perf_counter() - start < 2.0
     line = one_error_line(err)
-    assert code == 2 and "'nonsense'; choose one of analytic, mujoco" in line
+    assert code == 2 and "'nonsense' is not one of 'analytic', 'mujoco'" in line
     code, _, err = cli(capsys, "run", "--no-such-option")
     assert code == 2 and "No such option" in one_error_line(err)
 
@@ -384,7 +384,8 @@ def test_ctrl_c_during_a_sweep_says_resume_and_stops_the_workers(tmp_path: Path)
     assert proc.returncode == 130, err
     assert took < 1.0
     lines = err.strip().splitlines()
-    assert len(lines) == 1 and "rerun with --resume" in lines[0], err
+    assert len(lines) == 1 and "to run only the rest: etsearch sweep" in lines[0], err
+    assert lines[0].endswith(f"--out {out} --resume"), err
     assert "Traceback" not in err
 
 

@@ -294,7 +294,7 @@ def test_ctrl_c_on_a_sweep_tells_how_to_resume(
     out = tmp_path / "o"
 
     def interrupted(*args: object, **kwargs: object) -> None:
-        out.mkdir()
+        out.mkdir(exist_ok=True)  # the CLI has checked (and made) the output folder
         (out / RUNS_FILE).write_text(json.dumps({"key": "k", "run": {}}) + "\n")
         raise KeyboardInterrupt
 

@@ -166,6 +166,8 @@ def main(argv: list[str] | None = None) -> None:
     finally:
         if main_thread:
             signal.signal(signal.SIGINT, previous)
+    if code == 130:  # Typer turns a KeyboardInterrupt raised inside a command into exit 130
+        _say_interrupted()
     _exit(code if isinstance(code, int) else 0)
 
 

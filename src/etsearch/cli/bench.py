@@ -168,7 +168,10 @@ def bench_invariants_cmd(
     ] = None,
     as_json: JsonOption = False,
 ) -> None:
-    """Budget, return, crash and determinism checks over N random configurations."""
+    """Budget, return, crash and determinism checks over N random configurations.
+
+    Example: etsearch bench invariants --runs 50 --json
+    """
     from etsearch.bench.invariants import bench_invariants
 
     with stage_progress() as progress:
@@ -253,6 +256,8 @@ def bench_run_cmd(
     Prints cold_s, warm_s, cpu_s and stages (setup, energy, moves, render, sensor, estimate,
     truth, plots; wall and CPU seconds each), and the CPU time of `etsearch --help`. The runs
     write into a temporary folder and a temporary cache, never into the checkout.
+
+    Example: etsearch bench run paper --json
     """
     from etsearch.bench.run_job import bench_run
 

@@ -53,7 +53,10 @@ def cache_report() -> dict[str, Any]:
 
 @cache_app.command("info")
 def cache_info(as_json: JsonOption = False) -> None:
-    """List the cached files: kind, scenario key, status, size and age."""
+    """List the cached files: kind, scenario key, status, size and age.
+
+    Example: etsearch cache info --json
+    """
     report = cache_report()
     if as_json:
         typer.echo(json.dumps(report, indent=2))
@@ -88,7 +91,10 @@ def cache_clean(
         ),
     ] = None,
 ) -> None:
-    """Delete cached files (all, or those older than --older-than DAYS); they are rebuilt."""
+    """Delete cached files (all, or those older than --older-than DAYS); they are rebuilt.
+
+    Example: etsearch cache clean --older-than 30
+    """
     from etsearch.cachefile import clean_cache
     from etsearch.dynamics.energy_rows import default_cache_dir
 

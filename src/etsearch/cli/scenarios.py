@@ -18,6 +18,8 @@ def scenarios(as_json: JsonOption = False) -> None:
 
     A bundled file is found by name from any folder after ``pip install`` (``etsearch run
     paper``, ``etsearch sweep fig22_e_threshold``); a path to an existing file wins over a name.
+
+    Example: etsearch scenarios --json
     """
     files = bundled_files()
     if as_json:
