@@ -206,9 +206,13 @@ class EnergyConfig(EnergySettings, EnergyBudget):
 
     Attributes:
         motors: Per-joint motor and gear parameters.
+        online_correction: Let every measured move (MuJoCo backend) correct the planner's energy
+            model, so later decisions price moves with the corrected model
+            (:mod:`etsearch.dynamics.correction`); off by default (beyond the paper).
     """
 
     motors: MotorsConfig = MotorsConfig()
+    online_correction: bool = False
 
     def settings(self) -> EnergySettings:
         """The energy model's settings (this section without the budget and the motors)."""
@@ -479,15 +483,28 @@ class PolicyConfig(_Section):
 
 
 class MismatchConfig(_Section):
-    """Differences between the simulated arm and the model the controller and planner use.
+    """Differences between the simulated arm (the plant) and the nominal model.
+
+    The nominal model is what the controller and the planner use.
+
+    Each is applied to MuJoCo's plant only (:mod:`etsearch.sim.plant`); the planner's energy
+    model and the controller keep the nominal values.
 
     Attributes:
-        payload_kg: Extra mass on the camera, in MuJoCo only, in [kg].
-        friction_Nm: Joint-side dry friction on every camera-arm joint, in MuJoCo only, in [N·m].
+        payload_kg: Extra mass on the camera, in [kg], >= 0.
+        friction_Nm: Extra joint-side dry friction on every camera-arm joint, in [N·m], >= 0.
+        friction_scale: Factor on the drives' viscous and Coulomb friction (B_m, tau_c), > 0.
+        K_m_scale: Factor on the torque and back-emf constants (weaker magnets), > 0.
+        R_scale: Factor on the winding resistance (a warm motor: 1.3 is about 77 K warmer), > 0.
+        link_mass_scale: Factor on the mass and inertia of the camera arm's links, > 0.
     """
 
     payload_kg: Annotated[float, Field(ge=0.0)] = 0.0
     friction_Nm: Annotated[float, Field(ge=0.0)] = 0.0
+    friction_scale: Annotated[float, Field(gt=0.0, le=100.0)] = 1.0
+    K_m_scale: Annotated[float, Field(gt=0.0, le=10.0)] = 1.0
+    R_scale: Annotated[float, Field(gt=0.0, le=10.0)] = 1.0
+    link_mass_scale: Annotated[float, Field(gt=0.0, le=10.0)] = 1.0
 
 
 class SimulationConfig(_Section):

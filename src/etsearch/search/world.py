@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import numpy as np
@@ -96,6 +96,9 @@ class MeasuredMove:
         sim_time_s: Simulated time of the move, dwell included, in [s].
         trajectory_t: Times of the decimated joint log, shape (k,), in [s] since the move began.
         trajectory_q: Camera-arm joint angles at those times, shape (k, 6), in [rad].
+        peak_current_A: Largest |i| of each joint's winding over the move, shape (6,), in [A].
+        saturated_s: Time with a drive at its current or voltage limit, in [s].
+        per_joint_J: Measured energy of each joint's drive, shape (6,), in [J].
     """
 
     energy_model_J: float
@@ -111,6 +114,9 @@ class MeasuredMove:
     sim_time_s: float
     trajectory_t: FloatArray
     trajectory_q: FloatArray
+    peak_current_A: FloatArray = field(default_factory=lambda: np.zeros(6))
+    saturated_s: float = 0.0
+    per_joint_J: FloatArray = field(default_factory=lambda: np.zeros(6))
 
 
 @dataclass(frozen=True)

@@ -60,7 +60,8 @@ class Cell:
         tool_qpos: qpos addresses of the tool arm's joints, shape (6,).
         tool_home: The tool arm's configuration (tip above the marker), shape (6,), in [rad].
         actuators: Actuator ids of the camera arm's motors, shape (6,).
-        motor_torque_limit: Motor-side torque limit of each actuator, in [N·m].
+        motor_torque_limit: Motor-side torque limit of each drive, in [N·m]: its current
+            reference stays within this over K_m (and within I_peak).
     """
 
     model: mujoco.MjModel
@@ -100,6 +101,7 @@ def build_cell(
     gravity_balanced: bool = False,
     payload_kg: float = 0.0,
     friction_Nm: float = 0.0,
+    link_mass_scale: float = 1.0,
     timestep: float = 0.001,
     tool_length: float = 0.127,
 ) -> Cell:
@@ -107,15 +109,19 @@ def build_cell(
 
     Args:
         geometry: Section 5's geometry (L_M, L_VT, the tool arm's base).
-        motors: The camera arm's motors and gears (armature, damping, gear).
+        motors: The camera arm's motors and gears as the plant has them (armature r² J_m,
+            damping r² B_m, gear r; :func:`etsearch.sim.plant.plant_motors`).
         resolution: Image size of both eyes, in [px].
         light_rig: One of :data:`LIGHT_RIGS`.
         light_scale: Multiplier on every light's intensity, > 0.
         headlight: Intensity of MuJoCo's headlight (dimmed by default), in [0, 1].
-        motor_torque_limit: Motor-side torque limit of each actuator, in [N·m].
+        motor_torque_limit: Motor-side torque limit of each drive, in [N·m]: its current
+            reference stays within this over K_m (and within I_peak).
         gravity_balanced: Let a balancer carry the camera arm's static gravity (gravcomp).
         payload_kg: Extra mass on the camera body in MuJoCo only (model mismatch), in [kg].
         friction_Nm: Joint-side dry friction in MuJoCo only (model mismatch), in [N·m].
+        link_mass_scale: Factor on the mass and inertia of the camera arm's links in MuJoCo
+            only (model mismatch), > 0.
         timestep: Physics time step, in [s].
         tool_length: Screwdriver length, in [m].
 
@@ -144,12 +150,18 @@ def build_cell(
             target=name,
             trntype=mujoco.mjtTrn.mjTRN_JOINT,
             gear=[float(motors.r[k]), 0, 0, 0, 0, 0],
-            ctrlrange=[-motor_torque_limit, motor_torque_limit],
-            ctrllimited=True,
+            ctrllimited=False,  # the drive limits the current (etsearch.sim.plant)
         )
     for body in spec.bodies:
         if body.name.startswith("tool_") or (gravity_balanced and body.name.startswith("cam_")):
             body.gravcomp = 1.0
+    if not (np.isfinite(link_mass_scale) and link_mass_scale > 0.0):
+        raise ModelError(f"link_mass_scale = {link_mass_scale!r}: must be finite and > 0")
+    if link_mass_scale != 1.0:
+        # the links' inertias come from their geoms' masses: scaling those scales both
+        for k in range(1, 7):
+            for geom in spec.body(f"cam_link{k}").geoms:
+                geom.mass = geom.mass * link_mass_scale
     if payload_kg > 0.0:
         body = spec.body("cam_zed2")
         body.add_geom(

@@ -1,35 +1,45 @@
-"""Moves of the camera arm simulated in MuJoCo, with the paper's controller and measured energy.
+"""Moves of the camera arm simulated in MuJoCo: a plant of its own, the nominal controller.
 
 A move from the arm's current configuration to q_b follows the reference the energy model planned
 it with: the delayed reference (45), or the minimum-jerk ``smooth`` reference of the planned
-duration (:mod:`etsearch.dynamics.reference`). The controller is the paper's: feedback
-linearisation (31) with the Youla controller, the corrected
-G_c(s) = (3τs + 1)/(τ³s + 3τ²) = (3/τ²)(s + 1/(3τ))/(s + 3/τ) (erratum 1), whose lead state is
-integrated exactly over each physics step (zero-order hold on the error). The linearising
-torque uses the *nominal* model (Pinocchio, plus the motor-side inertia and damping that MuJoCo
-carries as joint armature and damping), so a mismatch added to MuJoCo only shows up as tracking
-error and as extra measured energy:
+duration (:mod:`etsearch.dynamics.reference`).
 
-    u = (M(q) + r² J_m) v + H(q, q̇) + r² B_m q̇ + r τ_c tanh(r q̇/ω_c),
-    motor torque τ_m = u / r (the actuator ctrl).
+**The plant** is MuJoCo's camera arm with the *plant's* parameters: link masses (times
+``simulation.mismatch.link_mass_scale``), the payload, rotor and gear inertia as joint armature
+r² J_m, viscous friction as joint damping r² B_m (integrated implicitly by MuJoCo), Coulomb
+friction as an applied torque −r τ_c tanh(r q̇/ω_c); and the six drives of
+:mod:`etsearch.sim.plant`: a current loop that sets the winding voltage (clipped to ±V_bus, the
+reference to ±I_peak) and the winding ODE L di/dt + R i + K_b ω = v, integrated exactly over each
+step. The joint receives r K_m ī, ī the step's mean current.
 
-The Coulomb friction τ_c of the drive (motor side, smoothed as in the energy model) acts on the
-simulated joints as an applied torque, −r τ_c tanh(r q̇/ω_c), and the controller compensates it
-with the nominal value.
+**The controller** knows only the nominal model, the one the planner prices moves with: the
+paper's feedback linearisation (31) with the Youla controller, the corrected
+G_c(s) = (3τs + 1)/(τ³s + 3τ²) = (3/τ²)(s + 1/(3τ))/(s + 3/τ) (erratum 1), its lead state
+integrated exactly over each step (zero-order hold on the error), gives the virtual input v and the
+joint torque demand
 
-Measured energy: every physics step, I = τ_m / K_m, ω = r q̇, V = R I + L dI/dt + K_b ω (the
-``physical`` motor model), P = V I; drawn power only (joint by joint) unless regeneration is on.
-The move ends when every moving joint has stayed within the settling band of its step for
-``hold_s``, or at ``timeout_s``; the move's energy is integrated up to the settling time (for the
-smooth reference: up to T + 8 τ_in, if that is later), as the model's is. Then the arm dwells
-(the camera takes its frame) under the same controller until it
-is at rest on q_b; the dwell's energy is reported separately (``dwell_energy_J``), not counted
-as part of the move, because the model does not price it either.
+    u = M̂(q) v + Ĥ(q, q̇) + r² Ĵ_m v + r² B̂_m q̇ + r τ̂_c tanh(r q̇/ω_c)   (one Pinocchio rnea),
+
+and the current reference i* = u / (r K̂_m) for the drives (hats: nominal values).
+
+**Measured energy** is the integral of the simulated v·i: per step and joint v ī dt, exact for
+the held voltage; drawn power only (positive part per joint and step) unless regeneration is on.
+Nothing is recomputed from the commanded torque. The move ends when every moving joint has stayed
+within the settling band of its step for ``hold_s``, or at ``timeout_s``; its energy is integrated
+up to the settling time (for the smooth reference: up to T + 8 τ_in, if that is later), as the
+model's is. Then the arm dwells (the camera takes its frame) under the same controller until it
+is at rest on q_b; the dwell's energy is reported separately (``dwell_energy_J``), not counted as
+part of the move, because the model does not price it either.
+
+Speed: the step works on slices of MuJoCo's arrays and preallocated buffers and logs, the
+reference is computed for the whole move at once, and the cell's contacts are off (nothing in the
+scene can touch the camera arm's path; the simulator never checks collisions).
 """
 
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 
 import mujoco
@@ -37,17 +47,14 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from etsearch.dynamics.energy import (
-    COULOMB_SMOOTHING_RAD_S,
-    _positive_part_trapezoid,
-    _trapezoid,
-)
+from etsearch.dynamics.energy import COULOMB_SMOOTHING_RAD_S
 from etsearch.dynamics.reference import SmoothResponse, min_jerk
 from etsearch.dynamics.trajectory import joint_response
 from etsearch.robot.motors import MotorParameters
 from etsearch.sim.cell import Cell
+from etsearch.sim.plant import DriveLoop
 
-__all__ = ["CellSimulator", "SimMove"]
+__all__ = ["CellSimulator", "SimMove", "SimTiming"]
 
 FloatArray = NDArray[np.float64]
 
@@ -57,14 +64,15 @@ class SimMove:
     """One simulated move.
 
     Attributes:
-        energy_measured_J: Electrical energy integrated from the simulated motors, in [J].
+        energy_measured_J: Electrical energy ∫ v·i dt of the simulated drives over the move, in
+            [J] (drawn power only unless regeneration is on).
         settling_s: Time until every moving joint stays in the band, in [s] (the timeout if not).
         settled: Whether the move settled before the timeout.
         tracking_error_rad: Largest |q_sim − q_designed| over the move and the joints, in [rad],
             where q_designed is the closed-loop response T(s) of the design.
         final_error_rad: Largest |q − q_b| at the end, in [rad].
-        saturated: Fraction of steps in which an actuator hit its torque limit.
-        sim_time_s: Simulated time of the move, hold window included, in [s].
+        saturated: Fraction of steps in which a drive hit its current or voltage limit.
+        sim_time_s: Simulated time of the move, dwell included, in [s].
         optical_centre: Where the camera's optical centre ended, shape (3,), in [m].
         dwell_s: Simulated time after the move while the arm finished converging, in [s].
         dwell_energy_J: Energy drawn during that dwell, in [J] (reported, not part of the move).
@@ -72,6 +80,11 @@ class SimMove:
             since the move began (about ``trajectory_hz`` samples a second, first and last step
             included; empty when the simulator's ``trajectory_hz`` is 0).
         trajectory_q: Camera-arm joint angles at those times, shape (k, 6), in [rad].
+        per_joint_J: Measured energy of each joint's drive over the move, shape (6,), in [J].
+        peak_current_A: Largest |i| of each winding over the move, shape (6,), in [A].
+        peak_voltage_V: Largest |v| over the move and the joints, in [V].
+        saturated_s: Simulated time of the move (dwell included) with a drive at its current or
+            voltage limit, in [s].
     """
 
     energy_measured_J: float
@@ -86,16 +99,41 @@ class SimMove:
     dwell_energy_J: float = 0.0
     trajectory_t: FloatArray = field(default_factory=lambda: np.zeros(0))
     trajectory_q: FloatArray = field(default_factory=lambda: np.zeros((0, 6)))
+    per_joint_J: FloatArray = field(default_factory=lambda: np.zeros(6))
+    peak_current_A: FloatArray = field(default_factory=lambda: np.zeros(6))
+    peak_voltage_V: float = 0.0
+    saturated_s: float = 0.0
+
+
+@dataclass
+class SimTiming:
+    """Wall time the simulator spent, summed over its moves (for ``bench sim``).
+
+    Attributes:
+        steps: Physics steps taken.
+        loop_s: Wall time of the step loops, in [s].
+        mj_step_s: Wall time inside ``mujoco.mj_step``, in [s]; the rest of ``loop_s`` is the
+            controller's and the drives' Python step.
+    """
+
+    steps: int = 0
+    loop_s: float = 0.0
+    mj_step_s: float = 0.0
+
+    @property
+    def python_step_s(self) -> float:
+        """Wall time of the Python step (controller, drives, logs), in [s]."""
+        return self.loop_s - self.mj_step_s
 
 
 class CellSimulator:
     """Drives the camera arm of a :class:`~etsearch.sim.cell.Cell` move by move.
 
     Args:
-        cell: The compiled cell.
+        cell: The compiled cell (built with the plant's motor parameters).
         pin_model: The nominal camera-arm model (``load_pinocchio_arm("camera")``); its gravity
             is zeroed when ``gravity_balanced``.
-        motors: Motor and gear parameters (nominal, as in the energy model).
+        motors: Nominal motor and gear parameters (as in the energy model; the controller's).
         tau_in: Controller time constant, in [s].
         settling_band: Settling band, a fraction of each joint's step.
         regeneration: Count negative electrical power.
@@ -104,6 +142,11 @@ class CellSimulator:
         gravity_balanced: Static gravity is carried by a balancer (as in the energy model).
         trajectory_hz: Rate of the decimated joint log kept with each move
             (:attr:`SimMove.trajectory_t`), in [Hz]; 0 keeps none.
+        plant: The plant's motor parameters (:func:`etsearch.sim.plant.plant_motors`); the
+            nominal ones by default. The cell must have been built with the same.
+
+    Attributes:
+        timing: Wall time spent in the step loops and in ``mj_step`` so far.
     """
 
     def __init__(
@@ -119,15 +162,18 @@ class CellSimulator:
         timeout_s: float = 30.0,
         gravity_balanced: bool = False,
         trajectory_hz: float = 50.0,
+        plant: MotorParameters | None = None,
     ) -> None:
         self.cell = cell
         self.model = cell.model
+        self.model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
         self.data = mujoco.MjData(self.model)
         self.pin_model = pin_model.copy() if hasattr(pin_model, "copy") else pin_model
         if gravity_balanced:
             self.pin_model.gravity.linear = np.zeros(3)
         self.pin_data = self.pin_model.createData()
         self.motors = motors
+        self.plant = motors if plant is None else plant
         self.tau_in = float(tau_in)
         self.band = float(settling_band)
         self.regeneration = bool(regeneration)
@@ -136,21 +182,57 @@ class CellSimulator:
         self.trajectory_hz = float(trajectory_hz)
         #: The last simulated move (read by observers such as the Rerun recorder).
         self.last_move: SimMove | None = None
+        self.timing = SimTiming()
         self._site = self.model.site("cam_optical_center").id
+        self._qs = _as_slice(cell.cam_qpos)
+        self._vs = _as_slice(cell.cam_dof)
+        self._us = _as_slice(cell.actuators)
+        current_limit = np.minimum(motors.I_peak, cell.motor_torque_limit / motors.K_m)
+        self.drives = DriveLoop(motors, self.plant, self.model.opt.timestep, current_limit)
 
     @property
     def q(self) -> FloatArray:
         """The camera arm's joint angles now, shape (6,), in [rad]."""
-        return np.array(self.data.qpos[self.cell.cam_qpos])
+        return np.array(self.data.qpos[self._qs])
 
     def reset(self, q: ArrayLike) -> None:
         """Put the camera arm at rest at ``q`` (and forget the last move)."""
         self.cell.reset(self.data, np.asarray(q, dtype=float))
+        self.drives.reset(self._holding_current())
         self.last_move = None
+
+    def _holding_current(self) -> FloatArray:
+        """The plant's winding currents that hold the arm at rest where it is, shape (6,), [A].
+
+        The arm starts at rest on its node, as the energy model assumes, with its windings
+        already carrying the current that holds it against gravity (the plant's own gravity
+        load, so a heavier plant starts with more current).
+        """
+        d, m, p = self.data, self.model, self.plant
+        mujoco.mj_forward(m, d)
+        return np.asarray(d.qfrc_bias[self._vs]) / (p.r * p.K_m)
 
     def optical_centre(self) -> FloatArray:
         """Position of the camera's optical centre, shape (3,), in [m]."""
         return np.array(self.data.site_xpos[self._site])
+
+    def _reference(
+        self, q_a: FloatArray, dq: FloatArray, tau_delay: float, smooth: SmoothResponse | None
+    ) -> FloatArray:
+        """The reference at every step until it is (numerically) at q_b, shape (k, 6), [rad].
+
+        Row k is the reference at t = k dt; after the last row the reference is q_b.
+        """
+        dt = self.model.opt.timestep
+        if smooth is not None:
+            t = np.arange(math.ceil(smooth.duration / dt) + 1) * dt
+            s = min_jerk(t, smooth.duration)[0]
+        elif tau_delay > 0.0:
+            t = np.arange(math.ceil(40.0 * tau_delay / dt) + 1) * dt
+            s = -np.expm1(-t / tau_delay)
+        else:
+            s = np.ones(1)
+        return q_a + np.multiply.outer(s, dq)
 
     def move(
         self, q_b: ArrayLike, tau_delay: float = 0.0, *, smooth: SmoothResponse | None = None
@@ -163,59 +245,103 @@ class CellSimulator:
             smooth: The smooth reference's unit response (its duration T); when given, the move
                 follows it instead of the delayed reference.
         """
-        m, d, cell, mot = self.model, self.data, self.cell, self.motors
-        dt = m.opt.timestep
+        dt = self.model.opt.timestep
         q_b = np.asarray(q_b, dtype=float)
         q_a = self.q
         dq = q_b - q_a
-        controller = _Controller(self.pin_model, self.pin_data, mot, self.tau_in, dt, cell)
+        controller = _Controller(self.pin_model, self.pin_data, self.motors, self.tau_in, dt)
         detector = _SettleDetector(q_b, dq, self.band, self.hold_s, self.timeout_s)
-        n_max = math.ceil(self.timeout_s / dt)
-        times = [0.0]
-        currents = [np.array(d.actuator_force[cell.actuators]) / mot.r / mot.K_m]
-        omegas = [mot.r * np.array(d.qvel[cell.cam_dof])]
-        q_log = [q_a]
-        sat = 0
-        t = 0.0
         # After the move settles, the controller keeps tracking until the arm is at rest at q_b
         # (the dwell, while the camera takes its frame), so the next move starts where the
         # model assumes: at rest on the node.
         if smooth is None:
-            dwell_max = 1.0 + 10.0 * tau_delay
-            end_min = 0.0
+            dwell_max, end_min = 1.0 + 10.0 * tau_delay, 0.0
         else:
-            dwell_max = 1.0 + smooth.duration
-            end_min = smooth.end_s
-        for _ in range(n_max + math.ceil(dwell_max / dt)):
-            q = np.array(d.qpos[cell.cam_qpos])
-            qd = np.array(d.qvel[cell.cam_dof])
-            if smooth is not None:
-                ref = q_a + dq * float(min_jerk(t, smooth.duration)[0])
-            else:
-                ref = q_a + dq * -math.expm1(-t / tau_delay) if tau_delay > 0.0 else q_b
-            ctrl, saturated = controller.step(ref - q, q, qd)
-            sat += saturated
-            d.ctrl[cell.actuators] = ctrl
-            if controller.has_coulomb:
-                d.qfrc_applied[cell.cam_dof] = -controller.coulomb(qd)
-            mujoco.mj_step(m, d)
-            t += dt
-            times.append(t)
-            currents.append(ctrl / mot.K_m)
-            omegas.append(mot.r * np.array(d.qvel[cell.cam_dof]))
-            q_now = np.array(d.qpos[cell.cam_qpos])
-            q_log.append(q_now)
+            dwell_max, end_min = 1.0 + smooth.duration, smooth.end_s
+        n_steps = math.ceil(self.timeout_s / dt) + math.ceil(dwell_max / dt)
+        refs = self._reference(q_a, dq, tau_delay, smooth)
+        log = _StepLog(n_steps, q_a, self.drives.current)
+        k = self._run(refs, q_b, controller, detector, log, n_steps, dwell_max, end_min)
+        self.last_move = self._result(log, k, q_a, dq, q_b, tau_delay, smooth, detector, end_min)
+        return self.last_move
+
+    def _run(
+        self,
+        refs: FloatArray,
+        q_b: FloatArray,
+        controller: _Controller,
+        detector: _SettleDetector,
+        log: _StepLog,
+        n_steps: int,
+        dwell_max: float,
+        end_min: float,
+    ) -> int:
+        """Step the plant under the controller until the move is over; the steps taken."""
+        m, d, drives, plant = self.model, self.data, self.drives, self.plant
+        dt = m.opt.timestep
+        qpos, qvel, ctrl, applied = d.qpos, d.qvel, d.ctrl, d.qfrc_applied
+        qs, vs, us = self._qs, self._vs, self._us
+        r_t = plant.r.copy()
+        coulomb_t = -plant.r * plant.tau_c if np.any(plant.tau_c) else None
+        speed_gain = plant.r / COULOMB_SMOOTHING_RAD_S  # the gear is the nominal one
+        omega, sign = np.zeros(6), np.zeros(6)
+        n_ref = refs.shape[0]
+        mj_step, clock = mujoco.mj_step, time.perf_counter
+        mj_time = 0.0
+        t0 = clock()
+        k = 0
+        t = 0.0
+        while k < n_steps:
+            q, qd = qpos[qs], qvel[vs]
+            err = (refs[k] if k < n_ref else q_b) - q
+            np.multiply(speed_gain, qd, out=sign)
+            np.tanh(sign, out=sign)  # the smoothed sign of the motor speed, tanh(r q̇/ω_c)
+            i_ref = controller.step(err, q, qd, sign)
+            np.multiply(r_t, qd, out=omega)
+            log.saturated[k] = drives.step(i_ref, omega)
+            ctrl[us] = drives.torque
+            if coulomb_t is not None:
+                applied[vs] = coulomb_t * sign
+            log.power[k] = drives.power
+            log.voltage[k] = drives.voltage
+            s0 = clock()
+            mj_step(m, d)
+            mj_time += clock() - s0
+            k += 1
+            t = k * dt
+            q_now = qpos[qs]
+            log.q[k] = q_now
+            log.current[k] = drives.current
             if detector.settled:
                 if t >= end_min and (
-                    detector.at_rest(q_now, d.qvel[cell.cam_dof])
-                    or t - detector.t_settle >= dwell_max
+                    detector.at_rest(q_now, qvel[vs]) or t - detector.t_settle >= dwell_max
                 ):
                     break
                 continue
             if detector.update(t, q_now):
                 break
-        tt = np.asarray(times)
-        q_arr = np.asarray(q_log)
+        timing = self.timing
+        timing.steps += k
+        timing.loop_s += clock() - t0
+        timing.mj_step_s += mj_time
+        return k
+
+    def _result(
+        self,
+        log: _StepLog,
+        k: int,
+        q_a: FloatArray,
+        dq: FloatArray,
+        q_b: FloatArray,
+        tau_delay: float,
+        smooth: SmoothResponse | None,
+        detector: _SettleDetector,
+        end_min: float,
+    ) -> SimMove:
+        """The figures of a move that took ``k`` steps."""
+        dt = self.model.opt.timestep
+        tt = np.arange(k + 1) * dt
+        q_arr = log.q[: k + 1]
         t_settle = detector.t_settle
         if smooth is None:
             designed = q_a + joint_response(tt, dq, self.tau_in, tau_delay).q
@@ -223,56 +349,32 @@ class CellSimulator:
         else:
             designed = q_a + np.multiply.outer(smooth.designed(tt), dq)
             t_end = max(t_settle, end_min)
-        move_energy, dwell_energy = self._energies(tt, currents, omegas, t_end)
+        power = log.power[:k]
+        if not self.regeneration:
+            power = np.maximum(power, 0.0)
+        end = min(k, max(1, round(t_end / dt)))  # steps [0, end) make up the move
+        per_joint = power[:end].sum(axis=0) * dt
+        dwell_energy = float(power[end:].sum() * dt)
+        saturated = log.saturated[:k]
         traj_t, traj_q = self._trajectory(tt, q_arr, dt)
-        self.last_move = SimMove(
-            energy_measured_J=move_energy,
+        return SimMove(
+            energy_measured_J=float(per_joint.sum()),
             settling_s=float(t_settle),
             settled=detector.settled,
             tracking_error_rad=float(np.abs(q_arr - designed).max()),
             final_error_rad=float(np.abs(self.q - q_b).max()),
-            saturated=sat / max(1, len(times) - 1),
-            sim_time_s=float(t),
+            saturated=float(saturated.mean()) if k else 0.0,
+            sim_time_s=float(k * dt),
             optical_centre=self.optical_centre(),
-            dwell_s=float(t - t_settle),
+            dwell_s=float(k * dt - t_settle),
             dwell_energy_J=dwell_energy,
             trajectory_t=traj_t,
             trajectory_q=traj_q,
+            per_joint_J=per_joint,
+            peak_current_A=np.abs(log.current[: k + 1]).max(axis=0),
+            peak_voltage_V=float(np.abs(log.voltage[:k]).max()) if k else 0.0,
+            saturated_s=float(saturated.sum() * dt),
         )
-        return self.last_move
-
-    def _energies(
-        self,
-        tt: FloatArray,
-        currents: list[FloatArray],
-        omegas: list[FloatArray],
-        t_settle: float,
-    ) -> tuple[float, float]:
-        """Electrical energy of the move up to ``t_settle`` and of the dwell after it, in [J].
-
-        Args:
-            tt: Step times, shape (k,), in [s].
-            currents: Motor currents per step, k arrays of shape (6,), in [A].
-            omegas: Motor speeds per step, k arrays of shape (6,), in [rad/s].
-            t_settle: Settling time, in [s].
-        """
-        mot = self.motors
-        current = np.asarray(currents)
-        omega = np.asarray(omegas)
-        # The actuator force of step k acts during [t_k, t_k+1]: current sample k+1 holds it.
-        current[0] = current[1]
-        di = np.gradient(current, tt, axis=0)
-        voltage = mot.R * current + mot.L * di + mot.K_b * omega
-        power = voltage * current
-        integrate = _trapezoid if self.regeneration else _positive_part_trapezoid
-        end = max(int(np.searchsorted(tt, t_settle, side="right")), 2)
-        move_energy = float(integrate(power[:end], np.diff(tt[:end])).sum())
-        dwell_energy = (
-            float(integrate(power[end - 1 :], np.diff(tt[end - 1 :])).sum())
-            if tt.size - end >= 1
-            else 0.0
-        )
-        return move_energy, dwell_energy
 
     def _trajectory(
         self, tt: FloatArray, q_arr: FloatArray, dt: float
@@ -285,20 +387,50 @@ class CellSimulator:
         return tt[keep], q_arr[keep]
 
 
+def _as_slice(index: NDArray[np.int64]) -> slice | NDArray[np.int64]:
+    """A slice for contiguous addresses (a view, no copy), else the index array itself."""
+    idx = np.asarray(index)
+    if idx.size and np.array_equal(idx, np.arange(idx[0], idx[0] + idx.size)):
+        return slice(int(idx[0]), int(idx[0]) + idx.size)
+    return idx
+
+
+class _StepLog:
+    """Preallocated per-step logs of one move (rows past the last step are never read).
+
+    Attributes:
+        q: Joint angles after each step (row 0: the start), shape (n + 1, 6), in [rad].
+        current: Winding currents after each step (row 0: the start), shape (n + 1, 6), [A].
+        power: Mean electrical power of each step, shape (n, 6), in [W].
+        voltage: Voltage of each step, shape (n, 6), in [V].
+        saturated: Whether a limit clipped a drive in each step, shape (n,).
+    """
+
+    def __init__(self, n: int, q0: FloatArray, i0: FloatArray) -> None:
+        self.q = np.empty((n + 1, 6))
+        self.current = np.empty((n + 1, 6))
+        self.power = np.empty((n, 6))
+        self.voltage = np.empty((n, 6))
+        self.saturated = np.zeros(n, dtype=bool)
+        self.q[0] = q0
+        self.current[0] = i0
+
+
 class _Controller:
-    """The paper's controller: feedback linearisation (31) with the corrected Youla G_c(s).
+    """The paper's controller on the nominal model: feedback linearisation (31), Youla G_c(s).
 
     G_c(s) = (3/τ²)(s + 1/(3τ))/(s + 3/τ) (erratum 1), its lead state integrated exactly over
-    each physics step (zero-order hold on the error); the linearising torque uses the nominal
-    model plus the motor-side inertia and damping, u = (M(q) + r² J_m) v + H(q, q̇) + r² B_m q̇.
+    each physics step (zero-order hold on the error); the torque demand uses the nominal model
+    plus the nominal motor-side inertia, damping and Coulomb friction,
+    u = M̂(q) v + Ĥ(q, q̇) + r² Ĵ_m v + r² B̂_m q̇ + r τ̂_c tanh(r q̇/ω_c), and the current
+    reference is i* = u / (r K̂_m).
 
     Args:
         pin_model: The nominal camera-arm model.
         pin_data: Its Pinocchio data.
-        motors: Motor and gear parameters.
+        motors: Nominal motor and gear parameters.
         tau_in: Controller time constant τ, in [s].
         dt: Physics step, in [s].
-        cell: The cell (its motor torque limit, in [N·m]).
     """
 
     def __init__(
@@ -308,48 +440,47 @@ class _Controller:
         motors: MotorParameters,
         tau_in: float,
         dt: float,
-        cell: Cell,
     ) -> None:
         self.pin_model, self.pin_data, self.motors = pin_model, pin_data, motors
         tau = tau_in
-        self.gain, self.zero, self.pole = 3.0 / tau**2, 1.0 / (3.0 * tau), 3.0 / tau
-        self.a_lead = math.exp(-self.pole * dt)
-        self.b_lead = (1.0 - self.a_lead) / self.pole
+        gain, zero, pole = 3.0 / tau**2, 1.0 / (3.0 * tau), 3.0 / tau
+        self._gain, self._gain_x = gain, gain * (zero - pole)
+        self._a_lead = math.exp(-pole * dt)
+        self._b_lead = (1.0 - self._a_lead) / pole
         self.x = np.zeros(6)
-        self.armature = motors.r**2 * motors.J_m
-        self.damping = motors.r**2 * motors.B_m
-        self.has_coulomb = bool(np.any(motors.tau_c))
-        self.limit = cell.motor_torque_limit
+        self._armature = motors.r**2 * motors.J_m
+        self._damping = motors.r**2 * motors.B_m
+        self._coulomb = motors.r * motors.tau_c if np.any(motors.tau_c) else None
+        self._to_current = 1.0 / (motors.r * motors.K_m)
+        self._v = np.zeros(6)
+        self._buf = np.zeros(6)
 
-    def coulomb(self, qd: FloatArray) -> FloatArray:
-        """Joint-side Coulomb friction of the drives, r τ_c tanh(r q̇/ω_c), shape (6,), [N·m]."""
-        m = self.motors
-        return m.r * m.tau_c * np.tanh(m.r * qd / COULOMB_SMOOTHING_RAD_S)
-
-    def step(self, err: FloatArray, q: FloatArray, qd: FloatArray) -> tuple[FloatArray, bool]:
+    def step(self, err: FloatArray, q: FloatArray, qd: FloatArray, sign: FloatArray) -> FloatArray:
         """One control step.
 
         Args:
             err: Reference minus joint angles, shape (6,), in [rad].
             q: Joint angles, shape (6,), in [rad].
             qd: Joint speeds, shape (6,), in [rad/s].
+            sign: The smoothed sign of the motor speeds, tanh(r q̇/ω_c), shape (6,).
 
         Returns:
-            The motor torques τ_m = u / r, shape (6,), in [N·m] (clipped to the limit), and
-            whether the limit clipped them.
+            The current reference i* = u / (r K̂_m) of each drive, shape (6,), in [A].
         """
-        v = self.gain * ((self.zero - self.pole) * self.x + err)
-        self.x = self.a_lead * self.x + self.b_lead * err
-        mass = pin.crba(self.pin_model, self.pin_data, q)
-        mass = np.triu(mass) + np.triu(mass, 1).T
-        bias = pin.nonLinearEffects(self.pin_model, self.pin_data, q, qd)
-        u = mass @ v + self.armature * v + bias + self.damping * qd
-        if self.has_coulomb:
-            u = u + self.coulomb(qd)
-        ctrl = u / self.motors.r
-        if np.any(np.abs(ctrl) > self.limit):
-            return np.clip(ctrl, -self.limit, self.limit), True
-        return ctrl, False
+        v, buf, x = self._v, self._buf, self.x
+        np.multiply(self._gain_x, x, out=v)
+        np.multiply(self._gain, err, out=buf)
+        v += buf
+        x *= self._a_lead
+        np.multiply(self._b_lead, err, out=buf)
+        x += buf
+        u = pin.rnea(self.pin_model, self.pin_data, q, qd, v)  # M̂ v + Ĥ
+        u += self._armature * v
+        u += self._damping * qd
+        if self._coulomb is not None:
+            u += self._coulomb * sign
+        u *= self._to_current
+        return u
 
 
 class _SettleDetector:
@@ -373,6 +504,9 @@ class _SettleDetector:
     ) -> None:
         self.q_b, self.dq = q_b, dq
         self.moving = np.abs(dq) > 1e-9 + 1e-3 * np.abs(dq).max(initial=0.0)
+        # |q − q_b| / |Δq| on the moving joints, 0 on the others: one product a step
+        self._inv_step = np.where(self.moving, 1.0 / np.where(self.moving, np.abs(dq), 1.0), 0.0)
+        self._buf = np.zeros(q_b.shape)
         self.band, self.hold_s, self.timeout_s = band, hold_s, timeout_s
         self.tol_q = 1e-5 + 1e-4 * float(np.abs(dq).max(initial=0.0))
         self.settled = False
@@ -385,11 +519,11 @@ class _SettleDetector:
         Returns:
             True when the move timed out unsettled (``t_settle`` is then ``t``).
         """
-        moving = self.moving
-        rel = (
-            np.abs(q - self.q_b)[moving] / np.abs(self.dq[moving]) if moving.any() else np.zeros(1)
-        )
-        if np.all(rel <= self.band):
+        buf = self._buf
+        np.subtract(q, self.q_b, out=buf)
+        np.abs(buf, out=buf)
+        buf *= self._inv_step
+        if buf.max() <= self.band:
             if self._in_band_since is None:
                 self._in_band_since = t
             if t - self._in_band_since >= self.hold_s:

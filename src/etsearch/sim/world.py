@@ -1,8 +1,10 @@
 """The MuJoCo world: every move is simulated, every node is measured from rendered frames.
 
 Same interface as :class:`etsearch.search.world.AnalyticWorld`. The policy still plans with the
-energy model (its rows); the world moves the simulated arm with the paper's controller
-(:mod:`etsearch.sim.moves`) and reports the energy the simulated motors drew. At each visited node
+energy model (its rows); the world moves the simulated arm, a plant with its own parameters
+(``simulation.mismatch``), with the paper's controller on the nominal model
+(:mod:`etsearch.sim.moves`, :mod:`etsearch.sim.plant`) and reports the energy its simulated
+drives drew. At each visited node
 it renders both eyes of the stereo camera where the simulated camera actually is, corrupts them
 (the sensor model, or the analytic field's σ; see :mod:`etsearch.sim.frames`), estimates σ̂ with the
 scenario's estimator and returns N = ⌈(σ̂ / σ_target)²⌉. ``noise.estimator_noise`` does not apply
@@ -24,6 +26,7 @@ from etsearch.search.world import MeasuredMove, Measurement, MoveOutcome
 from etsearch.sim.cell import build_cell
 from etsearch.sim.frames import FrameTaker
 from etsearch.sim.moves import CellSimulator
+from etsearch.sim.plant import plant_motors
 from etsearch.vision.fields import NoiseField
 
 __all__ = ["MujocoWorld"]
@@ -60,18 +63,27 @@ class MujocoWorld:
         self.field = field
         sim_cfg, scene, energy = scenario.simulation, scenario.scene, scenario.energy
         motors = energy.motors.parameters()
+        mismatch = sim_cfg.mismatch
+        #: The drives as the plant has them (the mismatch applied to the nominal ones).
+        self.plant = plant_motors(
+            motors,
+            friction_scale=mismatch.friction_scale,
+            K_m_scale=mismatch.K_m_scale,
+            R_scale=mismatch.R_scale,
+        )
         balanced = energy.gravity == "balanced"
         self.cell = build_cell(
             scenario.geometry(),
-            motors,
+            self.plant,
             resolution=scenario.robot.resolution,
             light_rig=scene.light_rig,
             light_scale=scene.light_scale,
             headlight=scene.headlight,
             motor_torque_limit=sim_cfg.motor_torque_limit_Nm,
             gravity_balanced=balanced,
-            payload_kg=sim_cfg.mismatch.payload_kg,
-            friction_Nm=sim_cfg.mismatch.friction_Nm,
+            payload_kg=mismatch.payload_kg,
+            friction_Nm=mismatch.friction_Nm,
+            link_mass_scale=mismatch.link_mass_scale,
             timestep=sim_cfg.timestep,
         )
         self.sim = CellSimulator(
@@ -84,6 +96,7 @@ class MujocoWorld:
             hold_s=sim_cfg.hold_s,
             timeout_s=sim_cfg.timeout_s,
             gravity_balanced=balanced,
+            plant=self.plant,
         )
         self.frames = FrameTaker(
             scenario, self.cell.model, field if scenario.noise.source == "field" else None
@@ -151,6 +164,9 @@ class MujocoWorld:
             sim_time_s=result.sim_time_s,
             trajectory_t=result.trajectory_t,
             trajectory_q=result.trajectory_q,
+            peak_current_A=result.peak_current_A,
+            saturated_s=result.saturated_s,
+            per_joint_J=result.per_joint_J,
         )
         self._moves.append(measured)
         return MoveOutcome(energy_J=result.energy_measured_J, measured=measured)

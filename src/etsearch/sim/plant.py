@@ -1,0 +1,183 @@
+"""The simulated drives: a current loop commanding motor voltage, and the motor windings.
+
+The camera arm in MuJoCo is the plant: its own link masses, payload, rotor and gear inertia
+(joint armature r² J_m), viscous friction (joint damping r² B_m) and Coulomb friction (an applied
+torque r τ_c tanh(r q̇/ω_c)), all from the *plant's* motor parameters, which a scenario may make
+differ from the nominal ones (``simulation.mismatch``; :func:`plant_motors`). This module adds
+what turns a torque demand into current: each joint's drive is a digital current loop that, once
+per physics step, sets the winding voltage v (a zero-order hold, as a PWM inverter's average), and
+the winding obeys
+
+    L di/dt + R i + K_b ω = v        (ω = r q̇ the motor speed),
+
+whose electromagnetic torque K_m i drives the joint through the gear. The ODE is linear with
+constant coefficients over a step (v held, ω frozen at the step's start, an error of order
+ω̇ dt² which is far below the loop's own lag), so it is integrated *exactly*: with
+x = R dt / L, a = e^(−x) and i_∞ = (v − K_b ω) / R,
+
+    i(t_k+1) = i_∞ + (i_k − i_∞) a,        ī_k = i_∞ + (i_k − i_∞) (1 − a)/x,
+
+ī_k the mean current over the step. Exact for any ratio of dt to L/R (14 ms for the irb4600's
+joint 1, 3.3 ms for Table A4, 0.5 ms the default step), so there is nothing to sub-step and no
+stability limit; explicit Euler would need dt ≪ L/R and would still be biased. The mean current
+is what acts on the mechanics over the step (actuator ctrl = K_m ī, through gear r), and the
+electrical energy of the step is exactly v ī dt, because v is constant over it. That is the
+measured energy: drawn power only (positive part per joint and step) unless regeneration is on.
+
+The current loop knows only the nominal R, L and K_b. It is a deadbeat controller on the
+nominal winding: the voltage that brings the nominal winding's current to the reference i* at the
+end of the step, v = K̂_b ω + R̂ (i* − â i_k)/(1 − â), with i* clipped to ±I_peak (and to the
+cell's motor torque limit over K̂_m) and v clipped to ±V_bus. A real servo drive closes its loop at
+8–16 kHz with a bandwidth of 1–2 kHz; at the 2 kHz physics step this deadbeat loop is about as
+fast. With a mismatched winding it leaves a small current error that the position loop absorbs.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from etsearch.errors import ScenarioError
+from etsearch.robot.motors import MotorParameters
+
+__all__ = ["DriveLoop", "plant_motors"]
+
+FloatArray = NDArray[np.float64]
+
+
+def plant_motors(
+    nominal: MotorParameters,
+    *,
+    friction_scale: float = 1.0,
+    K_m_scale: float = 1.0,
+    R_scale: float = 1.0,
+) -> MotorParameters:
+    """The drives as the simulated plant has them: the nominal ones, changed by a mismatch.
+
+    Args:
+        nominal: The nominal parameters (what the planner and the controller know).
+        friction_scale: Factor on the viscous (B_m) and Coulomb (τ_c) friction, > 0.
+        K_m_scale: Factor on the torque constant, > 0. The back-emf constant takes the same
+            factor: both are the magnet's flux (K_b = K_m in SI for an ideal machine), so weaker
+            magnets (a hot rotor: NdFeB loses about 0.1 %/K) lower both.
+        R_scale: Factor on the winding resistance, > 0 (a warm winding: copper gains
+            0.39 %/K, so 1.3 is about 77 K above the nominal temperature).
+
+    Returns:
+        The plant's parameters (limits and inertias unchanged).
+
+    Raises:
+        ScenarioError: A factor is not finite and positive.
+    """
+    for name, value in (
+        ("friction_scale", friction_scale),
+        ("K_m_scale", K_m_scale),
+        ("R_scale", R_scale),
+    ):
+        if not (math.isfinite(value) and value > 0.0):
+            raise ScenarioError(
+                f"{name} = {value!r}: must be finite and > 0", field=f"simulation.mismatch.{name}"
+            )
+    return nominal.with_overrides(
+        B_m=nominal.B_m * friction_scale,
+        tau_c=nominal.tau_c * friction_scale,
+        K_m=nominal.K_m * K_m_scale,
+        K_b=nominal.K_b * K_m_scale,
+        R=nominal.R * R_scale,
+    )
+
+
+def _winding(m: MotorParameters, dt: float) -> tuple[FloatArray, FloatArray]:
+    """Decay a = e^(−R dt/L) and mean factor (1 − a)/(R dt/L), shape (6,) each (0, 0 if L = 0)."""
+    with np.errstate(divide="ignore"):
+        x = np.where(m.L > 0.0, m.R * dt / np.where(m.L > 0.0, m.L, 1.0), np.inf)
+    a = np.exp(-x)
+    with np.errstate(invalid="ignore"):
+        mean = np.where(np.isfinite(x), -np.expm1(-x) / x, 0.0)
+    return a, mean
+
+
+class DriveLoop:
+    """The six drives of the camera arm: nominal deadbeat current loop, plant windings.
+
+    Args:
+        nominal: Nominal motor parameters (the current loop's model).
+        plant: The plant's motor parameters (:func:`plant_motors`).
+        dt: Step of the loop and of the physics, in [s], > 0.
+        current_limit: Largest current reference, shape (6,) or scalar, in [A] (inf: none).
+
+    Attributes:
+        current: Winding currents now, shape (6,), in [A].
+        voltage: Voltage applied over the last step, shape (6,), in [V].
+        mean_current: Mean current over the last step, shape (6,), in [A].
+        power: Mean electrical power v ī over the last step, shape (6,), in [W].
+        torque: Mean electromagnetic motor torque K_m ī over the last step, shape (6,), [N·m].
+    """
+
+    def __init__(
+        self,
+        nominal: MotorParameters,
+        plant: MotorParameters,
+        dt: float,
+        current_limit: FloatArray | float,
+    ) -> None:
+        if not (math.isfinite(dt) and dt > 0.0):
+            raise ValueError(f"dt = {dt!r}: must be finite and > 0")
+        a_n, _ = _winding(nominal, dt)
+        self._kb_n = nominal.K_b.copy()
+        self._gain_n = nominal.R / (1.0 - a_n)  # [V/A]
+        self._a_n = a_n
+        a_t, mean_t = _winding(plant, dt)
+        self._a_t, self._mean_t = a_t, mean_t
+        self._kb_t, self._inv_r_t, self._km_t = plant.K_b.copy(), 1.0 / plant.R, plant.K_m.copy()
+        self._i_lim = np.broadcast_to(np.asarray(current_limit, dtype=float), (6,)).copy()
+        self._v_lim = plant.V_bus.copy()
+        self.current = np.zeros(6)
+        self.voltage = np.zeros(6)
+        self.mean_current = np.zeros(6)
+        self.power = np.zeros(6)
+        self.torque = np.zeros(6)
+        self._buf = np.zeros(6)
+        self._ref = np.zeros(6)
+
+    def reset(self, current: FloatArray | None = None) -> None:
+        """Set the winding currents (zeros by default), in [A]."""
+        self.current[:] = 0.0 if current is None else current
+
+    def step(self, i_ref: FloatArray, omega: FloatArray) -> bool:
+        """One step: set the voltage for the reference, advance the windings exactly.
+
+        Args:
+            i_ref: Current reference, shape (6,), in [A] (clipped to the current limit).
+            omega: Motor speeds at the step's start, shape (6,), in [rad/s].
+
+        Returns:
+            Whether the current limit or the bus voltage clipped a joint in this step.
+        """
+        ref, buf, v, i = self._ref, self._buf, self.voltage, self.current
+        np.minimum(i_ref, self._i_lim, out=ref)
+        np.maximum(ref, -self._i_lim, out=ref)
+        clipped = bool((ref != i_ref).any())
+        # deadbeat on the nominal winding: v = K̂_b ω + R̂ (i* − â i)/(1 − â)
+        np.multiply(self._a_n, i, out=buf)
+        np.subtract(ref, buf, out=buf)
+        np.multiply(self._gain_n, buf, out=v)
+        v += self._kb_n * omega
+        if (np.abs(v) > self._v_lim).any():
+            np.minimum(v, self._v_lim, out=v)
+            np.maximum(v, -self._v_lim, out=v)
+            clipped = True
+        # the plant's winding, exact under the zero-order hold: i∞ = (v − K_b ω)/R
+        np.multiply(self._kb_t, omega, out=buf)
+        np.subtract(v, buf, out=buf)
+        buf *= self._inv_r_t  # i∞
+        np.subtract(i, buf, out=i)  # i − i∞
+        np.multiply(i, self._mean_t, out=self.mean_current)
+        self.mean_current += buf
+        i *= self._a_t
+        i += buf
+        np.multiply(v, self.mean_current, out=self.power)
+        np.multiply(self._km_t, self.mean_current, out=self.torque)
+        return clipped
