@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, cast
 
 import typer
 
@@ -57,6 +57,57 @@ def bench_sim_cmd(
     with status("benchmarking the simulated moves"):
         result = bench_sim(load(file or str(scenario_path("paper_fig22")), set_), moves=moves)
     print_figures(result, as_json)
+
+
+@bench_app.command("plant")
+def bench_plant_cmd(
+    file: Annotated[
+        str | None, typer.Argument(help="Scenario (default: paper_fig22.yaml).")
+    ] = None,
+    moves: Annotated[int, typer.Option("--moves", help="Random moves per plant.")] = 100,
+    set_: SetOption = None,
+    as_json: JsonOption = False,
+) -> None:
+    """Validate the simulated plant: measured energy, nominal and under each mismatch preset.
+
+    Exit code 1 when a case fails its check (docs/cell.md, "Measured energy").
+    """
+    import time
+
+    from rich.table import Table
+
+    from etsearch.assets import scenario_path
+    from etsearch.experiments.plant_validation import validate_plant
+
+    wall, cpu = time.perf_counter(), time.process_time()
+    with status(f"simulating {moves} moves on 5 plants"):
+        result = validate_plant(load(file or str(scenario_path("paper_fig22")), set_), moves=moves)
+    figures = result.to_dict() | {
+        "wall_s": time.perf_counter() - wall,
+        "cpu_s": time.process_time() - cpu,
+    }
+    if as_json:
+        typer.echo(json.dumps(figures, indent=2))
+    else:
+        table = Table(title=f"measured energy over {moves} moves ({result.scenario})")
+        for col in ("plant", "measured/model", "measured shift", "predicted shift", "check"):
+            table.add_column(col)
+        for case in (c.to_dict() for c in result.cases):
+            r, m, p = (
+                cast(dict[str, float], case[key])
+                for key in ("ratio", "measured_shift", "predicted_shift")
+            )
+            table.add_row(
+                str(case["name"]),
+                f"{r['median']:.4f} ({r['p05']:.4f}-{r['p95']:.4f})",
+                f"{m['median']:.4f} ({m['p05']:.4f}-{m['p95']:.4f})",
+                f"{p['median']:.4f} ({p['p05']:.4f}-{p['p95']:.4f})",
+                "pass" if case["passed"] else "FAIL",
+            )
+        ui.console.print(table)
+        ui.console.print(f"wall {figures['wall_s']:.1f} s, CPU {figures['cpu_s']:.1f} s")
+    if not result.passed:
+        raise typer.Exit(1)
 
 
 @bench_app.command("record")

@@ -59,7 +59,7 @@ from etsearch.dynamics.trajectory import (
     settling_time,
     time_grid,
 )
-from etsearch.errors import ScenarioError
+from etsearch.errors import ArgumentError, ScenarioError
 from etsearch.robot.kinematics import IRB4600
 from etsearch.robot.motors import MotorParameters, irb4600
 from etsearch.settings import Settings
@@ -295,6 +295,44 @@ class MoveEnergy:
         }
 
 
+#: The extra payload of ``simulation.mismatch.payload_kg``: a sphere of this radius [m] at this
+#: position [m] in the camera body's frame (as ``etsearch.sim.cell.build_cell`` adds it).
+EXTRA_PAYLOAD_RADIUS_M = 0.02
+EXTRA_PAYLOAD_POS_M = (0.017, 0.0, 0.0)
+
+
+def _altered_arm(
+    payload: Literal["none", "camera", "tool"], extra_kg: float, link_scale: float
+) -> pin.Model:
+    """The Pinocchio arm with its links' inertias scaled and a point payload added.
+
+    Raises:
+        ArgumentError: ``extra_kg`` is negative or ``link_scale`` not positive (or not finite).
+    """
+    if not (math.isfinite(extra_kg) and extra_kg >= 0.0):
+        raise ArgumentError(f"extra_payload_kg = {extra_kg!r}: must be finite and >= 0")
+    if not (math.isfinite(link_scale) and link_scale > 0.0):
+        raise ArgumentError(f"link_mass_scale = {link_scale!r}: must be finite and > 0")
+    model = load_pinocchio_arm(payload)
+    if link_scale != 1.0:
+        bare = load_pinocchio_arm("none")
+        for j in range(1, model.njoints):
+            link = bare.inertias[j]
+            carried = model.inertias[j] - link  # what the payload adds on this joint
+            scaled = pin.Inertia(link.mass * link_scale, link.lever, link.inertia * link_scale)
+            model.inertias[j] = scaled + carried
+    if extra_kg > 0.0 and payload == "camera":
+        frame = model.frames[model.getFrameId("zed2")]
+        r = EXTRA_PAYLOAD_RADIUS_M
+        sphere = pin.Inertia(
+            extra_kg, np.asarray(EXTRA_PAYLOAD_POS_M), np.eye(3) * 0.4 * extra_kg * r * r
+        )
+        model.inertias[frame.parentJoint] += frame.placement.act(sphere)
+    elif extra_kg > 0.0:
+        raise ArgumentError(f"extra_payload_kg needs payload 'camera', not {payload!r}")
+    return model
+
+
 def _finite_or_none(values: FloatArray) -> list[float | None]:
     return [float(v) if math.isfinite(v) else None for v in values]
 
@@ -339,6 +377,12 @@ class EnergyModel:
         robot: Joint speed and acceleration limits (and dimensions) of the arm.
         payload: What the arm carries (its mass enters the dynamics).
         threads: Threads for ``rneaInParallel``; all cores by default.
+        extra_payload_kg: A point mass added where the simulated cell adds
+            ``simulation.mismatch.payload_kg`` (a 20 mm sphere 17 mm along the camera body's x
+            axis), in [kg], >= 0. 0 for the planner; used to price moves for the arm as a
+            mismatched plant really is (the validation of docs/cell.md).
+        link_mass_scale: Factor on the links' masses and inertias (the payload's unchanged),
+            > 0; 1 for the planner, like ``extra_payload_kg``.
     """
 
     settings: EnergySettings = field(default_factory=EnergySettings)
@@ -346,9 +390,11 @@ class EnergyModel:
     robot: IRB4600 = field(default_factory=IRB4600)
     payload: Literal["none", "camera", "tool"] = "camera"
     threads: int | None = None
+    extra_payload_kg: float = 0.0
+    link_mass_scale: float = 1.0
 
     def __post_init__(self) -> None:
-        self._model = load_pinocchio_arm(self.payload)
+        self._model = _altered_arm(self.payload, self.extra_payload_kg, self.link_mass_scale)
         if self.settings.gravity == "balanced":
             self._model.gravity.linear = np.zeros(3)
         self._threads = max(1, self.threads or os.cpu_count() or 1)
@@ -724,6 +770,30 @@ class EnergyModel:
                 current[sel] = c[done]
             pending = np.asarray(again, dtype=int)
         return EnergyBatch(energy, scale, settle, duration, peak, exceeds, feasible, limit, current)
+
+    def energies_at(self, q_a: ArrayLike, q_b: ArrayLike, scale_s: float) -> FloatArray:
+        """Energies of moves that all follow the reference of one time scale, in [J].
+
+        No limit is checked and no time scaling happens: this prices the moves exactly as
+        executed at ``scale_s`` (for example with another model's chosen duration).
+
+        Args:
+            q_a: Start configurations, shape (m, 6) or (6,) (broadcast), in [rad].
+            q_b: End configurations, shape (m, 6), in [rad].
+            scale_s: τ_delay (delayed step) or the duration T (smooth reference), in [s], > 0.
+
+        Returns:
+            Energies, shape (m,), in [J] (0 for a move of no length).
+        """
+        qb = np.atleast_2d(np.asarray(q_b, dtype=float))
+        qa = np.broadcast_to(np.asarray(q_a, dtype=float), qb.shape)
+        dq = qb - qa
+        out = np.zeros(qb.shape[0])
+        moving = np.flatnonzero(np.any(dq != 0.0, axis=1))
+        if moving.size:
+            prof = self.profile(float(scale_s))
+            out[moving] = self._batch_energy(qa[moving], dq[moving], prof)
+        return out
 
     def energy_reference(self, q_a: ArrayLike, q_b: ArrayLike, rate_hz: float = 10_000.0) -> float:
         """Energy of one move on a dense uniform grid (accuracy reference), in [J].

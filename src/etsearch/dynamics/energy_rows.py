@@ -126,6 +126,8 @@ class EnergyRows:
         h.update(repr(self.model.settings).encode())
         h.update(json.dumps(self.model.motors.to_dict(), sort_keys=True).encode())
         h.update(repr((self.model.robot, self.model.payload)).encode())
+        if self.model.extra_payload_kg != 0.0 or self.model.link_mass_scale != 1.0:
+            h.update(repr((self.model.extra_payload_kg, self.model.link_mass_scale)).encode())
         h.update(np.ascontiguousarray(self.configurations).tobytes())
         return h.hexdigest()[:20]
 

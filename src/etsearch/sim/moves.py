@@ -484,12 +484,19 @@ class _Controller:
 
 
 class _SettleDetector:
-    """Tells when a move has settled: every moving joint within the band of its step for a while.
+    """Tells when a move has settled: every joint within the band for a while.
+
+    The band is a fraction of the move's largest joint step, |q_j − q_b,j| <= band max_k |Δq_k|
+    on every joint. For the designed response (every joint follows the same unit response) that
+    is the same time as a band on each joint's own step; for a plant that differs from the model
+    it does not ask a joint with a tiny step to reach a tolerance far below the steady-state
+    error that the paper's controller (no integral action) leaves under a constant disturbance
+    such as an unmodelled payload.
 
     Args:
         q_b: Target joint angles, shape (6,), in [rad].
         dq: The step q_b − q_a, shape (6,), in [rad].
-        band: Settling band, a fraction of each joint's step.
+        band: Settling band, a fraction of the largest joint step.
         hold_s: How long the joints must stay in the band, in [s].
         timeout_s: Longest move, in [s].
 
@@ -503,12 +510,10 @@ class _SettleDetector:
         self, q_b: FloatArray, dq: FloatArray, band: float, hold_s: float, timeout_s: float
     ) -> None:
         self.q_b, self.dq = q_b, dq
-        self.moving = np.abs(dq) > 1e-9 + 1e-3 * np.abs(dq).max(initial=0.0)
-        # |q − q_b| / |Δq| on the moving joints, 0 on the others: one product a step
-        self._inv_step = np.where(self.moving, 1.0 / np.where(self.moving, np.abs(dq), 1.0), 0.0)
+        largest = float(np.abs(dq).max(initial=0.0))
+        self._inv_step = 1.0 / largest if largest > 0.0 else 0.0
         self._buf = np.zeros(q_b.shape)
         self.band, self.hold_s, self.timeout_s = band, hold_s, timeout_s
-        self.tol_q = 1e-5 + 1e-4 * float(np.abs(dq).max(initial=0.0))
         self.settled = False
         self.t_settle = timeout_s
         self._in_band_since: float | None = None
@@ -536,7 +541,12 @@ class _SettleDetector:
         return False
 
     def at_rest(self, q: FloatArray, qd: ArrayLike) -> bool:
-        """Whether the arm is at rest on q_b: angles within tolerance, speeds below 1e-4 rad/s."""
-        return bool(
-            np.abs(q - self.q_b).max() <= self.tol_q and np.abs(np.asarray(qd)).max() <= 1e-4
-        )
+        """Whether the arm is at rest: speeds below 1e-4 rad/s, within the band of q_b.
+
+        With the nominal plant the speed test alone means the angles are within about 1e-6 rad
+        of q_b (the loop's tail decays with τ_in); a mismatched plant comes to rest at its
+        steady-state error, which may be larger than that.
+        """
+        if np.abs(np.asarray(qd)).max() > 1e-4:
+            return False
+        return bool(np.abs(q - self.q_b).max() * self._inv_step <= self.band)

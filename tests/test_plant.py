@@ -1,0 +1,253 @@
+"""The simulated plant: drives (current loop, winding ODE), mismatch, measured energy, checks."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+import pytest
+from scipy.integrate import quad, solve_ivp
+
+from etsearch import ScenarioError, load_pinocchio_arm, load_scenario, scenario_path
+from etsearch.config.scenario import MismatchConfig
+from etsearch.dynamics.energy import EnergyModel, _altered_arm
+from etsearch.errors import ArgumentError
+from etsearch.experiments.plant_validation import validate_plant
+from etsearch.robot.motors import irb4600
+from etsearch.robot.space import camera_configurations
+from etsearch.sim.cell import build_cell
+from etsearch.sim.moves import CellSimulator
+from etsearch.sim.plant import DriveLoop, plant_motors
+
+DT = 0.0005
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    return load_scenario(scenario_path("paper_fig22"))
+
+
+@pytest.fixture(scope="module")
+def configurations(scenario):
+    return camera_configurations(scenario.nodes().realistic_positions)
+
+
+def _winding_reference(m, j, v, omega, i0, dt):
+    """i(t) of L di/dt + R i + K_b ω = v by an ODE solver, and ∫ v i dt over the step."""
+    sol = solve_ivp(
+        lambda t, i: (v - m.R[j] * i - m.K_b[j] * omega) / m.L[j],
+        (0.0, dt),
+        [i0],
+        rtol=1e-12,
+        atol=1e-12,
+        dense_output=True,
+    )
+    energy = quad(lambda t: v * sol.sol(t)[0], 0.0, dt, epsabs=1e-14)[0]
+    return sol.y[0, -1], energy
+
+
+def test_the_winding_is_integrated_exactly_against_an_ode_solver() -> None:
+    nominal = irb4600()
+    plant = plant_motors(nominal, R_scale=1.3, K_m_scale=0.9)
+    drives = DriveLoop(nominal, plant, DT, np.inf)
+    drives.reset(np.array([1.0, -2.0, 0.5, 0.0, 0.1, 0.0]))
+    i0 = drives.current.copy()
+    omega = np.array([50.0, -30.0, 80.0, 10.0, 0.0, -5.0])
+    drives.step(np.array([3.0, 2.0, -1.0, 0.2, 0.1, 0.0]), omega)
+    for j in range(6):
+        i_end, energy = _winding_reference(plant, j, drives.voltage[j], omega[j], i0[j], DT)
+        assert drives.current[j] == pytest.approx(i_end, rel=1e-9, abs=1e-12)
+        assert drives.power[j] * DT == pytest.approx(energy, rel=1e-8, abs=1e-15)
+
+
+def test_the_deadbeat_loop_reaches_its_reference_on_the_nominal_winding() -> None:
+    m = irb4600()
+    drives = DriveLoop(m, m, DT, np.inf)
+    ref = np.array([5.0, -4.0, 3.0, 1.0, -0.5, 0.2])
+    drives.step(ref, np.full(6, 20.0))
+    np.testing.assert_allclose(drives.current, ref, rtol=1e-12)
+    # a 30 % warmer winding lags it: less current for the same voltage
+    warm = DriveLoop(m, plant_motors(m, R_scale=1.3), DT, np.inf)
+    warm.step(ref, np.zeros(6))
+    assert np.all(np.abs(warm.current) < np.abs(ref))
+
+
+def test_the_bus_voltage_and_the_peak_current_clip_the_drive() -> None:
+    m = irb4600().with_overrides(V_bus=100.0)
+    drives = DriveLoop(m, m, DT, m.I_peak)
+    assert drives.step(np.full(6, 5.0), np.zeros(6))  # a 5 A step in 0.5 ms needs > 100 V
+    np.testing.assert_allclose(np.abs(drives.voltage), 100.0)
+    # on the clipped voltage the winding follows the RL response to 100 V
+    for j in range(6):
+        i_end, _ = _winding_reference(m, j, 100.0, 0.0, 0.0, DT)
+        assert drives.current[j] == pytest.approx(i_end, rel=1e-9)
+    m = irb4600()
+    drives = DriveLoop(m, m, DT, m.I_peak)
+    for _ in range(400):
+        clipped = drives.step(2.0 * m.I_peak, np.zeros(6))
+    assert clipped
+    np.testing.assert_allclose(drives.current, m.I_peak, rtol=1e-9)
+
+
+def test_plant_motors_change_only_what_the_mismatch_names() -> None:
+    m = irb4600()
+    p = plant_motors(m, friction_scale=1.5, K_m_scale=0.9, R_scale=1.3)
+    np.testing.assert_allclose(p.B_m, 1.5 * m.B_m)
+    np.testing.assert_allclose(p.tau_c, 1.5 * m.tau_c)
+    np.testing.assert_allclose(p.K_m, 0.9 * m.K_m)
+    np.testing.assert_allclose(p.K_b, 0.9 * m.K_b)  # the same flux
+    np.testing.assert_allclose(p.R, 1.3 * m.R)
+    for name in ("L", "J_a", "J_g", "r", "I_peak", "V_bus"):
+        np.testing.assert_array_equal(getattr(p, name), getattr(m, name))
+    with pytest.raises(ScenarioError, match=r"R_scale = 0\.0"):
+        plant_motors(m, R_scale=0.0)
+
+
+def test_the_scenario_validates_the_mismatch() -> None:
+    s = load_scenario(
+        scenario_path("paper_fig22"),
+        ["simulation.mismatch.K_m_scale=0.9", "simulation.mismatch.link_mass_scale=1.2"],
+    )
+    assert s.simulation.mismatch.K_m_scale == 0.9
+    assert not s.energy.online_correction
+    with pytest.raises(ScenarioError, match=r"simulation\.mismatch\.R_scale"):
+        load_scenario(scenario_path("paper_fig22"), ["simulation.mismatch.R_scale=0"])
+    with pytest.raises(ScenarioError, match=r"simulation\.mismatch.*allowed"):
+        load_scenario(scenario_path("paper_fig22"), ["simulation.mismatch.Km_scale=0.9"])
+
+
+@pytest.mark.parametrize(("payload", "scale"), [(20.0, 1.0), (0.0, 1.3), (5.0, 0.8)])
+def test_the_altered_arm_matches_the_altered_cell(scenario, payload, scale) -> None:
+    # The prediction's Pinocchio model against MuJoCo's plant: same masses, same dynamics.
+    cell = build_cell(
+        scenario.geometry(),
+        scenario.energy.motors.parameters(),
+        payload_kg=payload,
+        link_mass_scale=scale,
+    )
+    m, d = cell.model, mujoco.MjData(cell.model)
+    pm = _altered_arm("camera", payload, scale)
+    pd = pm.createData()
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        q, v = rng.uniform(-1, 1, 6), rng.uniform(-1, 1, 6)
+        cell.reset(d, q)
+        d.qvel[cell.cam_dof] = v
+        mujoco.mj_forward(m, d)
+        full = np.zeros((m.nv, m.nv))
+        mujoco.mj_fullM(m, d, full)
+        mass = full[np.ix_(cell.cam_dof, cell.cam_dof)] - np.diag(m.dof_armature[cell.cam_dof])
+        pmass = pin.crba(pm, pd, q)
+        pmass = np.triu(pmass) + np.triu(pmass, 1).T
+        np.testing.assert_allclose(mass, pmass, atol=1e-8 * np.abs(pmass).max())
+        bias = pin.nonLinearEffects(pm, pd, q, v)
+        np.testing.assert_allclose(d.qfrc_bias[cell.cam_dof], bias, atol=1e-8 * np.abs(bias).max())
+    with pytest.raises(ArgumentError, match="link_mass_scale"):
+        EnergyModel(link_mass_scale=0.0)
+
+
+def _one_move(scenario, configurations, mismatch: MismatchConfig, *, timestep=DT, **plant_only):
+    """Simulate one planned move on a plant with ``mismatch``; (planned energy, SimMove)."""
+    e = scenario.energy
+    nominal = e.motors.parameters()
+    plant = plant_motors(
+        nominal,
+        friction_scale=mismatch.friction_scale,
+        K_m_scale=mismatch.K_m_scale,
+        R_scale=mismatch.R_scale,
+    ).with_overrides(**plant_only)
+    cell = build_cell(
+        scenario.geometry(),
+        plant,
+        payload_kg=mismatch.payload_kg,
+        link_mass_scale=mismatch.link_mass_scale,
+        timestep=timestep,
+    )
+    sim = CellSimulator(
+        cell,
+        load_pinocchio_arm("camera"),
+        nominal,
+        tau_in=e.tau_in,
+        settling_band=e.settling_band,
+        plant=plant,
+    )
+    model = EnergyModel(settings=e.settings(), motors=nominal)
+    qa, qb = configurations[10], configurations[400]
+    planned = model.energies(qa, qb)
+    sim.reset(qa)
+    move = sim.move(qb, smooth=model.profile(float(planned.scale_s[0])).smooth)
+    return float(planned.energy_J[0]), move
+
+
+def test_plant_friction_and_k_m_move_the_measured_energy_not_the_models(
+    scenario, configurations
+) -> None:
+    base_model, base = _one_move(scenario, configurations, MismatchConfig())
+    for mismatch in (MismatchConfig(friction_scale=1.5), MismatchConfig(K_m_scale=0.9)):
+        s = load_scenario(
+            scenario_path("paper_fig22"),
+            [f"simulation.mismatch.{k}={v}" for k, v in mismatch.model_dump().items()],
+        )
+        model_J, move = _one_move(s, configurations, mismatch)
+        assert model_J == base_model  # exactly: the planner knows nothing of the plant
+        # more friction and weaker magnets both cost more: a few per cent of this move
+        assert 1.01 < move.energy_measured_J / base.energy_measured_J < 1.15
+    weaker = _one_move(scenario, configurations, MismatchConfig(friction_scale=0.5))[1]
+    assert weaker.energy_measured_J < base.energy_measured_J
+
+
+def test_the_nominal_gap_is_the_step_and_shrinks_with_it(scenario, configurations) -> None:
+    gaps = []
+    for dt in (0.001, 0.0005, 0.00025):
+        model_J, move = _one_move(scenario, configurations, MismatchConfig(), timestep=dt)
+        gaps.append(abs(move.energy_measured_J / model_J - 1.0))
+    assert gaps[0] > gaps[1] > gaps[2]
+    assert gaps[1] < 0.03
+    assert gaps[2] < 0.6 * gaps[1]  # about first order in the step
+
+
+def test_a_low_bus_voltage_saturates_the_drives(scenario, configurations) -> None:
+    # The planner and the controller assume 560 V; the plant's bus sags to 60 V.
+    _, move = _one_move(scenario, configurations, MismatchConfig(), V_bus=60.0)
+    _, free = _one_move(scenario, configurations, MismatchConfig())
+    assert free.saturated_s == 0.0
+    assert move.saturated_s > 0.01
+    assert move.peak_voltage_V == pytest.approx(60.0)
+    assert move.tracking_error_rad > 3 * free.tracking_error_rad
+    assert np.all(free.peak_current_A <= scenario.energy.motors.parameters().I_peak)
+
+
+def test_simulated_moves_are_deterministic(scenario, configurations) -> None:
+    a = _one_move(scenario, configurations, MismatchConfig(R_scale=1.3))[1]
+    b = _one_move(scenario, configurations, MismatchConfig(R_scale=1.3))[1]
+    assert a.energy_measured_J == b.energy_measured_J
+    np.testing.assert_array_equal(a.peak_current_A, b.peak_current_A)
+
+
+def test_the_validation_passes_and_can_fail(scenario) -> None:
+    presets = {"R_x1.3": MismatchConfig(R_scale=1.3), "payload": MismatchConfig(payload_kg=20)}
+    result = validate_plant(scenario, moves=3, presets=presets)
+    assert result.passed, result.to_dict()
+    nominal, warm, heavy = result.cases
+    assert 0.97 < np.median(nominal.ratio) < 1.0  # the step's small deficit, docs/cell.md
+    assert np.median(warm.measured_shift) > 1.02  # copper loss is a fifth of these moves
+    assert np.median(heavy.measured_shift) > 1.2
+    # A plant whose winding is warmer than the prediction says fails the check.
+    wrong = validate_plant(
+        scenario,
+        moves=3,
+        presets={"R_x1.3": presets["R_x1.3"]},
+        predicted={"R_x1.3": MismatchConfig()},
+    )
+    assert not wrong.passed and not wrong.cases[1].passed
+    # And so does a prediction of a mismatch the plant does not have.
+    ghost = validate_plant(
+        scenario,
+        moves=3,
+        presets={"none": MismatchConfig()},
+        predicted={"none": MismatchConfig(K_m_scale=0.9)},
+    )
+    assert not ghost.cases[1].passed
+    assert result.to_dict()["cases"][1]["passed"] is True
+    with pytest.raises(ArgumentError, match="moves = 0"):
+        validate_plant(scenario, moves=0)
