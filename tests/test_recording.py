@@ -209,6 +209,7 @@ def test_blueprint_has_the_3d_view_the_cameras_and_the_plots(tmp_path: Path) -> 
     assert sorted(views["TimeSeries"]) == [
         "plots/N",
         "plots/energy_left",
+        "plots/move/energy_model_error",
         "plots/move_energy",
         "plots/sigma",
     ]

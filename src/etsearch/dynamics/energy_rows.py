@@ -21,7 +21,7 @@ from numpy.typing import ArrayLike, NDArray
 from etsearch.dynamics.energy import EnergyBatch, EnergyModel
 from etsearch.errors import ArgumentError, CacheError
 
-__all__ = ["EnergyRows", "default_cache_dir"]
+__all__ = ["CorrectedRows", "EnergyCorrection", "EnergyRows", "default_cache_dir"]
 
 
 def default_cache_dir() -> Path:
@@ -183,3 +183,61 @@ class EnergyRows:
             os.replace(tmp, path)
         self.matrix = out
         return out
+
+
+class EnergyCorrection:
+    """Online correction of the planner's energy model from measured moves (beyond the paper).
+
+    The corrected price of a move is θ E_model, with θ the least-squares fit through the origin
+    of the measured energies on the model's over the moves so far,
+    θ = Σ E_model,k E_measured,k / Σ E_model,k² (1 before the first move). One factor for the
+    whole drive train: the mismatches of a plant (a payload, friction, a warm winding, weak
+    magnets) each raise most moves' energy by a similar fraction (docs/cell.md, the validation
+    table), so one factor removes the bulk of the bias; what it cannot remove is the spread of
+    that fraction from move to move.
+
+    Attributes:
+        scale: θ, the factor on the model's energies now.
+        moves: How many measured moves it has seen.
+    """
+
+    def __init__(self) -> None:
+        self._sxy = 0.0
+        self._sxx = 0.0
+        self.scale = 1.0
+        self.moves = 0
+
+    def update(self, model_J: float, measured_J: float) -> None:
+        """Take one measured move: the nominal model's energy and the measured one, in [J]."""
+        if not (np.isfinite(model_J) and np.isfinite(measured_J)) or model_J <= 0.0:
+            return
+        self._sxy += model_J * measured_J
+        self._sxx += model_J * model_J
+        self.moves += 1
+        self.scale = self._sxy / self._sxx
+
+
+class CorrectedRows(EnergyRows):
+    """Energy rows priced by a corrected model: every energy is θ times the model's.
+
+    Shares the rows, columns and matrix of ``base`` (no energy is computed twice); only what
+    :meth:`row` and :meth:`column` return is scaled, by the correction's current θ.
+
+    Args:
+        base: The model's energy rows.
+        correction: The online correction whose ``scale`` is applied.
+    """
+
+    def __init__(self, base: EnergyRows, correction: EnergyCorrection) -> None:
+        super().__init__(base.model, base.configurations, base.max_cached, base.matrix)
+        self._cache = base._cache
+        self.base = base
+        self.correction = correction
+
+    def row(self, source: int) -> FloatArray:
+        """θ E(P_source, P_j) for every node j, shape (n,), in [J]."""
+        return self.base.row(source) * self.correction.scale
+
+    def column(self, target: int) -> FloatArray:
+        """θ E(P_i, P_target) for every node i, shape (n,), in [J]."""
+        return self.base.column(target) * self.correction.scale

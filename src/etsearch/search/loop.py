@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from etsearch.config.scenario import Scenario
-from etsearch.dynamics.energy_rows import EnergyRows
+from etsearch.dynamics.energy_rows import CorrectedRows, EnergyCorrection, EnergyRows
 from etsearch.robot.space import NodeGrid, camera_configurations
 from etsearch.search.baselines import make_policy
 from etsearch.search.policy import boundary_nodes, initial_nodes
@@ -66,6 +66,13 @@ class PathRecord:
         sigma_estimate: The estimator's σ̂ of the frame(s) taken here (rendered worlds), in [DN]
             on the 0–255 scale; None on a revisit (nothing is measured again).
         sigma_true: The noise model's expected σ of those frames, same units.
+        peak_current_A: Largest |i| of each joint's winding over the move (MuJoCo), shape (6,),
+            in [A].
+        saturated_s: Time of the move with a drive at its current or voltage limit (MuJoCo),
+            in [s].
+        energy_model_error: Relative error of the planner's price of the move against the
+            measured energy, price / measured − 1 (MuJoCo), before the move updated the
+            online correction (``energy.online_correction``); the nominal model's without it.
     """
 
     index: int
@@ -80,6 +87,9 @@ class PathRecord:
     tracking_error_rad: float | None = None
     sigma_estimate: float | None = None
     sigma_true: float | None = None
+    peak_current_A: tuple[float, ...] | None = None
+    saturated_s: float | None = None
+    energy_model_error: float | None = None
 
 
 @dataclass(frozen=True)
@@ -144,7 +154,12 @@ class SearchResult:
     def to_dict(self) -> dict[str, Any]:
         """Plain-JSON view (the ``result.json`` contract)."""
         out = asdict(self)
-        out["path"] = [asdict(p) | {"position": list(p.position)} for p in self.path]
+        out["path"] = [
+            asdict(p)
+            | {"position": list(p.position)}
+            | ({"peak_current_A": list(p.peak_current_A)} if p.peak_current_A else {})
+            for p in self.path
+        ]
         out["final_position"] = list(self.final_position)
         return out
 
@@ -313,10 +328,12 @@ def _search(
     if truth_n.shape != (n,):
         raise ValueError(f"true_n has shape {truth_n.shape}; expected ({n},), one per node")
     pol = scenario.policy
+    correction = EnergyCorrection() if scenario.energy.online_correction else None
+    planner_rows = setup.rows if correction is None else CorrectedRows(setup.rows, correction)
     policy = make_policy(
         pol.name,
         positions=positions,
-        rows=setup.rows,
+        rows=planner_rows,
         e_threshold=scenario.energy.e_threshold,
         rng=rng_policy,
         k_est=pol.k_est,
@@ -332,6 +349,8 @@ def _search(
         progress,
         observer,
         start=_start_node(scenario, positions, rng_start),
+        planner_rows=planner_rows,
+        correction=correction,
     )
     run.start()
     run.initial_tour()
@@ -351,6 +370,9 @@ class _Run:
         progress: Called as ``progress(iterations, energy_left_J)`` after every move.
         observer: Told of the start and of every visit.
         start: The start node.
+        planner_rows: The rows the policy prices moves with (corrected ones with
+            ``energy.online_correction``); ``setup.rows`` by default.
+        correction: The online correction the measured moves update, if any.
     """
 
     def __init__(
@@ -364,8 +386,12 @@ class _Run:
         observer: SearchObserver | None,
         *,
         start: int,
+        planner_rows: EnergyRows | None = None,
+        correction: EnergyCorrection | None = None,
     ) -> None:
         self.scenario = scenario
+        self.planner_rows = setup.rows if planner_rows is None else planner_rows
+        self.correction = correction
         self.setup = setup
         self.world = world
         self.policy = policy
@@ -422,10 +448,17 @@ class _Run:
         self, target: int, phase: str, iteration: int, decision: Decision | None = None
     ) -> None:
         """Move to ``target``, debit what the world says it cost, and visit it."""
+        price = float(self.planner_rows.row(self.current)[target])  # before the move
         outcome = self.world.move(self.current, target)
         self.energy -= outcome.energy_J
         source, self.current = self.current, target
-        self._visit(phase, source, outcome, iteration, decision)
+        error = None
+        sim = outcome.measured
+        if sim is not None and sim.energy_measured_J > 0.0:
+            error = price / sim.energy_measured_J - 1.0
+            if self.correction is not None:
+                self.correction.update(sim.energy_model_J, sim.energy_measured_J)
+        self._visit(phase, source, outcome, iteration, decision, error)
         if self.progress is not None:
             self.progress(iteration, self.energy)
 
@@ -436,6 +469,7 @@ class _Run:
         outcome: MoveOutcome | None = None,
         iteration: int = 0,
         decision: Decision | None = None,
+        model_error: float | None = None,
     ) -> None:
         """Measure at the current node (unless explored before) and append its record."""
         node = self.current
@@ -462,6 +496,9 @@ class _Run:
                 tracking_error_rad=sim.tracking_error_rad if sim is not None else None,
                 sigma_estimate=measurement.sigma_estimate if measurement is not None else None,
                 sigma_true=measurement.sigma_true if measurement is not None else None,
+                peak_current_A=tuple(float(i) for i in sim.peak_current_A) if sim else None,
+                saturated_s=sim.saturated_s if sim is not None else None,
+                energy_model_error=model_error,
             )
         )
         if self.observer is not None:
@@ -523,6 +560,10 @@ class _Run:
                 "gravity": scenario.energy.gravity,
                 "reference": scenario.energy.reference,
                 "initial_nodes": [int(i) for i in self.setup.initial],
+                "online_correction": scenario.energy.online_correction,
+                "energy_correction_scale": (
+                    self.correction.scale if self.correction is not None else None
+                ),
             },
             motion_s=motion,
             mean_power_W=float(self.budget - self.energy) / motion if motion > 0.0 else 0.0,

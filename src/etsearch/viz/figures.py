@@ -33,6 +33,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "DEFAULT_DPI",
+    "ENERGY_ERROR_FIGURE",
     "FIG10_TAU_DELAYS",
     "RESULT_FIGURES",
     "PlotInputError",
@@ -56,6 +57,9 @@ FIG10_TAU_DELAYS: tuple[float, ...] = (0.0, 0.2, 0.4, 0.6, 0.8, 1.0)
 
 #: File names that :func:`plot_result` writes, in order.
 RESULT_FIGURES: tuple[str, ...] = ("path.png", "history.png", "space.png", "joint_responses.png")
+
+#: The extra figure of a simulated run: the planner's energy error per move.
+ENERGY_ERROR_FIGURE = "energy_model_error.png"
 
 #: Keys a ``result.json`` must hold for :func:`load_result` to accept it.
 _RESULT_KEYS = (
@@ -386,6 +390,58 @@ def plot_history(result: dict[str, Any], path: str | Path, *, dpi: int = DEFAULT
     return _save(fig, path, dpi)
 
 
+def plot_energy_model_error(
+    result: dict[str, Any], path: str | Path, *, dpi: int = DEFAULT_DPI
+) -> Path:
+    """Draw the planner's relative error on each simulated move over the run.
+
+    The error is ``energy_model_error`` of each path entry (price / measured − 1, before the
+    move updated the online correction), in [%]; with ``energy.online_correction`` it should
+    shrink towards the move-to-move spread as the moves correct the model.
+
+    Args:
+        result: A ``result.json`` object of a simulated (MuJoCo) run.
+        path: Output file (``.png``).
+        dpi: Resolution, in [dots per inch].
+
+    Returns:
+        The written path.
+
+    Raises:
+        PlotInputError: No path entry has an ``energy_model_error`` (not a simulated run).
+    """
+    errors = [
+        float(r["energy_model_error"])
+        for r in result["path"]
+        if r.get("energy_model_error") is not None
+    ]
+    if not errors:
+        raise PlotInputError("the result has no energy_model_error: it is not a simulated run")
+    err = 100.0 * np.asarray(errors)
+    move = np.arange(1, err.size + 1)
+    params = result.get("parameters", {})
+    corrected = bool(params.get("online_correction"))
+    fig = _figure(8, 4)
+    ax = fig.subplots()
+    ax.axhline(0.0, color="k", lw=0.8)
+    ax.plot(move, err, "-o", ms=3, color="tab:red", lw=0.8, label="price / measured − 1")
+    window = 5
+    running = [
+        float(np.median(np.abs(err[max(0, k - window + 1) : k + 1]))) for k in range(err.size)
+    ]
+    ax.plot(move, running, "-", color="tab:blue", lw=1.5, label=f"median |error|, last {window}")
+    scale = params.get("energy_correction_scale")
+    how = f"online correction on (θ = {scale:.3f} at the end)" if corrected else "no correction"
+    ax.set(
+        xlabel="simulated move",
+        ylabel="planner's energy error [%]",
+        title=f"{result['scenario']} (seed {result['seed']}): {how}",
+    )
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    return _save(fig, path, dpi)
+
+
 def plot_space(scenario: Scenario, path: str | Path, *, dpi: int = DEFAULT_DPI) -> Path:
     """Draw the camera operational space with its ideal and realistic nodes (Figs. 19–21).
 
@@ -559,7 +615,8 @@ def plot_result(
         dpi: Resolution, in [dots per inch].
 
     Returns:
-        The written paths: path.png, history.png, space.png, joint_responses.png.
+        The written paths: path.png, history.png, space.png, joint_responses.png, and for a
+        simulated run :data:`ENERGY_ERROR_FIGURE`.
 
     Raises:
         PlotInputError: The result is not a result, has no scenario, or its node count does not
@@ -589,6 +646,10 @@ def plot_result(
     out = Path(out_dir)
     names = dict(zip(("path", "history", "space", "joints"), RESULT_FIGURES, strict=True))
     taus = sorted({*FIG10_TAU_DELAYS, scenario.energy.tau_delay})
+    simulated = any(r.get("energy_model_error") is not None for r in result["path"])
+    extra = (
+        [plot_energy_model_error(result, out / ENERGY_ERROR_FIGURE, dpi=dpi)] if simulated else []
+    )
     return [
         plot_search(result, setup.positions, true_n, out / names["path"], dpi=dpi),
         plot_history(result, out / names["history"], dpi=dpi),
@@ -600,6 +661,7 @@ def plot_result(
             band=scenario.energy.settling_band,
             dpi=dpi,
         ),
+        *extra,
     ]
 
 

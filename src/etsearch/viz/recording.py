@@ -138,7 +138,10 @@ def default_blueprint() -> rrb.Blueprint:
                 rrb.TimeSeriesView(name="energy per move [J]", origin="plots/move_energy"),
                 rrb.TimeSeriesView(name="N", origin="plots/N"),
                 rrb.TimeSeriesView(name="σ estimate", origin="plots/sigma"),
-                row_shares=[2, 1, 1, 1, 1],
+                rrb.TimeSeriesView(
+                    name="planner's energy error", origin="plots/move/energy_model_error"
+                ),
+                row_shares=[2, 1, 1, 1, 1, 1],
             ),
             column_shares=[3, 2],
         ),
@@ -336,6 +339,11 @@ class RerunRecorder:
                 ("energy_left", "plots/energy_left", rr.Scalars),
                 ("move_model", "plots/move_energy/model", rr.Scalars),
                 ("move_measured", "plots/move_energy/measured", rr.Scalars),
+                ("model_error", "plots/move/energy_model_error", rr.Scalars),
+                ("tracking_error", "plots/move/tracking_error_rad", rr.Scalars),
+                ("settling", "plots/move/settling_s", rr.Scalars),
+                ("peak_current", "plots/move/peak_current_A", rr.Scalars),
+                ("saturated", "plots/move/saturated_s", rr.Scalars),
                 ("n_current", "plots/N/current", rr.Scalars),
                 ("n_best", "plots/N/best", rr.Scalars),
                 ("events", "events", rr.TextLog),
@@ -377,6 +385,13 @@ class RerunRecorder:
             "plots/move_energy/measured": rr.SeriesPoints(
                 names="measured [J]", colors=[230, 120, 30]
             ),
+            "plots/move/energy_model_error": rr.SeriesPoints(
+                names="price / measured − 1", colors=[220, 50, 50]
+            ),
+            "plots/move/tracking_error_rad": rr.SeriesPoints(names="tracking error [rad]"),
+            "plots/move/settling_s": rr.SeriesPoints(names="settling [s]"),
+            "plots/move/peak_current_A": rr.SeriesPoints(names="peak current, any joint [A]"),
+            "plots/move/saturated_s": rr.SeriesPoints(names="time at a drive limit [s]"),
             "plots/N/current": rr.SeriesLines(names="N at the node", colors=[120, 120, 120]),
             "plots/N/best": rr.SeriesLines(names="best N so far", colors=[230, 180, 0]),
             "plots/sigma/estimate": rr.SeriesLines(names="σ estimate", colors=[200, 60, 160]),
@@ -422,6 +437,15 @@ class RerunRecorder:
             rows["move_model"].add(times, scalars=np.array([record.energy_model_J]))
         if record.energy_measured_J is not None:
             rows["move_measured"].add(times, scalars=np.array([record.energy_measured_J]))
+        for name, value in (
+            ("model_error", record.energy_model_error),
+            ("tracking_error", record.tracking_error_rad),
+            ("settling", record.settling_s),
+            ("peak_current", max(record.peak_current_A) if record.peak_current_A else None),
+            ("saturated", record.saturated_s),
+        ):
+            if value is not None:
+                rows[name].add(times, scalars=np.array([float(value)]))
         rows["n_current"].add(times, scalars=np.array([record.N]))
         rows["n_best"].add(times, scalars=np.array([min(policy.explored.values())]))
         text = (
