@@ -273,3 +273,7 @@ def test_bench_sim_prints_its_figures() -> None:
     figures = json.loads(out.stdout)
     assert figures["sim_move_s"] > 0 and figures["realtime_factor"] > 0
     assert 0.95 < figures["energy_ratio_median"] < 1.05
+    assert 0 < figures["cpu_s"] and figures["mj_step_us"] > 0
+    # the controller's and drives' Python step against mj_step, measured in the same loop
+    # (about 2 here; the bound leaves room for a loaded machine)
+    assert 0 < figures["python_step_ratio"] < 5

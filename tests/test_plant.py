@@ -52,8 +52,9 @@ def test_the_winding_is_integrated_exactly_against_an_ode_solver() -> None:
     drives = DriveLoop(nominal, plant, DT, np.inf)
     drives.reset(np.array([1.0, -2.0, 0.5, 0.0, 0.1, 0.0]))
     i0 = drives.current.copy()
-    omega = np.array([50.0, -30.0, 80.0, 10.0, 0.0, -5.0])
-    drives.step(np.array([3.0, 2.0, -1.0, 0.2, 0.1, 0.0]), omega)
+    qd = np.array([0.3, -0.2, 0.5, 0.1, 0.0, -0.05])
+    omega = nominal.r * qd
+    drives.step(np.array([3.0, 2.0, -1.0, 0.2, 0.1, 0.0]), qd)
     for j in range(6):
         i_end, energy = _winding_reference(plant, j, drives.voltage[j], omega[j], i0[j], DT)
         assert drives.current[j] == pytest.approx(i_end, rel=1e-9, abs=1e-12)
@@ -64,7 +65,7 @@ def test_the_deadbeat_loop_reaches_its_reference_on_the_nominal_winding() -> Non
     m = irb4600()
     drives = DriveLoop(m, m, DT, np.inf)
     ref = np.array([5.0, -4.0, 3.0, 1.0, -0.5, 0.2])
-    drives.step(ref, np.full(6, 20.0))
+    drives.step(ref, np.full(6, 0.2))
     np.testing.assert_allclose(drives.current, ref, rtol=1e-12)
     # a 30 % warmer winding lags it: less current for the same voltage
     warm = DriveLoop(m, plant_motors(m, R_scale=1.3), DT, np.inf)

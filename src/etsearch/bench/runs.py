@@ -174,9 +174,16 @@ def bench_sim(scenario: Scenario, *, moves: int = 20) -> dict[str, Any]:
     """Time simulated moves of the camera arm in the MuJoCo cell.
 
     Moves go between nodes drawn from the scenario's seed (each starting where the last ended).
+    The planner's energy rows of the moves are computed before the timing starts (they are the
+    planner's cost, not the simulator's; ``bench energy`` times them).
 
     * ``sim_move_s``: median wall time to simulate one move (dwell included), in [s];
     * ``realtime_factor``: simulated seconds per wall second over all moves;
+    * ``cpu_s``: CPU time of this process over all moves, in [s] (beside ``wall_s``, their wall
+      time: on a loaded machine the wall time is the larger);
+    * ``mj_step_us``, ``python_step_us``: mean wall time per physics step inside
+      ``mujoco.mj_step`` and in the rest of the step (the controller, the drives, the logs), in
+      [µs], and ``python_step_ratio``, their ratio;
     * ``energy_ratio_median``, ``energy_ratio_min``, ``energy_ratio_max``: measured / model energy.
     """
     from etsearch.search.loop import analytic_world, setup_search
@@ -190,24 +197,36 @@ def bench_sim(scenario: Scenario, *, moves: int = 20) -> dict[str, Any]:
         setup.rows,
         analytic_world(scenario, setup).field,
     )
-    rng = np.random.default_rng(scenario.seed)
-    nodes = rng.choice(setup.positions.shape[0], size=moves + 1, replace=True)
-    world.begin(int(nodes[0]))
-    walls, sims = [], []
-    for a, b in itertools.pairwise(nodes):
-        if a == b:
-            continue
-        t0 = time.perf_counter()
-        world.move(int(a), int(b))
-        walls.append(time.perf_counter() - t0)
-        move = world.moves[-1]
-        sims.append(move.settling_s + move.dwell_s)
+    try:
+        rng = np.random.default_rng(scenario.seed)
+        nodes = rng.choice(setup.positions.shape[0], size=moves + 1, replace=True)
+        pairs = [(int(a), int(b)) for a, b in itertools.pairwise(nodes) if a != b]
+        for a, _ in pairs:
+            setup.rows.row(a)  # the planner's rows, outside the timing
+        world.begin(int(nodes[0]))
+        walls, sims = [], []
+        cpu0, wall0 = time.process_time(), time.perf_counter()
+        for a, b in pairs:
+            t0 = time.perf_counter()
+            world.move(a, b)
+            walls.append(time.perf_counter() - t0)
+            sims.append(world.moves[-1].sim_time_s)
+        cpu_s, wall_s = time.process_time() - cpu0, time.perf_counter() - wall0
+        timing = world.sim.timing
+    finally:
+        world.close()
     ratios = np.array([m.energy_ratio for m in world.moves])
+    steps = max(1, timing.steps)
     return {
         "sim_move_s": statistics.median(walls),
         "realtime_factor": float(sum(sims) / sum(walls)),
+        "cpu_s": cpu_s,
+        "wall_s": wall_s,
         "moves": len(walls),
         "timestep_s": scenario.simulation.timestep,
+        "mj_step_us": 1e6 * timing.mj_step_s / steps,
+        "python_step_us": 1e6 * timing.python_step_s / steps,
+        "python_step_ratio": timing.python_step_s / max(timing.mj_step_s, 1e-12),
         "energy_ratio_median": float(np.median(ratios)),
         "energy_ratio_min": float(ratios.min()),
         "energy_ratio_max": float(ratios.max()),

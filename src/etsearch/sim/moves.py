@@ -50,11 +50,17 @@ from numpy.typing import ArrayLike, NDArray
 from etsearch.dynamics.energy import COULOMB_SMOOTHING_RAD_S
 from etsearch.dynamics.reference import SmoothResponse, min_jerk
 from etsearch.dynamics.trajectory import joint_response
+from etsearch.errors import ModelError
 from etsearch.robot.motors import MotorParameters
 from etsearch.sim.cell import Cell
 from etsearch.sim.plant import DriveLoop
 
-__all__ = ["CellSimulator", "SimMove", "SimTiming"]
+__all__ = ["CHECK_STEPS", "CellSimulator", "SimMove", "SimTiming"]
+
+#: Steps between two checks of settling and rest (5 ms at the default 0.5 ms step): the
+#: settling time is found exactly on the logged angles; only the end of the dwell waits for
+#: the next check.
+CHECK_STEPS = 10
 
 FloatArray = NDArray[np.float64]
 
@@ -249,7 +255,9 @@ class CellSimulator:
         q_b = np.asarray(q_b, dtype=float)
         q_a = self.q
         dq = q_b - q_a
-        controller = _Controller(self.pin_model, self.pin_data, self.motors, self.tau_in, dt)
+        controller = _Controller(
+            self.pin_model, self.pin_data, self.motors, self.tau_in, dt, self.drives.ref
+        )
         detector = _SettleDetector(q_b, dq, self.band, self.hold_s, self.timeout_s)
         # After the move settles, the controller keeps tracking until the arm is at rest at q_b
         # (the dwell, while the camera takes its frame), so the next move starts where the
@@ -276,49 +284,58 @@ class CellSimulator:
         dwell_max: float,
         end_min: float,
     ) -> int:
-        """Step the plant under the controller until the move is over; the steps taken."""
-        m, d, drives, plant = self.model, self.data, self.drives, self.plant
+        """Step the plant under the controller until the move is over; the steps taken.
+
+        The settling and rest checks run every :data:`CHECK_STEPS` steps on the logged angles
+        (the settling time itself is exact to the step); the steps between are the controller,
+        the drives and MuJoCo only.
+        """
+        m, d, drives = self.model, self.data, self.drives
         dt = m.opt.timestep
-        qpos, qvel, ctrl, applied = d.qpos, d.qvel, d.ctrl, d.qfrc_applied
-        qs, vs, us = self._qs, self._vs, self._us
-        r_t = plant.r.copy()
-        coulomb_t = -plant.r * plant.tau_c if np.any(plant.tau_c) else None
-        speed_gain = plant.r / COULOMB_SMOOTHING_RAD_S  # the gear is the nominal one
-        omega, sign = np.zeros(6), np.zeros(6)
+        q, qd = d.qpos[self._qs], d.qvel[self._vs]  # views into MjData, valid for its life
+        ctrl, applied = d.ctrl[self._us], d.qfrc_applied[self._vs]
+        coulomb_t = -self.plant.r * self.plant.tau_c if np.any(self.plant.tau_c) else None
         n_ref = refs.shape[0]
         mj_step, clock = mujoco.mj_step, time.perf_counter
+        step_ctrl, advance = controller.step, drives.advance
+        torque, voltage, mean_current, current, ref = (
+            drives.torque,
+            drives.voltage,
+            drives.mean_current,
+            drives.current,
+            drives.ref,
+        )
+        sign = controller.sign
+        power, v_log, i_log, ref_log, q_log = log.power, log.voltage, log.current, log.ref, log.q
+        multiply = np.multiply
         mj_time = 0.0
         t0 = clock()
-        k = 0
-        t = 0.0
+        k = checked = 0
         while k < n_steps:
-            q, qd = qpos[qs], qvel[vs]
-            err = (refs[k] if k < n_ref else q_b) - q
-            np.multiply(speed_gain, qd, out=sign)
-            np.tanh(sign, out=sign)  # the smoothed sign of the motor speed, tanh(r q̇/ω_c)
-            i_ref = controller.step(err, q, qd, sign)
-            np.multiply(r_t, qd, out=omega)
-            log.saturated[k] = drives.step(i_ref, omega)
-            ctrl[us] = drives.torque
-            if coulomb_t is not None:
-                applied[vs] = coulomb_t * sign
-            log.power[k] = drives.power
-            log.voltage[k] = drives.voltage
-            s0 = clock()
-            mj_step(m, d)
-            mj_time += clock() - s0
+            for k in range(k, min(n_steps, k + CHECK_STEPS)):  # noqa: B020
+                step_ctrl(refs[k] if k < n_ref else q_b, q, qd)  # writes i* into drives.ref
+                advance(qd)
+                ctrl[:] = torque
+                if coulomb_t is not None:
+                    multiply(coulomb_t, sign, out=applied)
+                multiply(voltage, mean_current, out=power[k])
+                v_log[k] = voltage
+                ref_log[k] = ref
+                s0 = clock()
+                mj_step(m, d)
+                mj_time += clock() - s0
+                q_log[k + 1] = q
+                i_log[k + 1] = current
             k += 1
             t = k * dt
-            q_now = qpos[qs]
-            log.q[k] = q_now
-            log.current[k] = drives.current
-            if detector.settled:
-                if t >= end_min and (
-                    detector.at_rest(q_now, qvel[vs]) or t - detector.t_settle >= dwell_max
-                ):
+            if not detector.settled:
+                timed_out = detector.scan(q_log[checked + 1 : k + 1], checked + 1, dt)
+                checked = k
+                if timed_out:
                     break
-                continue
-            if detector.update(t, q_now):
+                if not detector.settled:
+                    continue
+            if t >= end_min and (detector.at_rest(q, qd) or t - detector.t_settle >= dwell_max):
                 break
         timing = self.timing
         timing.steps += k
@@ -355,7 +372,7 @@ class CellSimulator:
         end = min(k, max(1, round(t_end / dt)))  # steps [0, end) make up the move
         per_joint = power[:end].sum(axis=0) * dt
         dwell_energy = float(power[end:].sum() * dt)
-        saturated = log.saturated[:k]
+        saturated = self.drives.clipped(log.ref[:k], log.voltage[:k])
         traj_t, traj_q = self._trajectory(tt, q_arr, dt)
         return SimMove(
             energy_measured_J=float(per_joint.sum()),
@@ -387,12 +404,16 @@ class CellSimulator:
         return tt[keep], q_arr[keep]
 
 
-def _as_slice(index: NDArray[np.int64]) -> slice | NDArray[np.int64]:
-    """A slice for contiguous addresses (a view, no copy), else the index array itself."""
+def _as_slice(index: NDArray[np.int64]) -> slice:
+    """The slice of contiguous addresses (so that indexing gives a view into MjData).
+
+    Raises:
+        ModelError: The addresses are not contiguous (the cell puts the camera arm first).
+    """
     idx = np.asarray(index)
-    if idx.size and np.array_equal(idx, np.arange(idx[0], idx[0] + idx.size)):
-        return slice(int(idx[0]), int(idx[0]) + idx.size)
-    return idx
+    if not (idx.size and np.array_equal(idx, np.arange(idx[0], idx[0] + idx.size))):
+        raise ModelError(f"the camera arm's addresses {idx.tolist()} are not contiguous")
+    return slice(int(idx[0]), int(idx[0]) + idx.size)
 
 
 class _StepLog:
@@ -403,7 +424,7 @@ class _StepLog:
         current: Winding currents after each step (row 0: the start), shape (n + 1, 6), [A].
         power: Mean electrical power of each step, shape (n, 6), in [W].
         voltage: Voltage of each step, shape (n, 6), in [V].
-        saturated: Whether a limit clipped a drive in each step, shape (n,).
+        ref: Current reference of each step (after its clip), shape (n, 6), in [A].
     """
 
     def __init__(self, n: int, q0: FloatArray, i0: FloatArray) -> None:
@@ -411,7 +432,7 @@ class _StepLog:
         self.current = np.empty((n + 1, 6))
         self.power = np.empty((n, 6))
         self.voltage = np.empty((n, 6))
-        self.saturated = np.zeros(n, dtype=bool)
+        self.ref = np.empty((n, 6))
         self.q[0] = q0
         self.current[0] = i0
 
@@ -423,7 +444,8 @@ class _Controller:
     each physics step (zero-order hold on the error); the torque demand uses the nominal model
     plus the nominal motor-side inertia, damping and Coulomb friction,
     u = M̂(q) v + Ĥ(q, q̇) + r² Ĵ_m v + r² B̂_m q̇ + r τ̂_c tanh(r q̇/ω_c), and the current
-    reference is i* = u / (r K̂_m).
+    reference is i* = u / (r K̂_m). Both linear parts are one matrix product each on a stacked
+    state: [v, x'] = A [x, e] and i* = K_i [v, x', q̇, sgn, rnea].
 
     Args:
         pin_model: The nominal camera-arm model.
@@ -431,6 +453,10 @@ class _Controller:
         motors: Nominal motor and gear parameters.
         tau_in: Controller time constant τ, in [s].
         dt: Physics step, in [s].
+        out: Where to write the current reference, shape (6,), contiguous (the drives' ``ref``).
+
+    Attributes:
+        sign: The smoothed sign of the motor speeds of the last step, tanh(r q̇/ω_c), (6,).
     """
 
     def __init__(
@@ -440,47 +466,50 @@ class _Controller:
         motors: MotorParameters,
         tau_in: float,
         dt: float,
+        out: FloatArray,
     ) -> None:
         self.pin_model, self.pin_data, self.motors = pin_model, pin_data, motors
         tau = tau_in
         gain, zero, pole = 3.0 / tau**2, 1.0 / (3.0 * tau), 3.0 / tau
-        self._gain, self._gain_x = gain, gain * (zero - pole)
-        self._a_lead = math.exp(-pole * dt)
-        self._b_lead = (1.0 - self._a_lead) / pole
-        self.x = np.zeros(6)
-        self._armature = motors.r**2 * motors.J_m
-        self._damping = motors.r**2 * motors.B_m
-        self._coulomb = motors.r * motors.tau_c if np.any(motors.tau_c) else None
-        self._to_current = 1.0 / (motors.r * motors.K_m)
-        self._v = np.zeros(6)
-        self._buf = np.zeros(6)
+        a_lead = math.exp(-pole * dt)
+        b_lead = (1.0 - a_lead) / pole
+        eye = np.eye(6)
+        self._A = np.block([[gain * (zero - pole) * eye, gain * eye], [a_lead * eye, b_lead * eye]])
+        to_current = 1.0 / (motors.r * motors.K_m)
+        coulomb = motors.r * motors.tau_c
+        self._K_i = np.hstack(
+            [
+                eye * motors.r**2 * motors.J_m * to_current,  # v
+                eye * 0.0,  # x'
+                eye * motors.r**2 * motors.B_m * to_current,  # q̇
+                eye * coulomb * to_current,  # sgn
+                eye * to_current,  # rnea
+            ]
+        )
+        self._xe = np.zeros(12)  # [x, e]
+        self._z = np.zeros(30)  # [v, x', q̇, sgn, rnea]
+        self.x, self._err = self._xe[0:6], self._xe[6:12]
+        self._vx, self.v = self._z[0:12], self._z[0:6]
+        self._qd, self.sign, self._rnea = self._z[12:18], self._z[18:24], self._z[24:30]
+        self._speed_gain = motors.r / COULOMB_SMOOTHING_RAD_S
+        self._out = out
 
-    def step(self, err: FloatArray, q: FloatArray, qd: FloatArray, sign: FloatArray) -> FloatArray:
-        """One control step.
+    def step(self, ref: FloatArray, q: FloatArray, qd: FloatArray) -> None:
+        """One control step: writes the current reference i* = u / (r K̂_m) into ``out``.
 
         Args:
-            err: Reference minus joint angles, shape (6,), in [rad].
+            ref: The reference, shape (6,), in [rad].
             q: Joint angles, shape (6,), in [rad].
             qd: Joint speeds, shape (6,), in [rad/s].
-            sign: The smoothed sign of the motor speeds, tanh(r q̇/ω_c), shape (6,).
-
-        Returns:
-            The current reference i* = u / (r K̂_m) of each drive, shape (6,), in [A].
         """
-        v, buf, x = self._v, self._buf, self.x
-        np.multiply(self._gain_x, x, out=v)
-        np.multiply(self._gain, err, out=buf)
-        v += buf
-        x *= self._a_lead
-        np.multiply(self._b_lead, err, out=buf)
-        x += buf
-        u = pin.rnea(self.pin_model, self.pin_data, q, qd, v)  # M̂ v + Ĥ
-        u += self._armature * v
-        u += self._damping * qd
-        if self._coulomb is not None:
-            u += self._coulomb * sign
-        u *= self._to_current
-        return u
+        np.subtract(ref, q, out=self._err)
+        np.dot(self._A, self._xe, out=self._vx)
+        self.x[:] = self._z[6:12]
+        self._qd[:] = qd
+        np.multiply(self._speed_gain, qd, out=self.sign)
+        np.tanh(self.sign, out=self.sign)
+        self._rnea[:] = pin.rnea(self.pin_model, self.pin_data, q, qd, self.v)  # M̂ v + Ĥ
+        np.dot(self._K_i, self._z, out=self._out)
 
 
 class _SettleDetector:
@@ -512,32 +541,37 @@ class _SettleDetector:
         self.q_b, self.dq = q_b, dq
         largest = float(np.abs(dq).max(initial=0.0))
         self._inv_step = 1.0 / largest if largest > 0.0 else 0.0
-        self._buf = np.zeros(q_b.shape)
         self.band, self.hold_s, self.timeout_s = band, hold_s, timeout_s
         self.settled = False
         self.t_settle = timeout_s
         self._in_band_since: float | None = None
 
-    def update(self, t: float, q: FloatArray) -> bool:
-        """Take the joint angles ``q`` (shape (6,), in [rad]) at time ``t`` (in [s]).
+    def scan(self, q: FloatArray, first: int, dt: float) -> bool:
+        """Take the joint angles after steps ``first``, ``first + 1``, ... (in order).
+
+        Args:
+            q: Joint angles, shape (k, 6), in [rad]; row j is at t = (first + j) dt.
+            first: The step index of the first row.
+            dt: The step, in [s].
 
         Returns:
-            True when the move timed out unsettled (``t_settle`` is then ``t``).
+            True when the move timed out unsettled (``t_settle`` is then that time).
         """
-        buf = self._buf
-        np.subtract(q, self.q_b, out=buf)
-        np.abs(buf, out=buf)
-        buf *= self._inv_step
-        if buf.max() <= self.band:
-            if self._in_band_since is None:
-                self._in_band_since = t
-            if t - self._in_band_since >= self.hold_s:
-                self.settled, self.t_settle = True, self._in_band_since
-        else:
-            self._in_band_since = None
-        if not self.settled and t >= self.timeout_s:
-            self.t_settle = t
-            return True
+        rel = np.abs(q - self.q_b).max(axis=1) * self._inv_step
+        inside = (rel <= self.band).tolist()
+        for j, ok in enumerate(inside):
+            t = (first + j) * dt
+            if ok:
+                if self._in_band_since is None:
+                    self._in_band_since = t
+                if t - self._in_band_since >= self.hold_s - 1e-12:
+                    self.settled, self.t_settle = True, self._in_band_since
+                    return False
+            else:
+                self._in_band_since = None
+            if t >= self.timeout_s - 1e-12:
+                self.t_settle = t
+                return True
         return False
 
     def at_rest(self, q: FloatArray, qd: ArrayLike) -> bool:

@@ -102,18 +102,26 @@ def _winding(m: MotorParameters, dt: float) -> tuple[FloatArray, FloatArray]:
 class DriveLoop:
     """The six drives of the camera arm: nominal deadbeat current loop, plant windings.
 
+    The step is linear between its two clips, so it is written as two small matrix products on
+    one state vector s = [q̇, i, i*, v] (shape (24,)): v = K_v s[:18] (the deadbeat law), then
+    [ī, i(t + dt), K_m ī] = K_o s (the exact winding update). A caller may hand in ``state``, a
+    view into a larger buffer, and write i* into :attr:`ref` itself (the simulator's controller
+    does, see :mod:`etsearch.sim.moves`).
+
     Args:
         nominal: Nominal motor parameters (the current loop's model).
-        plant: The plant's motor parameters (:func:`plant_motors`).
+        plant: The plant's motor parameters (:func:`plant_motors`; the same gear ratios).
         dt: Step of the loop and of the physics, in [s], > 0.
         current_limit: Largest current reference, shape (6,) or scalar, in [A] (inf: none).
+        state: Where to keep s, a float64 array of shape (24,) (a view is kept, not copied).
 
     Attributes:
-        current: Winding currents now, shape (6,), in [A].
-        voltage: Voltage applied over the last step, shape (6,), in [V].
+        current: Winding currents now, shape (6,), in [A] (a view into the state).
+        ref: The current reference of the step, shape (6,), in [A] (a view into the state).
+        voltage: Voltage applied over the last step, shape (6,), in [V] (a view).
         mean_current: Mean current over the last step, shape (6,), in [A].
-        power: Mean electrical power v ī over the last step, shape (6,), in [W].
         torque: Mean electromagnetic motor torque K_m ī over the last step, shape (6,), [N·m].
+        power: Mean electrical power v ī over the last step, shape (6,), in [W].
     """
 
     def __init__(
@@ -122,62 +130,86 @@ class DriveLoop:
         plant: MotorParameters,
         dt: float,
         current_limit: FloatArray | float,
+        state: FloatArray | None = None,
     ) -> None:
         if not (math.isfinite(dt) and dt > 0.0):
             raise ValueError(f"dt = {dt!r}: must be finite and > 0")
+        if not np.array_equal(nominal.r, plant.r):
+            raise ValueError("the plant's gear ratios must be the nominal ones")
         a_n, _ = _winding(nominal, dt)
-        self._kb_n = nominal.K_b.copy()
-        self._gain_n = nominal.R / (1.0 - a_n)  # [V/A]
-        self._a_n = a_n
+        gain = nominal.R / (1.0 - a_n)  # [V/A]
         a_t, mean_t = _winding(plant, dt)
-        self._a_t, self._mean_t = a_t, mean_t
-        self._kb_t, self._inv_r_t, self._km_t = plant.K_b.copy(), 1.0 / plant.R, plant.K_m.copy()
-        self._i_lim = np.broadcast_to(np.asarray(current_limit, dtype=float), (6,)).copy()
-        self._v_lim = plant.V_bus.copy()
-        self.current = np.zeros(6)
-        self.voltage = np.zeros(6)
-        self.mean_current = np.zeros(6)
+        eye = np.eye(6)
+        # v = K̂_b r q̇ + G (i* − â i)
+        self.K_v = np.hstack([eye * nominal.K_b * nominal.r, -eye * gain * a_n, eye * gain])
+        # i∞ = (v − K_b r q̇)/R;  ī = m i + (1 − m) i∞;  i' = a i + (1 − a) i∞;  τ = K_m ī
+        to_inf = np.hstack([-eye * plant.K_b * plant.r / plant.R, eye * 0.0, eye * 0.0])
+        to_inf = np.hstack([to_inf, eye / plant.R])  # columns: q̇, i, i*, v
+
+        def mix(keep: FloatArray) -> FloatArray:
+            rows = (1.0 - keep)[:, None] * to_inf
+            rows[:, 6:12] += eye * keep
+            return rows
+
+        mean_rows = mix(mean_t)
+        self.K_o = np.vstack([mean_rows, mix(a_t), plant.K_m[:, None] * mean_rows])
+        self.current_limit = np.broadcast_to(np.asarray(current_limit, dtype=float), (6,)).copy()
+        self.voltage_limit = plant.V_bus.copy()
+        self.limits_current = bool(np.isfinite(self.current_limit).any())
+        self.limits_voltage = bool(np.isfinite(self.voltage_limit).any())
+        self.state = np.zeros(24) if state is None else state
+        if self.state.shape != (24,) or self.state.dtype != np.float64:
+            raise ValueError("state must be a float64 array of shape (24,)")
+        s = self.state
+        self.speed, self.current, self.ref, self.voltage = s[0:6], s[6:12], s[12:18], s[18:24]
+        self.out = np.zeros(18)
+        self.mean_current, self._next, self.torque = self.out[0:6], self.out[6:12], self.out[12:18]
         self.power = np.zeros(6)
-        self.torque = np.zeros(6)
-        self._buf = np.zeros(6)
-        self._ref = np.zeros(6)
 
     def reset(self, current: FloatArray | None = None) -> None:
         """Set the winding currents (zeros by default), in [A]."""
         self.current[:] = 0.0 if current is None else current
 
-    def step(self, i_ref: FloatArray, omega: FloatArray) -> bool:
+    def advance(self, qd: FloatArray) -> None:
+        """One step with the reference already in :attr:`ref` (it is clipped here).
+
+        Args:
+            qd: Joint speeds at the step's start, shape (6,), in [rad/s] (ω = r q̇).
+        """
+        s, ref, v = self.state, self.ref, self.voltage
+        self.speed[:] = qd
+        if self.limits_current:
+            np.minimum(ref, self.current_limit, out=ref)
+            np.maximum(ref, -self.current_limit, out=ref)
+        np.dot(self.K_v, s[0:18], out=v)
+        if self.limits_voltage:
+            np.minimum(v, self.voltage_limit, out=v)
+            np.maximum(v, -self.voltage_limit, out=v)
+        np.dot(self.K_o, s, out=self.out)
+        self.current[:] = self._next
+
+    def step(self, i_ref: FloatArray, qd: FloatArray) -> bool:
         """One step: set the voltage for the reference, advance the windings exactly.
 
         Args:
             i_ref: Current reference, shape (6,), in [A] (clipped to the current limit).
-            omega: Motor speeds at the step's start, shape (6,), in [rad/s].
+            qd: Joint speeds at the step's start, shape (6,), in [rad/s].
 
         Returns:
             Whether the current limit or the bus voltage clipped a joint in this step.
         """
-        ref, buf, v, i = self._ref, self._buf, self.voltage, self.current
-        np.minimum(i_ref, self._i_lim, out=ref)
-        np.maximum(ref, -self._i_lim, out=ref)
-        clipped = bool((ref != i_ref).any())
-        # deadbeat on the nominal winding: v = K̂_b ω + R̂ (i* − â i)/(1 − â)
-        np.multiply(self._a_n, i, out=buf)
-        np.subtract(ref, buf, out=buf)
-        np.multiply(self._gain_n, buf, out=v)
-        v += self._kb_n * omega
-        if (np.abs(v) > self._v_lim).any():
-            np.minimum(v, self._v_lim, out=v)
-            np.maximum(v, -self._v_lim, out=v)
-            clipped = True
-        # the plant's winding, exact under the zero-order hold: i∞ = (v − K_b ω)/R
-        np.multiply(self._kb_t, omega, out=buf)
-        np.subtract(v, buf, out=buf)
-        buf *= self._inv_r_t  # i∞
-        np.subtract(i, buf, out=i)  # i − i∞
-        np.multiply(i, self._mean_t, out=self.mean_current)
-        self.mean_current += buf
-        i *= self._a_t
-        i += buf
-        np.multiply(v, self.mean_current, out=self.power)
-        np.multiply(self._km_t, self.mean_current, out=self.torque)
-        return clipped
+        self.ref[:] = i_ref
+        self.advance(qd)
+        np.multiply(self.voltage, self.mean_current, out=self.power)
+        return bool(self.clipped(self.ref[None, :], self.voltage[None, :])[0])
+
+    def clipped(self, ref: FloatArray, voltage: FloatArray) -> NDArray[np.bool_]:
+        """Which logged steps a limit clipped: |i*| or |v| at its limit, shape (k,).
+
+        Args:
+            ref: Clipped current references of k steps, shape (k, 6), in [A].
+            voltage: Voltages of the same steps, shape (k, 6), in [V].
+        """
+        at_i = np.abs(ref) >= self.current_limit * (1.0 - 1e-12)
+        at_v = np.abs(voltage) >= self.voltage_limit * (1.0 - 1e-12)
+        return np.asarray((at_i | at_v).any(axis=1))
