@@ -241,8 +241,17 @@ def test_run_cli_with_the_mujoco_backend(tmp_path) -> None:
     assert report["backend"] == "mujoco"
     assert 0.95 < report["energy_ratio"]["median"] < 1.05
     for rec in report["path"][1:]:
-        assert {"energy_model_J", "energy_measured_J", "settling_s", "tracking_error_rad"} <= set(
-            rec
+        assert {
+            "energy_model_J",
+            "energy_measured_J",
+            "settling_s",
+            "tracking_error_rad",
+            "peak_current_A",
+            "saturated_s",
+            "energy_model_error",
+        } <= set(rec)
+        assert rec["energy_model_error"] == pytest.approx(
+            rec["energy_model_J"] / rec["energy_measured_J"] - 1.0
         )
     bad = subprocess.run(
         [
@@ -273,7 +282,7 @@ def test_bench_sim_prints_its_figures() -> None:
     figures = json.loads(out.stdout)
     assert figures["sim_move_s"] > 0 and figures["realtime_factor"] > 0
     assert 0.95 < figures["energy_ratio_median"] < 1.05
-    assert 0 < figures["cpu_s"] and figures["mj_step_us"] > 0
+    assert figures["cpu_s"] > 0 and figures["mj_step_us"] > 0
     # the controller's and drives' Python step against mj_step, measured in the same loop
     # (about 2 here; the bound leaves room for a loaded machine)
     assert 0 < figures["python_step_ratio"] < 5

@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
+
 import mujoco
 import numpy as np
 import pinocchio as pin
@@ -249,6 +253,57 @@ def test_the_validation_passes_and_can_fail(scenario) -> None:
         predicted={"none": MismatchConfig(K_m_scale=0.9)},
     )
     assert not ghost.cases[1].passed
+    # And a plant whose winding is far warmer than predicted (R × 2 predicted as R × 1.3).
+    hot = validate_plant(
+        scenario,
+        moves=3,
+        presets={"R_x1.3": MismatchConfig(R_scale=2.0)},
+        predicted={"R_x1.3": presets["R_x1.3"]},
+    )
+    assert not hot.cases[1].passed
     assert result.to_dict()["cases"][1]["passed"] is True
     with pytest.raises(ArgumentError, match="moves = 0"):
         validate_plant(scenario, moves=0)
+
+
+def test_bench_plant_prints_the_validation() -> None:
+    out = subprocess.run(
+        [sys.executable, "-m", "etsearch", "bench", "plant", "--moves", "2", "--json"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert out.returncode == 0, out.stderr
+    figures = json.loads(out.stdout)
+    assert [c["name"] for c in figures["cases"]] == [
+        "nominal",
+        "payload_20kg",
+        "friction_x1.5",
+        "K_m_x0.9",
+        "R_x1.3",
+    ]
+    assert figures["passed"] is True and figures["cpu_s"] > 0 and figures["wall_s"] > 0
+
+
+def test_energies_at_prices_the_moves_on_the_given_reference(scenario, configurations) -> None:
+    from etsearch.dynamics.energy_rows import EnergyRows
+
+    model = scenario.energy_model()
+    qa, qb = configurations[:5], configurations[100:105]
+    batch = model.energies(qa, qb)
+    for k in range(5):
+        at = model.energies_at(qa[k], qb[k], float(batch.scale_s[k]))[0]
+        assert at == batch.energy_J[k]
+    assert model.energies_at(qa[0], qa[0], 0.5)[0] == 0.0
+    heavier = EnergyModel(settings=model.settings, motors=model.motors, extra_payload_kg=20.0)
+    assert heavier.energies_at(qa[0], qb[0], float(batch.scale_s[0]))[0] > batch.energy_J[0]
+    keys = {
+        EnergyRows(m, configurations[:4]).cache_key()
+        for m in (model, heavier, EnergyModel(settings=model.settings, link_mass_scale=1.1))
+    }
+    assert len(keys) == 3
+    assert (
+        EnergyRows(model, configurations[:4]).cache_key()
+        == EnergyRows(scenario.energy_model(), configurations[:4]).cache_key()
+    )

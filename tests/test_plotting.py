@@ -287,3 +287,18 @@ def test_plot_search_without_true_n_draws_grey_nodes(run_dir: Path, tmp_path: Pa
     positions = scenario.nodes().realistic_positions
     path = plotting.plot_search(result, positions, None, tmp_path / "grey.png", dpi=50)
     assert path.read_bytes()[:8] == PNG
+
+
+def test_a_simulated_run_gets_the_energy_model_error_figure(run_dir: Path, tmp_path: Path) -> None:
+    result = plotting.load_result(run_dir)
+    with pytest.raises(PlotInputError, match="not a simulated run"):
+        plotting.plot_energy_model_error(result, tmp_path / "e.png")
+    # the same run as a simulated one would write it: an error on every move, shrinking
+    moves = len(result["path"]) - 1
+    for k, rec in enumerate(result["path"][1:]):
+        rec["energy_model_error"] = -0.25 * 0.8**k
+    result["parameters"] |= {"online_correction": True, "energy_correction_scale": 1.33}
+    paths = plotting.plot_result(result, tmp_path, dpi=60)
+    names = (*RESULT_FIGURES, plotting.ENERGY_ERROR_FIGURE)
+    assert_pngs(paths, tmp_path, names)
+    assert moves > 3

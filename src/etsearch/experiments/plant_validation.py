@@ -12,8 +12,11 @@ compares:
   plant over the same move's measured energy on the nominal plant (paired, so the nominal gap
   cancels), against the *predicted shift*: the energy model evaluated with the plant's true
   parameters (heavier payload, more friction, weaker magnets, a warmer winding) over the nominal
-  model, on the same reference. The check passes when both lie on the same side of 1 and the
-  median measured shift is within ``tolerance`` (relative) of the median predicted one.
+  model, on the same reference. The check passes when the median measured change (shift − 1)
+  has the predicted sign and lies within a factor ``factor`` (2) of the median predicted
+  change. The measured change may exceed the prediction: the prediction assumes the designed
+  motion, while the controller, knowing only the nominal model, tracks a mismatched plant
+  worse and pays for the correction.
 
 The prediction is independent of the simulation (Pinocchio inverse dynamics and the motor
 equations along the designed response, against MuJoCo's integrated mechanics and the drives'
@@ -72,7 +75,8 @@ class CaseResult:
         tracking_error_rad: Largest deviation from the designed response per move, shape (m,),
             in [rad].
         settled: Fraction of moves that settled.
-        tolerance: Allowed relative gap between the median measured and predicted shifts.
+        tolerance: For a mismatch, the factor within which the median measured change must
+            lie of the predicted one; for the nominal plant, the allowed |median ratio − 1|.
     """
 
     name: str
@@ -88,14 +92,14 @@ class CaseResult:
 
     @property
     def passed(self) -> bool:
-        """Same side of 1 as predicted, and the median shift within the tolerance of it."""
-        measured = float(np.median(self.measured_shift))
-        predicted = float(np.median(self.predicted_shift))
+        """The predicted sign, and the median change within the factor of the predicted one."""
         if self.name == "nominal":
             return abs(float(np.median(self.ratio)) - 1.0) <= self.tolerance
-        same_side = (measured - 1.0) * (predicted - 1.0) > 0.0
-        close = abs(measured - predicted) <= self.tolerance * abs(predicted - 1.0)
-        return bool(same_side and close)
+        measured = float(np.median(self.measured_shift)) - 1.0
+        predicted = float(np.median(self.predicted_shift)) - 1.0
+        if predicted == 0.0 or measured / predicted <= 0.0:
+            return False
+        return bool(1.0 / self.tolerance <= measured / predicted <= self.tolerance)
 
     def to_dict(self) -> dict[str, object]:
         """Plain-JSON view: the quantiles, the check and what the plant had."""
@@ -227,7 +231,7 @@ def validate_plant(
     *,
     moves: int = 100,
     presets: dict[str, MismatchConfig] | None = None,
-    tolerance: float = 0.5,
+    factor: float = 2.0,
     nominal_tolerance: float = 0.03,
     predicted: dict[str, MismatchConfig] | None = None,
 ) -> PlantValidation:
@@ -238,8 +242,8 @@ def validate_plant(
             ignored: each case sets its own).
         moves: Number of random moves (node pairs drawn from the scenario's seed), >= 1.
         presets: The mismatch cases; :data:`MISMATCH_PRESETS` by default.
-        tolerance: Allowed gap between the median measured and predicted shifts, relative to
-            the predicted shift's distance from 1, in (0, 1].
+        factor: The median measured change (shift − 1) must lie within this factor of the
+            median predicted change, > 1.
         nominal_tolerance: Allowed |median measured/model − 1| for the nominal plant.
         predicted: For a case, the mismatch to *predict* with instead of the plant's own (to
             show that the check fails when plant and prediction disagree; tests only).
@@ -248,12 +252,12 @@ def validate_plant(
         The figures of every case.
 
     Raises:
-        ArgumentError: ``moves`` < 1 or ``tolerance`` outside (0, 1].
+        ArgumentError: ``moves`` < 1 or ``factor`` <= 1.
     """
     if moves < 1:
         raise ArgumentError(f"moves = {moves}: need at least 1")
-    if not 0.0 < tolerance <= 1.0:
-        raise ArgumentError(f"tolerance = {tolerance}: must be in (0, 1]")
+    if not factor > 1.0:
+        raise ArgumentError(f"factor = {factor}: must be > 1")
     presets = MISMATCH_PRESETS if presets is None else presets
     predicted = predicted or {}
     q = camera_configurations(scenario.nodes().realistic_positions)
@@ -305,7 +309,7 @@ def validate_plant(
                 sat,
                 track,
                 settled,
-                tolerance,
+                factor,
             )
         )
     return PlantValidation(
