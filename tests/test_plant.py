@@ -151,7 +151,15 @@ def test_the_altered_arm_matches_the_altered_cell(scenario, payload, scale) -> N
         EnergyModel(link_mass_scale=0.0)
 
 
-def _one_move(scenario, configurations, mismatch: MismatchConfig, *, timestep=DT, **plant_only):
+def _one_move(
+    scenario,
+    configurations,
+    mismatch: MismatchConfig,
+    *,
+    timestep=DT,
+    nodes=(10, 400),
+    **plant_only,
+):
     """Simulate one planned move on a plant with ``mismatch``; (planned energy, SimMove)."""
     e = scenario.energy
     nominal = e.motors.parameters()
@@ -177,7 +185,7 @@ def _one_move(scenario, configurations, mismatch: MismatchConfig, *, timestep=DT
         plant=plant,
     )
     model = EnergyModel(settings=e.settings(), motors=nominal)
-    qa, qb = configurations[10], configurations[400]
+    qa, qb = configurations[nodes[0]], configurations[nodes[1]]
     planned = model.energies(qa, qb)
     sim.reset(qa)
     move = sim.move(qb, smooth=model.profile(float(planned.scale_s[0])).smooth)
@@ -307,3 +315,19 @@ def test_energies_at_prices_the_moves_on_the_given_reference(scenario, configura
         EnergyRows(model, configurations[:4]).cache_key()
         == EnergyRows(scenario.energy_model(), configurations[:4]).cache_key()
     )
+
+
+def test_a_short_move_under_an_unmodelled_payload_stalls_outside_the_band(
+    scenario, configurations
+) -> None:
+    # A 9 mm move between neighbours: the paper's controller (no integral action) leaves a
+    # steady-state error of about 2 mrad under 20 kg, more than 3 % of the step. The move ends
+    # when the arm comes to rest there, not at the 30 s timeout.
+    model_J, move = _one_move(
+        scenario, configurations, MismatchConfig(payload_kg=20.0), nodes=(2116, 2113)
+    )
+    assert move.stalled and not move.settled
+    assert move.settling_s < 1.0 and move.sim_time_s < 1.5
+    assert 1.2 < move.energy_measured_J / model_J < 3.0
+    _, nominal = _one_move(scenario, configurations, MismatchConfig(), nodes=(2116, 2113))
+    assert nominal.settled and not nominal.stalled

@@ -57,6 +57,9 @@ from etsearch.sim.plant import DriveLoop
 
 __all__ = ["CHECK_STEPS", "CellSimulator", "SimMove", "SimTiming"]
 
+#: Joint speed below which the arm counts as at rest, in [rad/s].
+REST_SPEED = 1e-4
+
 #: Steps between two checks of settling and rest (5 ms at the default 0.5 ms step): the
 #: settling time is found exactly on the logged angles; only the end of the dwell waits for
 #: the next check.
@@ -73,7 +76,7 @@ class SimMove:
         energy_measured_J: Electrical energy ∫ v·i dt of the simulated drives over the move, in
             [J] (drawn power only unless regeneration is on).
         settling_s: Time until every moving joint stays in the band, in [s] (the timeout if not).
-        settled: Whether the move settled before the timeout.
+        settled: Whether the move settled in the band before the timeout.
         tracking_error_rad: Largest |q_sim − q_designed| over the move and the joints, in [rad],
             where q_designed is the closed-loop response T(s) of the design.
         final_error_rad: Largest |q − q_b| at the end, in [rad].
@@ -91,6 +94,8 @@ class SimMove:
         peak_voltage_V: Largest |v| over the move and the joints, in [V].
         saturated_s: Simulated time of the move (dwell included) with a drive at its current or
             voltage limit, in [s].
+        stalled: Whether the arm came to rest outside the band (a mismatched plant's
+            steady-state error; ``settling_s`` is then when it came to rest).
     """
 
     energy_measured_J: float
@@ -109,6 +114,7 @@ class SimMove:
     peak_current_A: FloatArray = field(default_factory=lambda: np.zeros(6))
     peak_voltage_V: float = 0.0
     saturated_s: float = 0.0
+    stalled: bool = False
 
 
 @dataclass
@@ -258,7 +264,9 @@ class CellSimulator:
         controller = _Controller(
             self.pin_model, self.pin_data, self.motors, self.tau_in, dt, self.drives.ref
         )
-        detector = _SettleDetector(q_b, dq, self.band, self.hold_s, self.timeout_s)
+        detector = _SettleDetector(
+            q_b, dq, self.band, self.hold_s, self.timeout_s, 0.0 if smooth is None else smooth.end_s
+        )
         # After the move settles, the controller keeps tracking until the arm is at rest at q_b
         # (the dwell, while the camera takes its frame), so the next move starts where the
         # model assumes: at rest on the node.
@@ -329,7 +337,7 @@ class CellSimulator:
             k += 1
             t = k * dt
             if not detector.settled:
-                timed_out = detector.scan(q_log[checked + 1 : k + 1], checked + 1, dt)
+                timed_out = detector.scan(q_log[checked : k + 1], checked + 1, dt)
                 checked = k
                 if timed_out:
                     break
@@ -391,6 +399,7 @@ class CellSimulator:
             peak_current_A=np.abs(log.current[: k + 1]).max(axis=0),
             peak_voltage_V=float(np.abs(log.voltage[:k]).max()) if k else 0.0,
             saturated_s=float(saturated.sum() * dt),
+            stalled=detector.stalled,
         )
 
     def _trajectory(
@@ -528,39 +537,67 @@ class _SettleDetector:
         band: Settling band, a fraction of the largest joint step.
         hold_s: How long the joints must stay in the band, in [s].
         timeout_s: Longest move, in [s].
+        end_min: When the reference has arrived, in [s]; the arm cannot stall before.
+
+    A plant that differs from the model may come to rest outside the band (the paper's
+    controller has no integral action: an unmodelled payload leaves a steady-state error that
+    can exceed 3 % of a short move). Such a move is over when every joint speed has stayed below
+    :data:`REST_SPEED` for ``hold_s`` after ``end_min``: it did not settle (``settled`` False,
+    ``stalled`` True) and ``t_settle`` is when it came to rest. The camera has stopped and takes
+    its frame there; waiting for the timeout would only count 30 s of holding current.
 
     Attributes:
-        settled: Whether the move has settled.
-        t_settle: The settling time, in [s]: when the joints entered the band for good, or the
-            time the move timed out (``timeout_s`` until either happens).
+        settled: Whether the move has settled in the band.
+        stalled: Whether it came to rest outside the band.
+        t_settle: The settling time, in [s]: when the joints entered the band for good, when the
+            arm came to rest outside it, or the time the move timed out (``timeout_s`` until one
+            of them happens).
     """
 
     def __init__(
-        self, q_b: FloatArray, dq: FloatArray, band: float, hold_s: float, timeout_s: float
+        self,
+        q_b: FloatArray,
+        dq: FloatArray,
+        band: float,
+        hold_s: float,
+        timeout_s: float,
+        end_min: float = 0.0,
     ) -> None:
         self.q_b, self.dq = q_b, dq
         largest = float(np.abs(dq).max(initial=0.0))
         self._inv_step = 1.0 / largest if largest > 0.0 else 0.0
         self.band, self.hold_s, self.timeout_s = band, hold_s, timeout_s
+        self.end_min = end_min
         self.settled = False
+        self.stalled = False
         self.t_settle = timeout_s
         self._in_band_since: float | None = None
+        self._rest_since: float | None = None
 
     def scan(self, q: FloatArray, first: int, dt: float) -> bool:
         """Take the joint angles after steps ``first``, ``first + 1``, ... (in order).
 
         Args:
-            q: Joint angles, shape (k, 6), in [rad]; row j is at t = (first + j) dt.
-            first: The step index of the first row.
+            q: Joint angles, shape (k + 1, 6), in [rad]; row i is at t = (first − 1 + i) dt
+                (row 0 only gives the first speed).
+            first: The step count at row 1.
             dt: The step, in [s].
 
         Returns:
-            True when the move timed out unsettled (``t_settle`` is then that time).
+            True when the move is over unsettled: timed out, or at rest outside the band
+            (``t_settle`` is then that time).
         """
-        rel = np.abs(q - self.q_b).max(axis=1) * self._inv_step
+        rows = q[1:]
+        rel = np.abs(rows - self.q_b).max(axis=1) * self._inv_step
         inside = (rel <= self.band).tolist()
+        still = (np.abs(np.diff(q, axis=0)).max(axis=1) <= REST_SPEED * dt).tolist()
         for j, ok in enumerate(inside):
             t = (first + j) * dt
+            if still[j] and t >= self.end_min:
+                if self._rest_since is None:
+                    self._rest_since = t
+            else:
+                self._rest_since = None
             if ok:
                 if self._in_band_since is None:
                     self._in_band_since = t
@@ -569,6 +606,9 @@ class _SettleDetector:
                     return False
             else:
                 self._in_band_since = None
+                if self._rest_since is not None and t - self._rest_since >= self.hold_s - 1e-12:
+                    self.stalled, self.t_settle = True, self._rest_since
+                    return True
             if t >= self.timeout_s - 1e-12:
                 self.t_settle = t
                 return True
@@ -581,6 +621,6 @@ class _SettleDetector:
         of q_b (the loop's tail decays with τ_in); a mismatched plant comes to rest at its
         steady-state error, which may be larger than that.
         """
-        if np.abs(np.asarray(qd)).max() > 1e-4:
+        if np.abs(np.asarray(qd)).max() > REST_SPEED:
             return False
         return bool(np.abs(q - self.q_b).max() * self._inv_step <= self.band)
