@@ -79,7 +79,8 @@ def test_policies_build_the_policy_they_are_named_after() -> None:
 
 def test_the_energy_section_embeds_the_domain_settings() -> None:
     # One definition of the fields, defaults and rules: the section is the domain's settings
-    # plus the budget and the motors, in the key order of a scenario file.
+    # plus the budget, the motors and the search-level online correction, in the key order of a
+    # scenario file.
     assert issubclass(EnergyConfig, EnergySettings)
     for key, info in EnergySettings.model_fields.items():
         assert repr(EnergyConfig.model_fields[key]) == repr(info)
@@ -88,6 +89,7 @@ def test_the_energy_section_embeds_the_domain_settings() -> None:
         "e_threshold",
         *EnergySettings.model_fields,
         "motors",
+        "online_correction",
     ]
 
 

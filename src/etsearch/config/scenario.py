@@ -202,7 +202,8 @@ class EnergyConfig(EnergySettings, EnergyBudget):
 
     The keys are, in this order, those of :class:`EnergyBudget`, those of
     :class:`~etsearch.dynamics.energy.EnergySettings` (which holds their defaults and rules),
-    and ``motors``.
+    ``motors`` and ``online_correction`` (not the energy model's: what the search does with
+    measured moves, so the energy rows and their cache do not depend on it).
 
     Attributes:
         motors: Per-joint motor and gear parameters.
