@@ -443,6 +443,14 @@ def test_mujoco_backend_two_moves_then_interrupted(tmp_path: Path) -> None:
     ent = _read(path)
     np.testing.assert_array_equal(_times(ent["/plots/energy_left"], "iteration"), [0, 1, 2])
     assert _times(ent["/plots/move_energy/measured"], "iteration").size == 2
+    for name in (
+        "energy_model_error",
+        "tracking_error_rad",
+        "settling_s",
+        "peak_current_A",
+        "saturated_s",
+    ):  # every simulated move's figures
+        assert _times(ent[f"/plots/move/{name}"], "iteration").size == 2, name
     # the simulated link poses at about 30 Hz over the two moves' physics time
     sim = _times(ent["/world/cell/camera_arm/cam_link1"], "sim_time")
     total = sum(m.settling_s + m.dwell_s for m in world.moves)
