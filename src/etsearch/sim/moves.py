@@ -24,16 +24,19 @@ and the current reference i* = u / (r K̂_m) for the drives (hats: nominal value
 
 **Measured energy** is the integral of the simulated v·i: per step and joint v ī dt, exact for
 the held voltage; drawn power only (positive part per joint and step) unless regeneration is on.
-Nothing is recomputed from the commanded torque. The move ends when every moving joint has stayed
-within the settling band of its step for ``hold_s``, or at ``timeout_s``; its energy is integrated
-up to the settling time (for the smooth reference: up to T + 8 τ_in, if that is later), as the
-model's is. Then the arm dwells (the camera takes its frame) under the same controller until it
-is at rest on q_b; the dwell's energy is reported separately (``dwell_energy_J``), not counted as
-part of the move, because the model does not price it either.
+Nothing is recomputed from the commanded torque. The move ends when every joint has stayed within
+the settling band (a fraction of the move's largest joint step) for ``hold_s``, when the arm has
+come to rest outside it (a mismatched plant's steady-state error), or at ``timeout_s``; its energy
+is integrated up to the settling time (for the smooth reference: up to T + 8 τ_in, if that is
+later), as the model's is. Then the arm dwells (the camera takes its frame) under the same
+controller until it is at rest; the dwell's energy is reported separately (``dwell_energy_J``),
+not counted as part of the move, because the model does not price it either.
 
-Speed: the step works on slices of MuJoCo's arrays and preallocated buffers and logs, the
-reference is computed for the whole move at once, and the cell's contacts are off (nothing in the
-scene can touch the camera arm's path; the simulator never checks collisions).
+Speed: the controller and the drives are small matrix products on stacked state vectors, the
+step works on views into MjData made once and on preallocated logs, the reference is computed
+for the whole move at once, settling is checked every :data:`CHECK_STEPS` steps on the logged
+angles, and the cell's contacts are off (nothing in the scene can touch the camera arm's path;
+the simulator never checks collisions).
 """
 
 from __future__ import annotations
@@ -147,7 +150,7 @@ class CellSimulator:
             is zeroed when ``gravity_balanced``.
         motors: Nominal motor and gear parameters (as in the energy model; the controller's).
         tau_in: Controller time constant, in [s].
-        settling_band: Settling band, a fraction of each joint's step.
+        settling_band: Settling band, a fraction of the move's largest joint step.
         regeneration: Count negative electrical power.
         hold_s: How long the joints must stay in the band, in [s].
         timeout_s: Longest move, in [s].
