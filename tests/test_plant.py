@@ -182,6 +182,7 @@ def _one_move(
         nominal,
         tau_in=e.tau_in,
         settling_band=e.settling_band,
+        regeneration=e.regeneration,
         plant=plant,
     )
     model = EnergyModel(settings=e.settings(), motors=nominal)
@@ -331,3 +332,12 @@ def test_a_short_move_under_an_unmodelled_payload_stalls_outside_the_band(
     assert 1.2 < move.energy_measured_J / model_J < 3.0
     _, nominal = _one_move(scenario, configurations, MismatchConfig(), nodes=(2116, 2113))
     assert nominal.settled and not nominal.stalled
+
+
+def test_regeneration_credits_what_the_drives_return(scenario, configurations) -> None:
+    regen = load_scenario(scenario_path("paper_fig22"), ["energy.regeneration=true"])
+    drawn_model, drawn = _one_move(scenario, configurations, MismatchConfig())
+    net_model, net = _one_move(regen, configurations, MismatchConfig())
+    assert net.energy_measured_J < 0.8 * drawn.energy_measured_J  # braking is 60 % of a move
+    assert net_model < drawn_model
+    assert net.energy_measured_J == pytest.approx(net_model, rel=0.05)
