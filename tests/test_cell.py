@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 
@@ -161,7 +162,10 @@ def test_simulated_moves_cost_what_the_model_says(name, nodes) -> None:
         sim.reset(q[a])
         planned, move = _planned_move(sim, model, q[a], q[b])
         assert move.settled
-        assert move.energy_measured_J == pytest.approx(planned.energy_J[0], rel=0.05)
+        # Table A4's delayed step is 99.9 % copper loss at kilo-ampere currents: the current
+        # loop's one-step lag costs it more (docs/cell.md, "Measured energy").
+        rel = 0.05 if name == "paper_fig22" else 0.10
+        assert move.energy_measured_J == pytest.approx(planned.energy_J[0], rel=rel)
         assert move.settling_s == pytest.approx(planned.settling_s[0], abs=5e-3)
         assert move.tracking_error_rad < 5e-3
         assert move.final_error_rad < 1e-3
@@ -238,8 +242,17 @@ def test_run_cli_with_the_mujoco_backend(tmp_path) -> None:
     assert report["backend"] == "mujoco"
     assert 0.95 < report["energy_ratio"]["median"] < 1.05
     for rec in report["path"][1:]:
-        assert {"energy_model_J", "energy_measured_J", "settling_s", "tracking_error_rad"} <= set(
-            rec
+        assert {
+            "energy_model_J",
+            "energy_measured_J",
+            "settling_s",
+            "tracking_error_rad",
+            "peak_current_A",
+            "saturated_s",
+            "energy_model_error",
+        } <= set(rec)
+        assert rec["energy_model_error"] == pytest.approx(
+            rec["energy_model_J"] / rec["energy_measured_J"] - 1.0
         )
     bad = subprocess.run(
         [
@@ -270,4 +283,9 @@ def test_bench_sim_prints_its_figures() -> None:
     figures = json.loads(out.stdout)
     assert figures["sim_move_s"] > 0 and figures["realtime_factor"] > 0
     assert 0.95 < figures["energy_ratio_median"] < 1.05
-    assert "moves" in out.stderr and "3/3" in out.stderr and "ETA" in out.stderr  # --progress
+    assert "moves" in out.stderr and "ETA" in out.stderr  # --progress
+    assert re.search(r"\b(\d)/\1\b", out.stderr)  # the bar reached its total
+    assert figures["cpu_s"] > 0 and figures["mj_step_us"] > 0
+    # the controller's and drives' Python step against mj_step, measured in the same loop
+    # (about 2 here; the bound leaves room for a loaded machine)
+    assert 0 < figures["python_step_ratio"] < 5
