@@ -284,7 +284,7 @@ def test_bench_sim_prints_its_figures() -> None:
     assert figures["sim_move_s"] > 0 and figures["realtime_factor"] > 0
     assert 0.95 < figures["energy_ratio_median"] < 1.05
     assert "moves" in out.stderr and "ETA" in out.stderr  # --progress
-    assert re.search(r"\b(\d)/\1\b", out.stderr)  # the bar reached its total
+    assert re.search(r"(?<!\d)(\d+)/\1(?!\d)", out.stderr)  # the bar reached its total
     assert figures["cpu_s"] > 0 and figures["mj_step_us"] > 0
     # the controller's and drives' Python step against mj_step, measured in the same loop
     # (about 2 here; the bound leaves room for a loaded machine)
