@@ -30,6 +30,7 @@ __all__ = [
     "NoiseSource",
     "PolicyName",
     "Reference",
+    "RobotModel",
     "SpeedLimit",
 ]
 
@@ -60,6 +61,15 @@ class FieldKind(StrEnum):
     GAUSSIANS = "gaussians"
     TWO_MINIMUM = "two_minimum"
     GRID = "grid"
+
+
+class RobotModel(StrEnum):
+    """Camera arms (``robot.model``; :data:`etsearch.robot.arms.ARMS`)."""
+
+    IRB4600 = "irb4600"
+    UR5 = "ur5"
+    UR10 = "ur10"
+    PANDA = "panda"
 
 
 class MotorPreset(StrEnum):

@@ -2,8 +2,8 @@
 
 Every deliberate error (:class:`~etsearch.errors.EtsearchError`) is printed as one line on
 standard error and exits with code 2; usage errors also exit with 2. The commands live one group
-a module (``space``, ``run``, ``energy``, ``bench``, ``sweep``, ``vision``); importing them
-registers them on :data:`app` in the order ``etsearch --help`` lists them.
+a module (``space``, ``robots``, ``run``, ``energy``, ``bench``, ``sweep``, ``vision``);
+importing them registers them on :data:`app` in the order ``etsearch --help`` lists them.
 """
 
 from __future__ import annotations
@@ -18,7 +18,15 @@ __all__ = ["COMMAND_MODULES", "app", "main"]
 
 #: The command modules, in the order ``etsearch --help`` lists their commands; importing one
 #: registers its commands on :data:`app`.
-COMMAND_MODULES: tuple[str, ...] = ("space", "run", "sweep", "vision", "energy", "bench")
+COMMAND_MODULES: tuple[str, ...] = (
+    "space",
+    "robots",
+    "run",
+    "sweep",
+    "vision",
+    "energy",
+    "bench",
+)
 for _name in COMMAND_MODULES:
     importlib.import_module(f"etsearch.cli.{_name}")
 

@@ -1,0 +1,684 @@
+"""A numerical camera operational space for any arm (section 5 without the closed form).
+
+Section 5 builds the operational space from the IRB 4600's geometry: a dexterous sphere (80), the
+view cone (81), the Z̄_V bounds (77)–(79), then the joint-limit reduction of section 5.6 with the
+closed-form IK. This module computes the same set for any serial arm, numerically:
+
+1. **Candidates.** The cubic lattice h·(i, j, k) inside the view cone (81), at heights
+   d ≤ Z̄_V ≤ Z_max (the minimum marker size, eq. 67), and no farther from the circle that the
+   shoulder (joint 2) sweeps about axis 1 than the longest shoulder-to-optical-centre distance
+   sampled over the joint space (a necessary condition for reach).
+2. **Dexterity** (the numerical eq. 80). A node is *dexterous* when the optical centre C can be
+   put on it with the optical axis along each of 15 directions: the 14 face and corner
+   directions of a cube and the direction from C towards the shoulder (the hardest one for reach:
+   the wrist is then farthest out). As in eq. (54), joint limits do not enter.
+   It is tested only on the candidates that pass step 3's looking-down IK, since no other can be
+   realistic (the closed form's ideal set is therefore not reproduced, only its realistic one).
+3. **Realistic reduction** (section 5.6). An ideal node is *realistic* when the camera can look
+   straight down with its baseline along X̄_V (:data:`~etsearch.robot.space.CAMERA_DOWN_ROTATION`)
+   inside the joint limits, without self-collision (MuJoCo's collision detection on the arm's
+   geoms, every pair not filtered as parent and child) and with every joint origin and the far
+   end of the camera outside the tool arm's reach sphere (the numerical eq. 60).
+
+Every inverse-kinematics problem is solved by batched damped least squares (Levenberg–Marquardt
+steps q ← q + Jᵀ(JJᵀ + λ²I)⁻¹e with the step clipped and, where limits apply, q projected onto
+them) from several deterministic seeds: random configurations from the seeded generator, then the
+solution of the nearest solved node. FK and the geometric Jacobian are evaluated for all problems
+at once from Pinocchio's joint placements (:class:`SerialChain`, checked against Pinocchio).
+
+Lengths in [m], angles in [rad], positions in the visual-system frame (the camera arm's base).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Annotated, Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from pydantic import Field
+
+from etsearch.errors import ModelError, UnreachableError
+from etsearch.robot.arms import (
+    OPTICAL_CENTRE,
+    arm_spec,
+    check_can_carry,
+    load_arm_mujoco,
+    load_arm_pinocchio,
+)
+from etsearch.robot.camera import StereoCamera
+from etsearch.robot.space import CAMERA_DOWN_ROTATION, SpaceGeometry
+from etsearch.settings import Settings
+
+if TYPE_CHECKING:
+    import mujoco
+    import pinocchio
+
+__all__ = [
+    "IKSettings",
+    "NumericalNodeGrid",
+    "SerialChain",
+    "ToolArmEnvelope",
+    "ViewCone",
+    "agreement",
+    "build_numerical_nodes",
+    "solve_ik",
+]
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+_AXES = {
+    "JointModelRX": (1.0, 0.0, 0.0),
+    "JointModelRY": (0.0, 1.0, 0.0),
+    "JointModelRZ": (0.0, 0.0, 1.0),
+}
+
+
+class IKSettings(Settings):
+    """Settings of the batched damped-least-squares IK.
+
+    Attributes:
+        seeds: Random seed configurations tried per problem (before the neighbour passes).
+        neighbour_passes: Passes that seed each unsolved problem with its nearest solved one's q.
+        iterations: Damped-least-squares steps per attempt.
+        damping: λ of Jᵀ(JJᵀ + λ²I)⁻¹, in [m] (and [rad]).
+        max_step: Largest joint step per iteration, in [rad] (the whole step is scaled down).
+        tolerance_m: Largest position error of a solution, in [m].
+        tolerance_rad: Largest orientation error of a solution, in [rad].
+        seed: Seed of the generator that draws the seed configurations.
+    """
+
+    seeds: Annotated[int, Field(ge=1, le=64)] = 6
+    neighbour_passes: Annotated[int, Field(ge=0, le=10)] = 2
+    iterations: Annotated[int, Field(ge=1, le=2000)] = 120
+    damping: Annotated[float, Field(gt=0.0, le=1.0)] = 0.03
+    max_step: Annotated[float, Field(gt=0.0, le=3.2)] = 0.4
+    tolerance_m: Annotated[float, Field(gt=0.0, le=0.01)] = 1e-4
+    tolerance_rad: Annotated[float, Field(gt=0.0, le=0.1)] = 1e-3
+    seed: Annotated[int, Field(ge=0)] = 0
+
+
+def _rodrigues(axis: FloatArray, angle: FloatArray) -> FloatArray:
+    """Rotations about one unit axis (3,) by angles (n,), shape (n, 3, 3)."""
+    k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    s, c = np.sin(angle)[:, None, None], np.cos(angle)[:, None, None]
+    return np.eye(3) + s * k + (1.0 - c) * (k @ k)
+
+
+@dataclass(frozen=True)
+class SerialChain:
+    """Batched forward kinematics of a serial chain of revolute joints, up to one frame.
+
+    Built from a Pinocchio model: joint placements (parent frame → joint frame at q = 0), joint
+    axes in their own frame and the frame's placement in its joint. Every method takes many
+    configurations at once.
+
+    Attributes:
+        placements_R: Joint placement rotations, shape (nq, 3, 3).
+        placements_p: Joint placement translations, shape (nq, 3), in [m].
+        axes: Joint axes in their joint frames, shape (nq, 3).
+        frame_R: Rotation of the end frame in the last joint's frame, shape (3, 3).
+        frame_p: Its translation, shape (3,), in [m].
+        lower, upper: Joint limits, shape (nq,), in [rad].
+    """
+
+    placements_R: FloatArray
+    placements_p: FloatArray
+    axes: FloatArray
+    frame_R: FloatArray
+    frame_p: FloatArray
+    lower: FloatArray
+    upper: FloatArray
+
+    @classmethod
+    def from_pinocchio(cls, model: pinocchio.Model, frame: str = OPTICAL_CENTRE) -> SerialChain:
+        """The chain from the base to ``frame`` of a Pinocchio model of revolute joints.
+
+        Raises:
+            ModelError: The model is not one serial chain of revolute joints ending at ``frame``.
+        """
+        if not model.existFrame(frame):
+            raise ModelError(f"the arm model has no frame {frame!r}")
+        f = model.frames[model.getFrameId(frame)]
+        if f.parentJoint != model.njoints - 1 or list(model.parents) != [
+            0,
+            *range(model.njoints - 1),
+        ]:
+            raise ModelError("the arm model is not one serial chain ending at the camera")
+        axes: list[tuple[float, ...]] = []
+        for joint in model.joints[1:]:
+            kind = joint.shortname()
+            if kind in _AXES:
+                axes.append(_AXES[kind])
+            elif kind == "JointModelRevoluteUnaligned":
+                axes.append(tuple(float(v) for v in joint.extract().axis))
+            else:
+                raise ModelError(f"joint type {kind} is not supported; only revolute joints are")
+        placements = list(model.jointPlacements)[1:]
+        return cls(
+            placements_R=np.array([m.rotation for m in placements]),
+            placements_p=np.array([m.translation for m in placements]),
+            axes=np.array(axes, dtype=float),
+            frame_R=np.array(f.placement.rotation),
+            frame_p=np.array(f.placement.translation),
+            lower=np.array(model.lowerPositionLimit, dtype=float),
+            upper=np.array(model.upperPositionLimit, dtype=float),
+        )
+
+    @property
+    def nq(self) -> int:
+        """Number of joints."""
+        return int(self.axes.shape[0])
+
+    def joint_origins(self, q: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """Joint origins and axes and the end frame, for configurations ``q``.
+
+        Args:
+            q: Joint angles, shape (n, nq), in [rad].
+
+        Returns:
+            ``(origins, axes, position, rotation)``: joint origins, shape (n, nq, 3), in [m];
+            joint axes in the base frame, shape (n, nq, 3); end-frame position, shape (n, 3),
+            in [m]; its rotation (axes as columns), shape (n, 3, 3).
+        """
+        q = np.atleast_2d(np.asarray(q, dtype=float))
+        n = q.shape[0]
+        rot = np.broadcast_to(np.eye(3), (n, 3, 3)).copy()
+        pos = np.zeros((n, 3))
+        origins = np.empty((n, self.nq, 3))
+        axes = np.empty((n, self.nq, 3))
+        for j in range(self.nq):
+            pos = pos + rot @ self.placements_p[j]
+            rot = rot @ self.placements_R[j]
+            origins[:, j] = pos
+            axes[:, j] = rot @ self.axes[j]
+            rot = rot @ _rodrigues(self.axes[j], q[:, j])
+        end = pos + rot @ self.frame_p
+        return origins, axes, end, rot @ self.frame_R
+
+    def fk(self, q: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """End-frame positions, shape (n, 3), in [m], and rotations, shape (n, 3, 3)."""
+        _, _, pos, rot = self.joint_origins(q)
+        return pos, rot
+
+    def jacobian(self, q: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """End-frame pose and geometric Jacobian in the base frame.
+
+        Returns:
+            ``(position, rotation, J)`` with J of shape (n, 6, nq): rows 0–2 the linear velocity
+            of the frame's origin, rows 3–5 the angular velocity.
+        """
+        origins, axes, pos, rot = self.joint_origins(q)
+        linear = np.cross(axes, pos[:, None, :] - origins)
+        jac = np.concatenate([linear, axes], axis=2).transpose(0, 2, 1)
+        return pos, rot, jac
+
+
+def solve_ik(
+    chain: SerialChain,
+    positions: ArrayLike,
+    *,
+    rotations: ArrayLike | None = None,
+    directions: ArrayLike | None = None,
+    seeds: ArrayLike,
+    limits: bool = True,
+    settings: IKSettings | None = None,
+) -> tuple[FloatArray, BoolArray]:
+    """Batched damped-least-squares IK of the end frame, one attempt per problem.
+
+    Exactly one of ``rotations`` (the full orientation) and ``directions`` (only the frame's x
+    axis, the optical axis; the roll about it is free) is given.
+
+    Args:
+        chain: The arm.
+        positions: Target positions, shape (n, 3), in [m].
+        rotations: Target rotations, shape (n, 3, 3).
+        directions: Target x axes, unit vectors, shape (n, 3).
+        seeds: Start configurations, shape (n, nq), in [rad].
+        limits: Project every iterate onto the joint limits.
+        settings: Solver settings.
+
+    Returns:
+        ``(q, solved)``: the final configurations, shape (n, nq), in [rad], and whether each
+        meets the tolerances (and the limits, when ``limits``), shape (n,).
+    """
+    s = settings or IKSettings()
+    target = np.atleast_2d(np.asarray(positions, dtype=float))
+    if (rotations is None) == (directions is None):
+        raise ValueError("give exactly one of rotations and directions")
+    q = np.array(seeds, dtype=float).reshape(target.shape[0], chain.nq)
+    lo, hi = chain.lower, chain.upper
+    if limits:
+        q = np.clip(q, lo, hi)
+    goal = None if rotations is None else np.asarray(rotations, dtype=float)
+    aim = None if directions is None else np.asarray(directions, dtype=float)
+    eye = np.eye(6) * s.damping**2
+    active = np.arange(target.shape[0])
+    for _ in range(s.iterations):
+        if active.size == 0:
+            break
+        pos, rot, jac = chain.jacobian(q[active])
+        e_pos = target[active] - pos
+        if goal is not None:
+            g = goal[active]
+            e_rot = 0.5 * np.sum(np.cross(rot.transpose(0, 2, 1), g.transpose(0, 2, 1)), axis=1)
+        else:
+            axis = rot[:, :, 0]
+            e_rot = np.cross(axis, aim[active])  # type: ignore[index]
+            perp = np.eye(3) - axis[:, :, None] * axis[:, None, :]
+            jac[:, 3:] = perp @ jac[:, 3:]
+        done = (np.linalg.norm(e_pos, axis=1) < 0.01 * s.tolerance_m) & (
+            np.linalg.norm(e_rot, axis=1) < 0.01 * s.tolerance_rad
+        )
+        keep = ~done
+        active, jac = active[keep], jac[keep]
+        err = np.concatenate([e_pos[keep], e_rot[keep]], axis=1)
+        jjt = jac @ jac.transpose(0, 2, 1) + eye
+        step = (jac.transpose(0, 2, 1) @ np.linalg.solve(jjt, err[:, :, None]))[:, :, 0]
+        norm = np.max(np.abs(step), axis=1, keepdims=True)
+        step *= np.minimum(1.0, s.max_step / np.maximum(norm, 1e-300))
+        q[active] += step
+        if limits:
+            q[active] = np.clip(q[active], lo, hi)
+    pos, rot = chain.fk(q)
+    e_pos = np.linalg.norm(target - pos, axis=1)
+    if rotations is not None:
+        goal = np.asarray(rotations, dtype=float)
+        cos = np.clip((np.einsum("nij,nij->n", rot, goal) - 1.0) / 2.0, -1.0, 1.0)
+    else:
+        cos = np.clip(np.einsum("ni,ni->n", rot[:, :, 0], np.asarray(directions)), -1.0, 1.0)
+    solved = (e_pos <= s.tolerance_m) & (np.arccos(cos) <= s.tolerance_rad)
+    if limits:
+        solved &= np.all((q >= lo - 1e-9) & (q <= hi + 1e-9), axis=1)
+    return q, solved
+
+
+def _seed_configurations(chain: SerialChain, count: int, rng: np.random.Generator) -> FloatArray:
+    lo = np.maximum(chain.lower, -math.pi)
+    hi = np.minimum(chain.upper, math.pi)
+    return rng.uniform(lo, hi, size=(count, chain.nq))
+
+
+def _solve_with_seeds(
+    chain: SerialChain,
+    positions: FloatArray,
+    *,
+    rotations: FloatArray | None = None,
+    directions: FloatArray | None = None,
+    limits: bool,
+    settings: IKSettings,
+    rng: np.random.Generator,
+) -> tuple[FloatArray, BoolArray]:
+    """Random seeds first, then neighbour passes, only on the problems still unsolved."""
+    n = positions.shape[0]
+    q_out = np.full((n, chain.nq), np.nan)
+    solved = np.zeros(n, dtype=bool)
+    seeds = _seed_configurations(chain, settings.seeds, rng)
+
+    def attempt(idx: NDArray[np.int64], start: FloatArray) -> None:
+        if idx.size == 0:
+            return
+        q, ok = solve_ik(
+            chain,
+            positions[idx],
+            rotations=None if rotations is None else rotations[idx],
+            directions=None if directions is None else directions[idx],
+            seeds=start,
+            limits=limits,
+            settings=settings,
+        )
+        q_out[idx[ok]] = q[ok]
+        solved[idx[ok]] = True
+
+    for seed in seeds:
+        idx = np.flatnonzero(~solved)
+        attempt(idx, np.broadcast_to(seed, (idx.size, chain.nq)))
+    for _ in range(settings.neighbour_passes):
+        idx = np.flatnonzero(~solved)
+        done = np.flatnonzero(solved)
+        if idx.size == 0 or done.size == 0:
+            break
+        dist = np.linalg.norm(positions[idx, None, :] - positions[None, done, :], axis=2)
+        attempt(idx, q_out[done[np.argmin(dist, axis=1)]])
+    return q_out, solved
+
+
+@dataclass(frozen=True)
+class ViewCone:
+    """The camera-side bounds of section 5: the view cone (81) and the marker-size depth (67).
+
+    Attributes:
+        L_M: Marker position along X̄_V, in [m]; the marker is at (L_M, 0, 0).
+        tan_half_alpha, tan_half_beta: Opening of the view cone across X̄_V and Ȳ_V.
+        d: Height of the stereo cone's vertex above the marker (62), in [m].
+        Z_max: Largest height at which the marker is still N_H pixels wide (67), in [m].
+    """
+
+    L_M: float
+    tan_half_alpha: float
+    tan_half_beta: float
+    d: float
+    Z_max: float
+
+    @classmethod
+    def from_geometry(cls, geometry: SpaceGeometry) -> ViewCone:
+        """The cone and depth limit of a closed-form geometry (either chain)."""
+        return cls(
+            geometry.L_M,
+            geometry.tan_half_alpha,
+            geometry.tan_half_beta,
+            geometry.d,
+            geometry.Z_max,
+        )
+
+    @classmethod
+    def from_camera(
+        cls,
+        L_M: float,
+        camera: StereoCamera | None = None,
+        *,
+        marker_diameter: float = 0.012,
+        min_marker_pixels: float = 5.0,
+    ) -> ViewCone:
+        """Eqs. (62)–(67) from the camera's Table A3 optics (the ``table_a1`` chain's way)."""
+        cam = camera or StereoCamera()
+        t_a = math.tan(math.radians(cam.fov_width_deg) / 2.0)
+        t_b = math.tan(math.radians(cam.fov_height_deg) / 2.0)
+        d = (cam.baseline / 2.0) / t_a
+        d_h = min_marker_pixels / cam.pixels_per_metre  # [m]
+        return cls(L_M, t_a, t_b, d, cam.focal_length * marker_diameter / d_h)
+
+    def contains(self, points: ArrayLike) -> BoolArray:
+        """Whether positions, shape (n, 3), in [m], see the marker: (81) and d ≤ Z ≤ Z_max."""
+        p = np.atleast_2d(np.asarray(points, dtype=float))
+        depth = p[:, 2] - self.d
+        inside = (p[:, 0] - self.L_M) ** 2 / self.tan_half_alpha**2 + p[
+            :, 1
+        ] ** 2 / self.tan_half_beta**2
+        return (depth >= 0.0) & (inside <= depth**2 + 1e-12) & (p[:, 2] <= self.Z_max)
+
+
+@dataclass(frozen=True)
+class ToolArmEnvelope:
+    """The tool arm as the sphere its tool can sweep (the numerical eq. 60).
+
+    Attributes:
+        centre: Centre of the sphere (the tool arm's shoulder), shape (3,), in [m].
+        radius: Its radius r_Tr, in [m].
+    """
+
+    centre: tuple[float, float, float]
+    radius: float
+
+    @classmethod
+    def from_geometry(cls, geometry: SpaceGeometry) -> ToolArmEnvelope:
+        """The IRB 4600 tool arm facing the camera arm: shoulder at (a1 + L_VT, 0, L1), r_Tr."""
+        return cls((geometry.a1 + geometry.L_VT, 0.0, geometry.L1), geometry.r_Tr)
+
+
+@dataclass(frozen=True)
+class NumericalNodeGrid:
+    """Nodes of a numerical operational space, with the outcome of every check.
+
+    Attributes:
+        robot: The ``robot.model``.
+        resolution: Lattice spacing h, in [m].
+        lattice: Integer indices (i, j, k) of the candidates, shape (n, 3).
+        positions: Candidate optical-centre positions, shape (n, 3), in [m].
+        dexterous: Reached with the optical axis along every test direction, shape (n,); tested
+            only where ``reachable`` (False elsewhere), since only those can be realistic.
+        reachable: Reached looking down inside the joint limits, shape (n,).
+        collision_free: No self-collision at that configuration, shape (n,).
+        clear_of_tool: The arm stays out of the tool arm's envelope, shape (n,).
+        q: The looking-down configuration, shape (n, nq), in [rad]; NaN where none was found.
+    """
+
+    robot: str
+    resolution: float
+    lattice: NDArray[np.int64]
+    positions: FloatArray
+    dexterous: BoolArray
+    reachable: BoolArray
+    collision_free: BoolArray
+    clear_of_tool: BoolArray
+    q: FloatArray = field(repr=False)
+
+    @property
+    def realistic(self) -> BoolArray:
+        """Ideal nodes that pass every check of section 5.6, shape (n,)."""
+        return self.dexterous & self.reachable & self.collision_free & self.clear_of_tool
+
+    @property
+    def nodes_realistic(self) -> int:
+        """Number of realistic nodes."""
+        return int(np.count_nonzero(self.realistic))
+
+    def to_dict(self) -> dict[str, Any]:
+        """The counts of every check, as JSON."""
+        return {
+            "robot": self.robot,
+            "grid_resolution": self.resolution,
+            "candidates": int(self.positions.shape[0]),
+            "dexterous": int(np.count_nonzero(self.dexterous)),
+            "reachable_looking_down": int(np.count_nonzero(self.reachable)),
+            "self_collision": int(
+                np.count_nonzero(self.dexterous & self.reachable & ~self.collision_free)
+            ),
+            "tool_interference": int(
+                np.count_nonzero(self.dexterous & self.reachable & ~self.clear_of_tool)
+            ),
+            "nodes_realistic": self.nodes_realistic,
+        }
+
+
+def _test_directions() -> FloatArray:
+    faces = np.vstack([np.eye(3), -np.eye(3)])
+    corners = np.array([[a, b, c] for a in (-1, 1) for b in (-1, 1) for c in (-1, 1)], dtype=float)
+    return np.vstack([faces, corners / math.sqrt(3.0)])
+
+
+def _shoulder_reach(
+    chain: SerialChain, rng: np.random.Generator, samples: int = 4096
+) -> tuple[float, float]:
+    """Longest distances from joint 2's origin to the end frame and to the last joint's origin.
+
+    Over sampled configurations, in [m], with 1 % added for the samples' shortfall.
+    """
+    lo, hi = np.maximum(chain.lower, -math.pi), np.minimum(chain.upper, math.pi)
+    q = rng.uniform(lo, hi, (samples, chain.nq))
+    origins, _, pos, _ = chain.joint_origins(q)
+    end = np.max(np.linalg.norm(pos - origins[:, 1], axis=1))
+    last = np.max(np.linalg.norm(origins[:, -1] - origins[:, 1], axis=1))
+    return 1.01 * float(end), 1.01 * float(last)
+
+
+def _last_joint_offset(chain: SerialChain) -> FloatArray:
+    """Position of the last joint's origin in the end frame, shape (3,), in [m].
+
+    It is constant: the last joint turns about an axis through its own origin.
+    """
+    origins, _, pos, rot = chain.joint_origins(np.zeros((1, chain.nq)))
+    return rot[0].T @ (origins[0, -1] - pos[0])
+
+
+def _shoulder_points(chain: SerialChain, positions: FloatArray) -> FloatArray:
+    """The point of the circle joint 2's origin sweeps about axis 1 nearest each position.
+
+    Args:
+        chain: The arm.
+        positions: Positions, shape (n, 3), in [m].
+
+    Returns:
+        The circle's points, shape (n, 3), in [m].
+    """
+    origins, _, _, _ = chain.joint_origins(np.zeros((1, chain.nq)))
+    shoulder = origins[0, 1]
+    rho = math.hypot(shoulder[0], shoulder[1])
+    azimuth = np.arctan2(positions[:, 1], positions[:, 0])
+    height = np.full(positions.shape[0], shoulder[2])
+    return np.stack([rho * np.cos(azimuth), rho * np.sin(azimuth), height], axis=1)
+
+
+def _self_collision(model: mujoco.MjModel, q: FloatArray, margin: float) -> BoolArray:
+    """Whether each configuration, shape (n, nq), has a contact deeper than ``margin`` [m]."""
+    import mujoco
+
+    test = model  # a fresh model from load_arm_mujoco: changing it changes no one else's
+    test.geom_contype[:] = 1
+    test.geom_conaffinity[:] = 1
+    data = mujoco.MjData(test)
+    hits = np.zeros(q.shape[0], dtype=bool)
+    for i, qi in enumerate(q):
+        if not np.all(np.isfinite(qi)):
+            continue
+        data.qpos[:] = qi
+        mujoco.mj_kinematics(test, data)
+        mujoco.mj_collision(test, data)
+        depths = np.array([data.contact[c].dist for c in range(data.ncon)])
+        hits[i] = bool(depths.size and depths.min() < -margin)
+    return hits
+
+
+def _lattice(
+    cone: ViewCone, centre_reach: float, shoulder: tuple[float, float], h: float
+) -> NDArray[np.int64]:
+    """Integer lattice points in the cone's bounding box (the cone is cut at Z_max)."""
+    z_hi = cone.Z_max
+    ax = cone.tan_half_alpha * (z_hi - cone.d)
+    by = cone.tan_half_beta * (z_hi - cone.d)
+    reach = centre_reach + shoulder[0]
+    x_lo, x_hi = max(cone.L_M - ax, -reach), min(cone.L_M + ax, reach)
+    y_hi = min(by, reach)
+    z_top = min(z_hi, shoulder[1] + centre_reach)
+    ks = np.arange(math.ceil(cone.d / h), math.floor(z_top / h) + 1)
+    js = np.arange(-math.floor(y_hi / h), math.floor(y_hi / h) + 1)
+    i_s = np.arange(math.ceil(x_lo / h), math.floor(x_hi / h) + 1)
+    if ks.size * js.size * i_s.size > 5_000_000:
+        raise UnreachableError(
+            f"grid_resolution = {h} m gives too many lattice points; use a coarser grid"
+        )
+    kk, jj, ii = np.meshgrid(ks, js, i_s, indexing="ij")
+    return np.stack([ii.ravel(), jj.ravel(), kk.ravel()], axis=-1).astype(np.int64)
+
+
+def build_numerical_nodes(
+    robot: str,
+    cone: ViewCone,
+    resolution: float,
+    *,
+    tool_arm: ToolArmEnvelope | None = None,
+    settings: IKSettings | None = None,
+    self_collision: bool = True,
+    collision_margin: float = 1e-3,
+) -> NumericalNodeGrid:
+    """The numerical operational space of ``robot`` (module docstring).
+
+    Args:
+        robot: A ``robot.model``.
+        cone: View cone and depth limit (the marker's place and the camera's optics).
+        resolution: Lattice spacing h, in [m].
+        tool_arm: The tool arm's envelope; ``None`` skips the interference check.
+        settings: IK settings (seeds, iterations, tolerances).
+        self_collision: Check self-collision in MuJoCo.
+        collision_margin: Contact depth below which a contact counts, in [m].
+
+    Returns:
+        The candidates with every check's outcome.
+
+    Raises:
+        ModelError: The arm cannot carry the camera.
+        UnreachableError: No node is realistic: the message says which check emptied the set.
+    """
+    check_can_carry(robot)
+    arm_spec(robot)
+    s = settings or IKSettings()
+    rng = np.random.default_rng(s.seed)
+    chain = SerialChain.from_pinocchio(load_arm_pinocchio(robot))
+    reach, reach_last = _shoulder_reach(chain, rng)
+    origins, _, _, _ = chain.joint_origins(np.zeros((1, chain.nq)))
+    sh = origins[0, 1]
+    lattice = _lattice(cone, reach, (float(np.hypot(sh[0], sh[1])), float(sh[2])), resolution)
+    positions = (lattice * resolution).astype(np.float64)
+    keep = cone.contains(positions)
+    shoulders = _shoulder_points(chain, positions)
+    keep &= np.linalg.norm(positions - shoulders, axis=1) <= reach
+    # Looking down, the last joint's origin sits at a fixed offset from C: it must be in reach too.
+    last = positions + CAMERA_DOWN_ROTATION @ _last_joint_offset(chain)
+    keep &= np.linalg.norm(last - _shoulder_points(chain, last), axis=1) <= reach_last
+    lattice, positions, shoulders = lattice[keep], positions[keep], shoulders[keep]
+    n = positions.shape[0]
+
+    rot = np.broadcast_to(CAMERA_DOWN_ROTATION, (n, 3, 3)).copy()
+    q, reachable = _solve_with_seeds(
+        chain, positions, rotations=rot, limits=True, settings=s, rng=rng
+    )
+
+    dexterous = reachable.copy()
+    toward = shoulders - positions
+    toward /= np.maximum(np.linalg.norm(toward, axis=1, keepdims=True), 1e-12)
+    for direction in [None, *_test_directions()]:
+        idx = np.flatnonzero(dexterous)
+        if idx.size == 0:
+            break
+        dirs = toward[idx] if direction is None else np.broadcast_to(direction, (idx.size, 3))
+        _, ok = _solve_with_seeds(
+            chain,
+            positions[idx],
+            directions=np.ascontiguousarray(dirs),
+            limits=False,
+            settings=s,
+            rng=rng,
+        )
+        dexterous[idx[~ok]] = False
+
+    collision_free = np.ones(n, dtype=bool)
+    if self_collision:
+        idx = np.flatnonzero(dexterous & reachable)
+        collision_free[idx] = ~_self_collision(load_arm_mujoco(robot), q[idx], collision_margin)
+    clear = np.ones(n, dtype=bool)
+    if tool_arm is not None:
+        origins, _, end, end_rot = chain.joint_origins(np.nan_to_num(q))
+        far = end + end_rot[:, :, 0] * (StereoCamera().depth - StereoCamera().optical_centre)
+        pts = np.concatenate([origins, end[:, None], far[:, None]], axis=1)
+        gap = np.linalg.norm(pts - np.asarray(tool_arm.centre), axis=2)
+        clear = np.all(gap > tool_arm.radius, axis=1)
+    grid = NumericalNodeGrid(
+        robot=robot,
+        resolution=float(resolution),
+        lattice=lattice,
+        positions=positions,
+        dexterous=dexterous,
+        reachable=reachable,
+        collision_free=collision_free,
+        clear_of_tool=clear,
+        q=q,
+    )
+    if grid.nodes_realistic == 0:
+        counts = grid.to_dict()
+        raise UnreachableError(
+            f"robot.model {robot!r} has no realistic node for the marker at L_M = {cone.L_M} m: "
+            f"{counts['candidates']} candidates in the view cone, "
+            f"{counts['reachable_looking_down']} reachable looking down, "
+            f"{counts['dexterous']} of them dexterous, "
+            f"{counts['self_collision']} in self-collision, {counts['tool_interference']} "
+            "interfering with the tool arm"
+        )
+    return grid
+
+
+def agreement(a: ArrayLike, b: ArrayLike) -> float:
+    """Jaccard agreement |A ∩ B| / |A ∪ B| of two node sets given by lattice indices.
+
+    Args:
+        a: Integer lattice indices of one set, shape (n, 3).
+        b: Those of the other, shape (m, 3).
+
+    Returns:
+        The agreement in [0, 1] (1 for two empty sets).
+    """
+    sa = {tuple(int(v) for v in row) for row in np.atleast_2d(np.asarray(a))}
+    sb = {tuple(int(v) for v in row) for row in np.atleast_2d(np.asarray(b))}
+    union = sa | sb
+    return 1.0 if not union else len(sa & sb) / len(union)
