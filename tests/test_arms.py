@@ -119,3 +119,27 @@ def test_robot_info(name: str) -> None:
     # The model's reach lies near the datasheet's (which the makers measure to the wrist).
     assert 0.95 * spec.reach_m < info.reach_model_m < 1.15 * spec.reach_m
     assert info.to_dict()["payload_kg"] == spec.payload_kg
+    if spec.motor_preset is not None:
+        from etsearch.robot.motors import MOTOR_PRESETS
+
+        assert spec.motor_preset in MOTOR_PRESETS
+
+
+def test_robots_command_lists_every_arm() -> None:
+    import json
+    import subprocess
+    import sys
+
+    done = subprocess.run(
+        [sys.executable, "-m", "etsearch", "robots", "--json"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert done.returncode == 0, done.stderr
+    rows = json.loads(done.stdout)["robots"]
+    assert [row["name"] for row in rows] == list(ROBOT_MODELS)
+    ur10 = rows[ROBOT_MODELS.index("ur10")]
+    assert (ur10["dof"], ur10["payload_kg"], ur10["reach_m"]) == (6, 10.0, 1.3)
+    assert {"reach_model_m", "mass_kg", "camera_ok", "source"} <= set(ur10)
+    assert ur10["motor_preset"] == "ur10"

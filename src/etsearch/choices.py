@@ -77,6 +77,8 @@ class MotorPreset(StrEnum):
 
     TABLE_A4 = "table_a4"
     IRB4600 = "irb4600"
+    UR5 = "ur5"
+    UR10 = "ur10"
 
 
 class MotorModel(StrEnum):

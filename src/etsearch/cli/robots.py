@@ -14,7 +14,16 @@ from etsearch.robot.arms import ROBOT_MODELS, RobotInfo, robot_info
 
 def _robots_table(rows: list[RobotInfo]) -> Table:
     table = Table(title="Camera arms (robot.model)")
-    for column in ("robot.model", "arm", "DoF", "payload", "reach", "model reach", "mass"):
+    for column in (
+        "robot.model",
+        "arm",
+        "DoF",
+        "payload",
+        "reach",
+        "model reach",
+        "mass",
+        "drive train",
+    ):
         table.add_column(column, justify="left" if column in ("robot.model", "arm") else "right")
     for row in rows:
         table.add_row(
@@ -25,6 +34,7 @@ def _robots_table(rows: list[RobotInfo]) -> Table:
             f"{row.reach_m:.3f} m",
             f"{row.reach_model_m:.3f} m",
             f"{row.mass_kg:.1f} kg",
+            row.motor_preset or "none yet",
         )
     return table
 

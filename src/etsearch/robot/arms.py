@@ -82,6 +82,7 @@ class ArmSpec:
         payload_kg: Rated payload from the maker's datasheet, in [kg].
         reach_m: Reach from the maker's datasheet, in [m].
         source: Where ``payload_kg`` and ``reach_m`` come from.
+        motor_preset: Its drive-train preset (``energy.motors.preset``); ``None``: none yet.
     """
 
     name: RobotModel
@@ -92,6 +93,7 @@ class ArmSpec:
     payload_kg: float
     reach_m: float
     source: str
+    motor_preset: str | None = None
 
 
 #: Every camera arm, by ``robot.model``.
@@ -105,6 +107,7 @@ ARMS: dict[RobotModel, ArmSpec] = {
         payload_kg=45.0,
         reach_m=2.05,
         source="ABB IRB 4600 product specification (45 kg, 2.05 m variant)",
+        motor_preset="irb4600",
     ),
     RobotModel.UR5: ArmSpec(
         name=RobotModel.UR5,
@@ -115,6 +118,7 @@ ARMS: dict[RobotModel, ArmSpec] = {
         payload_kg=5.0,
         reach_m=0.85,
         source="Universal Robots UR5 technical specifications (5 kg, 850 mm)",
+        motor_preset="ur5",
     ),
     RobotModel.UR10: ArmSpec(
         name=RobotModel.UR10,
@@ -125,6 +129,7 @@ ARMS: dict[RobotModel, ArmSpec] = {
         payload_kg=10.0,
         reach_m=1.30,
         source="Universal Robots UR10 technical specifications (10 kg, 1300 mm)",
+        motor_preset="ur10",
     ),
     RobotModel.PANDA: ArmSpec(
         name=RobotModel.PANDA,
@@ -420,6 +425,7 @@ class RobotInfo:
             seeded random configurations inside the model's joint limits, in [m].
         mass_kg: Mass of the model's moving links with the camera, in [kg].
         camera_ok: Whether the rated payload carries the camera.
+        motor_preset: Its drive-train preset, or ``None``.
         source: Where the datasheet numbers come from (and the model file).
     """
 
@@ -431,6 +437,7 @@ class RobotInfo:
     reach_model_m: float
     mass_kg: float
     camera_ok: bool
+    motor_preset: str | None
     source: str
 
     def to_dict(self) -> dict[str, Any]:
@@ -444,6 +451,7 @@ class RobotInfo:
             "reach_model_m": self.reach_model_m,
             "mass_kg": self.mass_kg,
             "camera_ok": self.camera_ok,
+            "motor_preset": self.motor_preset,
             "source": self.source,
         }
 
@@ -481,5 +489,6 @@ def robot_info(name: str, *, samples: int = 4096, seed: int = 0) -> RobotInfo:
         reach_model_m=reach,
         mass_kg=float(moving),
         camera_ok=spec.payload_kg >= camera.mass,
+        motor_preset=spec.motor_preset,
         source=f"{spec.source}; model: {where}",
     )

@@ -22,7 +22,17 @@ from numpy.typing import ArrayLike, NDArray
 from etsearch.choices import MotorPreset
 from etsearch.errors import ScenarioError
 
-__all__ = ["MOTOR_PRESETS", "RPM", "MotorParameters", "irb4600", "table_a4"]
+__all__ = [
+    "MOTOR_PRESETS",
+    "RPM",
+    "UR_BUS_V",
+    "UR_GEAR_RATIO",
+    "MotorParameters",
+    "irb4600",
+    "table_a4",
+    "ur5",
+    "ur10",
+]
 
 #: One revolution per minute, in [rad/s].
 RPM = 2.0 * math.pi / 60.0
@@ -250,8 +260,89 @@ def irb4600() -> MotorParameters:
     )
 
 
+#: Bus voltage of the UR arms' joint drives, in [V] (the CB-series controller feeds the arm
+#: 48 V DC).
+UR_BUS_V = 48.0
+#: Gear ratio of a UR joint, a strain-wave gear (an estimate: the catalogue ratio 100).
+UR_GEAR_RATIO = 100.0
+
+
+def _strain_wave_drive(
+    effort: ArrayLike, velocity: ArrayLike, K_m: ArrayLike, *, r: float = UR_GEAR_RATIO
+) -> MotorParameters:
+    """A 48 V cobot drive train designed from the URDF's joint ratings (docs/energy.md).
+
+    Args:
+        effort: The URDF's joint effort limits, taken as the rated joint torque T_rated · r,
+            shape (6,), in [N·m].
+        velocity: The URDF's joint speed limits q̇_max, shape (6,), in [rad/s].
+        K_m: Torque constant, wound so that the peak line-to-line back-emf at q̇_max,
+            (√6/3) K_m r q̇_max, stays below 0.8 V_bus; shape (6,), in [N·m/A].
+        r: Gear ratio.
+
+    The rest follows the rules of the irb4600 preset: T_peak = 2 T_rated, J_a from the power law
+    J_a = 1.99e-4 (T_rated / 3.18)^1.29 kg·m² through the two Yaskawa rows of the irb4600 preset,
+    J_g = 10 % of J_a (a wave generator), R = K_m² / k_m² with k_m² = T_rated^1.4 / 40,
+    L = R · 2 ms, B_m = 4 % and tau_c = 3 % of the rated joint torque (at q̇_max for B_m),
+    moved to the motor side.
+    """
+    effort = np.asarray(effort, dtype=float)
+    velocity = np.asarray(velocity, dtype=float)
+    k_m = np.asarray(K_m, dtype=float)
+    t_rated = effort / r
+    resistance = k_m**2 / (t_rated**1.4 / 40.0)
+    j_a = 1.99e-4 * (t_rated / 3.18) ** 1.29
+    return MotorParameters(
+        R=resistance,
+        L=resistance * 2e-3,
+        K_b=k_m,
+        K_m=k_m,
+        J_a=j_a,
+        J_g=0.10 * j_a,
+        B_m=0.04 * effort / velocity / r**2,
+        r=np.full(6, r),
+        tau_c=0.03 * effort / r,
+        T_rated=t_rated,
+        T_peak=2.0 * t_rated,
+        I_peak=2.0 * t_rated / k_m,
+        n_rated=np.full(6, 3000.0 * RPM),
+        n_max=np.full(6, 5000.0 * RPM),
+        V_bus=np.full(6, UR_BUS_V),
+    )
+
+
+def ur5() -> MotorParameters:
+    """A plausible drive train of the UR5 (CB series), per joint (not Universal Robots' data).
+
+    Joint ratings from example-robot-data's ``ur5_robot.urdf`` (efforts 150, 150, 150, 28, 28,
+    28 N·m; speeds 3.15, 3.15, 3.15, 3.2, 3.2, 3.2 rad/s), K_m = 0.13 N·m/A on every joint (the
+    48 V winding rule), the rest by :func:`_strain_wave_drive`. docs/energy.md has the checks.
+    """
+    return _strain_wave_drive(
+        effort=[150.0, 150.0, 150.0, 28.0, 28.0, 28.0],
+        velocity=[3.15, 3.15, 3.15, 3.2, 3.2, 3.2],
+        K_m=np.full(6, 0.13),
+    )
+
+
+def ur10() -> MotorParameters:
+    """A plausible drive train of the UR10 (CB series), per joint (not Universal Robots' data).
+
+    Joint ratings from example-robot-data's ``ur10_robot.urdf`` (efforts 330, 330, 150, 54, 54,
+    54 N·m; speeds 2.16, 2.16, 3.15, 3.2, 3.2, 3.2 rad/s), K_m = 0.19 N·m/A on joints 1–2 and
+    0.13 N·m/A on the others (the 48 V winding rule), the rest by :func:`_strain_wave_drive`.
+    """
+    return _strain_wave_drive(
+        effort=[330.0, 330.0, 150.0, 54.0, 54.0, 54.0],
+        velocity=[2.16, 2.16, 3.15, 3.2, 3.2, 3.2],
+        K_m=[0.19, 0.19, 0.13, 0.13, 0.13, 0.13],
+    )
+
+
 #: Named motor presets a scenario can start from (``energy.motors.preset``).
 MOTOR_PRESETS: dict[MotorPreset, Callable[[], MotorParameters]] = {
     MotorPreset.TABLE_A4: table_a4,
     MotorPreset.IRB4600: irb4600,
+    MotorPreset.UR5: ur5,
+    MotorPreset.UR10: ur10,
 }
