@@ -80,3 +80,31 @@ def test_bad_arguments() -> None:
         arm_worst_gravity("panda", 0.0)
     with pytest.raises(ArgumentError, match="check_drive_train"):
         check_arm_drive_train("irb4600", ur5())
+
+
+def test_the_energy_model_runs_on_a_ur10() -> None:
+    """A move of the UR10 costs at least the work against gravity, which Pinocchio checks."""
+    import dataclasses
+
+    import pinocchio as pin
+
+    from etsearch.dynamics.energy import EnergyModel
+    from etsearch.robot.kinematics import IRB4600
+
+    speed = tuple(float(v) for v in load_arm_pinocchio("ur10").velocityLimit)
+    limits = dataclasses.replace(
+        IRB4600(), max_speed=speed, max_accel=tuple(10.0 * v for v in speed)
+    )
+    model = EnergyModel(motors=ur10(), robot=limits, arm="ur10", threads=1)
+    q_a = np.array([0.0, -1.2, 1.0, -1.4, -1.57, 0.0])
+    q_b = q_a + np.array([0.3, -0.2, 0.2, 0.1, 0.0, 0.1])
+    move = model.move(q_a, q_b)
+    arm = load_arm_pinocchio("ur10")
+    data = arm.createData()
+    rise = pin.computePotentialEnergy(arm, data, q_b) - pin.computePotentialEnergy(arm, data, q_a)
+    assert move.breakdown_J["gravity"] == pytest.approx(rise, rel=1e-2, abs=0.05)
+    assert move.energy_J > max(rise, 0.0)
+    with pytest.raises(ArgumentError, match="carries the camera"):
+        EnergyModel(motors=ur10(), robot=limits, arm="ur10", payload="tool")
+    with pytest.raises(ArgumentError, match="'panda' has 7 joints"):
+        EnergyModel(motors=ur10(), robot=limits, arm="panda")

@@ -40,6 +40,7 @@ from etsearch.errors import (
     SensorError,
     UnreachableError,
 )
+from etsearch.robot.arms import ARMS, load_arm_mujoco, load_arm_pinocchio, robot_info
 from etsearch.robot.camera import ZED2_RESOLUTIONS, StereoCamera
 from etsearch.robot.kinematics import (
     IRB4600,
@@ -52,6 +53,12 @@ from etsearch.robot.kinematics import (
     nsa_from_rotation,
     rotation_from_nsa,
 )
+from etsearch.robot.numerical_space import (
+    NumericalNodeGrid,
+    ToolArmEnvelope,
+    ViewCone,
+    build_numerical_nodes,
+)
 from etsearch.robot.space import (
     CAMERA_DOWN_ROTATION,
     NodeGrid,
@@ -63,6 +70,7 @@ from etsearch.robot.space import (
 )
 
 __all__ = [
+    "ARMS",
     "CAMERA_DOWN_ROTATION",
     "IRB4600",
     "ZED2_RESOLUTIONS",
@@ -75,6 +83,7 @@ __all__ = [
     "ImageError",
     "ModelError",
     "NodeGrid",
+    "NumericalNodeGrid",
     "PlotInputError",
     "Pose",
     "RecordingError",
@@ -85,16 +94,21 @@ __all__ = [
     "SpaceGeometry",
     "SpaceParameters",
     "StereoCamera",
+    "ToolArmEnvelope",
     "UnreachableError",
+    "ViewCone",
     "__version__",
     "arm_xml",
     "build_nodes",
+    "build_numerical_nodes",
     "camera_flange_pose",
     "compute_geometry",
     "fk",
     "fk_nsad",
     "ik",
     "ik_batch",
+    "load_arm_mujoco",
+    "load_arm_pinocchio",
     "load_mujoco_arm",
     "load_pinocchio_arm",
     "load_scenario",
@@ -102,6 +116,7 @@ __all__ = [
     "models_dir",
     "nsa_from_rotation",
     "parse_scenario",
+    "robot_info",
     "rotation_from_nsa",
     "scenario_path",
     "scenarios_dir",

@@ -59,7 +59,8 @@ from etsearch.dynamics.trajectory import (
     settling_time,
     time_grid,
 )
-from etsearch.errors import ScenarioError
+from etsearch.errors import ArgumentError, ScenarioError
+from etsearch.robot.arms import load_arm_pinocchio
 from etsearch.robot.kinematics import IRB4600
 from etsearch.robot.motors import MotorParameters, irb4600
 from etsearch.settings import Settings
@@ -339,6 +340,9 @@ class EnergyModel:
         robot: Joint speed and acceleration limits (and dimensions) of the arm.
         payload: What the arm carries (its mass enters the dynamics).
         threads: Threads for ``rneaInParallel``; all cores by default.
+        arm: The ``robot.model`` whose dynamics are used (:mod:`etsearch.robot.arms`); any arm
+            other than ``irb4600`` carries the camera (``payload`` must be ``"camera"``), and
+            ``robot`` then supplies its speed and acceleration limits.
     """
 
     settings: EnergySettings = field(default_factory=EnergySettings)
@@ -346,9 +350,17 @@ class EnergyModel:
     robot: IRB4600 = field(default_factory=IRB4600)
     payload: Literal["none", "camera", "tool"] = "camera"
     threads: int | None = None
+    arm: str = "irb4600"
 
     def __post_init__(self) -> None:
-        self._model = load_pinocchio_arm(self.payload)
+        if self.arm == "irb4600":
+            self._model = load_pinocchio_arm(self.payload)
+        elif self.payload != "camera":
+            raise ArgumentError(f"payload = {self.payload!r}: arm {self.arm!r} carries the camera")
+        else:
+            self._model = load_arm_pinocchio(self.arm)
+            if self._model.nq != 6:
+                raise ArgumentError(f"arm = {self.arm!r} has {self._model.nq} joints; need 6")
         if self.settings.gravity == "balanced":
             self._model.gravity.linear = np.zeros(3)
         self._threads = max(1, self.threads or os.cpu_count() or 1)
