@@ -6,6 +6,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from etsearch.assets import scenario_path
 from etsearch.errors import ModelError, ScenarioError, UnreachableError
 from etsearch.robot.arms import ROBOT_MODELS, load_arm_pinocchio
 from etsearch.robot.numerical_space import (
@@ -132,3 +133,33 @@ def test_agreement() -> None:
     assert agreement(a, a) == 1.0
     assert agreement(a, a[:1]) == 0.5
     assert agreement(np.empty((0, 3)), np.empty((0, 3))) == 1.0
+
+
+def test_space_numerical_command() -> None:
+    import json
+    import subprocess
+    import sys
+
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "etsearch",
+            "space",
+            str(scenario_path("paper")),
+            "--set",
+            "space.chain=table_a1",
+            "--set",
+            "space.grid_resolution=0.1",
+            "--numerical",
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert done.returncode == 0, done.stderr
+    report = json.loads(done.stdout)["numerical"]
+    assert report["robot"] == "irb4600" and report["chain"] == "table_a1"
+    assert report["closed_form_realistic"] == json.loads(done.stdout)["nodes_realistic"]
+    assert report["agreement"] >= 0.99 and report["nodes_realistic"] > 0

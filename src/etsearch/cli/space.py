@@ -11,6 +11,12 @@ from rich.table import Table
 from etsearch.cli import _common as ui
 from etsearch.cli._common import JsonOption, SetOption, app, load
 from etsearch.config.scenario import Scenario
+from etsearch.robot.numerical_space import (
+    ToolArmEnvelope,
+    ViewCone,
+    agreement,
+    build_numerical_nodes,
+)
 
 #: Keys of ``etsearch space --json`` that other tools read; keep the names.
 SPACE_KEYS: tuple[str, ...] = (
@@ -82,15 +88,52 @@ def validate(
     )
 
 
+def numerical_report(scenario: Scenario) -> dict[str, Any]:
+    """The numerical operational space of the scenario's arm beside the closed form's.
+
+    The view cone and the tool arm come from the scenario's geometry; ``agreement`` is the
+    Jaccard agreement of the two realistic node sets (docs/arms.md).
+    """
+    geometry = scenario.geometry()
+    closed = scenario.nodes()
+    grid = build_numerical_nodes(
+        str(scenario.robot.model),
+        ViewCone.from_geometry(geometry),
+        closed.resolution,
+        tool_arm=ToolArmEnvelope.from_geometry(geometry),
+    )
+    report: dict[str, Any] = {"scenario": scenario.name, "chain": geometry.chain}
+    report.update(grid.to_dict())
+    report["closed_form_realistic"] = closed.nodes_realistic
+    report["agreement"] = agreement(grid.lattice[grid.realistic], closed.lattice[closed.realistic])
+    return report
+
+
 @app.command()
 def space(
     file: Annotated[str, typer.Argument(help="Scenario YAML file.")],
     as_json: JsonOption = False,
     set_: SetOption = None,
+    numerical: Annotated[
+        bool,
+        typer.Option(
+            "--numerical",
+            help="Also build the numerical space (DLS IK, dexterity, collisions; slow on fine "
+            "grids) and its agreement with the closed form.",
+        ),
+    ] = False,
 ) -> None:
     """Compute the camera operational space of section 5 and its node counts."""
-    report = space_report(load(file, set_))
+    scenario = load(file, set_)
+    report = space_report(scenario)
+    if numerical:
+        report["numerical"] = numerical_report(scenario)
     if as_json:
         typer.echo(json.dumps(report, indent=2))
     else:
         ui.console.print(_space_table(report))
+        if numerical:
+            ui.console.print(
+                "numerical space: "
+                + ", ".join(f"{k} {v}" for k, v in report["numerical"].items() if k != "scenario")
+            )
