@@ -38,6 +38,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from pydantic import Field
+from scipy.spatial import cKDTree
 
 from etsearch.errors import ModelError, UnreachableError
 from etsearch.robot.arms import (
@@ -340,8 +341,8 @@ def _solve_with_seeds(
         done = np.flatnonzero(solved)
         if idx.size == 0 or done.size == 0:
             break
-        dist = np.linalg.norm(positions[idx, None, :] - positions[None, done, :], axis=2)
-        attempt(idx, q_out[done[np.argmin(dist, axis=1)]])
+        _, nearest = cKDTree(positions[done]).query(positions[idx])
+        attempt(idx, q_out[done[nearest]])
     return q_out, solved
 
 
