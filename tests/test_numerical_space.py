@@ -105,6 +105,36 @@ def test_the_irb4600_reproduces_the_closed_form_realistic_set() -> None:
     assert np.count_nonzero(grid.reachable) > 1.5 * grid.nodes_realistic
 
 
+def test_the_difference_is_the_shoulder_that_axis_1_turns() -> None:
+    """Eq. (80) centres the sphere on the shoulder at q1 = 0; the arm's shoulder turns with q1.
+
+    With the sphere about the turned shoulder, (ρ − a1)² + (Z − L1)² ≤ r_V², and the closed-form
+    IK, the closed form gives exactly the numerical set (at 18 mm the fixed sphere leaves out
+    52 of 2 742 nodes, docs/arms.md).
+    """
+    from etsearch.robot.kinematics import ik_batch
+    from etsearch.robot.space import camera_flange_pose
+
+    geometry = compute_geometry(SpaceParameters(chain="table_a1", L_M=2.83))
+    h = 0.075  # a grid where the two spheres differ by two nodes (38 and 40 realistic)
+    grid = build_numerical_nodes(
+        "irb4600",
+        ViewCone.from_geometry(geometry),
+        h,
+        tool_arm=ToolArmEnvelope.from_geometry(geometry),
+    )
+    lattice = grid.lattice
+    p = grid.positions
+    rho = np.hypot(p[:, 0], p[:, 1])
+    turned = (rho - geometry.a1) ** 2 + (p[:, 2] - geometry.L1) ** 2 <= geometry.r_V**2
+    flange, rotation = camera_flange_pose(p)
+    closed = turned & ik_batch(flange, rotation).valid.any(axis=1)
+    assert agreement(lattice[grid.realistic], lattice[closed]) == 1.0
+    fixed = build_nodes(geometry, h)
+    assert (fixed.nodes_realistic, grid.nodes_realistic) == (38, 40)
+    assert agreement(lattice[grid.realistic], fixed.lattice[fixed.realistic]) == 38 / 40
+
+
 def test_a_marker_out_of_reach_empties_the_set_with_a_reason() -> None:
     cone = ViewCone.from_camera(L_M=4.0)
     with pytest.raises(

@@ -96,7 +96,7 @@ class IKSettings(Settings):
     iterations: Annotated[int, Field(ge=1, le=2000)] = 120
     damping: Annotated[float, Field(gt=0.0, le=1.0)] = 0.03
     max_step: Annotated[float, Field(gt=0.0, le=3.2)] = 0.4
-    tolerance_m: Annotated[float, Field(gt=0.0, le=0.01)] = 1e-4
+    tolerance_m: Annotated[float, Field(gt=0.0, le=0.01)] = 1e-5
     tolerance_rad: Annotated[float, Field(gt=0.0, le=0.1)] = 1e-3
     seed: Annotated[int, Field(ge=0)] = 0
 
