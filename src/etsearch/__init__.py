@@ -52,6 +52,7 @@ if TYPE_CHECKING:
         load_scenario,
         parse_scenario,
     )
+    from etsearch.robot.arms import ARMS, load_arm_mujoco, load_arm_pinocchio, robot_info
     from etsearch.robot.camera import (
         ZED2_RESOLUTIONS,
         StereoCamera,
@@ -66,6 +67,12 @@ if TYPE_CHECKING:
         ik_batch,
         nsa_from_rotation,
         rotation_from_nsa,
+    )
+    from etsearch.robot.numerical_space import (
+        NumericalNodeGrid,
+        ToolArmEnvelope,
+        ViewCone,
+        build_numerical_nodes,
     )
     from etsearch.robot.space import (
         CAMERA_DOWN_ROTATION,
@@ -90,6 +97,14 @@ _LAZY: dict[str, str] = {
     "Scenario": "etsearch.config.scenario",
     "load_scenario": "etsearch.config.scenario",
     "parse_scenario": "etsearch.config.scenario",
+    "ARMS": "etsearch.robot.arms",
+    "load_arm_mujoco": "etsearch.robot.arms",
+    "load_arm_pinocchio": "etsearch.robot.arms",
+    "robot_info": "etsearch.robot.arms",
+    "NumericalNodeGrid": "etsearch.robot.numerical_space",
+    "ToolArmEnvelope": "etsearch.robot.numerical_space",
+    "ViewCone": "etsearch.robot.numerical_space",
+    "build_numerical_nodes": "etsearch.robot.numerical_space",
     "ZED2_RESOLUTIONS": "etsearch.robot.camera",
     "StereoCamera": "etsearch.robot.camera",
     "IRB4600": "etsearch.robot.kinematics",
@@ -125,6 +140,7 @@ def __dir__() -> list[str]:
 
 
 __all__ = [
+    "ARMS",
     "CAMERA_DOWN_ROTATION",
     "IRB4600",
     "ZED2_RESOLUTIONS",
@@ -140,6 +156,7 @@ __all__ = [
     "Interrupted",
     "ModelError",
     "NodeGrid",
+    "NumericalNodeGrid",
     "PlotInputError",
     "Pose",
     "RecordingError",
@@ -150,16 +167,21 @@ __all__ = [
     "SpaceGeometry",
     "SpaceParameters",
     "StereoCamera",
+    "ToolArmEnvelope",
     "UnreachableError",
+    "ViewCone",
     "__version__",
     "arm_xml",
     "build_nodes",
+    "build_numerical_nodes",
     "camera_flange_pose",
     "compute_geometry",
     "fk",
     "fk_nsad",
     "ik",
     "ik_batch",
+    "load_arm_mujoco",
+    "load_arm_pinocchio",
     "load_mujoco_arm",
     "load_pinocchio_arm",
     "load_scenario",
@@ -167,6 +189,7 @@ __all__ = [
     "models_dir",
     "nsa_from_rotation",
     "parse_scenario",
+    "robot_info",
     "rotation_from_nsa",
     "scenario_path",
     "scenarios_dir",

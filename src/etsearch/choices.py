@@ -30,6 +30,7 @@ __all__ = [
     "NoiseSource",
     "PolicyName",
     "Reference",
+    "RobotModel",
     "SpeedLimit",
 ]
 
@@ -62,11 +63,22 @@ class FieldKind(StrEnum):
     GRID = "grid"
 
 
+class RobotModel(StrEnum):
+    """Camera arms (``robot.model``; :data:`etsearch.robot.arms.ARMS`)."""
+
+    IRB4600 = "irb4600"
+    UR5 = "ur5"
+    UR10 = "ur10"
+    PANDA = "panda"
+
+
 class MotorPreset(StrEnum):
     """Motor parameter presets (``energy.motors.preset``; ``robot.motors.MOTOR_PRESETS``)."""
 
     TABLE_A4 = "table_a4"
     IRB4600 = "irb4600"
+    UR5 = "ur5"
+    UR10 = "ur10"
 
 
 class MotorModel(StrEnum):

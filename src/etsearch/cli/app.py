@@ -9,9 +9,9 @@ Every way a command can fail ends in one line on standard error:
 * a bad ``MUJOCO_GL`` value: exit code 2 before any command runs.
 
 Warnings of etsearch (:class:`~etsearch.errors.EtsearchWarning`, e.g. a refused cache file) are
-printed as one ``etsearch: warning: ...`` line. The commands live one group a module (``space``,
-``run``, ``energy``, ``bench``, ``sweep``, ``vision``, ``cache``); importing them registers them
-on :data:`app` in the order ``etsearch --help`` lists them.
+printed as one ``etsearch: warning: ...`` line. The commands live one group a module
+(:data:`COMMAND_MODULES`); importing them registers them on :data:`app` in the order
+``etsearch --help`` lists them.
 """
 
 from __future__ import annotations
@@ -38,6 +38,7 @@ __all__ = ["COMMAND_MODULES", "INTERRUPT_GRACE_S", "app", "main"]
 #: registers its commands on :data:`app`.
 COMMAND_MODULES: tuple[str, ...] = (
     "space",
+    "robots",
     "run",
     "sweep",
     "vision",

@@ -17,8 +17,6 @@ from numpy.typing import ArrayLike, NDArray
 from rich.markup import escape
 from rich.table import Table
 
-from etsearch.config.schema import RESULT_SCHEMA_VERSION
-
 if TYPE_CHECKING:
     from etsearch.config.scenario import Scenario
     from etsearch.dynamics.drive_train import DriveTrainCheck
@@ -85,6 +83,8 @@ def run_report(
         ``scenario_config`` and ``energy_ratio`` (simulated moves only), in that order.
     """
     world = run_world.world
+    from etsearch.config.schema import RESULT_SCHEMA_VERSION  # imported on use: --help stays fast
+
     report = {"schema_version": RESULT_SCHEMA_VERSION, **result.to_dict()}
     report["backend"] = run_world.backend
     report["noise_source"] = scenario.noise.source

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import json
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 from rich.table import Table
@@ -95,18 +95,62 @@ def validate(
     )
 
 
+def numerical_report(scenario: Scenario) -> dict[str, Any]:
+    """The numerical operational space of the scenario's arm beside the closed form's.
+
+    The view cone and the tool arm come from the scenario's geometry; ``agreement`` is the
+    Jaccard agreement of the two realistic node sets (docs/arms.md).
+    """
+    from etsearch.robot.numerical_space import (  # SciPy's spatial: imported on use
+        ToolArmEnvelope,
+        ViewCone,
+        agreement,
+        build_numerical_nodes,
+    )
+
+    geometry = scenario.geometry()
+    closed = scenario.nodes()
+    grid = build_numerical_nodes(
+        str(scenario.robot.model),
+        ViewCone.from_geometry(geometry),
+        closed.resolution,
+        tool_arm=ToolArmEnvelope.from_geometry(geometry),
+    )
+    report: dict[str, Any] = {"scenario": scenario.name, "chain": geometry.chain}
+    report.update(grid.to_dict())
+    report["closed_form_realistic"] = closed.nodes_realistic
+    report["agreement"] = agreement(grid.lattice[grid.realistic], closed.lattice[closed.realistic])
+    return report
+
+
 @app.command()
 def space(
     file: ScenarioArgument,
     as_json: JsonOption = False,
     set_: SetOption = None,
+    numerical: Annotated[
+        bool,
+        typer.Option(
+            "--numerical",
+            help="Also build the numerical space (DLS IK, dexterity, collisions; slow on fine "
+            "grids) and its agreement with the closed form.",
+        ),
+    ] = False,
 ) -> None:
     """Compute the camera operational space of section 5 and its node counts.
 
     Example: etsearch space scenarios/paper.yaml --set space.grid_resolution=0.03 --json
     """
-    report = space_report(load(file, set_))
+    scenario = load(file, set_)
+    report = space_report(scenario)
+    if numerical:
+        report["numerical"] = numerical_report(scenario)
     if as_json:
         typer.echo(json.dumps(report, indent=2))
     else:
         ui.console.print(_space_table(report))
+        if numerical:
+            ui.console.print(
+                "numerical space: "
+                + ", ".join(f"{k} {v}" for k, v in report["numerical"].items() if k != "scenario")
+            )

@@ -59,6 +59,7 @@ from etsearch.dynamics.trajectory import (
     time_grid,
 )
 from etsearch.errors import ArgumentError, ScenarioError
+from etsearch.robot.arms import load_arm_pinocchio
 from etsearch.robot.kinematics import IRB4600
 from etsearch.robot.motors import MotorParameters, irb4600
 from etsearch.settings import Settings
@@ -387,6 +388,10 @@ class EnergyModel:
             mismatched plant really is (the validation of docs/cell.md).
         link_mass_scale: Factor on the links' masses and inertias (the payload's unchanged),
             > 0; 1 for the planner, like ``extra_payload_kg``.
+        arm: The ``robot.model`` whose dynamics are used (:mod:`etsearch.robot.arms`); any arm
+            other than ``irb4600`` carries the camera (``payload`` must be ``"camera"``), and
+            ``robot`` then supplies its speed and acceleration limits. The mismatch fields
+            above apply to the IRB 4600 only.
     """
 
     settings: EnergySettings = field(default_factory=EnergySettings)
@@ -396,9 +401,21 @@ class EnergyModel:
     threads: int | None = None
     extra_payload_kg: float = 0.0
     link_mass_scale: float = 1.0
+    arm: str = "irb4600"
 
     def __post_init__(self) -> None:
-        self._model = _altered_arm(self.payload, self.extra_payload_kg, self.link_mass_scale)
+        if self.arm == "irb4600":
+            self._model = _altered_arm(self.payload, self.extra_payload_kg, self.link_mass_scale)
+        elif self.payload != "camera":
+            raise ArgumentError(f"payload = {self.payload!r}: arm {self.arm!r} carries the camera")
+        elif self.extra_payload_kg != 0.0 or self.link_mass_scale != 1.0:
+            raise ArgumentError(
+                f"arm = {self.arm!r}: extra_payload_kg and link_mass_scale apply to the irb4600"
+            )
+        else:
+            self._model = load_arm_pinocchio(self.arm)
+            if self._model.nq != 6:
+                raise ArgumentError(f"arm = {self.arm!r} has {self._model.nq} joints; need 6")
         if self.settings.gravity == "balanced":
             self._model.gravity.linear = np.zeros(3)
         self._threads = max(1, self.threads or os.cpu_count() or 1)

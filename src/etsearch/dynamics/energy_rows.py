@@ -132,6 +132,8 @@ class EnergyRows:
         h.update(repr((self.model.robot, self.model.payload)).encode())
         if self.model.extra_payload_kg != 0.0 or self.model.link_mass_scale != 1.0:
             h.update(repr((self.model.extra_payload_kg, self.model.link_mass_scale)).encode())
+        if self.model.arm != "irb4600":  # (the IRB 4600's keys stay as they were)
+            h.update(f"arm={self.model.arm}".encode())
         h.update(np.ascontiguousarray(self.configurations).tobytes())
         return h.hexdigest()[:20]
 
