@@ -81,6 +81,8 @@ def bench_plant_cmd(
     """Validate the simulated plant: measured energy, nominal and under each mismatch preset.
 
     Exit code 1 when a case fails its check (docs/cell.md, "Measured energy").
+
+    Example: etsearch bench plant --moves 20 --json
     """
     import time
 
