@@ -105,6 +105,9 @@ def test_shells_complete_the_choices(words: str, expected: set[str]) -> None:
 
 def test_install_completion_writes_the_bash_script(tmp_path: Path) -> None:
     env = {**os.environ, "HOME": str(tmp_path), "SHELL": "/bin/bash"}
+    # Typer's own switch: take the shell from the argument instead of detecting it from the
+    # parent processes (which fails when the tests run under a process that is not a shell)
+    env["_TYPER_COMPLETE_TEST_DISABLE_SHELL_DETECTION"] = "1"
     done = subprocess.run(
         [sys.executable, "-m", "etsearch", "--install-completion", "bash"],
         env=env,
