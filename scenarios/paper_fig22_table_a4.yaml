@@ -56,3 +56,6 @@ policy:
   k_est: 5.0
   k_sd: 50.0
   evaluation: expected
+  # The paper's return rule (eqs. 10-13): the reserve only at or below E_T. Figure 22's E_T
+  # regimes exist only under it; the default, always, keeps the way back at every level.
+  return_reserve: below_threshold

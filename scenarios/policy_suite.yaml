@@ -4,9 +4,13 @@
 # runs as a "_noisy" variant with 15 % estimator noise.
 name: policy_suite
 seeds: 20
-policies: [paper, greedy, random, brute_force, gp_ei]
+policies: [paper, greedy, random, brute_force, gp_ei, safe_bo]
 noisy_variant:
   noise.estimator_noise: 0.15
+# paper_fig22.yaml keeps the paper's return rule (below_threshold) for Figure 22; the benchmark
+# runs every policy under the honest default: the way back is kept at every energy level.
+set:
+  policy.return_reserve: always
 scenarios:
   # The paper's two-minimum field: the global minimum behind the wrist-flip barrier.
   - name: two_minimum

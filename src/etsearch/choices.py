@@ -30,6 +30,7 @@ __all__ = [
     "NoiseSource",
     "PolicyName",
     "Reference",
+    "ReturnReserve",
     "SpeedLimit",
 ]
 
@@ -42,6 +43,7 @@ class PolicyName(StrEnum):
     RANDOM = "random"
     BRUTE_FORCE = "brute_force"
     GP_EI = "gp_ei"
+    SAFE_BO = "safe_bo"
 
 
 class EstimatorName(StrEnum):
@@ -163,6 +165,19 @@ class Evaluation(StrEnum):
 
     EXPECTED = "expected"
     SAMPLED = "sampled"
+
+
+class ReturnReserve(StrEnum):
+    """When a policy keeps the energy to return to its best node (``policy.return_reserve``).
+
+    ``always`` (the default, issue 15): at every energy level, the initial tour included, no
+    move is taken from which the camera could not still reach the best node measured so far.
+    ``below_threshold``: the paper's rule, eqs. (10)–(13): only once the energy left is at or
+    below E_T, and only to the best explored node still feasible.
+    """
+
+    ALWAYS = "always"
+    BELOW_THRESHOLD = "below_threshold"
 
 
 class Metering(StrEnum):

@@ -18,7 +18,15 @@ __all__ = ["COMMAND_MODULES", "app", "main"]
 
 #: The command modules, in the order ``etsearch --help`` lists their commands; importing one
 #: registers its commands on :data:`app`.
-COMMAND_MODULES: tuple[str, ...] = ("space", "run", "sweep", "vision", "energy", "bench")
+COMMAND_MODULES: tuple[str, ...] = (
+    "space",
+    "run",
+    "oracle",
+    "sweep",
+    "vision",
+    "energy",
+    "bench",
+)
 for _name in COMMAND_MODULES:
     importlib.import_module(f"etsearch.cli.{_name}")
 

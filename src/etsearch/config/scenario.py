@@ -40,6 +40,7 @@ from etsearch.choices import (
     MotorPreset,
     NoiseSource,
     PolicyName,
+    ReturnReserve,
 )
 from etsearch.dynamics.drive_train import check_holding
 from etsearch.dynamics.energy import EnergyModel, EnergySettings
@@ -465,7 +466,10 @@ class PolicyConfig(_Section):
         k_sd: Spread K_sd of the distance-driven uncertainty, eq. (16), in [1/m]; >= 0.
         evaluation: ``"expected"`` (closed form of eq. 19, erratum 9) or ``"sampled"``.
         perpendicular_tolerance: Largest |cos| between the two initial node pairs' lines.
-        max_iterations: Safety cap on the number of search moves.
+        max_iterations: Safety cap on the number of search moves (the run then moves home).
+        return_reserve: ``"always"`` (default): no move, at any energy level, from which the
+            best node measured so far is out of reach; ``"below_threshold"``: the paper's rule,
+            the reserve only at or below E_T (eqs. 10–13), which the paper's experiments use.
         start: Where the camera starts (drawn from the seed).
     """
 
@@ -475,6 +479,7 @@ class PolicyConfig(_Section):
     evaluation: Evaluation = Evaluation.EXPECTED
     perpendicular_tolerance: Annotated[float, Field(gt=0.0, lt=1.0)] = 0.05
     max_iterations: Annotated[int, Field(ge=1, le=1_000_000)] = 5000
+    return_reserve: ReturnReserve = ReturnReserve.ALWAYS
     start: StartConfig = StartConfig()
 
 

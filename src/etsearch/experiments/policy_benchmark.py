@@ -6,6 +6,7 @@ A suite names scenarios (a base scenario file plus overrides), the policies and 
     seeds: 20
     policies: [paper, greedy, random, brute_force, gp_ei]
     noisy_variant: {noise.estimator_noise: 0.15}   # adds "<name>_noisy" for each scenario
+    set: {policy.return_reserve: always}          # overrides for every scenario (optional)
     scenarios:
       - {name: two_minimum, scenario: paper_fig22.yaml}
       - {name: smooth_bowl, scenario: paper_fig22.yaml, set: {noise.field: {...}}}
@@ -21,6 +22,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -34,7 +36,7 @@ from scipy import stats
 from etsearch.choices import Executor
 from etsearch.config.scenario import Scenario, _StrictLoader, load_scenario
 from etsearch.dynamics.energy_rows import default_cache_dir
-from etsearch.errors import ScenarioError
+from etsearch.errors import ArgumentError, ScenarioError
 from etsearch.search.baselines import POLICY_NAMES
 
 __all__ = [
@@ -43,6 +45,7 @@ __all__ = [
     "SuiteConfig",
     "bench_policies",
     "load_suite",
+    "policies_summary",
     "policies_table_markdown",
     "run_metrics",
 ]
@@ -50,15 +53,18 @@ __all__ = [
 #: The metrics reported per policy and scenario.
 METRICS = (
     "final_regret",
+    "oracle_regret",
     "best_regret",
     "reached_global_min",
     "energy_used_J",
     "budget_violations",
+    "return_violations",
     "stranded_runs",
     "iterations",
     "images_total",
+    "decision_ms",
 )
-_FRACTIONS = ("reached_global_min", "budget_violations", "stranded_runs")
+_FRACTIONS = ("reached_global_min", "budget_violations", "return_violations", "stranded_runs")
 
 
 class SuiteScenario(BaseModel):
@@ -80,6 +86,7 @@ class SuiteConfig(BaseModel):
     seeds: Annotated[int, Field(ge=1, le=10_000)] = 20
     policies: tuple[str, ...] = POLICY_NAMES
     noisy_variant: dict[str, Any] = {}
+    set: dict[str, Any] = {}
     scenarios: tuple[SuiteScenario, ...]
 
 
@@ -113,9 +120,10 @@ def load_suite(path: str | Path) -> tuple[SuiteConfig, list[tuple[str, Path, dic
         file = (path.parent / sc.scenario).resolve()
         if not file.is_file():
             raise ScenarioError(f"{path}: scenario {sc.scenario!r} not found at {file}")
-        entries.append((sc.name, file, dict(sc.set)))
+        base = {**cfg.set, **sc.set}
+        entries.append((sc.name, file, base))
         if cfg.noisy_variant:
-            entries.append((f"{sc.name}_noisy", file, {**sc.set, **cfg.noisy_variant}))
+            entries.append((f"{sc.name}_noisy", file, {**base, **cfg.noisy_variant}))
     for name, file, overrides in entries:
         try:
             load_scenario(file, _overrides(overrides))
@@ -134,71 +142,90 @@ class PolicyMetrics:
 
     Attributes:
         final_regret: True N at the final node minus the true minimum over the realistic nodes.
-        best_regret: The same for the best node visited.
+        oracle_regret: True N at the final node minus the oracle's N
+            (:func:`etsearch.search.oracle.oracle`: the lowest true N reachable from the start
+            within the budget); >= 0.
+        best_regret: The same as ``final_regret`` for the best node visited.
         reached_global_min: 1.0 if the final true N is within ``noise.global_min_tolerance``
             of the minimum, else 0.0.
         energy_used_J: Energy spent, in [J].
         budget_violations: 1.0 if the energy used exceeds the budget, else 0.0.
-        stranded_runs: 1.0 if the run ended at or below E_T away from the best explored node it
-            could still afford to reach, else 0.0.
-        iterations: Search moves (after the initial nodes).
+        return_violations: 1.0 if the run ended unable to reach its best measured node (ties to
+            the lower index; cheapest multi-hop energy against the energy left,
+            :func:`etsearch.search.returnability.return_check`), else 0.0.
+        stranded_runs: 1.0 if the run ended away from its best measured node, reachable or not,
+            else 0.0 (a policy that ends at a better-estimated node, as ``safe_bo`` may under
+            noise, counts here without a return violation).
+        iterations: Search moves (after the initial nodes; the move home not counted).
         images_total: Frames taken while exploring (one per visit) plus the ⌈N⌉ frames averaged
             at the final node.
+        decision_ms: Mean wall time of one policy decision, in [ms] (0 without a decision).
     """
 
     final_regret: float
+    oracle_regret: float
     best_regret: float
     reached_global_min: float
     energy_used_J: float
     budget_violations: float
+    return_violations: float
     stranded_runs: float
     iterations: float
     images_total: float
+    decision_ms: float = 0.0
 
     def to_dict(self) -> dict[str, float]:
         """Metric name -> value, in the order of :data:`METRICS`."""
         return asdict(self)
 
 
-def run_metrics(scenario: Scenario, result: Any, rows: Any, true_n: Any) -> PolicyMetrics:
-    """The protocol's metrics for one run.
+def run_metrics(
+    scenario: Scenario,
+    result: Any,
+    rows: Any,
+    true_n: Any,
+    *,
+    oracle_n: float | None = None,
+    decision_ms: float = 0.0,
+) -> PolicyMetrics:
+    """The protocol's metrics for one run (see :class:`PolicyMetrics`).
 
     Args:
         scenario: The run's scenario.
         result: Its :class:`~etsearch.search.loop.SearchResult`.
-        rows: The energy rows it ran with.
+        rows: The energy rows it ran with (with the full matrix the return check is multi-hop).
         true_n: True N at every node, shape (n,).
+        oracle_n: The oracle's N for the run's start and budget; computed from ``rows.matrix``
+            when omitted (which then must be loaded).
+        decision_ms: Mean wall time of one decision, in [ms].
 
-    Metrics:
-
-    * ``final_regret``: true N at the final node minus the true minimum over realistic nodes;
-    * ``best_regret``: the same for the best node visited;
-    * ``reached_global_min``: final true N within ``noise.global_min_tolerance`` of the minimum;
-    * ``energy_used_J``; ``budget_violations``: 1 if the energy used exceeds the budget;
-    * ``stranded_runs``: 1 if the run ended at or below E_T away from the best explored node it
-      could still afford to reach;
-    * ``iterations``; ``images_total``: frames taken while exploring (one per visit) plus the
-      ⌈N⌉ frames averaged at the final node (N as measured there).
+    Raises:
+        ArgumentError: ``oracle_n`` omitted and no full energy matrix to compute it from.
     """
+    from etsearch.search.oracle import oracle
+    from etsearch.search.returnability import return_check
+
+    del scenario  # every figure comes from the result, the rows and the true N
     path = result.path
     visited = sorted({rec.index for rec in path})
     left = result.energy_budget_J - result.energy_used_J
-    explored: dict[int, float] = {}
-    for rec in path:
-        explored.setdefault(rec.index, rec.N)
-    row = rows.row(result.final_node)
-    affordable = [i for i in explored if row[i] <= left or i == result.final_node]
-    best_affordable = min(affordable, key=lambda i: (explored[i], i))
-    stranded = left <= scenario.energy.e_threshold and best_affordable != result.final_node
+    check = return_check([(rec.index, rec.N) for rec in path], left, rows)
+    if oracle_n is None:
+        if rows.matrix is None:
+            raise ArgumentError("run_metrics needs oracle_n or energy rows with the full matrix")
+        oracle_n = oracle(rows.matrix, true_n, path[0].index, result.energy_budget_J).oracle_N
     return PolicyMetrics(
         final_regret=result.regret_N,
+        oracle_regret=float(result.final_true_N - oracle_n),
         best_regret=float(min(float(true_n[i]) for i in visited) - result.global_min_N),
         reached_global_min=float(result.reached_global_min),
         energy_used_J=result.energy_used_J,
         budget_violations=float(result.energy_used_J > result.energy_budget_J * (1 + 1e-9)),
-        stranded_runs=float(stranded),
+        return_violations=float(check.violation),
+        stranded_runs=float(not check.at_best),
         iterations=float(result.iterations),
         images_total=float(len(path) + math.ceil(result.final_N)),
+        decision_ms=decision_ms,
     )
 
 
@@ -226,8 +253,15 @@ def _policy_job(job: tuple[str, list[str], str | None]) -> PolicyMetrics:
     path, overrides, cache_dir = job
     scenario = load_scenario(path, overrides)
     setup = _setup(scenario, cache_dir)
-    result = run_search(scenario, setup=setup)
-    return run_metrics(scenario, result, setup.rows, analytic_world(scenario, setup).true_n)
+    times: list[float] = []
+    result = run_search(scenario, setup=setup, decision_timer=times.append)
+    return run_metrics(
+        scenario,
+        result,
+        setup.rows,
+        analytic_world(scenario, setup).true_n,
+        decision_ms=1000.0 * float(np.mean(times)) if times else 0.0,
+    )
 
 
 def _interval(values: list[float], fraction: bool) -> dict[str, float]:
@@ -257,13 +291,16 @@ def bench_policies(
     """Run every policy of a suite on every scenario over the seeds.
 
     Returns:
-        ``{"suite", "seeds", "policies", "scenarios", "rows": [{"scenario", "policy",
-        <metric>: {"mean", "low", "high"}, ...}]}``.
+        ``{"suite", "seeds", "policies", "scenarios", "rows": [{"scenario", "policy", "runs",
+        <metric>: {"mean", "low", "high"}, ...}], "summary": [...]}`` (``summary``:
+        :func:`policies_summary`), ``wall_s`` and ``cpu_s`` (this process and its finished
+        workers; a Ray cluster's CPU is not counted).
     """
     from etsearch.experiments.executors import run_tasks
 
     cfg, entries = load_suite(path)
     n_seeds = seeds or cfg.seeds
+    wall0, cpu0 = time.perf_counter(), _cpu_s()
     cache_dir = str(default_cache_dir())
     # Every energy matrix the suite needs is computed (or loaded) once, before the workers.
     done_keys: set[str] = set()
@@ -306,28 +343,44 @@ def bench_policies(
             for metric in METRICS:
                 row[metric] = _interval([r[metric] for r in runs], metric in _FRACTIONS)
             rows.append(row)
-    return {
+    out: dict[str, Any] = {
         "suite": cfg.name,
         "seeds": n_seeds,
         "policies": list(cfg.policies),
         "scenarios": [e[0] for e in entries],
         "rows": rows,
     }
+    out["summary"] = policies_summary(out)
+    out["wall_s"] = time.perf_counter() - wall0
+    out["cpu_s"] = _cpu_s() - cpu0
+    return out
+
+
+def _cpu_s() -> float:
+    """CPU seconds of this process and of its finished child processes (the workers)."""
+    import resource
+
+    own = resource.getrusage(resource.RUSAGE_SELF)
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
 
 
 def policies_table_markdown(result: dict[str, Any]) -> str:
-    """The benchmark as a Markdown table (mean [95 % interval])."""
+    """The benchmark as a Markdown table (mean [95 % interval]; violations as run counts)."""
     head = [
         "scenario",
         "policy",
         "final regret",
+        "oracle regret",
         "best regret",
         "reached",
         "E used [kJ]",
-        "violations",
+        "budget viol.",
+        "return viol.",
         "stranded",
         "iterations",
         "images",
+        "decision [ms]",
     ]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
 
@@ -338,6 +391,7 @@ def policies_table_markdown(result: dict[str, Any]) -> str:
         )
 
     for r in result["rows"]:
+        runs = r["runs"]
         lines.append(
             "| "
             + " | ".join(
@@ -345,15 +399,46 @@ def policies_table_markdown(result: dict[str, Any]) -> str:
                     r["scenario"],
                     r["policy"],
                     cell(r["final_regret"]),
+                    cell(r["oracle_regret"]),
                     cell(r["best_regret"]),
                     cell(r["reached_global_min"]),
                     cell(r["energy_used_J"], 1e3, 1),
-                    f"{r['budget_violations']['mean']:.0f}",
+                    f"{round(r['budget_violations']['mean'] * runs)}",
+                    f"{round(r['return_violations']['mean'] * runs)}",
                     f"{r['stranded_runs']['mean']:.2f}",
                     cell(r["iterations"], 1.0, 1),
                     cell(r["images_total"], 1.0, 0),
+                    f"{r['decision_ms']['mean']:.1f}",
                 ]
             )
             + " |"
         )
     return "\n".join(lines) + "\n"
+
+
+def policies_summary(result: dict[str, Any]) -> list[dict[str, Any]]:
+    """Per policy, over the scenarios of a benchmark: the sums and maxima the targets name.
+
+    Returns:
+        One dict per policy, in the benchmark's order: ``policy``, ``sum_final_regret`` and
+        ``sum_oracle_regret`` (sums over scenarios of the mean), ``budget_violations`` and
+        ``return_violations`` (run counts), ``max_decision_ms`` (the largest per-scenario mean).
+    """
+    out = []
+    for policy in result["policies"]:
+        rows = [r for r in result["rows"] if r["policy"] == policy]
+        out.append(
+            {
+                "policy": policy,
+                "sum_final_regret": float(sum(r["final_regret"]["mean"] for r in rows)),
+                "sum_oracle_regret": float(sum(r["oracle_regret"]["mean"] for r in rows)),
+                "budget_violations": int(
+                    sum(round(r["budget_violations"]["mean"] * r["runs"]) for r in rows)
+                ),
+                "return_violations": int(
+                    sum(round(r["return_violations"]["mean"] * r["runs"]) for r in rows)
+                ),
+                "max_decision_ms": float(max(r["decision_ms"]["mean"] for r in rows)),
+            }
+        )
+    return out

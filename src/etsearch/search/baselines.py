@@ -12,7 +12,9 @@ the best explored feasible node, and it ends by returning there (:meth:`BasePoli
   metric), followed while the budget allows.
 * ``gp_ei``: a Gaussian-process surrogate of N (scikit-learn's ``GaussianProcessRegressor``,
   Matérn 5/2 + white noise, hyperparameters fitted by marginal likelihood) and the expected
-  improvement below the best measured N per joule of the move.
+  improvement below the best measured N per joule of the detour (the way back included) plus
+  the median move from the current node.
+* ``safe_bo``: :class:`etsearch.search.safe_bo.SafeBoPolicy`, beyond the paper.
 """
 
 from __future__ import annotations
@@ -26,9 +28,10 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.special import ndtr
 
-from etsearch.choices import Evaluation, PolicyName
+from etsearch.choices import Evaluation, PolicyName, ReturnReserve
 from etsearch.errors import ArgumentError
 from etsearch.search.policy import BasePolicy, Decision, PaperPolicy
+from etsearch.search.safe_bo import SafeBoPolicy
 
 __all__ = [
     "POLICIES",
@@ -36,6 +39,7 @@ __all__ = [
     "BruteForcePolicy",
     "GpEiPolicy",
     "RandomPolicy",
+    "SafeBoPolicy",
     "energy_tour",
     "make_policy",
 ]
@@ -175,12 +179,15 @@ class GpEiPolicy(BasePolicy):
     explored node before each decision; its hyperparameters are re-optimised by marginal
     likelihood every ``refit_every`` decisions and kept in between. EI(j) = E[max(c − Z_j, 0)]
     with c the best measured N and Z_j the GP's posterior at node j; the policy takes the
-    explorable unexplored node with the largest EI(j) / (E(P_c, P_j) + ε), ε = 1 J. When the
-    largest EI is below ``min_improvement`` (in units of N), it returns to the best node and
-    stops.
+    explorable unexplored node with the largest EI(j) / (ΔE(j) + E_med), where
+    ΔE(j) = E(P_c, P_j) + E(P_j, P_h) − E(P_c, P_h) is the detour with the way back to the home
+    node h and E_med the median energy of a move from c to an explorable node. Until issue 15
+    the denominator was E(P_c, P_j) + 1 J, which rewarded tiny moves (180–200 of them on flat
+    fields, up to 71 s a run); E_med bounds that. When the largest EI is below
+    ``min_improvement`` (in units of N), it returns to the best node and stops.
     """
 
-    min_improvement: float = 1e-3
+    min_improvement: float = 0.05
     refit_every: int = 10
     _kernel: Any = field(default=None, repr=False)
     _fits: int = field(default=0, repr=False)
@@ -227,7 +234,7 @@ class GpEiPolicy(BasePolicy):
 
     def decide(self, current: int, energy_left: float) -> Decision:
         """The best EI per joule among explorable unexplored nodes, or the way home."""
-        mask, _, _ = self.explorable(current, energy_left)
+        mask, home, _ = self.explorable(current, energy_left)
         cand = _unexplored(self, mask)
         if cand.size == 0:
             return self.finish(current, energy_left)
@@ -239,7 +246,10 @@ class GpEiPolicy(BasePolicy):
         ei = (best - mu) * ndtr(z) + sd * np.exp(-0.5 * z * z) / np.sqrt(2.0 * np.pi)
         if ei.max() < self.min_improvement:
             return self.finish(current, energy_left)
-        score = ei / (self.rows.row(current)[cand] + 1.0)
+        row = self.rows.row(current)
+        back = self.rows.column(home)
+        detour = np.maximum(row[cand] + back[cand] - back[current], 0.0)
+        score = ei / (detour + max(float(np.median(row[cand])), 1.0))
         k = int(np.lexsort((cand, -score))[0])
         return _decision(self, current, int(cand[k]), float(mu[k]), energy_left)
 
@@ -260,6 +270,7 @@ POLICIES: dict[PolicyName, PolicyFactory] = {
     PolicyName.RANDOM: lambda common, *_: RandomPolicy(**common),
     PolicyName.BRUTE_FORCE: lambda common, *_: BruteForcePolicy(**common),
     PolicyName.GP_EI: lambda common, *_: GpEiPolicy(**common),
+    PolicyName.SAFE_BO: lambda common, *_: SafeBoPolicy(**common),
 }
 
 
@@ -273,6 +284,8 @@ def make_policy(
     k_est: float = 5.0,
     k_sd: float = 50.0,
     evaluation: Evaluation | str = Evaluation.EXPECTED,
+    return_reserve: ReturnReserve | str = ReturnReserve.ALWAYS,
+    estimator_noise: float = 0.0,
 ) -> BasePolicy:
     """The policy called ``name`` (a key of :data:`POLICIES`).
 
@@ -285,6 +298,8 @@ def make_policy(
         k_est: K_est of eq. (4) (``paper`` and ``greedy``).
         k_sd: K_sd of eq. (16), in [1/m] (``paper``; ``greedy`` uses 0).
         evaluation: ``"expected"`` or ``"sampled"`` (``paper``).
+        return_reserve: ``"always"`` (default) or ``"below_threshold"`` (the paper's rule).
+        estimator_noise: Relative standard deviation of one σ̂ (``safe_bo``'s noise model).
 
     Raises:
         ArgumentError: Unknown name.
@@ -294,6 +309,8 @@ def make_policy(
         "rows": rows,
         "e_threshold": e_threshold,
         "rng": rng,
+        "return_reserve": ReturnReserve(return_reserve),
+        "estimator_noise": float(estimator_noise),
     }
     try:
         key = PolicyName(name)

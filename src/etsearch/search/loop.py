@@ -1,10 +1,13 @@
 """One search run: the camera explores the node grid until it stops (section 3).
 
 The loop: the camera starts at a node drawn from the seed and measures N there; it visits the
-four initial nodes of section 4.1 (cheapest first, each only if the energy rules allow it); then
-the policy decides move after move until it chooses to stay (converged), no other node is
-affordable, or the iteration cap is hit. Every move's energy, the moves to the initial nodes
-included, is debited from the budget.
+four initial nodes of section 4.1 (cheapest first, each only if the policy's explorable set
+allows it, so under ``policy.return_reserve: always`` the tour is priced with its way back and
+may be cut short); then the policy decides move after move until it chooses to stay
+(converged), no other node is affordable, or the iteration cap is hit. Whatever stopped it, the
+camera then moves home (the policy's :meth:`~etsearch.search.policy.BasePolicy.finish`, a
+``"return"`` record) if it is not there. Every move's energy, the moves to the initial nodes
+and the way home included, is debited from the budget.
 
 What a seed varies (each from its own stream of ``numpy.random.SeedSequence(seed)``): the start
 node, the estimator noise on every measured N, the field jitter where the field asks for it,
@@ -14,6 +17,7 @@ and the draws of the ``sampled`` evaluation.
 from __future__ import annotations
 
 import itertools
+import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -42,6 +46,7 @@ __all__ = [
     "run_search",
     "scenario_field",
     "setup_search",
+    "start_node",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -58,7 +63,8 @@ class PathRecord:
         energy_left_J: Budget left after arriving, in [J].
         move_energy_J: Energy debited for the move that arrived here, in [J] (0 at the start):
             the model's energy in the analytic world, the measured one in the MuJoCo world.
-        phase: ``"start"``, ``"initial"`` or ``"search"``.
+        phase: ``"start"``, ``"initial"``, ``"search"`` or ``"return"`` (the move home after
+            the search stopped).
         energy_model_J: The energy model's price of that move, in [J].
         energy_measured_J: Energy the simulated motors drew (MuJoCo backend), in [J].
         settling_s: Simulated settling time of the move (MuJoCo backend), in [s].
@@ -91,6 +97,7 @@ class SearchResult:
         seed: The seed.
         iterations: Number of search moves (after the initial nodes).
         initial_moves: Number of moves to initial nodes.
+        return_moves: Moves home after the search stopped (0 or 1).
         path: Every visited node in order.
         final_node, final_position, final_N: Where the camera stopped and the N it measured.
         final_true_N: The field's true N there.
@@ -140,6 +147,7 @@ class SearchResult:
     motion_s: float = 0.0
     mean_power_W: float = 0.0
     preset: str = ""
+    return_moves: int = 0
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-JSON view (the ``result.json`` contract)."""
@@ -254,6 +262,11 @@ def _start_node(scenario: Scenario, positions: FloatArray, rng: np.random.Genera
     return int(inside[rng.integers(inside.size)])
 
 
+def start_node(scenario: Scenario, setup: SearchSetup) -> int:
+    """The start node of a run of ``scenario``, drawn as :func:`run_search` draws it."""
+    return _start_node(scenario, setup.positions, _streams(scenario.seed)[0])
+
+
 def _nearest_distance(positions: FloatArray, explored: list[int], node: int) -> float:
     d = np.linalg.norm(positions[explored] - positions[node], axis=1)
     return float(d.min())
@@ -267,6 +280,7 @@ def run_search(
     progress: Callable[[int, float], None] | None = None,
     observer: SearchObserver | None = None,
     true_n: ArrayLike | None = None,
+    decision_timer: Callable[[float], None] | None = None,
 ) -> SearchResult:
     """Run one search.
 
@@ -280,12 +294,14 @@ def run_search(
         true_n: The true N at every realistic node, shape (n,), for the report (regret, global
             minimum); the scenario's noise field by default. ``etsearch truth`` makes one from
             rendered frames.
+        decision_timer: Called with the wall time of every policy decision, in [s] (timings
+            stay out of the result, which depends on the scenario and seed alone).
 
     Returns:
         The result.
     """
     try:
-        result = _search(scenario, setup, world, progress, observer, true_n)
+        result = _search(scenario, setup, world, progress, observer, true_n, decision_timer)
     except BaseException:
         if observer is not None:
             observer.on_finish(None)
@@ -302,6 +318,7 @@ def _search(
     progress: Callable[[int, float], None] | None,
     observer: SearchObserver | None,
     true_n: ArrayLike | None,
+    decision_timer: Callable[[float], None] | None = None,
 ) -> SearchResult:
     setup = setup or setup_search(scenario)
     rng_start, rng_measure, _, rng_policy = _streams(scenario.seed)
@@ -322,6 +339,8 @@ def _search(
         k_est=pol.k_est,
         k_sd=pol.k_sd,
         evaluation=pol.evaluation,
+        return_reserve=pol.return_reserve,
+        estimator_noise=scenario.noise.estimator_noise,
     )
     run = _Run(
         scenario,
@@ -332,10 +351,13 @@ def _search(
         progress,
         observer,
         start=_start_node(scenario, positions, rng_start),
+        decision_timer=decision_timer,
     )
     run.start()
     run.initial_tour()
     stop_reason = run.search()
+    if stop_reason != "budget_overrun":
+        run.return_home()
     return run.result(stop_reason, truth_n)
 
 
@@ -351,6 +373,7 @@ class _Run:
         progress: Called as ``progress(iterations, energy_left_J)`` after every move.
         observer: Told of the start and of every visit.
         start: The start node.
+        decision_timer: Called with the wall time of every decision, in [s].
     """
 
     def __init__(
@@ -364,6 +387,7 @@ class _Run:
         observer: SearchObserver | None,
         *,
         start: int,
+        decision_timer: Callable[[float], None] | None = None,
     ) -> None:
         self.scenario = scenario
         self.setup = setup
@@ -379,6 +403,8 @@ class _Run:
         self.initial_moves = 0
         self.iterations = 0
         self.distances: list[float] = []
+        self.return_moves = 0
+        self.decision_timer = decision_timer
 
     def start(self) -> None:
         """Put the camera at the start node and measure there."""
@@ -408,7 +434,10 @@ class _Run:
         for _ in range(self.scenario.policy.max_iterations):
             if self.energy < 0.0:
                 return "budget_overrun"
+            t0 = time.perf_counter()
             decision = self.policy.decide(self.current, self.energy)
+            if self.decision_timer is not None:
+                self.decision_timer(time.perf_counter() - t0)
             if decision.next_node == self.current:
                 return "no_affordable_move" if decision.n_explorable <= 1 else "converged"
             nxt = decision.next_node
@@ -417,6 +446,19 @@ class _Run:
             self.iterations += 1
             self._move(nxt, "search", self.iterations, decision)
         return "max_iterations"
+
+    def return_home(self) -> None:
+        """After the search stopped: move to the policy's home node if not there and affordable.
+
+        Under ``return_reserve: always`` home is always affordable; under the paper's rule it is
+        the best explored *feasible* node, affordable by definition.
+        """
+        decision = self.policy.finish(self.current, self.energy)
+        target = decision.next_node
+        if target == self.current or self.setup.rows.row(self.current)[target] > self.energy:
+            return
+        self.return_moves += 1
+        self._move(target, "return", self.iterations, decision)
 
     def _move(
         self, target: int, phase: str, iteration: int, decision: Decision | None = None
@@ -516,6 +558,7 @@ class _Run:
                 "k_est": pol.k_est,
                 "k_sd": pol.k_sd,
                 "evaluation": pol.evaluation,
+                "return_reserve": pol.return_reserve,
                 "e_bound_J": self.budget,
                 "e_threshold_J": scenario.energy.e_threshold,
                 "tau_delay_s": scenario.energy.tau_delay,
@@ -527,4 +570,5 @@ class _Run:
             motion_s=motion,
             mean_power_W=float(self.budget - self.energy) / motion if motion > 0.0 else 0.0,
             preset=str(scenario.energy.motors.preset),
+            return_moves=self.return_moves,
         )

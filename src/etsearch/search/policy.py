@@ -31,9 +31,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.special import ndtr
 
-from etsearch.choices import Evaluation
+from etsearch.choices import Evaluation, ReturnReserve
 from etsearch.dynamics.energy_rows import EnergyRows
 from etsearch.errors import ArgumentError
+from etsearch.search.returnability import best_measured, returnable_mask
 
 __all__ = [
     "BasePolicy",
@@ -201,8 +202,9 @@ class Decision:
         value: Its modified estimate N̂.
         n_feasible: Size of the feasible set (8).
         n_explorable: Size of the explorable set (9) or (12).
-        low_energy: Whether E ≤ E_T (the return reserve applies).
-        exp_min: The best explored feasible node (11).
+        low_energy: Whether E ≤ E_T (under ``below_threshold``: the return reserve applies).
+        exp_min: The home node: the best explored feasible node (11) under
+            ``below_threshold``, the best node measured so far under ``always``.
     """
 
     next_node: int
@@ -217,15 +219,22 @@ class Decision:
 class BasePolicy(ABC):
     """What every policy shares: the explored map, the feasibility sets and the return rule.
 
-    Every policy chooses only from the explorable set of eqs. (8)–(13), so it never spends more
-    than the budget, and below E_T it always keeps the energy to return to the best explored
-    feasible node. When it has nothing better to do it returns there and stops (:meth:`finish`).
+    Every policy chooses only from the explorable set, so it never spends more than the budget.
+    Under ``return_reserve = always`` (the default) the explorable set is the returnable set of
+    :func:`~etsearch.search.returnability.returnable_mask`: at every energy level no move is
+    taken from which the best node measured so far is out of reach. Under ``below_threshold``
+    it is the paper's set, eqs. (8)–(13): the reserve only at or below E_T, to the best explored
+    *feasible* node. When a policy has nothing better to do it returns home and stops
+    (:meth:`finish`).
 
     Args:
         positions: Node positions, shape (n, 3), in [m].
         rows: Energy rows over the same nodes.
-        e_threshold: E_T, in [J].
+        e_threshold: E_T, in [J] (used by ``below_threshold`` only).
         rng: Generator for the policy's own random draws.
+        return_reserve: ``always`` or ``below_threshold``.
+        estimator_noise: Relative standard deviation of one σ̂ (``noise.estimator_noise``), what
+            the project knows about its measurement error; policies with a noise model use it.
     """
 
     positions: FloatArray
@@ -233,19 +242,31 @@ class BasePolicy(ABC):
     e_threshold: float
     rng: np.random.Generator = field(default_factory=lambda: np.random.default_rng(0))
     explored: dict[int, float] = field(default_factory=dict)
+    return_reserve: ReturnReserve = ReturnReserve.ALWAYS
+    estimator_noise: float = 0.0
 
     def observe(self, node: int, n_measured: float) -> None:
         """Record the N measured at a node (a revisit keeps the first measurement)."""
         self.explored.setdefault(int(node), float(n_measured))
 
+    def home(self) -> int:
+        """The best node measured so far (ties to the lower index)."""
+        return best_measured(self.explored)
+
     def explorable(self, current: int, energy_left: float) -> tuple[NDArray[np.bool_], int, bool]:
-        """The explorable set, eqs. (8)–(13).
+        """The explorable set: the returnable set (``always``) or eqs. (8)–(13).
 
         Returns:
-            ``(mask, exp_min, low_energy)``: mask over nodes, shape (n,); the best explored
-            feasible node; whether E ≤ E_T.
+            ``(mask, exp_min, low_energy)``: mask over nodes, shape (n,) (the current node is
+            always in it: staying costs nothing); the home node; whether E ≤ E_T.
         """
         row = self.rows.row(current)
+        low = energy_left <= self.e_threshold
+        if self.return_reserve == ReturnReserve.ALWAYS:
+            home = self.home()
+            mask = returnable_mask(row, self.rows.column(home), energy_left)
+            mask[current] = True
+            return mask, home, low
         feasible = row <= energy_left
         feasible[current] = True  # staying costs nothing
         idx = np.fromiter(self.explored, dtype=np.int64)
@@ -254,14 +275,13 @@ class BasePolicy(ABC):
         # Best explored feasible node; ties to the lower index.
         order = np.lexsort((idx[ok], vals[ok]))
         exp_min = int(idx[ok][order[0]])
-        low = energy_left <= self.e_threshold
         if not low:
             return feasible, exp_min, False
         back = self.rows.column(exp_min)
         return feasible & (row + back <= energy_left), exp_min, True
 
     def finish(self, current: int, energy_left: float) -> Decision:
-        """Go back to the best explored feasible node, or stop if already there."""
+        """Go home (:meth:`explorable`'s ``exp_min``), or stop if already there."""
         mask, exp_min, low = self.explorable(current, energy_left)
         row = self.rows.row(current)
         return Decision(
