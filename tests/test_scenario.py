@@ -12,7 +12,8 @@ from pydantic import ValidationError
 from etsearch import Scenario, ScenarioError, load_scenario, scenario_path, scenarios_dir
 from etsearch.config.scenario import apply_overrides
 
-SUITES = {"policy_suite.yaml", "policy_suite_wide.yaml"}  # benchmark suites live beside the scenarios they name
+# benchmark suites live beside the scenarios they name
+SUITES = {"policy_suite.yaml", "policy_suite_wide.yaml"}
 SCENARIOS = sorted(p for p in scenarios_dir().glob("*.yaml") if p.name not in SUITES)
 
 

@@ -354,7 +354,8 @@ def _search(
         decision_timer=decision_timer,
     )
     run.start()
-    run.initial_tour()
+    if policy.uses_initial_tour:
+        run.initial_tour()
     stop_reason = run.search()
     if stop_reason != "budget_overrun":
         run.return_home()

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -244,6 +245,10 @@ class BasePolicy(ABC):
     explored: dict[int, float] = field(default_factory=dict)
     return_reserve: ReturnReserve = ReturnReserve.ALWAYS
     estimator_noise: float = 0.0
+
+    #: Whether the search loop visits the four initial nodes of section 4.1 before the first
+    #: decision (the paper's protocol; ``safe_bo`` chooses its own first moves).
+    uses_initial_tour: ClassVar[bool] = True
 
     def observe(self, node: int, n_measured: float) -> None:
         """Record the N measured at a node (a revisit keeps the first measurement)."""

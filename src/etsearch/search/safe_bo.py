@@ -8,9 +8,11 @@ What it assumes is what the project knows, not what it fits on the fly:
   *well* term of length ``length_short`` (0.03 m, the narrowest well the project's fields use,
   ``global_width`` of the narrow-well scenarios). The well term keeps prior variance at every
   node more than a few centimetres from a measurement, so a 3 cm well cannot be smoothed away
-  by the basin term (the failure of a GP with one fitted length scale). The prior variance of
-  ln N is the sample variance of the measured ln N (at least ``min_prior_sd``² before five
-  measurements), split ``well_fraction`` to the well term and the rest to the basin term.
+  by the basin term (the failure of a GP with one fitted length scale). The lengths are fixed;
+  only the prior variance s² of ln N and the share of it in the well term are chosen, by
+  marginal likelihood over a small grid (s² in 10⁻³…10, share in {0.1, 0.3, 0.6, 0.9}),
+  every ``refit_every`` decisions; before five measurements s = ``min_prior_sd`` and the share
+  is ``well_fraction``.
 * **Noise.** σ̂ = σ(1 + ε), ε ~ 𝒩(0, e²) with e = ``noise.estimator_noise`` (the estimator's
   measured relative error), so ln N = 2 ln σ̂ has noise variance ≈ (2e)² (plus a 10⁻⁴ floor).
   Revisiting a node measures nothing new, so the posterior at measured nodes stays uncertain
@@ -26,6 +28,9 @@ What it assumes is what the project knows, not what it fits on the fly:
   tiny move scores its own (small) expected saving and cannot win on a small denominator.
 * **Stop rule.** Stop (and go home) when no candidate is expected to save ``min_gain`` frames
   (0.05 N by default), or when the best score is not positive.
+* **No initial tour.** The four initial nodes of section 4.1 cost about 1 kJ under the irb4600
+  drive train (half of a tight budget); ``safe_bo`` declines them and lets the acquisition
+  spread its first measurements.
 * **Safety.** Candidates come from the shared returnable set (:meth:`BasePolicy.explorable`),
   so every move keeps the way back to the best measured node; the final move to the
   lowest-posterior node is taken only if the best measured node stays reachable from it.
@@ -37,6 +42,7 @@ solve per decision (k measured nodes, n nodes): about 10 ms at k = 100, n = 2 18
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -49,6 +55,16 @@ from etsearch.search.returnability import returnable_mask
 __all__ = ["SafeBoPolicy", "lognormal_ei"]
 
 FloatArray = NDArray[np.float64]
+
+#: The marginal-likelihood grid: prior variance of ln N, and its share in the well term.
+_S2_GRID = tuple(float(v) for v in np.logspace(np.log10(0.02), 1.0, 8))
+_SHARE_GRID = (0.1, 0.3, 0.6)
+
+
+def _matern32(r: FloatArray, length: float) -> FloatArray:
+    """Matérn ν = 3/2 correlation (1 + √3 r/ℓ) exp(−√3 r/ℓ) of distances r [m], same shape."""
+    a = np.sqrt(3.0) * r / length
+    return (1.0 + a) * np.exp(-a)
 
 
 def lognormal_ei(mu: FloatArray, var: FloatArray, best: float) -> FloatArray:
@@ -83,16 +99,23 @@ class SafeBoPolicy(BasePolicy):
     Args:
         length_short: Length of the well term, in [m].
         length_long: Length of the basin term, in [m].
-        well_fraction: Share of the prior variance of ln N given to the well term, in (0, 1).
+        well_fraction: Share of the prior variance of ln N in the well term before five
+            measurements, in (0, 1).
         min_prior_sd: Prior standard deviation of ln N before five measurements.
         min_gain: Stop when no candidate's expected saving reaches this, in units of N.
+        refit_every: Decisions between two marginal-likelihood choices of s² and the share.
     """
+
+    uses_initial_tour: ClassVar[bool] = False
 
     length_short: float = 0.03
     length_long: float = 0.15
     well_fraction: float = 0.3
     min_prior_sd: float = 0.5
     min_gain: float = 0.05
+    refit_every: int = 5
+    _hyper: tuple[float, float] | None = field(default=None, repr=False, compare=False)
+    _decisions: int = field(default=0, repr=False, compare=False)
     _d2: FloatArray | None = field(default=None, repr=False, compare=False)
     _d2_nodes: list[int] = field(default_factory=list, repr=False, compare=False)
 
@@ -112,29 +135,52 @@ class SafeBoPolicy(BasePolicy):
             self._d2_nodes.append(node)
         return self._d2[:, :k]
 
-    def _kernel(self, d2: FloatArray, s2: float) -> FloatArray:
-        ws = self.well_fraction
+    def _kernel(self, d2: FloatArray, s2: float, share: float) -> FloatArray:
+        r = np.sqrt(d2)
         return s2 * (
-            ws * np.exp(-0.5 * d2 / self.length_short**2)
-            + (1.0 - ws) * np.exp(-0.5 * d2 / self.length_long**2)
+            share * _matern32(r, self.length_short) + (1.0 - share) * _matern32(r, self.length_long)
         )
 
-    def posterior(self) -> tuple[FloatArray, FloatArray]:
+    def _noise_var(self) -> float:
+        """Noise variance of one measured ln N: (2 e)² plus a 10⁻³ floor."""
+        return (2.0 * self.estimator_noise) ** 2 + 1e-3
+
+    def _hyperparameters(self, d2kk: FloatArray, y: FloatArray, refit: bool) -> tuple[float, float]:
+        """(s², share) by marginal likelihood over the grid, or the defaults before five."""
+        if y.size < 5:
+            return self.min_prior_sd**2, self.well_fraction
+        if self._hyper is not None and not refit:
+            return self._hyper
+        r = y - y.mean()
+        dist = np.sqrt(d2kk)
+        short = _matern32(dist, self.length_short)
+        long = _matern32(dist, self.length_long)
+        eye = self._noise_var() * np.eye(y.size)
+        best, choice = np.inf, (self.min_prior_sd**2, self.well_fraction)
+        for share in _SHARE_GRID:
+            base = share * short + (1.0 - share) * long
+            for s2 in _S2_GRID:
+                chol = cho_factor(s2 * base + eye, lower=True)
+                nll = 0.5 * r @ cho_solve(chol, r) + np.log(np.diag(chol[0])).sum()
+                if nll < best - 1e-12:
+                    best, choice = float(nll), (float(s2), float(share))
+        self._hyper = choice
+        return choice
+
+    def posterior(self, *, refit: bool = False) -> tuple[FloatArray, FloatArray]:
         """Posterior mean and variance of ln N at every node, shape (n,) each.
 
-        Raises:
-            ArgumentError: Nothing explored (via :func:`best_measured` callers).
+        Args:
+            refit: Choose s² and the share again by marginal likelihood (else the last choice).
         """
         nodes = list(self.explored)
         y = np.log(np.fromiter(self.explored.values(), dtype=float))
         d2 = self._sq_dists(nodes)  # (n, k)
         prior_mean = float(y.mean())
-        s2 = float(y.var()) if y.size >= 5 else self.min_prior_sd**2
-        s2 = max(s2, 1e-6)
-        noise = (2.0 * self.estimator_noise) ** 2 + 1e-4
-        kxx = self._kernel(d2[nodes], s2) + noise * np.eye(len(nodes))
+        s2, share = self._hyperparameters(d2[nodes], y, refit or self._hyper is None)
+        kxx = self._kernel(d2[nodes], s2, share) + self._noise_var() * np.eye(len(nodes))
         chol = cho_factor(kxx, lower=True)
-        kx = self._kernel(d2, s2)  # (n, k)
+        kx = self._kernel(d2, s2, share)  # (n, k)
         mean = prior_mean + kx @ cho_solve(chol, y - prior_mean)
         v = solve_triangular(chol[0], kx.T, lower=True)  # (k, n)
         var = np.maximum(s2 - np.einsum("kn,kn->n", v, v), 0.0)
@@ -160,7 +206,9 @@ class SafeBoPolicy(BasePolicy):
         cand = np.flatnonzero(mask)
         if cand.size == 0:
             return self.finish(current, energy_left)
-        mean, var = self.posterior()
+        refit = self._decisions % self.refit_every == 0
+        self._decisions += 1
+        mean, var = self.posterior(refit=refit)
         best = float(np.exp(mean[self._incumbent(mean)]))
         ei = lognormal_ei(mean[cand], var[cand], best)
         if ei.max() < self.min_gain:
