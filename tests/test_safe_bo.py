@@ -53,8 +53,9 @@ def test_the_posterior_interpolates_and_forgets_far_away() -> None:
     for node, n_measured in policy.explored.items():
         assert mean[node] == pytest.approx(np.log(n_measured), abs=0.02)
         assert var[node] <= 1e-3  # at most the noise floor (no estimator noise here)
-    s2 = policy._hyper[0]  # the prior variance chosen by marginal likelihood
-    assert var[far] == pytest.approx(s2, rel=1e-6)
+    s2, share = policy._hyper  # chosen by marginal likelihood
+    prior = max(share * s2, policy.well_sd**2) + (1.0 - share) * s2
+    assert var[far] == pytest.approx(prior, rel=1e-6)
     y = np.log(list(policy.explored.values()))
     assert mean[far] == pytest.approx(y.mean(), rel=1e-6)
     s = policy.surrogate()

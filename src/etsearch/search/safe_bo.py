@@ -3,7 +3,8 @@
 What it assumes is what the project knows, not what it fits on the fly:
 
 * **Surrogate.** A Gaussian process on y = ln N over the node positions with a constant prior
-  mean (the mean of the measured ln N) and a sum of two squared-exponential kernels:
+  mean (the mean of the measured ln N) and a sum of two Matérn ν = 3/2 kernels (a squared
+  exponential's ripples around a deep well made the posterior mean absurd a few nodes away):
   a *basin* term of length ``length_long`` (0.15 m, the width of the suite's wide minima) and a
   *well* term of length ``length_short`` (0.03 m, the narrowest well the project's fields use,
   ``global_width`` of the narrow-well scenarios). The well term keeps prior variance at every
@@ -12,9 +13,11 @@ What it assumes is what the project knows, not what it fits on the fly:
   only the prior variance s² of ln N and the share of it in the well term are chosen, by
   marginal likelihood over a small grid (s² in 10⁻³…10, share in {0.1, 0.3, 0.6, 0.9}),
   every ``refit_every`` decisions; before five measurements s = ``min_prior_sd`` and the share
-  is ``well_fraction``.
+  is ``well_fraction``. The well term's variance is at least ``well_sd``² (0.3 in ln N):
+  wherever no measurement is within a few centimetres, a well 30 % deep stays possible.
 * **Noise.** σ̂ = σ(1 + ε), ε ~ 𝒩(0, e²) with e = ``noise.estimator_noise`` (the estimator's
-  measured relative error), so ln N = 2 ln σ̂ has noise variance ≈ (2e)² (plus a 10⁻⁴ floor).
+  measured relative error), so ln N = 2 ln σ̂ has noise variance ≈ (2e)².
+  A floor of 10⁻³ keeps the factorisation well conditioned on dense grids.
   Revisiting a node measures nothing new, so the posterior at measured nodes stays uncertain
   under noise and the run ends at the measured node of lowest *posterior* mean, not of lowest
   measured N.
@@ -27,7 +30,9 @@ What it assumes is what the project knows, not what it fits on the fly:
   expected saving. The policy moves to argmax EI_N(j) − λ ΔE(j). Unlike EI / (E + 1 J), a
   tiny move scores its own (small) expected saving and cannot win on a small denominator.
 * **Stop rule.** Stop (and go home) when no candidate is expected to save ``min_gain`` frames
-  (0.05 N by default), or when the best score is not positive.
+  (0.05 N by default): when the incumbent is well below what the surrogate expects anywhere
+  unmeasured. On a near-flat field the well term keeps that expectation above 0.05 N, so there
+  it does not stop early (it spends the budget, as the other policies do).
 * **No initial tour.** The four initial nodes of section 4.1 cost about 1 kJ under the irb4600
   drive train (half of a tight budget); ``safe_bo`` declines them and lets the acquisition
   spread its first measurements.
@@ -36,7 +41,8 @@ What it assumes is what the project knows, not what it fits on the fly:
   lowest-posterior node is taken only if the best measured node stays reachable from it.
 
 Cost: one Cholesky factorisation of the k × k measured covariance and one k × n triangular
-solve per decision (k measured nodes, n nodes): about 10 ms at k = 100, n = 2 185.
+solve per decision (k measured nodes, n nodes), plus 24 factorisations for the marginal
+likelihood every ``refit_every`` decisions; ``bench policies`` reports the mean (``decision_ms``).
 """
 
 from __future__ import annotations
@@ -102,6 +108,8 @@ class SafeBoPolicy(BasePolicy):
         well_fraction: Share of the prior variance of ln N in the well term before five
             measurements, in (0, 1).
         min_prior_sd: Prior standard deviation of ln N before five measurements.
+        well_sd: Smallest prior standard deviation of the well term, in ln N: wherever no
+            measurement is within a few centimetres, a well 30 % deep or more stays possible.
         min_gain: Stop when no candidate's expected saving reaches this, in units of N.
         refit_every: Decisions between two marginal-likelihood choices of s² and the share.
     """
@@ -112,8 +120,9 @@ class SafeBoPolicy(BasePolicy):
     length_long: float = 0.15
     well_fraction: float = 0.3
     min_prior_sd: float = 0.5
+    well_sd: float = 0.3
     min_gain: float = 0.05
-    refit_every: int = 5
+    refit_every: int = 10
     _hyper: tuple[float, float] | None = field(default=None, repr=False, compare=False)
     _decisions: int = field(default=0, repr=False, compare=False)
     _d2: FloatArray | None = field(default=None, repr=False, compare=False)
@@ -135,11 +144,15 @@ class SafeBoPolicy(BasePolicy):
             self._d2_nodes.append(node)
         return self._d2[:, :k]
 
+    def _well_var(self, s2: float, share: float) -> float:
+        """Prior variance of the well term: share · s², at least ``well_sd``²."""
+        return max(share * s2, self.well_sd**2)
+
     def _kernel(self, d2: FloatArray, s2: float, share: float) -> FloatArray:
         r = np.sqrt(d2)
-        return s2 * (
-            share * _matern32(r, self.length_short) + (1.0 - share) * _matern32(r, self.length_long)
-        )
+        return self._well_var(s2, share) * _matern32(r, self.length_short) + (
+            1.0 - share
+        ) * s2 * _matern32(r, self.length_long)
 
     def _noise_var(self) -> float:
         """Noise variance of one measured ln N: (2 e)² plus a 10⁻³ floor."""
@@ -158,9 +171,9 @@ class SafeBoPolicy(BasePolicy):
         eye = self._noise_var() * np.eye(y.size)
         best, choice = np.inf, (self.min_prior_sd**2, self.well_fraction)
         for share in _SHARE_GRID:
-            base = share * short + (1.0 - share) * long
             for s2 in _S2_GRID:
-                chol = cho_factor(s2 * base + eye, lower=True)
+                k = self._well_var(s2, share) * short + (1.0 - share) * s2 * long
+                chol = cho_factor(k + eye, lower=True)
                 nll = 0.5 * r @ cho_solve(chol, r) + np.log(np.diag(chol[0])).sum()
                 if nll < best - 1e-12:
                     best, choice = float(nll), (float(s2), float(share))
@@ -183,7 +196,8 @@ class SafeBoPolicy(BasePolicy):
         kx = self._kernel(d2, s2, share)  # (n, k)
         mean = prior_mean + kx @ cho_solve(chol, y - prior_mean)
         v = solve_triangular(chol[0], kx.T, lower=True)  # (k, n)
-        var = np.maximum(s2 - np.einsum("kn,kn->n", v, v), 0.0)
+        prior_var = self._well_var(s2, share) + (1.0 - share) * s2
+        var = np.maximum(prior_var - np.einsum("kn,kn->n", v, v), 0.0)
         return mean, var
 
     def surrogate(self) -> FloatArray | None:
