@@ -126,7 +126,10 @@ def bench_policies_cmd(
         typer.echo(json.dumps(result, indent=2))
     else:
         ui.console.print(table)
-    ui.err_console.print(f"wrote {folder / 'policies.json'} and {folder / 'policies.md'}")
+    ui.err_console.print(
+        f"wrote {folder / 'policies.json'} and {folder / 'policies.md'} "
+        f"(wall {result['wall_s']:.0f} s, CPU {result['cpu_s']:.0f} s)"
+    )
 
 
 @bench_app.command("search")

@@ -303,7 +303,7 @@ def plot_search(
     ax = fig.add_subplot(1, 2, 2)
     ax.scatter(p[:, 1], p[:, 2], s=4, alpha=0.35, linewidths=0, **cloud)
     ax.plot(visited[:, 1], visited[:, 2], "-", color="tab:red", lw=0.8)
-    colors = {"start": "white", "initial": "tab:blue", "search": "tab:red"}
+    colors = {"start": "white", "initial": "tab:blue", "search": "tab:red", "return": "tab:green"}
     for phase, color in colors.items():
         sel = [i for i, ph in enumerate(phases) if ph == phase]
         if sel:
@@ -357,7 +357,7 @@ def plot_history(result: dict[str, Any], path: str | Path, *, dpi: int = DEFAULT
     fig = _figure(8, 6)
     ax_n, ax_e = fig.subplots(2, 1, sharex=True)
     ax_n.plot(visit, n, "-", color="0.6", lw=0.8)
-    colors = {"start": "white", "initial": "tab:blue", "search": "tab:red"}
+    colors = {"start": "white", "initial": "tab:blue", "search": "tab:red", "return": "tab:green"}
     for phase, color in colors.items():
         sel = [i for i, ph in enumerate(phases) if ph == phase]
         if sel:
