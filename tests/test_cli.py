@@ -315,6 +315,16 @@ def test_bench_search_prints_its_figures() -> None:
     figures = json.loads(out.stdout)
     assert figures["decision_ms"] > 0 and figures["run_s"] > 0
     assert figures["explored"] == 50 or figures["explored"] == figures["nodes"]
+    assert figures["policy"] == "paper"
+
+
+def test_bench_search_times_the_scenarios_policy() -> None:
+    fig22 = str(scenario_path("paper_fig22"))
+    args = ["--json", "--decisions", "3", "--set", "policy.name=safe_bo"]
+    out = etsearch("bench", "search", fig22, *args, *FAST)
+    assert out.returncode == 0, out.stderr
+    figures = json.loads(out.stdout)
+    assert figures["policy"] == "safe_bo" and figures["decision_ms"] > 0
 
 
 def test_an_interrupted_write_leaves_no_result_file(

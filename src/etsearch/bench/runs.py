@@ -127,13 +127,14 @@ def _time_scaled(model: EnergyModel, batch: EnergyBatch) -> int:
 def bench_search(scenario: Scenario, *, explored: int = 50, decisions: int = 50) -> dict[str, Any]:
     """Time the policy and one whole run.
 
-    * ``decision_ms``: median wall time of :meth:`PaperPolicy.decide` with ``explored`` explored
-      nodes, its energy row and column already cached (the cost the policy itself adds);
+    * ``decision_ms``: median wall time of one ``decide`` of the scenario's policy
+      (``policy.name``, the paper's by default) with ``explored`` explored nodes, its energy row
+      and column already cached (the cost the policy itself adds);
     * ``run_s``: wall time of one ``run_search`` of the scenario from a cold start (node grid,
       configurations and every energy row it needs computed inside the timing; no disk cache).
     """
+    from etsearch.search.baselines import make_policy
     from etsearch.search.loop import run_search, setup_search
-    from etsearch.search.policy import PaperPolicy
 
     start = time.perf_counter()
     setup = setup_search(scenario)
@@ -141,12 +142,18 @@ def bench_search(scenario: Scenario, *, explored: int = 50, decisions: int = 50)
     run_s = time.perf_counter() - start
     n = setup.positions.shape[0]
     rng = np.random.default_rng(scenario.seed)
-    policy = PaperPolicy(
+    pol = scenario.policy
+    policy = make_policy(
+        pol.name,
         positions=setup.positions,
         rows=setup.rows,
-        k_est=scenario.policy.k_est,
-        k_sd=scenario.policy.k_sd,
         e_threshold=scenario.energy.e_threshold,
+        rng=np.random.default_rng(scenario.seed),
+        k_est=pol.k_est,
+        k_sd=pol.k_sd,
+        evaluation=pol.evaluation,
+        return_reserve=pol.return_reserve,
+        estimator_noise=scenario.noise.estimator_noise,
     )
     nodes = rng.choice(n, size=min(explored, n), replace=False)
     for node in nodes:
@@ -167,6 +174,7 @@ def bench_search(scenario: Scenario, *, explored: int = 50, decisions: int = 50)
         "run_iterations": result.iterations,
         "run_stop_reason": result.stop_reason,
         "scenario": scenario.name,
+        "policy": str(pol.name),
     }
 
 

@@ -47,8 +47,11 @@ likelihood every ``refit_every`` decisions; ``bench policies`` reports the mean 
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
-from typing import ClassVar
+from functools import cache
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -65,6 +68,24 @@ FloatArray = NDArray[np.float64]
 #: The marginal-likelihood grid: prior variance of ln N, and its share in the well term.
 _S2_GRID = tuple(float(v) for v in np.logspace(np.log10(0.02), 1.0, 8))
 _SHARE_GRID = (0.1, 0.3, 0.6)
+
+
+@cache
+def _blas_controller() -> Any:
+    from threadpoolctl import ThreadpoolController
+
+    return ThreadpoolController()
+
+
+@contextmanager
+def _one_blas_thread() -> Iterator[None]:
+    """Run BLAS on one thread while the block runs.
+
+    The k × n solves are small, and on a loaded two-core machine OpenBLAS's threads made one
+    decision 30 times slower (600 ms instead of 20 ms at k = 150, n = 2 185).
+    """
+    with _blas_controller().limit(limits=1, user_api="blas"):
+        yield
 
 
 def _matern32(r: FloatArray, length: float) -> FloatArray:
@@ -214,6 +235,10 @@ class SafeBoPolicy(BasePolicy):
 
     def decide(self, current: int, energy_left: float) -> Decision:
         """The candidate of largest EI_N − λ ΔE in the returnable set, or the way home."""
+        with _one_blas_thread():
+            return self._decide(current, energy_left)
+
+    def _decide(self, current: int, energy_left: float) -> Decision:
         mask, home, low = self.explorable(current, energy_left)
         mask[current] = False
         mask[np.fromiter(self.explored, dtype=np.int64)] = False
@@ -253,7 +278,8 @@ class SafeBoPolicy(BasePolicy):
         base = super().finish(current, energy_left)
         if not self.explored:
             return base
-        mean, _ = self.posterior()
+        with _one_blas_thread():
+            mean, _ = self.posterior()
         target = self._incumbent(mean)
         home = self.home()
         row = self.rows.row(current)
