@@ -40,6 +40,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "space",
     "robots",
     "run",
+    "oracle",
     "sweep",
     "vision",
     "energy",

@@ -389,7 +389,7 @@ def search_figure(
     if true_n is not None:  # on the side view's right: it covers none of the 3-D panel's labels
         fig.colorbar(sc, ax=ax, fraction=0.05, pad=0.02, label="true N [frames]")
     ax.plot(visited[:, 1], visited[:, 2], "-", color="tab:red", lw=0.8)
-    colors = {"start": "white", "initial": "tab:blue", "search": "tab:red"}
+    colors = {"start": "white", "initial": "tab:blue", "search": "tab:red", "return": "tab:green"}
     for phase, color in colors.items():
         sel = [i for i, ph in enumerate(phases) if ph == phase]
         if sel:
@@ -443,7 +443,7 @@ def plot_history(result: dict[str, Any], path: str | Path, *, dpi: int = DEFAULT
     fig = _figure(8, 6)
     ax_n, ax_e = fig.subplots(2, 1, sharex=True)
     ax_n.plot(visit, n, "-", color="0.6", lw=0.8)
-    colors = {"start": "white", "initial": "tab:blue", "search": "tab:red"}
+    colors = {"start": "white", "initial": "tab:blue", "search": "tab:red", "return": "tab:green"}
     for phase, color in colors.items():
         sel = [i for i, ph in enumerate(phases) if ph == phase]
         if sel:

@@ -1,0 +1,296 @@
+"""``safe_bo``: energy-aware Bayesian optimisation inside the returnable set (issue 15).
+
+What it assumes is what the project knows, not what it fits on the fly:
+
+* **Surrogate.** A Gaussian process on y = ln N over the node positions with a constant prior
+  mean (the mean of the measured ln N) and a sum of two Matérn ν = 3/2 kernels (a squared
+  exponential's ripples around a deep well made the posterior mean absurd a few nodes away):
+  a *basin* term of length ``length_long`` (0.15 m, the width of the suite's wide minima) and a
+  *well* term of length ``length_short`` (0.03 m, the narrowest well the project's fields use,
+  ``global_width`` of the narrow-well scenarios). The well term keeps prior variance at every
+  node more than a few centimetres from a measurement, so a 3 cm well cannot be smoothed away
+  by the basin term (the failure of a GP with one fitted length scale). The lengths are fixed;
+  only the prior variance s² of ln N and the share of it in the well term are chosen, by
+  marginal likelihood over a small grid (s² in 10⁻³…10, share in {0.1, 0.3, 0.6, 0.9}),
+  every ``refit_every`` decisions; before five measurements s = ``min_prior_sd`` and the share
+  is ``well_fraction``. The well term's variance is at least ``well_sd``² (0.3 in ln N):
+  wherever no measurement is within a few centimetres, a well 30 % deep stays possible.
+* **Noise.** σ̂ = σ(1 + ε), ε ~ 𝒩(0, e²) with e = ``noise.estimator_noise`` (the estimator's
+  measured relative error), so ln N = 2 ln σ̂ has noise variance ≈ (2e)².
+  A floor of 10⁻³ keeps the factorisation well conditioned on dense grids.
+  Revisiting a node measures nothing new, so the posterior at measured nodes stays uncertain
+  under noise and the run ends at the measured node of lowest *posterior* mean, not of lowest
+  measured N.
+* **Acquisition.** For a candidate j, EI_N(j) = E[max(b − N_j, 0)], N_j = e^{Y_j} log-normal
+  under the posterior, b the lowest posterior-mean N among measured nodes (the N the camera
+  would end at now): the expected frames saved by measuring j. Its price is the energy of the
+  detour, the way back included: ΔE(j) = E(c, j) + E(j, h) − E(c, h) with h the home node. The
+  exchange rate between frames and joules is the marginal value of the energy left,
+  λ = EI_max / E_left: spending all that is left on one move must buy at least the best single
+  expected saving. The policy moves to argmax EI_N(j) − λ ΔE(j). Unlike EI / (E + 1 J), a
+  tiny move scores its own (small) expected saving and cannot win on a small denominator.
+* **Stop rule.** Stop (and go home) when no candidate is expected to save ``min_gain`` frames
+  (0.05 N by default): when the incumbent is well below what the surrogate expects anywhere
+  unmeasured. On a near-flat field the well term keeps that expectation above 0.05 N, so there
+  it does not stop early (it spends the budget, as the other policies do).
+* **No initial tour.** The four initial nodes of section 4.1 cost about 1 kJ under the irb4600
+  drive train (half of a tight budget); ``safe_bo`` declines them and lets the acquisition
+  spread its first measurements.
+* **Safety.** Candidates come from the shared returnable set (:meth:`BasePolicy.explorable`),
+  so every move keeps the way back to the best measured node; the final move to the
+  lowest-posterior node is taken only if the best measured node stays reachable from it.
+
+Cost: one Cholesky factorisation of the k × k measured covariance and one k × n triangular
+solve per decision (k measured nodes, n nodes), plus 24 factorisations for the marginal
+likelihood every ``refit_every`` decisions; ``bench policies`` reports the mean (``decision_ms``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from functools import cache
+from typing import Any, ClassVar
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.linalg import cho_factor, cho_solve, solve_triangular
+from scipy.special import ndtr
+
+from etsearch.search.policy import BasePolicy, Decision
+from etsearch.search.returnability import returnable_mask
+
+__all__ = ["SafeBoPolicy", "lognormal_ei"]
+
+FloatArray = NDArray[np.float64]
+
+#: The marginal-likelihood grid: prior variance of ln N, and its share in the well term.
+_S2_GRID = tuple(float(v) for v in np.logspace(np.log10(0.02), 1.0, 8))
+_SHARE_GRID = (0.1, 0.3, 0.6)
+
+
+@cache
+def _blas_controller() -> Any:
+    from threadpoolctl import ThreadpoolController
+
+    return ThreadpoolController()
+
+
+@contextmanager
+def _one_blas_thread() -> Iterator[None]:
+    """Run BLAS on one thread while the block runs.
+
+    The k × n solves are small, and on a loaded two-core machine OpenBLAS's threads made one
+    decision 30 times slower (600 ms instead of 20 ms at k = 150, n = 2 185).
+    """
+    with _blas_controller().limit(limits=1, user_api="blas"):
+        yield
+
+
+def _matern32(r: FloatArray, length: float) -> FloatArray:
+    """Matérn ν = 3/2 correlation (1 + √3 r/ℓ) exp(−√3 r/ℓ) of distances r [m], same shape."""
+    a = np.sqrt(3.0) * r / length
+    return (1.0 + a) * np.exp(-a)
+
+
+def lognormal_ei(mu: FloatArray, var: FloatArray, best: float) -> FloatArray:
+    """E[max(b − e^Y, 0)] for Y ~ 𝒩(μ, v): the expected improvement in N below ``best``.
+
+    E = b Φ(α) − e^{μ + v/2} Φ(α − √v), α = (ln b − μ)/√v; for v = 0 it is max(b − e^μ, 0).
+
+    Args:
+        mu: Posterior means of ln N, shape (m,).
+        var: Posterior variances of ln N >= 0, shape (m,).
+        best: The incumbent b > 0, in units of N.
+
+    Returns:
+        Shape (m,), in units of N (frames), >= 0.
+    """
+    mu = np.asarray(mu, dtype=float)
+    v = np.maximum(np.asarray(var, dtype=float), 0.0)
+    sd = np.sqrt(v)
+    out = np.maximum(best - np.exp(mu), 0.0)
+    pos = sd > 1e-12
+    if np.any(pos):
+        alpha = (np.log(best) - mu[pos]) / sd[pos]
+        val = best * ndtr(alpha) - np.exp(mu[pos] + 0.5 * v[pos]) * ndtr(alpha - sd[pos])
+        out[pos] = np.maximum(val, 0.0)
+    return out
+
+
+@dataclass(kw_only=True)
+class SafeBoPolicy(BasePolicy):
+    """Energy-aware Bayesian optimisation inside the returnable set (see the module docstring).
+
+    Args:
+        length_short: Length of the well term, in [m].
+        length_long: Length of the basin term, in [m].
+        well_fraction: Share of the prior variance of ln N in the well term before five
+            measurements, in (0, 1).
+        min_prior_sd: Prior standard deviation of ln N before five measurements.
+        well_sd: Smallest prior standard deviation of the well term, in ln N: wherever no
+            measurement is within a few centimetres, a well 30 % deep or more stays possible.
+        min_gain: Stop when no candidate's expected saving reaches this, in units of N.
+        refit_every: Decisions between two marginal-likelihood choices of s² and the share.
+    """
+
+    uses_initial_tour: ClassVar[bool] = False
+
+    length_short: float = 0.03
+    length_long: float = 0.15
+    well_fraction: float = 0.3
+    min_prior_sd: float = 0.5
+    well_sd: float = 0.3
+    min_gain: float = 0.05
+    refit_every: int = 10
+    _hyper: tuple[float, float] | None = field(default=None, repr=False, compare=False)
+    _decisions: int = field(default=0, repr=False, compare=False)
+    _d2: FloatArray | None = field(default=None, repr=False, compare=False)
+    _d2_nodes: list[int] = field(default_factory=list, repr=False, compare=False)
+
+    def _sq_dists(self, nodes: list[int]) -> FloatArray:
+        """Squared distances from every node to each of ``nodes``, shape (n, k), in [m²]."""
+        if nodes[: len(self._d2_nodes)] != self._d2_nodes:
+            self._d2, self._d2_nodes = None, []
+        n, k = self.positions.shape[0], len(nodes)
+        if self._d2 is None or self._d2.shape[1] < k:
+            grown = np.empty((n, max(32, 2 * k)))
+            if self._d2 is not None:
+                grown[:, : len(self._d2_nodes)] = self._d2[:, : len(self._d2_nodes)]
+            self._d2 = grown
+        for node in nodes[len(self._d2_nodes) :]:
+            diff = self.positions - self.positions[node]
+            self._d2[:, len(self._d2_nodes)] = np.einsum("nd,nd->n", diff, diff)
+            self._d2_nodes.append(node)
+        return self._d2[:, :k]
+
+    def _well_var(self, s2: float, share: float) -> float:
+        """Prior variance of the well term: share · s², at least ``well_sd``²."""
+        return max(share * s2, self.well_sd**2)
+
+    def _kernel(self, d2: FloatArray, s2: float, share: float) -> FloatArray:
+        r = np.sqrt(d2)
+        return self._well_var(s2, share) * _matern32(r, self.length_short) + (
+            1.0 - share
+        ) * s2 * _matern32(r, self.length_long)
+
+    def _noise_var(self) -> float:
+        """Noise variance of one measured ln N: (2 e)² plus a 10⁻³ floor."""
+        return (2.0 * self.estimator_noise) ** 2 + 1e-3
+
+    def _hyperparameters(self, d2kk: FloatArray, y: FloatArray, refit: bool) -> tuple[float, float]:
+        """(s², share) by marginal likelihood over the grid, or the defaults before five."""
+        if y.size < 5:
+            return self.min_prior_sd**2, self.well_fraction
+        if self._hyper is not None and not refit:
+            return self._hyper
+        r = y - y.mean()
+        dist = np.sqrt(d2kk)
+        short = _matern32(dist, self.length_short)
+        long = _matern32(dist, self.length_long)
+        eye = self._noise_var() * np.eye(y.size)
+        best, choice = np.inf, (self.min_prior_sd**2, self.well_fraction)
+        for share in _SHARE_GRID:
+            for s2 in _S2_GRID:
+                k = self._well_var(s2, share) * short + (1.0 - share) * s2 * long
+                chol = cho_factor(k + eye, lower=True)
+                nll = 0.5 * r @ cho_solve(chol, r) + np.log(np.diag(chol[0])).sum()
+                if nll < best - 1e-12:
+                    best, choice = float(nll), (float(s2), float(share))
+        self._hyper = choice
+        return choice
+
+    def posterior(self, *, refit: bool = False) -> tuple[FloatArray, FloatArray]:
+        """Posterior mean and variance of ln N at every node, shape (n,) each.
+
+        Args:
+            refit: Choose s² and the share again by marginal likelihood (else the last choice).
+        """
+        nodes = list(self.explored)
+        y = np.log(np.fromiter(self.explored.values(), dtype=float))
+        d2 = self._sq_dists(nodes)  # (n, k)
+        prior_mean = float(y.mean())
+        s2, share = self._hyperparameters(d2[nodes], y, refit or self._hyper is None)
+        kxx = self._kernel(d2[nodes], s2, share) + self._noise_var() * np.eye(len(nodes))
+        chol = cho_factor(kxx, lower=True)
+        kx = self._kernel(d2, s2, share)  # (n, k)
+        mean = prior_mean + kx @ cho_solve(chol, y - prior_mean)
+        v = solve_triangular(chol[0], kx.T, lower=True)  # (k, n)
+        prior_var = self._well_var(s2, share) + (1.0 - share) * s2
+        var = np.maximum(prior_var - np.einsum("kn,kn->n", v, v), 0.0)
+        return mean, var
+
+    def surrogate(self) -> FloatArray | None:
+        """The posterior mean of N at every node, exp(mean of ln N), shape (n,), or None."""
+        if not self.explored:
+            return None
+        return np.exp(self.posterior()[0])
+
+    def _incumbent(self, mean: FloatArray) -> int:
+        """The measured node of lowest posterior mean (ties to the lower index)."""
+        nodes = np.fromiter(self.explored, dtype=np.int64)
+        order = np.lexsort((nodes, mean[nodes]))
+        return int(nodes[order[0]])
+
+    def decide(self, current: int, energy_left: float) -> Decision:
+        """The candidate of largest EI_N − λ ΔE in the returnable set, or the way home."""
+        with _one_blas_thread():
+            return self._decide(current, energy_left)
+
+    def _decide(self, current: int, energy_left: float) -> Decision:
+        mask, home, low = self.explorable(current, energy_left)
+        mask[current] = False
+        mask[np.fromiter(self.explored, dtype=np.int64)] = False
+        cand = np.flatnonzero(mask)
+        if cand.size == 0:
+            return self.finish(current, energy_left)
+        refit = self._decisions % self.refit_every == 0
+        self._decisions += 1
+        mean, var = self.posterior(refit=refit)
+        best = float(np.exp(mean[self._incumbent(mean)]))
+        ei = lognormal_ei(mean[cand], var[cand], best)
+        if ei.max() < self.min_gain:
+            return self.finish(current, energy_left)
+        row = self.rows.row(current)
+        back = self.rows.column(home)
+        detour = np.maximum(row[cand] + back[cand] - back[current], 0.0)
+        price = ei.max() / max(energy_left, 1e-9)
+        score = ei - price * detour
+        k = int(np.lexsort((cand, detour, -score))[0])
+        if score[k] <= 0.0:
+            return self.finish(current, energy_left)
+        return Decision(
+            next_node=int(cand[k]),
+            value=float(np.exp(mean[cand[k]])),
+            n_feasible=int(np.count_nonzero(row <= energy_left)),
+            n_explorable=int(cand.size + 1),
+            low_energy=low,
+            exp_min=home,
+        )
+
+    def finish(self, current: int, energy_left: float) -> Decision:
+        """End at the measured node of lowest posterior mean, or else at the best measured node.
+
+        The lowest-posterior node is chosen only if the best measured node stays reachable
+        from it with the energy left.
+        """
+        base = super().finish(current, energy_left)
+        if not self.explored:
+            return base
+        with _one_blas_thread():
+            mean, _ = self.posterior()
+        target = self._incumbent(mean)
+        home = self.home()
+        row = self.rows.row(current)
+        ok = returnable_mask(row[[target]], self.rows.column(home)[[target]], energy_left)[0]
+        if target == home or not ok:
+            return base
+        return Decision(
+            next_node=target,
+            value=float(np.exp(mean[target])),
+            n_feasible=base.n_feasible,
+            n_explorable=base.n_explorable,
+            low_energy=base.low_energy,
+            exp_min=home,
+        )
