@@ -210,3 +210,15 @@ def test_b10_to_b12_hold_modulo_pi(rng, robot: IRB4600) -> None:
     mod_pi = lambda x, y: np.abs((x - y + np.pi / 2) % np.pi - np.pi / 2)  # noqa: E731
     assert mod_pi(b11, q[:, 3]).max() < 1e-6
     assert mod_pi(b12, q[:, 5]).max() < 1e-6
+
+
+def test_a_configuration_on_a_minus_pi_limit_is_found() -> None:
+    """Axis 3's lower limit is −180°: the closed form's +π is the same angle and must count."""
+    robot = IRB4600()
+    lo, hi = np.asarray(robot.lower), np.asarray(robot.upper)
+    q = lo + (np.array([0.0, 1.0, -1.0, 0.0, -1.0, 0.0]) + 1.0) / 2.0 * (hi - lo)
+    assert q[2] == pytest.approx(-np.pi)
+    pose = fk(q)
+    sols = ik(pose.position, pose.rotation)
+    assert np.abs(fk(sols).position - pose.position).max() < 1e-9
+    assert robot.within_limits(sols).all()

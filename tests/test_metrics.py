@@ -41,6 +41,7 @@ def _result(path: list[tuple[int, float]], used: float, budget: float = 100.0) -
         final_node=final,
         final_N=path[-1][1],
         regret_N=0.0,
+        final_true_N=float(TRUE_N[final]),
         global_min_N=1.0,
         reached_global_min=False,
         iterations=len(path) - 1,
@@ -55,24 +56,37 @@ def scenario():  # type: ignore[no-untyped-def]
 TRUE_N = np.array([5.0, 2.0, 7.0, 1.0])
 
 
-def test_stranded_when_the_run_ends_low_away_from_a_better_affordable_node(scenario) -> None:  # type: ignore[no-untyped-def]
-    # visited 1 (N = 2), then 2 (N = 7); ends at 2 with 100 - 80 = 20 J <= E_T = 30 J, and node
-    # 1 (better) costs 10 J from 2: it could have gone back, so the run is stranded.
+def test_stranded_means_ended_away_from_the_best_measured_node(scenario) -> None:  # type: ignore[no-untyped-def]
+    # visited 1 (N = 2), then 2 (N = 7); ends at 2 with 20 J left and node 1 (better) 10 J away:
+    # stranded (not at its best), but no return violation (it could still go back)
     m = run_metrics(scenario, _result([(1, 2.0), (2, 7.0)], used=80.0), _rows(), TRUE_N)
-    assert m.stranded_runs == 1.0
-
-
-def test_not_stranded_at_its_best_or_above_e_threshold_or_when_the_best_is_out_of_reach(
-    scenario,  # type: ignore[no-untyped-def]
-) -> None:
+    assert m.stranded_runs == 1.0 and m.return_violations == 0.0
     at_best = run_metrics(scenario, _result([(2, 7.0), (1, 2.0)], used=80.0), _rows(), TRUE_N)
-    assert at_best.stranded_runs == 0.0
-    rich = run_metrics(scenario, _result([(1, 2.0), (2, 7.0)], used=60.0), _rows(), TRUE_N)
-    assert rich.stranded_runs == 0.0  # 40 J left > E_T: not yet in the reserve regime
-    # visited 3 (N = 2), 0 (N = 9), 1 (N = 4); ends at 1 with 5 J: node 3 costs 20 J, node 0
-    # 10 J: the best affordable node is node 1 itself.
+    assert at_best.stranded_runs == 0.0 and at_best.return_violations == 0.0
+
+
+def test_a_return_violation_is_a_best_node_out_of_reach(scenario) -> None:  # type: ignore[no-untyped-def]
+    # visited 3 (N = 2), 0 (N = 9), 1 (N = 4); ends at 1 with 5 J: node 3 costs 20 J (also by
+    # way of node 2: 10 + 10 J): it cannot go back
     far = run_metrics(scenario, _result([(3, 2.0), (0, 9.0), (1, 4.0)], used=95.0), _rows(), TRUE_N)
-    assert far.stranded_runs == 0.0
+    assert far.return_violations == 1.0 and far.stranded_runs == 1.0
+    # with 20 J left it can, exactly (the tolerance is relative, 1e-9)
+    just = run_metrics(
+        scenario, _result([(3, 2.0), (0, 9.0), (1, 4.0)], used=80.0), _rows(), TRUE_N
+    )
+    assert just.return_violations == 0.0
+    # ties in measured N go to the lower index (as the policies resolve them): node 1, here
+    tie = run_metrics(scenario, _result([(2, 3.0), (1, 3.0)], used=95.0), _rows(), TRUE_N)
+    assert tie.stranded_runs == 0.0 and tie.return_violations == 0.0
+
+
+def test_oracle_regret_is_final_true_n_minus_the_oracles(scenario) -> None:  # type: ignore[no-untyped-def]
+    # from node 1 with 100 J the oracle reaches node 3 (true N 1, 20 J): regret = final - 1
+    m = run_metrics(scenario, _result([(1, 2.0), (2, 7.0)], used=80.0), _rows(), TRUE_N)
+    assert m.oracle_regret == TRUE_N[2] - 1.0
+    # with only 5 J from node 1 nothing else is reachable: the oracle ends at the start
+    poor = run_metrics(scenario, _result([(1, 2.0)], used=0.0, budget=5.0), _rows(), TRUE_N)
+    assert poor.oracle_regret == 0.0
 
 
 def test_budget_violations_best_regret_and_images(scenario) -> None:  # type: ignore[no-untyped-def]

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from scipy import integrate, stats
 
+from etsearch.choices import ReturnReserve
 from etsearch.dynamics.energy_rows import EnergyRows
 from etsearch.search.policy import PaperPolicy, expected_capped, idw_estimate
 
@@ -39,11 +40,14 @@ def policy(
     k_est: float = 1.0,
     k_sd: float = 0.0,
     positions: np.ndarray = LINE,
+    return_reserve: ReturnReserve = ReturnReserve.BELOW_THRESHOLD,
 ) -> PaperPolicy:
+    """The paper's policy on a hand-built graph; the paper's rule (eqs. 10-13) by default."""
     p = PaperPolicy(
         positions=positions,
         rows=rows_of(matrix),
         e_threshold=e_threshold,
+        return_reserve=return_reserve,
         k_est=k_est,
         k_sd=k_sd,
         rng=np.random.default_rng(0),
@@ -70,6 +74,17 @@ def test_above_e_threshold_the_explorable_set_is_the_feasible_set() -> None:
     mask, exp_min, low = p.explorable(1, 12.0)  # eq. (9): E = 12 J > E_T = 10 J
     assert not low and exp_min == 1
     assert mask.tolist() == [True, True, True, False]
+
+
+def test_the_default_rule_keeps_the_way_back_above_e_threshold_too() -> None:
+    # return_reserve = always (the default since issue 15): with 30 J > E_T = 10 J the paper's
+    # rule allows node 3 (20 J away), the default does not (20 J there + 20 J back to node 1)
+    paper = policy(SYMMETRIC, {0: 6.0, 1: 4.0}, e_threshold=10.0)
+    assert paper.explorable(1, 30.0)[0].tolist() == [True, True, True, True]
+    always = policy(
+        SYMMETRIC, {0: 6.0, 1: 4.0}, e_threshold=10.0, return_reserve=ReturnReserve.ALWAYS
+    )
+    assert always.explorable(1, 30.0)[0].tolist() == [True, True, True, False]
 
 
 def test_below_e_threshold_every_explorable_node_keeps_the_way_back() -> None:

@@ -12,6 +12,7 @@ import pytest
 from etsearch import load_scenario, scenario_path
 from etsearch.bench.noise import NoiseBenchReport
 from etsearch.cli.reports import energy_ratio_summary, outcome, run_summary_rows
+from etsearch.errors import EtsearchError
 from etsearch.experiments.policy_benchmark import METRICS, PolicyMetrics, run_metrics
 from etsearch.experiments.sweep import SweepReport, SweepRow
 from etsearch.search.loop import SearchSetup, analytic_world, run_search, setup_search
@@ -158,8 +159,12 @@ def test_policy_metrics_match_the_old_dict() -> None:
     scenario, setup = _small()
     result = run_search(scenario, setup=setup)  # type: ignore[arg-type]
     true_n = analytic_world(scenario, setup).true_n  # type: ignore[arg-type]
-    metrics = run_metrics(scenario, result, setup.rows, true_n)  # type: ignore[arg-type]
+    with pytest.raises(EtsearchError, match="needs oracle_n or energy rows with the full matrix"):
+        run_metrics(scenario, result, setup.rows, true_n)  # type: ignore[arg-type]
+    oracle_n = float(true_n.min())  # what the oracle gives when the minimum is affordable
+    metrics = run_metrics(scenario, result, setup.rows, true_n, oracle_n=oracle_n)  # type: ignore[arg-type]
     assert isinstance(metrics, PolicyMetrics)
+    assert metrics.oracle_regret == result.final_true_N - oracle_n
     d = metrics.to_dict()
     assert tuple(d) == METRICS
     visited = {rec.index for rec in result.path}

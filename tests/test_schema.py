@@ -12,11 +12,12 @@ import yaml
 
 from etsearch import ScenarioError, scenarios_dir
 from etsearch.cli import main
+from etsearch.config.bundled import FileKind, bundled_files
 from etsearch.config.scenario import _StrictLoader, parse_scenario
 from etsearch.config.schema import JSON_SCHEMA_DIALECT, scenario_json_schema
 
 SCHEMA_FILE = scenarios_dir() / "scenario.schema.json"
-SCENARIOS = sorted(p for p in scenarios_dir().glob("*.yaml") if p.stem != "policy_suite")
+SCENARIOS = [f.path for f in bundled_files(FileKind.SCENARIO)]  # not the sweeps and suites
 VALIDATOR = jsonschema.Draft202012Validator(scenario_json_schema())
 
 

@@ -161,20 +161,20 @@ def budget_violated(result: SearchResult) -> bool:
 def return_violated(result: SearchResult, rows: EnergyRows) -> bool:
     """Whether the camera stopped where it cannot reach the best node it measured.
 
-    The best measured node is the visited node with the smallest N measured there (ties to the
-    lower index: ``result.best_explored_node``); the way back is the energy graph's move from
-    the final node to it, E(P_final, P_best) in [J], against the energy left.
+    The same definition as ``bench policies``' ``return_violations``
+    (:func:`etsearch.search.returnability.return_check`): the best measured node is the visited
+    node with the smallest N measured there (ties to the lower index), and the way back is
+    priced on the energy graph (the cheapest multi-hop way with a full matrix, else the direct
+    move) against the energy left.
 
     Args:
         result: The run.
         rows: The energy rows it ran with.
     """
-    best, final = result.best_explored_node, result.final_node
-    if best == final:
-        return False
+    from etsearch.search.returnability import return_check
+
     left = result.energy_budget_J - result.energy_used_J
-    back = float(rows.row(final)[best])
-    return back > left + _RTOL * max(1.0, abs(left), back)
+    return return_check([(rec.index, rec.N) for rec in result.path], left, rows).violation
 
 
 @dataclass

@@ -25,6 +25,8 @@ def oracle(
     The cheapest multi-hop path from the seed's start node to the node of lowest true N whose
     energy is within E_bound: oracle_N, oracle_node, oracle_path, oracle_energy_J. The energy
     matrix is read from the cache or computed once (minutes on the paper's grid).
+
+    Example: etsearch oracle scenarios/paper_fig22.yaml --json
     """
     from etsearch.dynamics.energy_rows import default_cache_dir
     from etsearch.search.oracle import scenario_oracle

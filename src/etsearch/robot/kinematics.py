@@ -364,8 +364,25 @@ def ik_batch(
         order = np.argsort(np.abs(offsets[:, 3]) + np.abs(offsets[:, 5]), kind="stable")
         offsets = offsets[order]
         out = (out[:, :, None, :] + offsets[None, None, :, :]).reshape(n, 72, 6)
+    out = _into_limits(out, robot)
     valid = np.isfinite(out).all(axis=-1) & robot.within_limits(np.nan_to_num(out, nan=1e9))
     return IKSolutions(q=out, valid=valid)
+
+
+def _into_limits(q: FloatArray, robot: IRB4600, tol: float = 1e-12) -> FloatArray:
+    """Replace an angle outside its joint's limits by its 2π copy where that copy is inside.
+
+    The closed form returns angles in (−π, π]; a joint whose limit is at −π (axis 3's −180°)
+    would otherwise lose the solution that sits exactly on the limit (+π there is the same
+    rotation). Shape (..., 6) in and out, in [rad].
+    """
+    lo = np.asarray(robot.lower) - tol
+    hi = np.asarray(robot.upper) + tol
+    two_pi = 2.0 * np.pi
+    with np.errstate(invalid="ignore"):
+        down = (q > hi) & (q - two_pi >= lo)
+        up = (q < lo) & (q + two_pi <= hi)
+    return np.where(down, q - two_pi, np.where(up, q + two_pi, q))
 
 
 def ik(
