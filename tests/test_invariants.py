@@ -26,12 +26,19 @@ ROWS = EnergyRows(
 
 
 def _result(final: int, best: int, used: float, lefts: tuple[float, ...] = ()) -> SimpleNamespace:
+    """A run that measured N = 1 at ``best`` and ended at ``final`` (N = 5 there)."""
+    visits = [(best, 1.0)] + ([(final, 5.0)] if final != best else [])
+    visits += [(final, 5.0)] * max(0, len(lefts) - len(visits))
+    energies = list(lefts) + [0.0] * (len(visits) - len(lefts))
     return SimpleNamespace(
         final_node=final,
         best_explored_node=best,
         energy_budget_J=100.0,
         energy_used_J=used,
-        path=[SimpleNamespace(energy_left_J=e) for e in lefts],
+        path=[
+            SimpleNamespace(index=i, N=n, energy_left_J=e)
+            for (i, n), e in zip(visits, energies, strict=True)
+        ],
     )
 
 

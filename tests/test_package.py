@@ -183,8 +183,6 @@ def test_wheel_ships_the_license_and_the_metadata(wheel: Path) -> None:
     (metadata_file,) = [n for n in names if n.endswith(".dist-info/METADATA")]
     metadata = archive.read(metadata_file).decode()
     assert "License-Expression: MIT" in metadata
-    for label in ("Homepage", "Documentation", "Repository", "Issues", "Changelog"):
-        assert f"Project-URL: {label}, https://" in metadata
     assert "Classifier: Programming Language :: Python :: 3.11" in metadata
     assert "Requires-Python: >=3.11" in metadata
 

@@ -22,10 +22,8 @@ from etsearch.dynamics.drive_train import (
     PAYLOAD_OFFSET_M,
     DriveTrainCheck,
     GravityLoad,
-    _margin,
-    _ratio,
     _read_only,
-    holds_the_arm,
+    assemble_check,
 )
 from etsearch.errors import ArgumentError
 from etsearch.robot.arms import arm_spec, load_arm_pinocchio
@@ -108,26 +106,6 @@ def check_arm_drive_train(
     payload = arm_spec(robot).payload_kg if payload_kg is None else float(payload_kg)
     load = arm_worst_gravity(robot, payload)
     model = arm_with_payload_model(robot, payload)
-    motor_speed = _read_only(motors.r * np.asarray(model.velocityLimit, dtype=float))
-    holds, _, current = holds_the_arm(motors, load.torque)
+    motor_speed = motors.r * np.asarray(model.velocityLimit, dtype=float)
     inertia = pin.crba(model, model.createData(), np.zeros(model.nq))
-    link = _read_only(np.diag(inertia).copy())
-    return DriveTrainCheck(
-        motors=motors,
-        payload_kg=payload,
-        motor_speed=motor_speed,
-        speed_over_rated=_ratio(motor_speed, motors.n_rated),
-        speed_over_max=_ratio(motor_speed, motors.n_max),
-        gravity=load.torque,
-        gravity_pose=load.pose,
-        peak_joint_torque=_read_only(motors.T_peak * motors.r),
-        rated_joint_torque=_read_only(motors.T_rated * motors.r),
-        peak_margin=_margin(motors.T_peak * motors.r, load.torque),
-        rated_margin=_margin(motors.T_rated * motors.r, load.torque),
-        holding_current=_read_only(current),
-        holding_over_rated=_ratio(current, motors.I_rated),
-        reflected_inertia=_read_only(motors.reflected_inertia.copy()),
-        link_inertia=link,
-        inertia_ratio=_read_only(motors.reflected_inertia / link),
-        holds=_read_only(holds),
-    )
+    return assemble_check(motors, payload, motor_speed, load, np.diag(inertia))

@@ -350,19 +350,40 @@ def check_drive_train(
         Per-joint figures and verdicts.
     """
     load = worst_gravity(float(payload_kg), robot)
-    motor_speed = _read_only(motors.r * np.asarray(robot.max_speed, dtype=float))
-    holds, _, current = holds_the_arm(motors, load.torque)
+    motor_speed = motors.r * np.asarray(robot.max_speed, dtype=float)
     model = arm_with_payload(float(payload_kg))
     import pinocchio as pin
 
     inertia = pin.crba(model, model.createData(), np.asarray(TYPICAL_POSE, dtype=float))
-    link = _read_only(np.diag(inertia).copy())
+    return assemble_check(motors, float(payload_kg), motor_speed, load, np.diag(inertia))
+
+
+def assemble_check(
+    motors: MotorParameters,
+    payload_kg: float,
+    motor_speed: FloatArray,
+    load: GravityLoad,
+    link_inertia: FloatArray,
+) -> DriveTrainCheck:
+    """The figures and verdicts of checks (a)–(d), from what an arm's checker measured.
+
+    Args:
+        motors: The drive train.
+        payload_kg: The payload the loads were computed with, in [kg].
+        motor_speed: Motor speed at each axis' top speed, shape (6,), in [rad/s].
+        load: The worst static gravity load and its pose.
+        link_inertia: The link side's inertia about each axis at the typical pose, shape (6,),
+            in [kg·m²] (the diagonal of M(q)).
+    """
+    holds, _, current = holds_the_arm(motors, load.torque)
+    link = _read_only(np.asarray(link_inertia, dtype=float).copy())
+    speed = _read_only(np.asarray(motor_speed, dtype=float))
     return DriveTrainCheck(
         motors=motors,
         payload_kg=float(payload_kg),
-        motor_speed=motor_speed,
-        speed_over_rated=_ratio(motor_speed, motors.n_rated),
-        speed_over_max=_ratio(motor_speed, motors.n_max),
+        motor_speed=speed,
+        speed_over_rated=_ratio(speed, motors.n_rated),
+        speed_over_max=_ratio(speed, motors.n_max),
         gravity=load.torque,
         gravity_pose=load.pose,
         peak_joint_torque=_read_only(motors.T_peak * motors.r),
