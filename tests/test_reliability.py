@@ -14,6 +14,7 @@ import subprocess
 import sys
 import time
 import tracemalloc
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -354,8 +355,16 @@ def test_a_bad_mujoco_gl_is_one_line() -> None:
     assert lib.returncode == 0 and "is not a MuJoCo GL backend" in lib.stdout, lib.stderr
 
 
-def _interrupt(proc: subprocess.Popen[str], after_s: float) -> tuple[float, str]:
-    time.sleep(after_s)
+def _interrupt(
+    proc: subprocess.Popen[str], after_s: float, ready: Callable[[], bool] | None = None
+) -> tuple[float, str]:
+    """Ctrl-C ``proc`` after ``after_s`` seconds, or once ``ready()`` (polled for up to 120 s)."""
+    if ready is None:
+        time.sleep(after_s)
+    else:
+        deadline = time.perf_counter() + 120.0
+        while not ready() and proc.poll() is None and time.perf_counter() < deadline:
+            time.sleep(0.1)
     assert proc.poll() is None, proc.communicate()
     sent = time.perf_counter()
     proc.send_signal(signal.SIGINT)
@@ -377,10 +386,15 @@ def test_ctrl_c_during_a_run_exits_130_within_a_second(tmp_path: Path) -> None:
 def test_ctrl_c_during_a_sweep_says_resume_and_stops_the_workers(tmp_path: Path) -> None:
     sweep = write_small_sweep(tmp_path)
     data = yaml.safe_load(sweep.read_text())
-    sweep.write_text(yaml.safe_dump({**data, "seeds": 40}))
+    sweep.write_text(yaml.safe_dump({**data, "seeds": 2000}))  # far more than can finish
     out = tmp_path / "out"
     proc = _etsearch("sweep", str(sweep), "--workers", "2", "--out", str(out))
-    took, err = _interrupt(proc, 10.0)
+
+    def underway() -> bool:  # the first runs are logged: the workers are busy
+        runs = out / "runs.jsonl"
+        return runs.is_file() and runs.read_text(encoding="utf-8").count("\n") >= 2
+
+    took, err = _interrupt(proc, 0.0, ready=underway)
     assert proc.returncode == 130, err
     assert took < 1.0
     lines = err.strip().splitlines()
