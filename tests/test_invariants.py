@@ -60,6 +60,8 @@ def test_random_cases_cover_every_policy_and_are_seeded() -> None:
     a, b = inv.random_cases(20, seed=3), inv.random_cases(20, seed=3)
     assert a == b and a != inv.random_cases(20, seed=4)
     assert {c.policy for c in a} == set(POLICY_NAMES)
+    # every configuration runs the guaranteed rule (the base scenario keeps the paper's)
+    assert all("policy.return_reserve=always" in c.overrides for c in a)
     kinds = {
         json.loads(o.split("=", 1)[1])["kind"] for c in a for o in c.overrides if "field=" in o
     }

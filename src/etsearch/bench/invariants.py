@@ -112,6 +112,9 @@ def _field(rng: np.random.Generator) -> list[str]:
 def random_cases(runs: int, seed: int = 0, grids: Sequence[float] = GRIDS) -> list[InvariantCase]:
     """``runs`` random configurations drawn from ``seed``; policies in turn, so all occur.
 
+    Every configuration runs under ``policy.return_reserve: always``, the rule whose way back
+    the counts check (the paper's ``below_threshold`` rule can end out of reach by design).
+
     Args:
         runs: How many, >= 1.
         seed: Seed of the draws.
@@ -136,6 +139,9 @@ def random_cases(runs: int, seed: int = 0, grids: Sequence[float] = GRIDS) -> li
             f"policy.k_est={float(10 ** rng.uniform(-0.3, 1.7))}",
             f"policy.k_sd={float(rng.choice([0.0, 10 ** rng.uniform(0.0, 2.3)]))}",
             f"policy.evaluation={rng.choice(['expected', 'sampled'])}",
+            # the guaranteed protocol (the default); the base scenario, paper_fig22.yaml, keeps
+            # the paper's below-E_T rule for Figure 22, which promises no way back above E_T
+            "policy.return_reserve=always",
             f"noise.estimator_noise={float(rng.choice([0.0, rng.uniform(0.0, 0.3)]))}",
             *_field(rng),
         ]
