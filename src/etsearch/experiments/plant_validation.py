@@ -31,13 +31,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from etsearch.assets import load_pinocchio_arm
 from etsearch.config.scenario import MismatchConfig, Scenario
 from etsearch.dynamics.energy import EnergyModel
 from etsearch.errors import ArgumentError
 from etsearch.robot.space import camera_configurations
-from etsearch.sim.cell import build_cell
-from etsearch.sim.moves import CellSimulator
 from etsearch.sim.plant import plant_motors
 
 __all__ = ["MISMATCH_PRESETS", "CaseResult", "PlantValidation", "validate_plant"]
@@ -178,39 +175,9 @@ def _simulate(
     scales: FloatArray,
 ) -> tuple[FloatArray, FloatArray, FloatArray, float]:
     """Measured energy, time at a limit and tracking error of each move, and the settled share."""
-    sim_cfg, energy = scenario.simulation, scenario.energy
-    nominal = energy.motors.parameters()
-    plant = plant_motors(
-        nominal,
-        friction_scale=mismatch.friction_scale,
-        K_m_scale=mismatch.K_m_scale,
-        R_scale=mismatch.R_scale,
-    )
-    balanced = energy.gravity == "balanced"
-    cell = build_cell(
-        scenario.geometry(),
-        plant,
-        motor_torque_limit=sim_cfg.motor_torque_limit_Nm,
-        gravity_balanced=balanced,
-        payload_kg=mismatch.payload_kg,
-        friction_Nm=mismatch.friction_Nm,
-        link_mass_scale=mismatch.link_mass_scale,
-        timestep=sim_cfg.timestep,
-        resolution=(672, 376),
-    )
-    sim = CellSimulator(
-        cell,
-        load_pinocchio_arm("camera"),
-        nominal,
-        tau_in=energy.tau_in,
-        settling_band=energy.settling_band,
-        regeneration=energy.regeneration,
-        hold_s=sim_cfg.hold_s,
-        timeout_s=sim_cfg.timeout_s,
-        gravity_balanced=balanced,
-        trajectory_hz=0.0,
-        plant=plant,
-    )
+    from etsearch.sim.world import build_simulator
+
+    _, _, sim = build_simulator(scenario, mismatch, resolution=(672, 376), trajectory_hz=0.0)
     measured, saturated, tracking, settled = [], [], [], 0
     for (qa, qb), scale in zip(pairs, scales, strict=True):
         sim.reset(qa)

@@ -20,10 +20,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from etsearch.assets import load_pinocchio_arm
-from etsearch.config.scenario import Scenario
+from etsearch.config.scenario import MismatchConfig, Scenario
 from etsearch.dynamics.energy_rows import EnergyRows
+from etsearch.robot.motors import MotorParameters
 from etsearch.search.world import MeasuredMove, Measurement, MoveOutcome
-from etsearch.sim.cell import build_cell
+from etsearch.sim.cell import Cell, build_cell
 from etsearch.sim.frames import FrameTaker
 from etsearch.sim.moves import CellSimulator
 from etsearch.sim.plant import plant_motors
@@ -32,6 +33,64 @@ from etsearch.vision.fields import NoiseField
 __all__ = ["MujocoWorld"]
 
 FloatArray = NDArray[np.float64]
+
+
+def build_simulator(
+    scenario: Scenario,
+    mismatch: MismatchConfig,
+    *,
+    resolution: tuple[int, int],
+    trajectory_hz: float = 50.0,
+) -> tuple[MotorParameters, Cell, CellSimulator]:
+    """The simulated camera arm of a scenario, with ``mismatch`` applied to the plant only.
+
+    Args:
+        scenario: Its energy, scene and simulation sections set the drives, the cell and the
+            controller (which keeps the nominal motors).
+        mismatch: How the plant differs from the nominal model.
+        resolution: The cameras' (width, height), in [px].
+        trajectory_hz: Rate of the joint log kept with each move, in [Hz] (0: none).
+
+    Returns:
+        The plant's drives, the compiled cell and the simulator.
+    """
+    sim_cfg, scene, energy = scenario.simulation, scenario.scene, scenario.energy
+    nominal = energy.motors.parameters()
+    plant = plant_motors(
+        nominal,
+        friction_scale=mismatch.friction_scale,
+        K_m_scale=mismatch.K_m_scale,
+        R_scale=mismatch.R_scale,
+    )
+    balanced = energy.gravity == "balanced"
+    cell = build_cell(
+        scenario.geometry(),
+        plant,
+        resolution=resolution,
+        light_rig=scene.light_rig,
+        light_scale=scene.light_scale,
+        headlight=scene.headlight,
+        motor_torque_limit=sim_cfg.motor_torque_limit_Nm,
+        gravity_balanced=balanced,
+        payload_kg=mismatch.payload_kg,
+        friction_Nm=mismatch.friction_Nm,
+        link_mass_scale=mismatch.link_mass_scale,
+        timestep=sim_cfg.timestep,
+    )
+    sim = CellSimulator(
+        cell,
+        load_pinocchio_arm("camera"),
+        nominal,
+        tau_in=energy.tau_in,
+        settling_band=energy.settling_band,
+        regeneration=energy.regeneration,
+        hold_s=sim_cfg.hold_s,
+        timeout_s=sim_cfg.timeout_s,
+        gravity_balanced=balanced,
+        trajectory_hz=trajectory_hz,
+        plant=plant,
+    )
+    return plant, cell, sim
 
 
 class MujocoWorld:
@@ -61,42 +120,9 @@ class MujocoWorld:
         self.configurations = configurations
         self.rows = rows
         self.field = field
-        sim_cfg, scene, energy = scenario.simulation, scenario.scene, scenario.energy
-        motors = energy.motors.parameters()
-        mismatch = sim_cfg.mismatch
         #: The drives as the plant has them (the mismatch applied to the nominal ones).
-        self.plant = plant_motors(
-            motors,
-            friction_scale=mismatch.friction_scale,
-            K_m_scale=mismatch.K_m_scale,
-            R_scale=mismatch.R_scale,
-        )
-        balanced = energy.gravity == "balanced"
-        self.cell = build_cell(
-            scenario.geometry(),
-            self.plant,
-            resolution=scenario.robot.resolution,
-            light_rig=scene.light_rig,
-            light_scale=scene.light_scale,
-            headlight=scene.headlight,
-            motor_torque_limit=sim_cfg.motor_torque_limit_Nm,
-            gravity_balanced=balanced,
-            payload_kg=mismatch.payload_kg,
-            friction_Nm=mismatch.friction_Nm,
-            link_mass_scale=mismatch.link_mass_scale,
-            timestep=sim_cfg.timestep,
-        )
-        self.sim = CellSimulator(
-            self.cell,
-            load_pinocchio_arm("camera"),
-            motors,
-            tau_in=energy.tau_in,
-            settling_band=energy.settling_band,
-            regeneration=energy.regeneration,
-            hold_s=sim_cfg.hold_s,
-            timeout_s=sim_cfg.timeout_s,
-            gravity_balanced=balanced,
-            plant=self.plant,
+        self.plant, self.cell, self.sim = build_simulator(
+            scenario, scenario.simulation.mismatch, resolution=scenario.robot.resolution
         )
         self.frames = FrameTaker(
             scenario, self.cell.model, field if scenario.noise.source == "field" else None
