@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import shutil
 import subprocess
 import sys
@@ -317,8 +318,10 @@ def test_validate_refuses_motors_that_cannot_hold_the_arm(tmp_path: Path) -> Non
 
 
 def test_bench_energy_prints_the_four_figures() -> None:
-    out = etsearch("bench", "energy", "--json", "--targets", "300", "--repeats", "1")
+    out = etsearch("--progress", "bench", "energy", "--json", "--targets", "300", "--repeats", "1")
     assert out.returncode == 0, out.stderr
+    # A bar with its count and ETA on stderr (forced: stderr is a pipe here), none on stdout.
+    assert re.search(r"energy row: timed steps.*\d+/\d+.*ETA", out.stderr), out.stderr[-400:]
     figures = json.loads(out.stdout)
     for key in ("row_s", "floor_s", "ratio", "max_rel_error"):
         assert figures[key] > 0
@@ -329,8 +332,10 @@ def test_bench_energy_prints_the_four_figures() -> None:
 
 def test_bench_search_prints_its_figures() -> None:
     fig22 = str(scenario_path("paper_fig22"))
-    out = etsearch("bench", "search", fig22, "--json", "--decisions", "5", *FAST)
+    out = etsearch("--progress", "bench", "search", fig22, "--json", "--decisions", "5", *FAST)
     assert out.returncode == 0, out.stderr
+    assert re.search(r"timed decisions.*5/5.*ETA", out.stderr), out.stderr[-400:]
+    assert "one run: % of the budget spent" in out.stderr
     figures = json.loads(out.stdout)
     assert figures["decision_ms"] > 0 and figures["run_s"] > 0
     assert figures["explored"] == 50 or figures["explored"] == figures["nodes"]

@@ -240,8 +240,10 @@ def test_simulated_moves_are_deterministic(scenario, configurations) -> None:
 
 def test_the_validation_passes_and_can_fail(scenario) -> None:
     presets = {"R_x1.3": MismatchConfig(R_scale=1.3), "payload": MismatchConfig(payload_kg=20)}
-    result = validate_plant(scenario, moves=3, presets=presets)
+    calls: list[tuple[int, int]] = []
+    result = validate_plant(scenario, moves=3, presets=presets, progress=lambda *a: calls.append(a))
     assert result.passed, result.to_dict()
+    assert calls == [(k, 9) for k in range(1, 10)]  # 3 moves on each of 3 plants
     nominal, warm, heavy = result.cases
     assert 0.97 < np.median(nominal.ratio) < 1.0  # the step's small deficit, docs/cell.md
     assert np.median(warm.measured_shift) > 1.02  # copper loss is a fifth of these moves
@@ -277,7 +279,17 @@ def test_the_validation_passes_and_can_fail(scenario) -> None:
 
 def test_bench_plant_prints_the_validation() -> None:
     out = subprocess.run(
-        [sys.executable, "-m", "etsearch", "bench", "plant", "--moves", "2", "--json"],
+        [
+            sys.executable,
+            "-m",
+            "etsearch",
+            "--progress",
+            "bench",
+            "plant",
+            "--moves",
+            "2",
+            "--json",
+        ],
         capture_output=True,
         text=True,
         timeout=300,
@@ -293,6 +305,9 @@ def test_bench_plant_prints_the_validation() -> None:
         "R_x1.3",
     ]
     assert figures["passed"] is True and figures["cpu_s"] > 0 and figures["wall_s"] > 0
+    # The bar counts the moves over all five plants, with an ETA (--progress: stderr is a pipe).
+    assert "simulated moves, all plants" in out.stderr and "10/10" in out.stderr
+    assert "ETA" in out.stderr
 
 
 def test_energies_at_prices_the_moves_on_the_given_reference(scenario, configurations) -> None:

@@ -59,7 +59,7 @@ def test_bench_run_times_a_small_mujoco_run_cold_and_warm(tmp_path: Path) -> Non
     ]
     args = [a for s in sets for a in ("--set", s)]
     out = subprocess.run(
-        [sys.executable, "-m", "etsearch", "bench", "run", "paper", *args, "--json"],
+        [sys.executable, "-m", "etsearch", "--progress", "bench", "run", "paper", *args, "--json"],
         capture_output=True,
         text=True,
         cwd=tmp_path,
@@ -79,6 +79,9 @@ def test_bench_run_times_a_small_mujoco_run_cold_and_warm(tmp_path: Path) -> Non
     assert cold["render"]["calls"] == cold["estimate"]["calls"]  # one eye a measurement
     assert r["help_cpu_s"] > 0 and isinstance(r["targets"]["help_met"], bool)
     assert list(tmp_path.iterdir()) == []  # nothing written where it ran
+    # The bar counts the three timed commands, with an ETA (--progress: stderr is a pipe).
+    assert "timed commands (cold run, warm run, --help)" in out.stderr
+    assert "3/3" in out.stderr and "ETA" in out.stderr
 
 
 def test_bench_run_refuses_a_bad_scenario_at_once(tmp_path: Path) -> None:

@@ -36,8 +36,12 @@ def bench_energy(
     reference_moves: int = 24,
     reference_rate_hz: float = 10_000.0,
     threads: int | None = None,
+    progress: Callable[[int, int], None] | None = None,
 ) -> dict[str, Any]:
     """Time one energy row on the scenario's grid and check its accuracy.
+
+    ``progress(done, total)`` is called after each timed step: the warm-up row, each repeat of
+    the row and of the floor, and each reference move.
 
     * ``row_s``: median wall time of one uncached row from a source node to ``targets`` nodes
       (the shared unit responses are warm, the row cache is cleared before each repeat);
@@ -68,11 +72,21 @@ def bench_energy(
     rows = EnergyRows(model, q[:count] if source < count else np.vstack([q[:count], q[source]]))
     src = source if source < count else count
 
+    steps = 1 + 2 * repeats + min(reference_moves, count)
+    done = [0]
+
+    def step() -> None:
+        done[0] += 1
+        if progress is not None:
+            progress(min(done[0], steps), steps)
+
     first = rows.row_batch(src)  # warms the shared unit responses (incl. time-scaled ones)
+    step()
 
     def one_row() -> None:
         rows.clear()
         rows.row_batch(src)
+        step()
 
     row_s = _median_time(one_row, repeats)
     taus, counts = np.unique(first.scale_s[first.duration_s > 0], return_counts=True)
@@ -84,6 +98,7 @@ def bench_energy(
 
     def floor() -> None:
         model.torques(qs, qs, qs)
+        step()
 
     floor_s = _median_time(floor, repeats)
     moving = np.flatnonzero(first.duration_s > 0)
@@ -94,6 +109,9 @@ def bench_energy(
             rows.configurations[src], rows.configurations[j], reference_rate_hz
         )
         errors.append(abs(first.energy_J[j] / ref - 1.0))
+        step()
+    if progress is not None:
+        progress(steps, steps)
     return {
         "row_s": row_s,
         "floor_s": floor_s,
@@ -125,8 +143,17 @@ def _time_scaled(model: EnergyModel, batch: EnergyBatch) -> int:
     return int(np.count_nonzero(batch.scale_s != model.settings.tau_delay))
 
 
-def bench_search(scenario: Scenario, *, explored: int = 50, decisions: int = 50) -> dict[str, Any]:
+def bench_search(
+    scenario: Scenario,
+    *,
+    explored: int = 50,
+    decisions: int = 50,
+    progress: Callable[[str, int, int], None] | None = None,
+) -> dict[str, Any]:
     """Time the policy and one whole run.
+
+    ``progress(stage, done, total)`` reports the run (stage ``"run"``: the energy spent out of
+    the budget, in whole percent) and the timed decisions (stage ``"decisions"``).
 
     * ``decision_ms``: median wall time of one ``decide`` of the scenario's policy
       (``policy.name``, the paper's by default) with ``explored`` explored nodes, its energy row
@@ -137,10 +164,21 @@ def bench_search(scenario: Scenario, *, explored: int = 50, decisions: int = 50)
     from etsearch.search.baselines import make_policy
     from etsearch.search.loop import run_search, setup_search
 
+    def report(stage: str, done: int, total: int) -> None:
+        if progress is not None:
+            progress(stage, done, total)
+
+    e_bound = max(float(scenario.energy.e_bound), 1e-12)
+
+    def run_progress(_iteration: int, energy_left: float) -> None:
+        spent = min(max(e_bound - energy_left, 0.0), e_bound)
+        report("run", round(100.0 * spent / e_bound), 100)
+
     start = time.perf_counter()
     setup = setup_search(scenario)
-    result = run_search(scenario, setup=setup)
+    result = run_search(scenario, setup=setup, progress=run_progress)
     run_s = time.perf_counter() - start
+    report("run", 100, 100)
     n = setup.positions.shape[0]
     rng = np.random.default_rng(scenario.seed)
     pol = scenario.policy
@@ -163,10 +201,11 @@ def bench_search(scenario: Scenario, *, explored: int = 50, decisions: int = 50)
     budget = float(scenario.energy.e_threshold) * 0.5  # below E_T: the column is needed too
     policy.decide(current, budget)  # fills the row and column caches
     times = []
-    for _ in range(decisions):
+    for done in range(1, decisions + 1):
         t0 = time.perf_counter()
         policy.decide(current, budget)
         times.append(time.perf_counter() - t0)
+        report("decisions", done, decisions)
     return {
         "decision_ms": 1000.0 * statistics.median(times),
         "run_s": run_s,

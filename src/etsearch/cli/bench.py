@@ -19,7 +19,6 @@ from etsearch.cli._common import (
     load,
     print_figures,
     stage_progress,
-    status,
     write_json_atomic,
 )
 from etsearch.files import atomic_write_text, check_output_dir
@@ -39,9 +38,14 @@ def bench_energy_cmd(
     """
     from etsearch.bench.runs import bench_energy
 
-    with status("benchmarking the energy row"):
-        scenario = load(file or str(default_scenario()), set_)
-        result = bench_energy(scenario, targets=targets, repeats=repeats)
+    scenario = load(file or str(default_scenario()), set_)
+    with stage_progress() as update:
+        result = bench_energy(
+            scenario,
+            targets=targets,
+            repeats=repeats,
+            progress=lambda done, total: update("energy row: timed steps", done, total),
+        )
     print_figures(result, as_json)
 
 
@@ -91,9 +95,14 @@ def bench_plant_cmd(
     from etsearch.assets import scenario_path
     from etsearch.experiments.plant_validation import validate_plant
 
+    scenario = load(file or str(scenario_path("paper_fig22")), set_)
     wall, cpu = time.perf_counter(), time.process_time()
-    with status(f"simulating {moves} moves on 5 plants"):
-        result = validate_plant(load(file or str(scenario_path("paper_fig22")), set_), moves=moves)
+    with stage_progress() as update:
+        result = validate_plant(
+            scenario,
+            moves=moves,
+            progress=lambda done, total: update("simulated moves, all plants", done, total),
+        )
     figures = result.to_dict() | {
         "wall_s": time.perf_counter() - wall,
         "cpu_s": time.process_time() - cpu,
@@ -258,11 +267,14 @@ def bench_search_cmd(
     from etsearch.assets import scenario_path
     from etsearch.bench.runs import bench_search
 
-    with status("benchmarking the search"):
+    scenario = load(file or str(scenario_path("paper_fig22")), set_)
+    labels = {"run": "one run: % of the budget spent", "decisions": "timed decisions"}
+    with stage_progress() as update:
         result = bench_search(
-            load(file or str(scenario_path("paper_fig22")), set_),
+            scenario,
             explored=explored,
             decisions=decisions,
+            progress=lambda stage, done, total: update(labels[stage], done, total),
         )
     print_figures(result, as_json)
 
@@ -318,6 +330,15 @@ def bench_run_cmd(
     from etsearch.bench.run_job import bench_run
 
     load(file, set_)  # a bad scenario fails here, in one line, before minutes of work
-    with status("benchmarking etsearch run (cold, then warm)"):
-        result = bench_run(file, set_ or ())
+    with stage_progress() as update:
+        started = [0]
+
+        def next_command(label: str) -> None:
+            # Called as each of the three timed commands (cold run, warm run, --help) starts:
+            # the bar counts those finished; its ETA assumes the warm run costs the cold one's.
+            update("timed commands (cold run, warm run, --help)", started[0], 3)
+            started[0] += 1
+
+        result = bench_run(file, set_ or (), progress=next_command)
+        update("timed commands (cold run, warm run, --help)", 3, 3)
     print_figures(result.to_dict(), as_json)

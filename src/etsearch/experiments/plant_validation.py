@@ -26,6 +26,7 @@ with the wrong sign, fails the check.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -173,8 +174,12 @@ def _simulate(
     model: EnergyModel,
     pairs: list[tuple[FloatArray, FloatArray]],
     scales: FloatArray,
+    moved: Callable[[], None],
 ) -> tuple[FloatArray, FloatArray, FloatArray, float]:
-    """Measured energy, time at a limit and tracking error of each move, and the settled share."""
+    """Measured energy, time at a limit and tracking error of each move, and the settled share.
+
+    ``moved()`` is called after each simulated move.
+    """
     from etsearch.sim.world import build_simulator
 
     _, _, sim = build_simulator(scenario, mismatch, resolution=(672, 376), trajectory_hz=0.0)
@@ -189,6 +194,7 @@ def _simulate(
         saturated.append(result.saturated_s)
         tracking.append(result.tracking_error_rad)
         settled += int(result.settled)
+        moved()
     n = max(1, len(pairs))
     return np.asarray(measured), np.asarray(saturated), np.asarray(tracking), settled / n
 
@@ -201,6 +207,7 @@ def validate_plant(
     factor: float = 2.0,
     nominal_tolerance: float = 0.03,
     predicted: dict[str, MismatchConfig] | None = None,
+    progress: Callable[[int, int], None] | None = None,
 ) -> PlantValidation:
     """Simulate random moves on the nominal and on mismatched plants and check the shifts.
 
@@ -214,6 +221,8 @@ def validate_plant(
         nominal_tolerance: Allowed |median measured/model − 1| for the nominal plant.
         predicted: For a case, the mismatch to *predict* with instead of the plant's own (to
             show that the check fails when plant and prediction disagree; tests only).
+        progress: Called as ``progress(done, total)`` after each simulated move, over all
+            plants (``total`` = ``moves`` × (1 + number of presets)).
 
     Returns:
         The figures of every case.
@@ -245,8 +254,16 @@ def validate_plant(
 
     reference_J = priced(model)  # the nominal model on the same grid as the predictions
     nominal_cfg = MismatchConfig()
+    total = moves * (1 + len(presets))
+    done = [0]
+
+    def moved() -> None:
+        done[0] += 1
+        if progress is not None:
+            progress(done[0], total)
+
     base_J, base_sat, base_track, base_settled = _simulate(
-        scenario, nominal_cfg, model, pairs, scales
+        scenario, nominal_cfg, model, pairs, scales, moved
     )
     cases = [
         CaseResult(
@@ -263,7 +280,7 @@ def validate_plant(
         )
     ]
     for name, mismatch in presets.items():
-        measured, sat, track, settled = _simulate(scenario, mismatch, model, pairs, scales)
+        measured, sat, track, settled = _simulate(scenario, mismatch, model, pairs, scales, moved)
         truth = priced(_true_model(scenario, predicted.get(name, mismatch)))
         cases.append(
             CaseResult(
