@@ -8,7 +8,9 @@ Usage (from the repository root, with the test extra installed)::
 
 Each ``notebooks/NAME.ipynb`` becomes ``docs/notebooks/NAME.md``: the Markdown cells as they
 are, each code cell in a ``python`` block, its printed output in a ``text`` block and each image
-it displays as ``docs/notebooks/NAME_files/NAME_<cell>_<k>.png``. The stored notebooks stay
+it displays as ``docs/notebooks/NAME_files/NAME_<cell>_<k>.png``. A temporary folder named in
+a printout (the notebooks write their figures into one) is shown as ``<temporary folder>``, so
+the copies do not change with every build and name no path of the build machine. The stored notebooks stay
 without outputs (tests/test_notebooks.py checks that); a code host shows the Markdown copies.
 """
 
@@ -20,6 +22,7 @@ import os
 import re
 import shutil
 import sys
+import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -29,6 +32,9 @@ from nbclient import NotebookClient
 REPO = Path(__file__).resolve().parents[1]
 QUICK_ENV = "ETSEARCH_NOTEBOOK_QUICK"
 ANSI = re.compile(r"\x1b\[[0-9;]*m")
+#: A path inside the system's temporary folder, as a notebook prints it.
+TEMPORARY = re.compile(re.escape(tempfile.gettempdir()) + r"/[\w.-]+(?:/[\w.-]+)*")
+TEMPORARY_SHOWN = "<temporary folder>"
 
 
 def execute(path: Path, *, quick: bool, timeout: int = 1800) -> Any:
@@ -52,14 +58,17 @@ def execute(path: Path, *, quick: bool, timeout: int = 1800) -> Any:
 
 
 def _text(output: Any) -> str | None:
+    """The printed text of one output, temporary folders replaced; None for an image."""
     if output.output_type == "stream":
-        return str(output.text)
-    if output.output_type == "error":
-        return ANSI.sub("", "\n".join(output.traceback))
-    data = output.get("data", {})
-    if "image/png" in data:
-        return None
-    return str(data["text/plain"]) if "text/plain" in data else None
+        text = str(output.text)
+    elif output.output_type == "error":
+        text = ANSI.sub("", "\n".join(output.traceback))
+    else:
+        data = output.get("data", {})
+        if "image/png" in data or "text/plain" not in data:
+            return None
+        text = str(data["text/plain"])
+    return TEMPORARY.sub(TEMPORARY_SHOWN, text)
 
 
 def to_markdown(nb: Any, name: str, out_dir: Path) -> Path:

@@ -27,6 +27,10 @@ def test_a_notebook_becomes_markdown_with_its_printout_and_figure(tmp_path: Path
             "import os\nprint('quick', os.environ.get('ETSEARCH_NOTEBOOK_QUICK'))"
         ),
         nbformat.v4.new_code_cell(
+            "import tempfile\nout = tempfile.mkdtemp(prefix='etsearch-notebook-')\n"
+            "print(f'figures go to {out}/a.png')"
+        ),
+        nbformat.v4.new_code_cell(
             "import io\nfrom IPython.display import Image, display\nfrom matplotlib.figure import "
             "Figure\nfig = Figure(figsize=(2, 1))\nfig.subplots().plot([0, 1])\n"
             "buffer = io.BytesIO()\nfig.savefig(buffer, format='png', dpi=100)\n"
@@ -41,6 +45,8 @@ def test_a_notebook_becomes_markdown_with_its_printout_and_figure(tmp_path: Path
     text = (out / "tiny.md").read_text(encoding="utf-8")
     assert "# Tiny" in text and "```python\nimport os" in text
     assert "```text\nquick 1\n```" in text
+    # The temporary folder of the build is not named: the copy is the same on every build.
+    assert "```text\nfigures go to <temporary folder>\n```" in text
     (png,) = sorted((out / "tiny_files").glob("*.png"))
     assert f"](tiny_files/{png.name})" in text
     with Image.open(png) as image:
@@ -56,6 +62,7 @@ def test_every_notebook_has_its_executed_copy_with_working_image_links() -> None
         copy = repo / "docs" / "notebooks" / f"{notebook.stem}.md"
         assert copy.is_file(), f"run: python scripts/notebooks_to_docs.py {notebook}"
         text = copy.read_text(encoding="utf-8")
+        assert not re.search(r"etsearch-notebook-\w", text), f"{copy.name} names a temporary folder"
         first_heading = next(
             line for line in nbformat.read(notebook, as_version=4).cells[0].source.splitlines()
         )
