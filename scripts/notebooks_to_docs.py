@@ -10,8 +10,9 @@ Each ``notebooks/NAME.ipynb`` becomes ``docs/notebooks/NAME.md``: the Markdown c
 are, each code cell in a ``python`` block, its printed output in a ``text`` block and each image
 it displays as ``docs/notebooks/NAME_files/NAME_<cell>_<k>.png``. A temporary folder named in
 a printout (the notebooks write their figures into one) is shown as ``<temporary folder>``, so
-the copies do not change with every build and name no path of the build machine. The stored notebooks stay
-without outputs (tests/test_notebooks.py checks that); a code host shows the Markdown copies.
+the copies do not change with every build and name no path of the build machine. The stored
+notebooks stay without outputs (tests/test_notebooks.py checks that); a code host shows the
+Markdown copies.
 """
 
 from __future__ import annotations
