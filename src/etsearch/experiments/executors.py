@@ -138,12 +138,23 @@ def _ignore_sigint() -> None:
 
 
 def _stop_pool(pool: ProcessPoolExecutor) -> None:
-    """Cancel the queued jobs and terminate the worker processes at once."""
+    """Cancel the queued jobs, terminate the worker processes at once and close the pool.
+
+    The pool is closed only once its workers are gone (killed if SIGTERM has not ended them
+    within a second), so its manager thread ends and releases the pool's queues. Without that,
+    Python 3.12 warns at exit of "leaked semaphore objects" (the queues' locks) after Ctrl-C.
+    """
     processes = list(getattr(pool, "_processes", {}).values())
     pool.shutdown(wait=False, cancel_futures=True)
     for process in processes:
         if process.is_alive():
             process.terminate()
+    for process in processes:
+        process.join(timeout=1.0)
+        if process.is_alive():
+            process.kill()
+            process.join(timeout=1.0)
+    pool.shutdown(wait=True)
 
 
 # --- the driver loop, shared by every backend -----------------------------------------------
