@@ -1,4 +1,4 @@
-"""Frames and noise: ``etsearch denoise``, ``truth``, ``average`` and ``estimate``."""
+"""Frames and noise: ``etsearch denoise``, ``truth``, ``average``, ``precision``, ``estimate``."""
 
 from __future__ import annotations
 
@@ -174,6 +174,99 @@ def average(
             f"{pt.sigma_estimate:.4f}",
         )
     ui.console.print(table)
+
+
+@app.command()
+def precision(
+    file: ScenarioArgument,
+    node: Annotated[int, typer.Option("--node", help="Realistic node index.")] = 0,
+    frames: Annotated[
+        str, typer.Option("--frames", help="Comma-separated frame counts N to average.")
+    ] = "1,4,16,64",
+    repeats: Annotated[
+        int, typer.Option("--repeats", help="Independent captures per N (>= 2).")
+    ] = 20,
+    out: Annotated[
+        Path | None,
+        typer.Option("--out", help="Write OUT/precision.json and OUT/precision.png."),
+    ] = None,
+    set_: SetOption = None,
+    as_json: JsonOption = False,
+) -> None:
+    """Precision at a node: spread of the marker's image centre [px] and 3D position [m] per N.
+
+    Repeated independent captures of N averaged frames; each is detected in both eyes and
+    triangulated with the Zed 2's intrinsics and baseline (Table A3). precision_m is the 3D RMS
+    spread in [m]; the slope of log precision against log N is -0.5 when averaging works.
+
+    Example: etsearch precision scenarios/cell_lighting.yaml --node 3 --frames 1,4,16 --json
+    """
+    from rich.markup import escape
+
+    from etsearch.experiments.precision import precision_at_node
+
+    scenario = load(file, set_)
+    try:
+        ns = [int(v) for v in frames.split(",") if v.strip()]
+    except ValueError:
+        raise ArgumentError(
+            f"--frames {frames!r}: give comma-separated whole numbers, e.g. 1,4,16,64"
+        ) from None
+    if out is not None:
+        check_output_dir(out, "--out")
+    with stage_progress() as update:
+        result = precision_at_node(
+            scenario,
+            node,
+            ns,
+            repeats=repeats,
+            progress=lambda done, total: update("averaging frames", done, total),
+        )
+    report = result.to_dict()
+    report["scenario"] = scenario.name
+    if out is not None:
+        write_json_atomic(out / "precision.json", report)
+        if result.observable:
+            from etsearch.viz.precision import plot_precision
+
+            plot_precision(report, out / "precision.png")
+    if as_json:
+        typer.echo(json.dumps(report, indent=2))
+        return
+    if not result.observable:
+        ui.console.print(f"node {result.node}: the marker is not observable ({result.reason})")
+        return
+    table = Table(
+        title=f"precision at node {result.node}: depth {result.depth_m:.3f} m, "
+        f"z²/(f·b) {result.depth_resolution_m_per_px * 1e3:.1f} mm/px, "
+        f"disk {result.marker_area_px} px, clean error {result.error_clean_m * 1e3:.2f} mm, "
+        f"N(σ_target) {result.N_sigma}"
+    )
+    cols = ("N", "detected", "centre L [px]", "centre R [px]", "precision [mm]")
+    for col in (*cols, "depth [mm]", "predicted [mm]", "error [mm]", "bias [mm]"):
+        table.add_column(escape(col), justify="right")
+    for pt in result.points:
+        table.add_row(
+            str(pt.n),
+            f"{pt.detected:.2f}",
+            f"{pt.centre_spread_px['left']:.4f}",
+            f"{pt.centre_spread_px['right']:.4f}",
+            *(
+                f"{1e3 * v:.3f}"
+                for v in (
+                    pt.precision_m,
+                    pt.depth_spread_m,
+                    pt.depth_predicted_m,
+                    pt.marker_error_m,
+                    pt.bias_m,
+                )
+            ),
+        )
+    ui.console.print(table)
+    ui.console.print(
+        f"log-log slope against N: precision {result.slope_precision:.3f}, "
+        f"left centre {result.slope_centre:.3f} (ideal -0.5)"
+    )
 
 
 @app.command()

@@ -1,0 +1,131 @@
+"""Marker observation in the MuJoCo cell and the measured precision at a node."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from etsearch import scenario_path
+from etsearch.config.scenario import load_scenario
+from etsearch.errors import ArgumentError
+from etsearch.experiments.precision import precision_at_node
+from etsearch.robot.space import camera_configurations
+from etsearch.sim.frames import FrameTaker, render_cell
+from etsearch.sim.observe import MarkerObserver
+
+# A coarse grid and the Zed 2's VGA mode keep rendering cheap.
+SMALL = ["space.grid_resolution=0.08", "robot.resolution=[672, 376]"]
+CELL = str(scenario_path("cell_lighting"))
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    return load_scenario(CELL, SMALL)
+
+
+@pytest.fixture(scope="module")
+def placed(scenario):
+    pos = scenario.nodes().realistic_positions
+    q = camera_configurations(pos[:1], camera=scenario.camera())[0]
+    cell = render_cell(scenario)
+    data = mujoco.MjData(cell.model)
+    cell.reset(data, q)
+    taker = FrameTaker(scenario, cell.model)
+    frames = taker.render(data)
+    yield cell, data, taker, frames
+    taker.close()
+
+
+def test_the_marker_is_found_and_triangulated_near_the_truth(scenario, placed) -> None:
+    cell, data, taker, frames = placed
+    observer = MarkerObserver(cell.model, scenario.camera())
+    # the rig's projection (Table A3) lands where MuJoCo's own camera model puts the marker
+    predicted = observer.predicted(data)["left"]
+    assert predicted is not None
+    site = np.asarray(taker.marker_pixel(data, "left"))
+    assert np.linalg.norm(predicted - site) < 1.0  # the face is 1.4 mm above the site
+    clean = observer.observe(data, frames)
+    assert clean.observable, clean.reason
+    assert clean.error_m < 0.01  # VGA: 1 px of disparity is 48 mm of depth here
+    rng = np.random.default_rng(0)
+    pos = taker.optical_centre(data)
+    noisy = {
+        e: taker.corrupt(f, pos, rng, taker.metering_roi(data, e))[1] for e, f in frames.items()
+    }
+    seen = observer.observe(data, noisy)
+    assert seen.observable and seen.error_m < 0.03
+    summary = seen.summary()
+    assert summary["marker_detected"] is True and summary["marker_error_m"] == seen.error_m
+
+
+def test_a_marker_out_of_view_is_not_observable(scenario, placed) -> None:
+    cell, data, _, frames = placed
+    observer = MarkerObserver(cell.model, scenario.camera())
+    moved = mujoco.MjData(cell.model)
+    moved.qpos[:] = data.qpos
+    cell.model.body("marker").pos[:] = [2.83, 3.0, 0.0]  # 3 m to the side
+    try:
+        mujoco.mj_forward(cell.model, moved)
+        windows = observer.windows(moved)
+        assert windows["left"] is None and windows["right"] is None
+        out = observer.observe(moved, frames)
+    finally:
+        cell.model.body("marker").pos[:] = [scenario.geometry().L_M, 0.0, 0.0]
+    assert not out.observable and out.position is None and "outside" in out.reason
+    assert out.summary()["marker_error_m"] is None
+    # frames without a marker in them: detected nowhere, never a position
+    blank = {e: np.full_like(f, 128) for e, f in frames.items()}
+    none = observer.observe(data, blank)
+    assert not none.observable and none.position is None
+
+
+def test_precision_falls_as_one_over_root_n(scenario) -> None:
+    result = precision_at_node(scenario, 0, (1, 16), repeats=30)
+    assert result.observable
+    assert result.slope_precision == pytest.approx(-0.5, abs=0.15)
+    first = result.points[0]
+    # the rig's first-order depth figure matches the measured depth spread
+    assert first.depth_predicted_m == pytest.approx(first.depth_spread_m, rel=0.1)
+    assert result.depth_resolution_m_per_px == pytest.approx(
+        result.depth_m**2 / (2.8e-3 * 672 / 5.23e-3 * 0.12)
+    )
+    with pytest.raises(ArgumentError, match="repeats"):
+        precision_at_node(scenario, 0, (1,), repeats=1)
+    with pytest.raises(ArgumentError, match="node 999"):
+        precision_at_node(scenario, 999)
+
+
+def test_cli_precision_json_and_figure(tmp_path: Path) -> None:
+    sets = [a for s in SMALL for a in ("--set", s)]
+    args = ["precision", CELL, *sets, "--node", "0", "--frames", "1,4", "--repeats", "4"]
+    proc = subprocess.run(
+        [sys.executable, "-m", "etsearch", *args, "--json", "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr
+    report = json.loads(proc.stdout)
+    assert [p["n"] for p in report["points"]] == [1, 4]
+    assert report["points"][0]["precision_m"] > 0.0
+    assert (tmp_path / "precision.png").stat().st_size > 1000
+    assert json.loads((tmp_path / "precision.json").read_text())["node"] == 0
+    # node 1 looks along the screwdriver: at VGA the bit leaves 2 px of the disk in view
+    proc = subprocess.run(
+        [sys.executable, "-m", "etsearch", *args[:-6], "--node", "1", "--json"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr
+    hidden = json.loads(proc.stdout)
+    assert hidden["observable"] is False and hidden["points"] == []
+    assert "min_area_px" in hidden["reason"]
