@@ -14,9 +14,8 @@ those estimates is the precision that averaging buys:
   the first-order prediction from the rig's depth resolution z² / (f · b) times the spread of
   the disparity.
 
-Noise is independent from pixel to pixel, so only a window around the marker (the detector's
-search window) is corrupted for each capture; the exposure is the one the auto-exposure chose on
-the whole rendered frame.
+The captures are those of :class:`etsearch.sim.precision.MarkerPrecision` (only the detector's
+search window is corrupted; the exposure is the one chosen on the whole rendered frame).
 """
 
 from __future__ import annotations
@@ -33,9 +32,9 @@ from numpy.typing import ArrayLike, NDArray
 from etsearch.config.scenario import Scenario
 from etsearch.errors import ArgumentError
 from etsearch.robot.space import camera_configurations
-from etsearch.sim.frames import EYES, FrameTaker, render_cell
+from etsearch.sim.frames import EYES, FrameTaker, frames_needed, render_cell
 from etsearch.sim.observe import MarkerObserver
-from etsearch.vision.sensor import CHANNELS, Exposure
+from etsearch.sim.precision import MarkerPrecision, PrecisionPoint
 
 __all__ = ["PrecisionPoint", "PrecisionResult", "loglog_slope", "precision_at_node"]
 
@@ -54,31 +53,6 @@ def loglog_slope(x: ArrayLike, y: ArrayLike) -> float:
     if not (np.all(xs > 0.0) and np.all(ys > 0.0)):
         raise ArgumentError("a log-log slope needs positive x and y")
     return float(np.polyfit(np.log(xs), np.log(ys), 1)[0])
-
-
-@dataclass(frozen=True)
-class PrecisionPoint:
-    """What ``repeats`` captures of N averaged frames gave.
-
-    Attributes:
-        n: Frames averaged per capture.
-        detected: Fraction of the captures in which the marker was observable.
-        centre_spread_px: Per eye, √(var u + var v) of the detected centre, in [px].
-        precision_m: √(trace cov) of the triangulated positions, in [m] (NaN below 2).
-        depth_spread_m: Their standard deviation along the optical axis, in [m].
-        depth_predicted_m: z² / (f · b) · std(disparity), the rig's first-order figure, in [m].
-        marker_error_m: Mean ‖position − truth‖ over the captures, in [m].
-        bias_m: ‖mean position − truth‖, in [m] (what averaging cannot remove).
-    """
-
-    n: int
-    detected: float
-    centre_spread_px: dict[str, float]
-    precision_m: float
-    depth_spread_m: float
-    depth_predicted_m: float
-    marker_error_m: float
-    bias_m: float
 
 
 @dataclass(frozen=True)
@@ -121,7 +95,8 @@ class PrecisionResult:
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-JSON view (NaN as None)."""
-        return _json(asdict(self))
+        out: dict[str, Any] = _json(asdict(self))
+        return out
 
 
 def _json(value: Any) -> Any:
@@ -132,79 +107,6 @@ def _json(value: Any) -> Any:
     if isinstance(value, list | tuple):
         return [_json(v) for v in value]
     return value
-
-
-class _Averager:
-    """N averaged noisy frames of a crop, at the whole frame's exposure."""
-
-    def __init__(self, taker: FrameTaker, position: FloatArray) -> None:
-        self.taker = taker
-        self.position = position
-
-    def exposure(self, clean: NDArray[np.uint8], roi: Any) -> Exposure | None:
-        sensor = self.taker.sensor
-        return None if sensor is None else sensor.auto_exposure(clean, self.position, roi)
-
-    def mean(
-        self,
-        crop: NDArray[np.uint8],
-        exposure: Exposure | None,
-        n: int,
-        rng: np.random.Generator,
-    ) -> FloatArray:
-        taker = self.taker
-        total = np.zeros(crop.shape, dtype=np.float64)
-        if taker.sensor is not None and exposure is not None:
-            sensor = taker.sensor
-            for _ in range(n):
-                frame = sensor.capture(
-                    crop, self.position, rng, channel=taker.channel, exposure=exposure, truth=False
-                )
-                total += frame.dn
-            return total * (255.0 / sensor.parameters.max_dn / n)
-        if taker.field is None:
-            raise ArgumentError("noise.source is 'field' but the scenario has no field")
-        sigma = float(taker.field.sigma(self.position[None, :])[0])
-        per_channel = sigma / float(np.linalg.norm(CHANNELS[taker.channel]))
-        for _ in range(n):
-            noisy = crop + per_channel * rng.standard_normal(crop.shape)
-            total += np.clip(np.rint(noisy), 0.0, 255.0)
-        return total / n
-
-
-def _point(
-    n: int,
-    observations: list[Any],
-    depth_resolution: float,
-    truth: FloatArray,
-    repeats: int,
-) -> PrecisionPoint:
-    seen = [o for o in observations if o.observable]
-    spreads: dict[str, float] = {}
-    for eye in EYES:
-        uv = np.array([o.detections[eye].centre for o in seen]).reshape(-1, 2)
-        spreads[eye] = float(np.sqrt(uv.var(axis=0, ddof=1).sum())) if len(seen) > 1 else math.nan
-    if len(seen) > 1:
-        pos = np.array([o.position for o in seen])
-        cam = np.array([o.camera_point for o in seen])
-        precision = float(np.sqrt(np.trace(np.cov(pos.T, ddof=1))))
-        depth_spread = float(np.std(cam[:, 2], ddof=1))
-        disparity = np.array([o.detections["left"].u - o.detections["right"].u for o in seen])
-        depth_predicted = depth_resolution * float(np.std(disparity, ddof=1))
-        error = float(np.mean(np.linalg.norm(pos - truth, axis=1)))
-        bias = float(np.linalg.norm(pos.mean(axis=0) - truth))
-    else:
-        precision = depth_spread = depth_predicted = error = bias = math.nan
-    return PrecisionPoint(
-        n=n,
-        detected=len(seen) / repeats,
-        centre_spread_px=spreads,
-        precision_m=precision,
-        depth_spread_m=depth_spread,
-        depth_predicted_m=depth_predicted,
-        marker_error_m=error,
-        bias_m=bias,
-    )
 
 
 def precision_at_node(
@@ -254,85 +156,48 @@ def precision_at_node(
     taker = FrameTaker(scenario, cell.model, field_)
     observer = MarkerObserver(cell.model, scenario.camera())
     rng = np.random.default_rng(np.random.SeedSequence([scenario.seed, node, 20]))
+    points: list[PrecisionPoint] = []
     try:
-        clean = taker.render(data)
-        position = taker.optical_centre(data)
-        averager = _Averager(taker, position)
-        exposures = {
-            eye: averager.exposure(clean[eye], taker.metering_roi(data, eye)) for eye in EYES
-        }
+        meter = MarkerPrecision(taker, observer, data)
         sigma_true: dict[str, float] = {}
         for eye in EYES:
-            exp = exposures[eye]
+            exp = meter.exposures[eye]
             if taker.sensor is not None and exp is not None:
-                sigma_true[eye] = taker.sensor.sigma_true(clean[eye], exp, taker.channel)
+                sigma_true[eye] = taker.sensor.sigma_true(meter.clean[eye], exp, taker.channel)
             else:
-                sigma_true[eye] = taker._field_sigma(position)
-        base = observer.observe(data, {e: clean[e] for e in EYES})
-        depth_resolution = observer.rig.depth_resolution(base.depth_m)
-        rms = math.sqrt(sum(s * s for s in sigma_true.values()) / len(sigma_true))
-        from etsearch.sim.frames import frames_needed
-
-        p = positions[node]
-        common: dict[str, Any] = {
-            "node": int(node),
-            "position": (float(p[0]), float(p[1]), float(p[2])),
-            "depth_m": base.depth_m,
-            "depth_resolution_m_per_px": depth_resolution,
-            "sigma_true": sigma_true,
-            "sigma_target": scenario.noise.sigma_target,
-            "N_sigma": frames_needed(rms, scenario.noise.sigma_target),
-            "repeats": int(repeats),
-        }
-        if not base.observable:
-            return PrecisionResult(
-                observable=False,
-                reason=base.reason,
-                marker_area_px=int(base.detections["left"].area_px),
-                error_clean_m=math.nan,
-                **common,
-            )
-        windows = {
-            eye: _clip(base.windows[eye], observer.rig.height, observer.rig.width) for eye in EYES
-        }
-        crops = {eye: clean[eye][w[0] : w[1], w[2] : w[3]] for eye, w in windows.items()}
-        offsets = {eye: (w[0], w[2]) for eye, w in windows.items()}
-        total = repeats * sum(ns)
-        done = 0
-        points = []
-        for n in ns:
-            observations = []
-            for _ in range(repeats):
-                frames = {eye: averager.mean(crops[eye], exposures[eye], n, rng) for eye in EYES}
-                observations.append(observer.observe(data, frames, windows, offsets))
-                done += n
+                sigma_true[eye] = taker._field_sigma(meter.position)
+        base = meter.base
+        if base.observable:
+            total = repeats * sum(ns)
+            done = 0
+            for n in ns:
+                points.append(meter.measure(n, repeats, rng)[0])
+                done += repeats * n
                 if progress is not None:
                     progress(done, total)
-            points.append(_point(n, observations, depth_resolution, base.truth, repeats))
     finally:
         taker.close()
-    good = [(pt.n, pt.precision_m, pt.centre_spread_px["left"]) for pt in points]
-    good = [g for g in good if g[1] > 0.0 and g[2] > 0.0]
-    slope_p = (
-        loglog_slope([g[0] for g in good], [g[1] for g in good]) if len(good) > 1 else math.nan
-    )
-    slope_c = (
-        loglog_slope([g[0] for g in good], [g[2] for g in good]) if len(good) > 1 else math.nan
-    )
+    rms = math.sqrt(sum(s * s for s in sigma_true.values()) / len(sigma_true))
+    good = [p for p in points if p.precision_m > 0.0 and p.centre_spread_px["left"] > 0.0]
+    slope_p = slope_c = math.nan
+    if len(good) > 1:
+        slope_p = loglog_slope([g.n for g in good], [g.precision_m for g in good])
+        slope_c = loglog_slope([g.n for g in good], [g.centre_spread_px["left"] for g in good])
+    p = positions[node]
     return PrecisionResult(
-        observable=True,
-        reason="",
+        node=int(node),
+        position=(float(p[0]), float(p[1]), float(p[2])),
+        observable=base.observable,
+        reason=base.reason,
+        depth_m=base.depth_m,
+        depth_resolution_m_per_px=meter.depth_resolution,
         marker_area_px=int(base.detections["left"].area_px),
         error_clean_m=base.error_m,
+        sigma_true=sigma_true,
+        sigma_target=scenario.noise.sigma_target,
+        N_sigma=frames_needed(rms, scenario.noise.sigma_target),
+        repeats=int(repeats),
         points=tuple(points),
         slope_precision=slope_p,
         slope_centre=slope_c,
-        **common,
     )
-
-
-def _clip(window: tuple[int, int, int, int] | None, h: int, w: int) -> tuple[int, int, int, int]:
-    if window is None:
-        raise ArgumentError("the marker's search window is off the frame")
-    r0, r1, c0, c1 = window
-    return max(r0, 0), min(r1, h), max(c0, 0), min(c1, w)
