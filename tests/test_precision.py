@@ -129,3 +129,53 @@ def test_cli_precision_json_and_figure(tmp_path: Path) -> None:
     hidden = json.loads(proc.stdout)
     assert hidden["observable"] is False and hidden["points"] == []
     assert "min_area_px" in hidden["reason"]
+
+
+def test_the_mujoco_world_observes_the_marker_and_can_aim_at_a_precision() -> None:
+    from etsearch.search.loop import scenario_field, setup_search
+    from etsearch.sim.world import MujocoWorld
+
+    sets = [*SMALL, "space.grid_resolution=0.16", "noise.precision_repeats=8"]
+    results = {}
+    for objective in ("sigma", "precision"):
+        scenario = load_scenario(CELL, [*sets, f"noise.objective={objective}"])
+        setup = setup_search(scenario)
+        world = MujocoWorld(
+            scenario, setup.positions, setup.configurations, setup.rows, scenario_field(scenario)
+        )
+        try:
+            world.begin(1)
+            m = world.measure(1, np.random.default_rng(1))
+            final = world.observe_final(1, 4)
+            # node 0 looks along the screwdriver: its bit hides the disk at VGA
+            world.begin(0)
+            hidden = world.measure(0, np.random.default_rng(1))
+        finally:
+            world.close()
+        results[objective] = (m, final, hidden)
+    sigma, precision = results["sigma"][0], results["precision"][0]
+    s = dict(sigma.summary or {})
+    assert s["marker_detected"] is True and 0.0 < s["marker_error_m"] < 0.05
+    assert 0.0 < s["precision_m"] < 0.05 and s["objective"] == "sigma"
+    assert s["N_sigma"] == sigma.N  # the paper's N, unchanged
+    # the same frames and the same precision draws under either objective
+    p = dict(precision.summary or {})
+    assert p["precision_m"] == s["precision_m"] and p["N_sigma"] == s["N_sigma"]
+    target = 0.002  # the default precision_target_m
+    assert precision.N == p["N_precision"] == frames_needed_m(p["precision_m"], target)
+    final = results["sigma"][1]
+    assert final["frames_averaged"] == 4 and final["marker_detected"] is True
+    for objective, (_, _, hidden) in results.items():
+        h = dict(hidden.summary or {})
+        assert h["marker_detected"] is False and h["precision_m"] is None
+        assert h["marker_position"] is None and "min_area_px" in h["marker_reason"]
+        # not a valid final node under the precision objective; the paper's N under sigma
+        assert (1.0e4 if objective == "precision" else h["N_sigma"]) == hidden.N
+    # four averaged frames: about half the single-frame spread
+    assert final["precision_m"] < s["precision_m"]
+
+
+def frames_needed_m(precision_m: float, target_m: float) -> float:
+    import math
+
+    return float(max(1, math.ceil((precision_m / target_m) ** 2 - 1e-9)))

@@ -90,7 +90,9 @@ def test_mujoco_world_returns_typed_results() -> None:
         m = world.measure(0, np.random.default_rng(1))
         assert isinstance(m, Measurement) and m.frames is not None and m.node == 0
         assert m.N == m.frames.N and m.sigma_estimate == m.frames.sigma_estimate  # type: ignore[attr-defined]
-        assert m.summary == m.frames.summary()  # type: ignore[attr-defined]
+        assert m.summary is not None
+        assert dict(m.summary).items() >= m.frames.summary().items()  # type: ignore[attr-defined]
+        assert {"marker_detected", "marker_error_m", "precision_m"} <= set(m.summary)
         assert list(world.measurements) == [m]
         outcome = world.move(0, 5)
         sim = outcome.measured

@@ -28,6 +28,7 @@ __all__ = [
     "MotorModel",
     "MotorPreset",
     "NoiseSource",
+    "Objective",
     "PolicyName",
     "Reference",
     "ReturnReserve",
@@ -170,6 +171,13 @@ class NoiseSource(StrEnum):
 
     FIELD = "field"
     SENSOR = "sensor"
+
+
+class Objective(StrEnum):
+    """What N is the frames to reach (``noise.objective``)."""
+
+    SIGMA = "sigma"
+    PRECISION = "precision"
 
 
 class Evaluation(StrEnum):

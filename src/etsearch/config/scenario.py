@@ -40,6 +40,7 @@ from etsearch.choices import (
     Metering,
     MotorPreset,
     NoiseSource,
+    Objective,
     PolicyName,
     ReturnReserve,
 )
@@ -453,6 +454,15 @@ class NoiseConfig(_Section):
             ``"blue"``.
         sensor: The sensor model (``source: sensor``).
         interference: Interference sources (``source: sensor``).
+        objective: What N reaches (MuJoCo backend). ``"sigma"`` (the paper's): the image noise
+            σ_target, N = ⌈(σ̂ / σ_target)²⌉. ``"precision"``: the marker's 3D precision
+            ``precision_target_m``, N = ⌈(p₁ / precision_target_m)²⌉ with p₁ the measured
+            single-frame precision at the node (beyond the paper; docs/precision.md).
+        precision_target_m: The 3D precision the averaged frames must reach, in [m], > 0
+            (``objective: precision``).
+        precision_repeats: Independent captures per measured node for its precision, >= 2.
+        unobservable_N: N given to a node where the marker is not observable under
+            ``objective: precision`` (no precision reaches the target there), >= 1.
     """
 
     source: NoiseSource = NoiseSource.FIELD
@@ -465,6 +475,10 @@ class NoiseConfig(_Section):
     channel: Channel = Channel.GREY
     sensor: SensorConfig = SensorConfig()
     interference: tuple[InterfererConfig, ...] = ()
+    objective: Objective = Objective.SIGMA
+    precision_target_m: Annotated[float, Field(gt=0.0, le=1.0)] = 0.002
+    precision_repeats: Annotated[int, Field(ge=2, le=1000)] = 16
+    unobservable_N: Annotated[float, Field(ge=1.0)] = 1.0e4
 
     def sensor_model(self) -> Sensor:
         """The sensor with the scenario's interference sources."""

@@ -16,6 +16,7 @@ and the draws of the ``sampled`` evaluation.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import time
 from collections.abc import Callable
@@ -131,6 +132,9 @@ class SearchResult:
             summed, in [s].
         mean_power_W: ``energy_used_J`` / ``motion_s``, in [W] (0 without a move).
         preset: The drive-train preset the energy was priced with (``energy.motors.preset``).
+        final_observation: The marker at the final node after averaging its N frames
+            (rendering worlds: ``marker_detected``, ``marker_error_m``, ``precision_m``, ...;
+            :meth:`etsearch.sim.world.MujocoWorld.observe_final`), else None.
     """
 
     scenario: str
@@ -160,6 +164,7 @@ class SearchResult:
     mean_power_W: float = 0.0
     preset: str = ""
     return_moves: int = 0
+    final_observation: dict[str, Any] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-JSON view (the ``result.json`` contract)."""
@@ -416,7 +421,13 @@ def _search(
     stop_reason = run.search()
     if stop_reason != "budget_overrun":
         run.return_home()
-    return run.result(stop_reason, truth_n)
+    result = run.result(stop_reason, truth_n)
+    observe_final = getattr(run.world, "observe_final", None)  # rendering worlds only
+    if callable(observe_final):
+        result = dataclasses.replace(
+            result, final_observation=observe_final(result.final_node, result.final_N)
+        )
+    return result
 
 
 class _Run:

@@ -9,11 +9,22 @@ it renders both eyes of the stereo camera where the simulated camera actually is
 (the sensor model, or the analytic field's σ; see :mod:`etsearch.sim.frames`), estimates σ̂ with the
 scenario's estimator and returns N = ⌈(σ̂ / σ_target)²⌉. ``noise.estimator_noise`` does not apply
 here: the estimator's own error is the measurement noise.
+
+Both eyes are rendered at every node, and the marker is observed in the noisy pair
+(:mod:`etsearch.sim.observe`): the summary of every measurement has ``marker_detected``,
+``marker_error_m`` and ``precision_m`` (the 3D spread of ``noise.precision_repeats`` independent
+single-frame captures, :mod:`etsearch.sim.precision`). With ``noise.objective: precision`` the N
+returned is ⌈(precision_m / precision_target_m)²⌉ instead (``noise.unobservable_N`` where the
+marker is not observable). :meth:`MujocoWorld.observe_final` averages the final node's N frames.
+These draws come from streams of their own (seeded by the scenario's seed and the node), so they
+never change the measurement stream: with ``objective: sigma`` a run decides as before.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -25,12 +36,17 @@ from etsearch.dynamics.energy_rows import EnergyRows
 from etsearch.robot.motors import MotorParameters
 from etsearch.search.world import MeasuredMove, Measurement, MoveOutcome
 from etsearch.sim.cell import Cell, build_cell
-from etsearch.sim.frames import FrameTaker
+from etsearch.sim.frames import FrameTaker, frames_needed
 from etsearch.sim.moves import CellSimulator
+from etsearch.sim.observe import MarkerObserver
 from etsearch.sim.plant import plant_motors
+from etsearch.sim.precision import MarkerPrecision
 from etsearch.vision.fields import NoiseField
 
-__all__ = ["MujocoWorld"]
+__all__ = ["FINAL_FRAMES_CAP", "MujocoWorld"]
+
+#: Most frames :meth:`MujocoWorld.observe_final` averages per capture (a larger N is capped).
+FINAL_FRAMES_CAP = 4096
 
 FloatArray = NDArray[np.float64]
 
@@ -127,6 +143,16 @@ class MujocoWorld:
         self.frames = FrameTaker(
             scenario, self.cell.model, field if scenario.noise.source == "field" else None
         )
+        # the marker is triangulated from both eyes; each eye has its own noise stream, so
+        # rendering both changes no σ̂
+        self.frames.rendered_eyes = ("left", "right")
+        self.observer = MarkerObserver(self.cell.model, scenario.camera())
+        noise = scenario.noise
+        self.objective = str(noise.objective)
+        self.precision_target_m = float(noise.precision_target_m)
+        self.precision_repeats = int(noise.precision_repeats)
+        self.unobservable_N = float(noise.unobservable_N)
+        self.seed = int(scenario.seed)
         self._moves: list[MeasuredMove] = []
         self._measurements: list[Measurement] = []
 
@@ -148,20 +174,80 @@ class MujocoWorld:
         """Put the simulated arm at rest at ``node``."""
         self.sim.reset(self.configurations[node])
 
+    def _stream(self, node: int, purpose: int) -> np.random.Generator:
+        return np.random.default_rng(np.random.SeedSequence([self.seed, int(node), purpose]))
+
     def measure(self, node: int, rng: np.random.Generator) -> Measurement:
         """N from the frames the camera takes where the simulated arm is (near ``node``)."""
-        mujoco.mj_forward(self.sim.model, self.sim.data)
-        frames = self.frames.measure(self.sim.data, rng, node)
+        data = self.sim.data
+        mujoco.mj_forward(self.sim.model, data)
+        frames = self.frames.measure(data, rng, node)
+        seen = self.observer.observe(data, frames.noisy)
+        meter = MarkerPrecision(self.frames, self.observer, data, frames.clean)
+        point, _ = meter.measure(1, self.precision_repeats, self._stream(node, 22))
+        precision = point.precision_m if seen.observable else math.nan
+        n_precision = (
+            float(frames_needed(precision, self.precision_target_m))
+            if math.isfinite(precision) and precision > 0.0
+            else self.unobservable_N
+        )
+        n = n_precision if self.objective == "precision" else frames.N
+        summary = frames.summary() | seen.summary()
+        summary |= {
+            "precision_m": None if math.isnan(precision) else precision,
+            "precision_detected": point.detected,
+            "N_sigma": frames.N,
+            "N_precision": n_precision,
+            "objective": self.objective,
+        }
         measurement = Measurement(
             node=node,
-            N=frames.N,
+            N=n,
             sigma_estimate=float(frames.sigma_estimate),
             sigma_true=float(frames.sigma_true),
             frames=frames,
-            summary=frames.summary(),
+            summary=summary,
         )
         self._measurements.append(measurement)
         return measurement
+
+    def observe_final(self, node: int, n_frames: float) -> dict[str, Any]:
+        """The marker at the final node after averaging its N frames (``final_observation``).
+
+        One capture of N averaged frames per eye gives ``marker_detected`` and
+        ``marker_error_m``; ``noise.precision_repeats`` independent such captures give
+        ``precision_m``. N is capped at :data:`FINAL_FRAMES_CAP`.
+
+        Args:
+            node: The final node (the camera is where the simulated arm stopped).
+            n_frames: Its N.
+
+        Returns:
+            Plain JSON: ``node``, ``frames_averaged``, ``marker_detected``, ``marker_error_m``,
+            ``precision_m``, ``marker_position``, ``marker_truth``, ``marker_reason``.
+        """
+        data = self.sim.data
+        mujoco.mj_forward(self.sim.model, data)
+        n = int(min(max(math.ceil(float(n_frames) - 1e-9), 1), FINAL_FRAMES_CAP))
+        meter = MarkerPrecision(self.frames, self.observer, data)
+        rng = self._stream(node, 23)
+        averaged = meter.capture(n, rng)
+        point, _ = meter.measure(n, self.precision_repeats, rng)
+        precision = point.precision_m if averaged.observable else math.nan
+        summary = averaged.summary()
+        return {
+            "node": int(node),
+            "frames_averaged": n,
+            "marker_detected": summary["marker_detected"],
+            "marker_error_m": summary["marker_error_m"],
+            "precision_m": None if math.isnan(precision) else precision,
+            "precision_detected": point.detected,
+            "marker_position": summary["marker_position"],
+            "marker_truth": summary["marker_truth"],
+            "marker_reason": summary["marker_reason"],
+            "objective": self.objective,
+            "precision_target_m": self.precision_target_m,
+        }
 
     def move(self, source: int, target: int) -> MoveOutcome:
         """Simulate the move; the measured energy is the one debited, in [J]."""
