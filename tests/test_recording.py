@@ -500,7 +500,16 @@ def test_mujoco_backend_two_moves_then_interrupted(tmp_path: Path) -> None:
         for side in ("left", "right"):
             noisy = ent[f"/world/camera/{side}/noisy"]
             np.testing.assert_array_equal(_times(noisy, "iteration"), [0, 1, 2])
+            # the detected centre (or its clearing) on every noisy image
+            marker = ent[f"/world/camera/{side}/noisy/marker"]
+            np.testing.assert_array_equal(_times(marker, "iteration"), [0, 1, 2])
         assert _times(ent["/plots/sigma/estimate"], "iteration").size == 3
+        np.testing.assert_array_equal(_times(ent["/world/marker/truth"], "iteration"), [0, 1, 2])
+        seen = [bool((m.summary or {})["marker_detected"]) for m in world.measurements]
+        estimate = ent["/world/marker/estimate"]
+        np.testing.assert_array_equal(_times(estimate, "iteration"), [0, 1, 2])
+        points = [c for c in estimate if any("Points3D:positions" in n for n in c["columns"])]
+        assert sum(c["batch"].num_rows for c in points) == sum(seen)
 
 
 # --- the scene logger on every geom type --------------------------------------------------------

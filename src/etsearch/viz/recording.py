@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 import time
 import uuid
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -156,7 +156,11 @@ def default_blueprint(
     def eye_tabs(side: str) -> rrb.Tabs:
         origin = f"world/camera/{side}"
         return rrb.Tabs(
-            rrb.Spatial2DView(name=f"{side} (noisy)", origin=origin, contents="$origin/noisy"),
+            rrb.Spatial2DView(
+                name=f"{side} (noisy)",
+                origin=origin,
+                contents=["$origin/noisy", "$origin/noisy/marker"],
+            ),
             rrb.Spatial2DView(name=f"{side} (clean)", origin=origin, contents="$origin/clean"),
         )
 
@@ -517,6 +521,9 @@ class RerunRecorder:
         frames = measurements[-1].frames if measurements else None
         if frames is not None:
             self._log_frames(rec, times, node, frames)
+            summary = measurements[-1].summary
+            if summary is not None and "marker_detected" in summary:
+                self._log_marker(rec, summary)
         if time.perf_counter() - self._last_send >= self.flush_s:
             self._send()
 
@@ -716,6 +723,39 @@ class RerunRecorder:
         for name, value in (("estimate", frames.sigma_estimate), ("true", frames.sigma_true)):
             if value is not None:
                 rec.log(f"plots/sigma/{name}", rr.Scalars(float(value)))
+
+    def _log_marker(self, rec: rr.RecordingStream, summary: Mapping[str, Any]) -> None:
+        """The detected centre on both noisy images and the triangulated point in 3-D.
+
+        ``world/camera/{left,right}/noisy/marker``: the detected centre (u, v), scaled to the
+        logged image's size; ``world/marker/estimate``: the triangulated position, in [m];
+        ``world/marker/truth``: the disk face's true centre. Where the marker is not observable
+        the centres and the estimate are cleared, so no stale point stays on screen.
+        """
+        import rerun as rr
+
+        scale = self._pinhole_size[0] / float(self._camera.resolution[0])
+        eyes = summary.get("marker_eyes") or {}
+        for side in ("left", "right"):
+            entity = f"world/camera/{side}/noisy/marker"
+            det = eyes.get(side) or {}
+            if det.get("detected"):
+                centre = [[float(det["u"]) * scale, float(det["v"]) * scale]]
+                rec.log(entity, rr.Points2D(centre, radii=[2.0], colors=[[0, 255, 0]]))
+            else:
+                rec.log(entity, rr.Clear(recursive=False))
+        truth = summary.get("marker_truth")
+        if truth is not None:
+            rec.log("world/marker/truth", rr.Points3D([truth], radii=[0.004], colors=[[255, 0, 0]]))
+        position = summary.get("marker_position")
+        if position is not None:
+            label = f"error {1e3 * float(summary['marker_error_m']):.2f} mm"
+            rec.log(
+                "world/marker/estimate",
+                rr.Points3D([position], radii=[0.006], colors=[[0, 255, 0]], labels=[label]),
+            )
+        else:
+            rec.log("world/marker/estimate", rr.Clear(recursive=False))
 
     def _encode(self, image: NDArray[np.uint8]) -> tuple[bytes, tuple[int, int]]:
         """Downscale (area average) and JPEG-encode an RGB frame; the bytes and (width, height)."""
