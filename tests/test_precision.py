@@ -179,3 +179,26 @@ def frames_needed_m(precision_m: float, target_m: float) -> float:
     import math
 
     return float(max(1, math.ceil((precision_m / target_m) ** 2 - 1e-9)))
+
+
+def test_premise_over_the_nodes_reports_the_spread(tmp_path: Path) -> None:
+    sets = [a for s in [*SMALL, "space.grid_resolution=0.16"] for a in ("--set", s)]
+    args = ["precision", CELL, *sets, "--all-nodes", "--repeats", "4", "--json"]
+    proc = subprocess.run(
+        [sys.executable, "-m", "etsearch", *args, "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr
+    report = json.loads(proc.stdout)
+    nodes = report["nodes"]
+    assert len(nodes) == 7 and report["observable"] == sum(n["observable"] for n in nodes)
+    seen = [n["precision_m"] for n in nodes if n["observable"]]
+    assert report["precision_min_m"] == min(seen) and report["precision_max_m"] == max(seen)
+    assert report["precision_ratio"] == pytest.approx(max(seen) / min(seen))
+    for n in nodes:
+        if not n["observable"]:  # no precision where the marker cannot be found
+            assert n["precision_m"] is None and n["N_precision"] == 1.0e4
+    assert (tmp_path / "premise.json").is_file()

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 from rich.table import Table
@@ -186,6 +186,14 @@ def precision(
     repeats: Annotated[
         int, typer.Option("--repeats", help="Independent captures per N (>= 2).")
     ] = 20,
+    all_nodes: Annotated[
+        bool,
+        typer.Option(
+            "--all-nodes",
+            help="Instead: at every node, the precision_m [m] the paper's N = (σ/σ_target)² "
+            "frames reach, and its spread over the nodes (OUT/premise.json).",
+        ),
+    ] = False,
     out: Annotated[
         Path | None,
         typer.Option("--out", help="Write OUT/precision.json and OUT/precision.png."),
@@ -214,6 +222,9 @@ def precision(
         ) from None
     if out is not None:
         check_output_dir(out, "--out")
+    if all_nodes:
+        _premise(scenario, repeats, out, as_json)
+        return
     with stage_progress() as update:
         result = precision_at_node(
             scenario,
@@ -266,6 +277,32 @@ def precision(
     ui.console.print(
         f"log-log slope against N: precision {result.slope_precision:.3f}, "
         f"left centre {result.slope_centre:.3f} (ideal -0.5)"
+    )
+
+
+def _premise(scenario: Any, repeats: int, out: Path | None, as_json: bool) -> None:
+    """``etsearch precision --all-nodes``: does a fixed σ_target give a fixed precision?"""
+    from etsearch.experiments.precision import premise_over_nodes
+
+    with stage_progress() as update:
+        result = premise_over_nodes(
+            scenario,
+            repeats=repeats,
+            progress=lambda done, total: update("measuring the nodes", done, total),
+        )
+    report = result.to_dict()
+    if out is not None:
+        write_json_atomic(out / "premise.json", report)
+    if as_json:
+        typer.echo(json.dumps(report, indent=2))
+        return
+    ui.console.print(
+        f"{result.scenario}: σ_target {result.sigma_target:g} DN gives a 3D precision of "
+        f"{1e3 * result.precision_min_m:.2f} to {1e3 * result.precision_max_m:.2f} mm "
+        f"(median {1e3 * result.precision_median_m:.2f} mm, ratio {result.precision_ratio:.2f}) "
+        f"over {result.observable} of {len(result.nodes)} nodes where the marker is observable; "
+        f"Spearman ρ with depth {result.spearman_depth:.2f}; ρ of N(precision "
+        f"{1e3 * result.precision_target_m:g} mm) with N(σ) {result.spearman_N:.2f}"
     )
 
 

@@ -36,7 +36,15 @@ from etsearch.sim.frames import EYES, FrameTaker, frames_needed, render_cell
 from etsearch.sim.observe import MarkerObserver
 from etsearch.sim.precision import MarkerPrecision, PrecisionPoint
 
-__all__ = ["PrecisionPoint", "PrecisionResult", "loglog_slope", "precision_at_node"]
+__all__ = [
+    "PrecisionPoint",
+    "PrecisionResult",
+    "PremiseNode",
+    "PremiseResult",
+    "loglog_slope",
+    "precision_at_node",
+    "premise_over_nodes",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -200,4 +208,163 @@ def precision_at_node(
         points=tuple(points),
         slope_precision=slope_p,
         slope_centre=slope_c,
+    )
+
+
+@dataclass(frozen=True)
+class PremiseNode:
+    """One node of :func:`premise_over_nodes`.
+
+    Attributes:
+        node: Realistic node index.
+        observable: Whether the clean frames show the marker in both eyes.
+        reason: Why not ("" when observable).
+        depth_m: The marker's depth along the left eye's axis, in [m].
+        sigma_true: Expected σ of one frame, RMS over the eyes, in [DN] (0–255 scale).
+        N_sigma: ⌈(σ_true / σ_target)²⌉, the paper's N there.
+        precision_m: 3D precision after averaging N_sigma frames, in [m] (NaN if not observable).
+        precision_1_m: 3D precision of single frames, in [m].
+        N_precision: ⌈(precision_1_m / precision_target_m)²⌉, the frames the target needs.
+    """
+
+    node: int
+    observable: bool
+    reason: str
+    depth_m: float
+    sigma_true: float
+    N_sigma: int
+    precision_m: float
+    precision_1_m: float
+    N_precision: float
+
+
+@dataclass(frozen=True)
+class PremiseResult:
+    """Does a fixed σ_target give a fixed 3D precision over the nodes?
+
+    Attributes:
+        scenario: The scenario's name.
+        sigma_target: σ_target, in [DN].
+        precision_target_m: ``noise.precision_target_m``, in [m].
+        repeats: Captures per node and N.
+        nodes: One entry per node.
+        observable: Nodes where the marker is observable.
+        precision_min_m, precision_median_m, precision_max_m: Of ``precision_m`` over the
+            observable nodes, in [m].
+        precision_ratio: ``precision_max_m / precision_min_m`` (1 if the premise held).
+        spearman_depth: Spearman's ρ of ``precision_m`` against the depth.
+        spearman_N: Spearman's ρ of ``N_precision`` against ``N_sigma`` (1: the two objectives
+            rank the nodes alike).
+    """
+
+    scenario: str
+    sigma_target: float
+    precision_target_m: float
+    repeats: int
+    nodes: tuple[PremiseNode, ...]
+    observable: int
+    precision_min_m: float
+    precision_median_m: float
+    precision_max_m: float
+    precision_ratio: float
+    spearman_depth: float
+    spearman_N: float
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-JSON view (NaN as None)."""
+        out: dict[str, Any] = _json(asdict(self))
+        return out
+
+
+def premise_over_nodes(
+    scenario: Scenario,
+    *,
+    repeats: int = 16,
+    progress: Callable[[int, int], None] | None = None,
+) -> PremiseResult:
+    """Measure the 3D precision every realistic node reaches with the paper's N (issue 20, 3).
+
+    At each node: σ_true of both eyes (no noise drawn), N_sigma = ⌈(σ_true / σ_target)²⌉,
+    ``repeats`` captures of single frames and of N_sigma averaged frames.
+
+    Args:
+        scenario: The scenario (its seed seeds the noise).
+        repeats: Captures per node and N, ≥ 2.
+        progress: Called as ``progress(nodes_done, nodes_total)``.
+    """
+    from scipy.stats import spearmanr
+
+    if repeats < 2:
+        raise ArgumentError(f"repeats is {repeats}; a spread needs at least 2")
+    positions = scenario.nodes().realistic_positions
+    q = camera_configurations(positions, camera=scenario.camera())
+    field_ = None
+    if scenario.noise.source == "field":
+        from etsearch.search.loop import scenario_field
+
+        field_ = scenario_field(scenario)
+    cell = render_cell(scenario)
+    data = mujoco.MjData(cell.model)
+    taker = FrameTaker(scenario, cell.model, field_)
+    observer = MarkerObserver(cell.model, scenario.camera())
+    noise = scenario.noise
+    rows: list[PremiseNode] = []
+    try:
+        for k in range(positions.shape[0]):
+            cell.reset(data, q[k])
+            rng = np.random.default_rng(np.random.SeedSequence([scenario.seed, k, 24]))
+            meter = MarkerPrecision(taker, observer, data)
+            sig = []
+            for eye in EYES:
+                exp = meter.exposures[eye]
+                if taker.sensor is not None and exp is not None:
+                    sig.append(taker.sensor.sigma_true(meter.clean[eye], exp, taker.channel))
+                else:
+                    sig.append(taker._field_sigma(meter.position))
+            sigma = math.sqrt(sum(s * s for s in sig) / len(sig))
+            n_sigma = frames_needed(sigma, noise.sigma_target)
+            p1 = pn = math.nan
+            n_precision = noise.unobservable_N
+            if meter.base.observable:
+                p1 = meter.measure(1, repeats, rng)[0].precision_m
+                pn = meter.measure(n_sigma, repeats, rng)[0].precision_m
+                if p1 > 0.0:
+                    n_precision = float(frames_needed(p1, noise.precision_target_m))
+            rows.append(
+                PremiseNode(
+                    node=k,
+                    observable=meter.base.observable,
+                    reason=meter.base.reason,
+                    depth_m=meter.base.depth_m,
+                    sigma_true=sigma,
+                    N_sigma=n_sigma,
+                    precision_m=pn,
+                    precision_1_m=p1,
+                    N_precision=n_precision,
+                )
+            )
+            if progress is not None:
+                progress(k + 1, positions.shape[0])
+    finally:
+        taker.close()
+    seen = [r for r in rows if r.observable and r.precision_m > 0.0]
+    prec = np.array([r.precision_m for r in seen])
+    nan = math.nan
+    rho_depth = rho_n = nan
+    if len(seen) > 2:
+        rho_depth = float(spearmanr(prec, [r.depth_m for r in seen]).statistic)
+        rho_n = float(spearmanr([r.N_sigma for r in seen], [r.N_precision for r in seen]).statistic)
+    return PremiseResult(
+        scenario=scenario.name,
+        sigma_target=noise.sigma_target,
+        precision_target_m=noise.precision_target_m,
+        repeats=int(repeats),
+        nodes=tuple(rows),
+        observable=len([r for r in rows if r.observable]),
+        precision_min_m=float(prec.min()) if seen else nan,
+        precision_median_m=float(np.median(prec)) if seen else nan,
+        precision_max_m=float(prec.max()) if seen else nan,
+        precision_ratio=float(prec.max() / prec.min()) if seen else nan,
+        spearman_depth=rho_depth,
+        spearman_N=rho_n,
     )
