@@ -164,3 +164,17 @@ def test_a_wrong_baseline_is_caught_by_the_error() -> None:
     wrong = StereoRig(RIG.fx, RIG.fy, RIG.cx, RIG.cy, 0.10, RIG.width, RIG.height)
     # depth scales with the baseline: 0.9 m · (1 − 0.10 / 0.12) = 15 cm
     assert np.linalg.norm(_triangulate(frames, wrong) - p) > 0.1
+
+
+def test_saturated_fraction_counts_clipped_pixels() -> None:
+    from etsearch.vision.exposure import saturated_fraction
+
+    frame = np.full((10, 20, 3), 100, dtype=np.uint8)
+    frame[:2, :, 0] = 255  # two rows clipped in red only: still clipped
+    assert saturated_fraction(frame) == pytest.approx(0.2)
+    assert saturated_fraction(frame, (0, 4, 0, 20)) == pytest.approx(0.5)
+    assert saturated_fraction(frame, (5, 10, 0, 20)) == 0.0
+    assert math.isnan(saturated_fraction(frame, (50, 60, 0, 5)))
+    assert saturated_fraction(frame.astype(float) * 4.0, full_scale=1023.0) == 0.0
+    with pytest.raises(ImageError):
+        saturated_fraction(np.zeros(5))

@@ -38,9 +38,10 @@ from etsearch.search.world import MeasuredMove, Measurement, MoveOutcome
 from etsearch.sim.cell import Cell, build_cell
 from etsearch.sim.frames import FrameTaker, frames_needed
 from etsearch.sim.moves import CellSimulator
-from etsearch.sim.observe import MarkerObserver
+from etsearch.sim.observe import MarkerObservation, MarkerObserver
 from etsearch.sim.plant import plant_motors
 from etsearch.sim.precision import MarkerPrecision
+from etsearch.vision.exposure import saturated_fraction
 from etsearch.vision.fields import NoiseField
 
 __all__ = ["FINAL_FRAMES_CAP", "MujocoWorld"]
@@ -107,6 +108,13 @@ def build_simulator(
         plant=plant,
     )
     return plant, cell, sim
+
+
+def _region(image: NDArray[np.uint8], seen: MarkerObservation, eye: str) -> float | None:
+    """Saturated fraction of the marker's search window (None when it is off the frame)."""
+    window = seen.windows.get(eye)
+    value = saturated_fraction(image, window) if window is not None else math.nan
+    return None if math.isnan(value) else value
 
 
 class MujocoWorld:
@@ -193,6 +201,10 @@ class MujocoWorld:
         )
         n = n_precision if self.objective == "precision" else frames.N
         summary = frames.summary() | seen.summary()
+        summary["saturated_fraction"] = {
+            eye: {"frame": saturated_fraction(img), "marker_region": _region(img, seen, eye)}
+            for eye, img in frames.noisy.items()
+        }
         summary |= {
             "precision_m": None if math.isnan(precision) else precision,
             "precision_detected": point.detected,
