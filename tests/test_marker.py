@@ -178,3 +178,44 @@ def test_saturated_fraction_counts_clipped_pixels() -> None:
     assert saturated_fraction(frame.astype(float) * 4.0, full_scale=1023.0) == 0.0
     with pytest.raises(ImageError):
         saturated_fraction(np.zeros(5))
+
+
+def _bright_patch_frame() -> np.ndarray:
+    frame = np.full((100, 100, 3), 60, dtype=np.uint8)  # a grey scene at 24 % ...
+    frame[40:50, 40:60] = 255  # ... and a white patch, 20 % of the 20 x 50 region below
+    return frame
+
+
+def test_the_highlight_limit_keeps_the_region_out_of_saturation() -> None:
+    from etsearch.vision.exposure import HighlightProtectingSensor, saturated_fraction
+    from etsearch.vision.sensor import SensorParameters
+
+    params = SensorParameters(metering="marker")
+    frame, roi = _bright_patch_frame(), (35, 55, 25, 75)
+    plain = HighlightProtectingSensor(params, max_saturated_fraction=1.0)
+    limited = HighlightProtectingSensor(params)
+    rng = np.random.default_rng(0)
+    fractions = {}
+    for name, sensor in (("plain", plain), ("limited", limited)):
+        shot = sensor.capture(frame, (0.0, 0.0, 0.0), rng, roi=roi)
+        fractions[name] = saturated_fraction(shot.dn, roi)
+    # metering the region's mean to 45 % puts the white patch far past full scale ...
+    assert fractions["plain"] == pytest.approx(0.2, abs=0.01)
+    # ... the limit lowers the gain, then the time, until at most 1 % of the region clips
+    assert fractions["limited"] <= 0.01
+    a = plain.auto_exposure(frame, (0.0, 0.0, 0.0), roi)
+    b = limited.auto_exposure(frame, (0.0, 0.0, 0.0), roi)
+    assert b.gain * b.exposure_s < a.gain * a.exposure_s and b.metered == a.metered
+    # where nothing would clip, the limit leaves the exposure alone
+    dim = np.full((100, 100, 3), 60, dtype=np.uint8)
+    assert limited.auto_exposure(dim, (0.0, 0.0, 0.0), roi) == plain.auto_exposure(
+        dim, (0.0, 0.0, 0.0), roi
+    )
+
+
+def test_the_highlight_limit_is_validated() -> None:
+    from etsearch.errors import SensorError
+    from etsearch.vision.exposure import HighlightProtectingSensor
+
+    with pytest.raises(SensorError, match="max_saturated_fraction"):
+        HighlightProtectingSensor(max_saturated_fraction=1.5)

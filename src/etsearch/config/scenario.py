@@ -386,6 +386,9 @@ class SensorConfig(_Section):
             ``"marker"`` (a square around the marker's image, ``roi_fraction`` of the frame
             height on a side).
         roi_fraction: Side of the marker metering region, a fraction of the frame height.
+        max_saturated_fraction: The auto-exposure's highlight limit: at most this share of the
+            metering region's pixels may reach full scale on average, in [0, 1] (1: off;
+            :class:`etsearch.vision.exposure.HighlightProtectingSensor`).
     """
 
     bits: Literal[8, 10, 12] = 8
@@ -400,6 +403,7 @@ class SensorConfig(_Section):
     ae_target: Annotated[float, Field(gt=0.0, lt=1.0)] = 0.45
     metering: Metering = Metering.MEAN
     roi_fraction: Annotated[float, Field(gt=0.0, le=1.0)] = 0.2
+    max_saturated_fraction: Annotated[float, Field(ge=0.0, le=1.0)] = 0.01
 
     @model_validator(mode="after")
     def _exposure_range(self) -> SensorConfig:
@@ -412,7 +416,9 @@ class SensorConfig(_Section):
 
     def parameters(self) -> SensorParameters:
         """The sensor parameters."""
-        return SensorParameters(**self.model_dump(exclude={"roi_fraction"}))
+        return SensorParameters(
+            **self.model_dump(exclude={"roi_fraction", "max_saturated_fraction"})
+        )
 
 
 class InterfererConfig(_Section):
@@ -481,10 +487,13 @@ class NoiseConfig(_Section):
     unobservable_N: Annotated[float, Field(ge=1.0)] = 1.0e4
 
     def sensor_model(self) -> Sensor:
-        """The sensor with the scenario's interference sources."""
-        return Sensor(
+        """The sensor with the scenario's interference sources and highlight limit."""
+        from etsearch.vision.exposure import HighlightProtectingSensor
+
+        return HighlightProtectingSensor(
             self.sensor.parameters(),
             tuple(Interferer(i.position, i.sigma, i.falloff_m, i.name) for i in self.interference),
+            max_saturated_fraction=self.sensor.max_saturated_fraction,
         )
 
 
