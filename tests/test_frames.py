@@ -226,6 +226,13 @@ def test_mujoco_run_from_rendered_frames_to_regret(truth, cache, tmp_path: Path)
         # liu2013 reads signal-dependent noise low (docs/frames.md): within 40 %
         assert p["sigma_estimate"] == pytest.approx(p["sigma_true"], rel=0.4)
         assert p["N"] == frames_needed(p["sigma_estimate"], 1.0)
+    # the marker in every measurement and at the final node (issue 20, docs/precision.md)
+    for entry in report["frames"]:
+        assert {"marker_detected", "marker_error_m", "precision_m"} <= set(entry)
+        if not entry["marker_detected"]:
+            assert entry["marker_position"] is None and entry["marker_error_m"] is None
+    final = report["final_observation"]
+    assert final["node"] == report["final_node"] and final["frames_averaged"] >= 1
 
 
 def test_analytic_run_on_the_rendered_truth(truth, cache, tmp_path: Path) -> None:
