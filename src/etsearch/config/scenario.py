@@ -40,6 +40,7 @@ from etsearch.choices import (
     Metering,
     MotorPreset,
     NoiseSource,
+    Objective,
     PolicyName,
     ReturnReserve,
 )
@@ -385,6 +386,9 @@ class SensorConfig(_Section):
             ``"marker"`` (a square around the marker's image, ``roi_fraction`` of the frame
             height on a side).
         roi_fraction: Side of the marker metering region, a fraction of the frame height.
+        max_saturated_fraction: The auto-exposure's highlight limit: at most this share of the
+            metering region's pixels may reach full scale on average, in [0, 1] (1: off;
+            :class:`etsearch.vision.exposure.HighlightProtectingSensor`).
     """
 
     bits: Literal[8, 10, 12] = 8
@@ -399,6 +403,7 @@ class SensorConfig(_Section):
     ae_target: Annotated[float, Field(gt=0.0, lt=1.0)] = 0.45
     metering: Metering = Metering.MEAN
     roi_fraction: Annotated[float, Field(gt=0.0, le=1.0)] = 0.2
+    max_saturated_fraction: Annotated[float, Field(ge=0.0, le=1.0)] = 0.01
 
     @model_validator(mode="after")
     def _exposure_range(self) -> SensorConfig:
@@ -411,7 +416,9 @@ class SensorConfig(_Section):
 
     def parameters(self) -> SensorParameters:
         """The sensor parameters."""
-        return SensorParameters(**self.model_dump(exclude={"roi_fraction"}))
+        return SensorParameters(
+            **self.model_dump(exclude={"roi_fraction", "max_saturated_fraction"})
+        )
 
 
 class InterfererConfig(_Section):
@@ -453,6 +460,15 @@ class NoiseConfig(_Section):
             ``"blue"``.
         sensor: The sensor model (``source: sensor``).
         interference: Interference sources (``source: sensor``).
+        objective: What N reaches (MuJoCo backend). ``"sigma"`` (the paper's): the image noise
+            σ_target, N = ⌈(σ̂ / σ_target)²⌉. ``"precision"``: the marker's 3D precision
+            ``precision_target_m``, N = ⌈(p₁ / precision_target_m)²⌉ with p₁ the measured
+            single-frame precision at the node (beyond the paper; docs/precision.md).
+        precision_target_m: The 3D precision the averaged frames must reach, in [m], > 0
+            (``objective: precision``).
+        precision_repeats: Independent captures per measured node for its precision, >= 2.
+        unobservable_N: N given to a node where the marker is not observable under
+            ``objective: precision`` (no precision reaches the target there), >= 1.
     """
 
     source: NoiseSource = NoiseSource.FIELD
@@ -465,12 +481,19 @@ class NoiseConfig(_Section):
     channel: Channel = Channel.GREY
     sensor: SensorConfig = SensorConfig()
     interference: tuple[InterfererConfig, ...] = ()
+    objective: Objective = Objective.SIGMA
+    precision_target_m: Annotated[float, Field(gt=0.0, le=1.0)] = 0.002
+    precision_repeats: Annotated[int, Field(ge=2, le=1000)] = 16
+    unobservable_N: Annotated[float, Field(ge=1.0)] = 1.0e4
 
     def sensor_model(self) -> Sensor:
-        """The sensor with the scenario's interference sources."""
-        return Sensor(
+        """The sensor with the scenario's interference sources and highlight limit."""
+        from etsearch.vision.exposure import HighlightProtectingSensor
+
+        return HighlightProtectingSensor(
             self.sensor.parameters(),
             tuple(Interferer(i.position, i.sigma, i.falloff_m, i.name) for i in self.interference),
+            max_saturated_fraction=self.sensor.max_saturated_fraction,
         )
 
 
