@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from etsearch.search.baselines import make_policy
-from etsearch.search.safe_bo import SafeBoPolicy, lognormal_ei
+from etsearch.search.safe_bo import SafeBoPolicy, budget_gain, lognormal_ei
 from test_returnability import MatrixRows
 
 
@@ -161,3 +161,180 @@ def test_the_registry_builds_it_and_is_deterministic() -> None:
         return visited
 
     assert run() == run()
+
+
+# --- the growing factorisation and the decisions it keeps (issue 15, item 1) -------------------
+
+
+def test_the_growing_posterior_matches_a_direct_solve() -> None:
+    from etsearch.search.gp_factor import GrowingPosterior
+
+    rng = np.random.default_rng(3)
+    p = rng.uniform(0.0, 0.5, size=(60, 3))
+    r = np.linalg.norm(p[:, None] - p[None], axis=2)
+    kern = 0.7 * (1.0 + np.sqrt(3.0) * r / 0.1) * np.exp(-np.sqrt(3.0) * r / 0.1)
+    nodes = [int(i) for i in rng.choice(60, 25, replace=False)]
+    y = rng.normal(size=25)
+    grown = GrowingPosterior(60, 0.7, 0.01)
+    for i, node in enumerate(nodes):
+        grown.append(node, float(y[i]), kern[node])
+    fresh = GrowingPosterior(60, 0.7, 0.01)
+    fresh.rebuild(nodes, y, kern[np.ix_(nodes, nodes)], kern[nodes])
+    a = kern[np.ix_(nodes, nodes)] + 0.01 * np.eye(25)
+    m0 = float(y.mean())
+    mean = m0 + kern[:, nodes] @ np.linalg.solve(a, y - m0)
+    var = 0.7 - np.einsum("nk,kn->n", kern[:, nodes], np.linalg.solve(a, kern[nodes]))
+    for gp in (grown, fresh):
+        got_mean, got_var = gp.posterior(m0)
+        np.testing.assert_allclose(got_mean, mean, atol=1e-9)
+        np.testing.assert_allclose(got_var, np.maximum(var, 0.0), atol=1e-9)
+    # A wrong diagonal (no noise in the direct solve) is detected: the check can fail.
+    wrong = m0 + kern[:, nodes] @ np.linalg.solve(a - 0.01 * np.eye(25), y - m0)
+    assert not np.allclose(grown.posterior(m0)[0], wrong, atol=1e-6)
+
+
+class _Fresh(SafeBoPolicy):
+    """``safe_bo`` that factorises from scratch at every call (the computation before issue 15's
+    rank-one updates)."""
+
+    def posterior(self, *, refit: bool = False):  # type: ignore[no-untyped-def]
+        self._gp = None
+        return super().posterior(refit=refit)
+
+
+def _run(policy: SafeBoPolicy, field_n: np.ndarray, energy: float, rng_seed: int = 0) -> list[int]:
+    rng = np.random.default_rng(rng_seed)
+    current = 0
+    policy.observe(current, float(field_n[current] * (1 + 0.15 * rng.standard_normal()) ** 2))
+    visited = [current]
+    for _ in range(200):
+        nxt = policy.decide(current, energy).next_node
+        if nxt == current:
+            break
+        energy -= policy.rows.row(current)[nxt]
+        current = nxt
+        visited.append(current)
+        if current not in policy.explored:
+            noisy = field_n[current] * (1 + 0.15 * rng.standard_normal()) ** 2
+            policy.observe(current, float(noisy))
+    return visited
+
+
+@pytest.mark.parametrize("lookahead", [False, True])
+def test_rank_one_updates_take_the_same_decisions_as_fresh_factorisations(lookahead: bool) -> None:
+    p = _grid(step=0.03, n=12)
+    d = np.linalg.norm(p[:, None] - p[None], axis=2)
+    rows = MatrixRows(100.0 * d + 10.0 * (d > 0))
+    field_n = 40.0 - 30.0 * np.exp(-np.sum((p - [0.2, 0.25, 0.0]) ** 2, axis=1) / 0.01)
+    runs = []
+    for cls in (SafeBoPolicy, _Fresh):
+        policy = cls(
+            positions=p,
+            rows=rows,  # type: ignore[arg-type]
+            e_threshold=0.0,
+            estimator_noise=0.15,
+            budget_lookahead=lookahead,
+        )
+        runs.append(_run(policy, field_n, 1500.0))
+    assert len(runs[0]) > 20
+    assert runs[0] == runs[1]
+
+
+def test_beyond_ml_max_the_hyperparameters_wait_for_the_count_to_double() -> None:
+    p = _grid(step=0.02, n=12)
+    policy = _policy(p)
+    policy.ml_max = 20
+    rng = np.random.default_rng(0)
+    order = rng.permutation(len(p))
+    for node in order[:30]:
+        policy.observe(int(node), float(rng.uniform(10, 60)))
+    policy.posterior(refit=True)
+    assert policy._hyper_k == 30
+    for node in order[30:59]:
+        policy.observe(int(node), float(rng.uniform(10, 60)))
+    policy.posterior(refit=True)
+    assert policy._hyper_k == 30  # 59 < 2 · 30: the last choice is kept
+    policy.observe(int(order[59]), 30.0)
+    policy.posterior(refit=True)
+    assert policy._hyper_k == 60
+
+
+# --- the stop rule that values the energy left (issue 15, item 2) ------------------------------
+
+
+def test_budget_gain_of_one_node_is_its_expected_improvement() -> None:
+    mu, var = np.log([30.0, 50.0, 80.0]), np.array([0.04, 0.25, 1.0])
+    for i in range(3):
+        assert budget_gain(mu[[i]], var[[i]], 45.0) == pytest.approx(
+            float(lognormal_ei(mu[[i]], var[[i]], 45.0)[0]), rel=2e-3
+        )
+
+
+def test_budget_gain_matches_monte_carlo_for_independent_nodes() -> None:
+    rng = np.random.default_rng(11)
+    mu, var, best = np.log([60.0, 55.0, 70.0, 40.0]), np.array([0.3, 0.5, 1.0, 0.1]), 35.0
+    y = mu + np.sqrt(var) * rng.standard_normal((400_000, 4))
+    mc = np.maximum(best - np.exp(y).min(axis=1), 0.0).mean()
+    gain = budget_gain(mu, var, best)
+    assert gain == pytest.approx(mc, rel=1e-2)
+    # Many small chances add up: the joint gain exceeds the largest single one by far.
+    assert gain > 2.0 * lognormal_ei(mu, var, best).max()
+
+
+def test_the_energy_left_keeps_it_searching_where_one_measurement_would_not() -> None:
+    # A plateau (N = 64) measured on a 2 cm grid, the incumbent N = 20 at node 0; 80 far nodes
+    # 0.5–4.5 m away, each a small chance of a deep well. No single one is expected to save 0.05 N,
+    # all of them together are: with energy for many moves it goes on, with energy for one move
+    # (or under the single-measurement rule) it stops.
+    near = _grid(n=7)
+    far = np.column_stack([np.linspace(0.5, 4.5, 80), np.full(80, 0.5), np.zeros(80)])
+    p = np.vstack([near, far])
+    d = np.linalg.norm(p[:, None] - p[None], axis=2)
+    rows = MatrixRows(100.0 * d + 10.0 * (d > 0))
+
+    def decide(energy: float, lookahead: bool) -> int:
+        policy = SafeBoPolicy(
+            positions=p,
+            rows=rows,  # type: ignore[arg-type]
+            e_threshold=0.0,
+            budget_lookahead=lookahead,
+            well_sd=0.05,
+            min_prior_sd=0.2,
+        )
+        policy.observe(0, 20.0)
+        for node in range(1, len(near)):
+            policy.observe(node, 64.0)
+        mean, var = policy.posterior(refit=True)
+        cand = np.arange(len(near), len(p))
+        single = lognormal_ei(mean[cand], var[cand], float(np.exp(mean[0])))
+        assert single.max() < policy.min_gain
+        assert budget_gain(mean[cand], var[cand], float(np.exp(mean[0]))) > policy.min_gain
+        return policy.decide(0, energy).next_node
+
+    assert decide(1e5, lookahead=True) >= len(near)
+    assert decide(1e5, lookahead=False) == 0
+    assert decide(250.0, lookahead=True) == 0  # one move and back: no budget to look ahead
+
+
+def test_decision_timing_grows_the_map_and_reports_its_figures() -> None:
+    from etsearch.config.scenario import parse_scenario
+    from etsearch.errors import ArgumentError
+    from etsearch.experiments.policy_benchmark import _interval, decision_timing
+
+    sc = parse_scenario(
+        {
+            "name": "timing",
+            "space": {"grid_resolution": 0.08},
+            "energy": {"e_bound": 1e7, "e_threshold": 1e6, "samples": 16},
+            "policy": {"name": "safe_bo"},
+        }
+    )
+    t = decision_timing(sc, 10, decisions=3)
+    assert t.measured == 10 and t.nodes > 10 and 0 < t.candidates <= t.nodes - 10
+    assert 1 <= t.decisions <= 3 and t.first_ms > 0 and t.max_ms >= t.mean_ms > 0
+    with pytest.raises(ArgumentError, match="measured = 0"):
+        decision_timing(sc, 0)
+    # The benchmark's intervals are those of etsearch.experiments.intervals.
+    assert _interval([1.0, 0.0, 0.0, 1.0], True)["mean"] == 0.5
+    got = _interval([2.0, 4.0, 6.0], False)
+    assert got["mean"] == pytest.approx(4.0) and got["low"] < 4.0 < got["high"]

@@ -30,21 +30,23 @@ from typing import Annotated, Any
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
-from scipy import stats
 
 from etsearch.choices import Executor
 from etsearch.config.bundled import FileKind, not_found_hint, resolve_file
 from etsearch.config.scenario import Scenario, load_scenario, read_yaml_file
 from etsearch.dynamics.energy_rows import default_cache_dir
 from etsearch.errors import ArgumentError, ScenarioError
+from etsearch.experiments.intervals import mean_interval, wilson_interval
 from etsearch.files import check_name
 from etsearch.search.baselines import POLICY_NAMES
 
 __all__ = [
     "METRICS",
+    "DecisionTiming",
     "PolicyMetrics",
     "SuiteConfig",
     "bench_policies",
+    "decision_timing",
     "load_suite",
     "policies_summary",
     "policies_table_markdown",
@@ -270,18 +272,112 @@ def _policy_job(job: tuple[str, list[str], str | None]) -> PolicyMetrics:
 
 
 def _interval(values: list[float], fraction: bool) -> dict[str, float]:
-    x = np.asarray(values, dtype=float)
-    n = x.size
-    mean = float(x.mean())
-    if fraction:  # Wilson score interval
-        z = 1.959963984540054
-        centre = (mean + z * z / (2 * n)) / (1 + z * z / n)
-        half = z * math.sqrt(mean * (1 - mean) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-        return {"mean": mean, "low": max(0.0, centre - half), "high": min(1.0, centre + half)}
-    if n < 2:
-        return {"mean": mean, "low": mean, "high": mean}
-    half = float(stats.t.ppf(0.975, n - 1) * x.std(ddof=1) / math.sqrt(n))
-    return {"mean": mean, "low": mean - half, "high": mean + half}
+    """Mean and 95 % interval: Wilson for 0/1 fractions, Student t for means."""
+    if fraction:
+        iv = wilson_interval(round(math.fsum(values)), len(values))
+    else:
+        iv = mean_interval(values)
+    return {"mean": iv.value, "low": iv.low, "high": iv.high}
+
+
+@dataclass(frozen=True)
+class DecisionTiming:
+    """Time of one policy's decisions with a given number of measured nodes.
+
+    Attributes:
+        measured: Nodes measured before the first timed decision.
+        candidates: Unmeasured nodes in the returnable set at the first timed decision.
+        nodes: Nodes of the grid.
+        first_ms: Wall time of the first decision on that map (a policy that keeps a
+            factorisation builds it there), in [ms].
+        mean_ms: Mean wall time of the following decisions, each after one new measurement
+            (the map grows as in a run), in [ms].
+        max_ms: The largest of those, in [ms].
+        cpu_ms: Mean CPU time of those decisions (this process), in [ms].
+        decisions: Number of those decisions.
+    """
+
+    measured: int
+    candidates: int
+    nodes: int
+    first_ms: float
+    mean_ms: float
+    max_ms: float
+    cpu_ms: float
+    decisions: int
+
+    def to_dict(self) -> dict[str, float]:
+        """Plain-JSON view."""
+        return asdict(self)
+
+
+def decision_timing(
+    scenario: Scenario, measured: int, *, decisions: int = 20, cache_dir: str | None = None
+) -> DecisionTiming:
+    """Time the decisions of ``scenario``'s policy after ``measured`` random nodes are measured.
+
+    The measured nodes are drawn with the scenario's seed and take their true N; every timed
+    decision is followed by the measurement of the chosen node (true N), so the map grows by
+    one node a decision, as in a run. The energy left is the scenario's budget.
+
+    Raises:
+        ArgumentError: ``measured`` outside 1..n−1 or ``decisions`` < 1.
+    """
+    from etsearch.search.baselines import make_policy
+    from etsearch.search.loop import analytic_world
+
+    setup = _setup(scenario, cache_dir)
+    n = setup.positions.shape[0]
+    if not 1 <= measured < n:
+        raise ArgumentError(f"measured = {measured}: need 1 to {n - 1} on this {n}-node grid")
+    if decisions < 1:
+        raise ArgumentError(f"decisions = {decisions}: need at least 1")
+    true_n = analytic_world(scenario, setup).true_n
+    rng = np.random.default_rng(scenario.seed)
+    pol = scenario.policy
+    policy = make_policy(
+        pol.name,
+        positions=setup.positions,
+        rows=setup.rows,
+        e_threshold=scenario.energy.e_threshold,
+        rng=np.random.default_rng(scenario.seed),
+        k_est=pol.k_est,
+        k_sd=pol.k_sd,
+        evaluation=pol.evaluation,
+        return_reserve=pol.return_reserve,
+        estimator_noise=scenario.noise.estimator_noise,
+    )
+    nodes = rng.choice(n, size=measured, replace=False)
+    for node in nodes:
+        policy.observe(int(node), float(true_n[node]))
+    current, energy = int(nodes[0]), float(scenario.energy.e_bound)
+    mask, _, _ = policy.explorable(current, energy)
+    mask[nodes] = False
+    candidates = int(np.count_nonzero(mask))
+    walls: list[float] = []
+    cpus: list[float] = []
+    for _ in range(decisions + 1):
+        t0, c0 = time.perf_counter(), time.process_time()
+        decision = policy.decide(current, energy)
+        walls.append(time.perf_counter() - t0)
+        cpus.append(time.process_time() - c0)
+        nxt = decision.next_node
+        if nxt == current:
+            break
+        energy -= float(setup.rows.row(current)[nxt])
+        current = nxt
+        policy.observe(current, float(true_n[current]))
+    rest = walls[1:] or walls
+    return DecisionTiming(
+        measured=measured,
+        candidates=candidates,
+        nodes=n,
+        first_ms=1000.0 * walls[0],
+        mean_ms=1000.0 * float(np.mean(rest)),
+        max_ms=1000.0 * float(np.max(rest)),
+        cpu_ms=1000.0 * float(np.mean(cpus[1:] or cpus)),
+        decisions=len(rest),
+    )
 
 
 def bench_policies(

@@ -10,8 +10,9 @@ the best explored feasible node, and it ends by returning there (:meth:`BasePoli
   :func:`make_policy`.
 * ``brute_force``: every node on one short tour (nearest neighbour, then 2-opt, on the energy
   metric), followed while the budget allows.
-* ``gp_ei``: a Gaussian-process surrogate of N (scikit-learn's ``GaussianProcessRegressor``,
-  Matérn 5/2 + white noise, hyperparameters fitted by marginal likelihood) and the expected
+* ``gp_ei``: a Gaussian-process surrogate of N (Matérn 5/2 + white noise, normalised values,
+  hyperparameters by marginal likelihood over a grid; numpy, what scikit-learn's
+  ``GaussianProcessRegressor`` computed before issue 15) and the expected
   improvement below the best measured N per joule of the detour (the way back included) plus
   the median move from the current node.
 * ``safe_bo``: :class:`etsearch.search.safe_bo.SafeBoPolicy`, beyond the paper.
@@ -19,17 +20,18 @@ the best explored feasible node, and it ends by returning there (:meth:`BasePoli
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial.distance import cdist
 from scipy.special import ndtr
 
 from etsearch.choices import Evaluation, PolicyName, ReturnReserve
 from etsearch.errors import ArgumentError
+from etsearch.search.gp_factor import GrowingPosterior
 from etsearch.search.policy import BasePolicy, Decision, PaperPolicy
 from etsearch.search.safe_bo import SafeBoPolicy
 
@@ -42,6 +44,7 @@ __all__ = [
     "SafeBoPolicy",
     "energy_tour",
     "make_policy",
+    "matern52",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -171,66 +174,113 @@ class BruteForcePolicy(BasePolicy):
         return _decision(self, current, int(self.tour[self._step]), float("nan"), energy_left)
 
 
+def matern52(r: FloatArray, length: float) -> FloatArray:
+    """Matérn ν = 5/2 correlation (1 + √5 r/ℓ + 5r²/(3ℓ²)) exp(−√5 r/ℓ); r in [m], same shape."""
+    a = np.sqrt(5.0) * np.asarray(r, dtype=float) / length
+    return (1.0 + a + a * a / 3.0) * np.exp(-a)
+
+
+#: ``gp_ei``'s marginal-likelihood grid: length scales [m] (scikit-learn's bounds were
+#: 0.01–2 m) and noise-to-signal variance ratios g.
+_GP_LENGTHS = tuple(float(v) for v in np.logspace(-2.0, np.log10(2.0), 12))
+_GP_NOISE_RATIOS = (1e-6, 1e-4, 1e-3, 1e-2, 1e-1, 1.0)
+
+
 @dataclass(kw_only=True)
 class GpEiPolicy(BasePolicy):
     """Expected improvement per joule under a Gaussian-process surrogate of N.
 
-    The GP (Matérn ν = 5/2 with a white-noise term, ``normalize_y``) is refitted on every
-    explored node before each decision; its hyperparameters are re-optimised by marginal
-    likelihood every ``refit_every`` decisions and kept in between. EI(j) = E[max(c − Z_j, 0)]
-    with c the best measured N and Z_j the GP's posterior at node j; the policy takes the
-    explorable unexplored node with the largest EI(j) / (ΔE(j) + E_med), where
-    ΔE(j) = E(P_c, P_j) + E(P_j, P_h) − E(P_c, P_h) is the detour with the way back to the home
-    node h and E_med the median energy of a move from c to an explorable node. Until issue 15
-    the denominator was E(P_c, P_j) + 1 J, which rewarded tiny moves (180–200 of them on flat
+    The GP is the one scikit-learn's ``GaussianProcessRegressor`` built here until issue 15
+    (Matérn ν = 5/2 times a constant plus white noise, ``normalize_y``), written in numpy so
+    that a decision costs milliseconds rather than 0.6 s. On the normalised values
+    z = (N − mean)/sd the covariance is c (R_ℓ + g I), R_ℓ the Matérn correlation of length ℓ.
+    (ℓ, g) are chosen by marginal likelihood over a grid (12 lengths from 0.01 to 2 m, g in
+    10⁻⁶…1), with c in closed form for each (c = zᵀ(R_ℓ + g I)⁻¹z / k, kept in 10⁻³…10³), every
+    ``refit_every`` decisions and at the first; scikit-learn ran L-BFGS from one start over the
+    same parameters. Between two choices the factorisation grows by one rank-one step per new
+    measurement (:class:`~etsearch.search.gp_factor.GrowingPosterior`). The predictive variance
+    includes the white noise, as scikit-learn's did.
+
+    EI(j) = E[max(b − Z_j, 0)] with b the best measured N and Z_j the GP's posterior at node j;
+    the policy takes the explorable unexplored node with the largest EI(j) / (ΔE(j) + E_med),
+    where ΔE(j) = E(P_c, P_j) + E(P_j, P_h) − E(P_c, P_h) is the detour with the way back to the
+    home node h and E_med the median energy of a move from c to an explorable node. Until issue
+    15 the denominator was E(P_c, P_j) + 1 J, which rewarded tiny moves (180–200 of them on flat
     fields, up to 71 s a run); E_med bounds that. When the largest EI is below
     ``min_improvement`` (in units of N), it returns to the best node and stops.
     """
 
     min_improvement: float = 0.05
     refit_every: int = 10
-    _kernel: Any = field(default=None, repr=False)
+    #: The chosen (ℓ [m], g, c), or None before the first fit.
+    _kernel: tuple[float, float, float] | None = field(default=None, repr=False)
     _fits: int = field(default=0, repr=False)
+    _gp: GrowingPosterior | None = field(default=None, repr=False, compare=False)
+    _gp_for: tuple[float, float, float] | None = field(default=None, repr=False, compare=False)
 
-    def _fit(self) -> Any:
-        from sklearn.exceptions import ConvergenceWarning
-        from sklearn.gaussian_process import GaussianProcessRegressor
-        from sklearn.gaussian_process.kernels import ConstantKernel, Matern, WhiteKernel
+    def _data(self) -> tuple[list[int], FloatArray]:
+        return list(self.explored), np.fromiter(self.explored.values(), dtype=float)
 
-        idx = np.fromiter(self.explored, dtype=np.int64)
-        y = np.fromiter(self.explored.values(), dtype=float)
-        # Hyperparameters are re-optimised every `refit_every` decisions (and at first);
-        # in between the last fitted kernel is reused, which keeps long runs cheap.
+    def _choose(self, nodes: list[int], y: FloatArray) -> tuple[float, float, float]:
+        """(ℓ, g, c) by marginal likelihood on the normalised values (class docstring)."""
+        from scipy.linalg import cho_factor, cho_solve
+
+        sd = float(y.std())
+        z = (y - y.mean()) / (sd if sd > 0.0 else 1.0)
+        k = z.size
+        r = cdist(self.positions[nodes], self.positions[nodes])
+        best, choice = np.inf, (0.1, 1e-2, 1.0)
+        for length in _GP_LENGTHS:
+            corr = matern52(r, length)
+            for g in _GP_NOISE_RATIOS:
+                chol = cho_factor(corr + g * np.eye(k), lower=True)
+                q = float(z @ cho_solve(chol, z))
+                c = float(np.clip(q / k, 1e-3, 1e3))
+                nll = 0.5 * q / c + 0.5 * k * np.log(c) + float(np.log(np.diag(chol[0])).sum())
+                if nll < best - 1e-12:
+                    best, choice = nll, (float(length), float(g), c)
+        return choice
+
+    def _fit(self) -> tuple[FloatArray, FloatArray]:
+        """Posterior mean and standard deviation of N at every node, shape (n,) each."""
+        nodes, y = self._data()
         optimise = self._kernel is None or self._fits % self.refit_every == 0
         self._fits += 1
         if optimise:
-            kernel = ConstantKernel(1.0, (1e-3, 1e3)) * Matern(
-                length_scale=0.1, length_scale_bounds=(1e-2, 2.0), nu=2.5
-            ) + WhiteKernel(1e-2, (1e-6, 1.0))
-            gp = GaussianProcessRegressor(kernel=kernel, normalize_y=True, random_state=0)
+            self._kernel = self._choose(nodes, y)
+        return self._predict(nodes, y)
+
+    def _predict(self, nodes: list[int], y: FloatArray) -> tuple[FloatArray, FloatArray]:
+        if self._kernel is None:
+            raise ArgumentError("gp_ei has no fitted kernel yet")
+        length, g, c = self._kernel
+        gp = self._gp
+        if gp is None or self._gp_for != self._kernel or nodes[: gp.size] != gp.nodes:
+            gp = GrowingPosterior(self.positions.shape[0], c, c * g)
+            r = cdist(self.positions, self.positions[nodes])  # (n, k)
+            gp.rebuild(nodes, y, c * matern52(r[nodes], length), c * matern52(r, length).T)
+            self._gp, self._gp_for = gp, self._kernel
         else:
-            gp = GaussianProcessRegressor(kernel=self._kernel, normalize_y=True, optimizer=None)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", ConvergenceWarning)
-            gp.fit(self.positions[idx], y)
-        self._kernel = gp.kernel_
-        return gp
+            for i in range(gp.size, len(nodes)):
+                r = cdist(self.positions, self.positions[[nodes[i]]])[:, 0]
+                gp.append(nodes[i], float(y[i]), c * matern52(r, length))
+        sd = float(y.std())
+        scale = sd if sd > 0.0 else 1.0
+        mean, var = gp.posterior(float(y.mean()))
+        # GrowingPosterior works in the units of z for the variance (its kernel is c R) and,
+        # because the posterior mean is invariant to the kernel's scale, directly in N for
+        # the mean. The predictive variance adds the white noise c g, as scikit-learn's did.
+        return mean, scale * np.sqrt(var + c * g)
 
     def surrogate(self) -> FloatArray | None:
         """The GP's posterior mean of N at every node, shape (n,), or None before its first fit.
 
-        Uses the last fitted kernel without re-optimising it and leaves the policy's state
-        (the kernel, the fit counter) untouched.
+        Uses the last chosen hyperparameters without choosing them again and leaves the fit
+        counter untouched.
         """
         if self._kernel is None or not self.explored:
             return None
-        from sklearn.gaussian_process import GaussianProcessRegressor
-
-        idx = np.fromiter(self.explored, dtype=np.int64)
-        y = np.fromiter(self.explored.values(), dtype=float)
-        gp = GaussianProcessRegressor(kernel=self._kernel, normalize_y=True, optimizer=None)
-        gp.fit(self.positions[idx], y)
-        return np.asarray(gp.predict(self.positions), dtype=float)
+        return self._predict(*self._data())[0]
 
     def decide(self, current: int, energy_left: float) -> Decision:
         """The best EI per joule among explorable unexplored nodes, or the way home."""
@@ -238,10 +288,9 @@ class GpEiPolicy(BasePolicy):
         cand = _unexplored(self, mask)
         if cand.size == 0:
             return self.finish(current, energy_left)
-        gp = self._fit()
-        mu, sd = gp.predict(self.positions[cand], return_std=True)
+        mean, sd_all = self._fit()
+        mu, sd = mean[cand], np.maximum(sd_all[cand], 1e-12)
         best = min(self.explored.values())
-        sd = np.maximum(sd, 1e-12)
         z = (best - mu) / sd
         ei = (best - mu) * ndtr(z) + sd * np.exp(-0.5 * z * z) / np.sqrt(2.0 * np.pi)
         if ei.max() < self.min_improvement:

@@ -55,13 +55,15 @@ from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg import cho_factor, cho_solve, solve_triangular
-from scipy.special import ndtr
+from scipy.linalg import cho_factor, cho_solve
+from scipy.spatial.distance import cdist
+from scipy.special import log_ndtr, ndtr
 
+from etsearch.search.gp_factor import GrowingPosterior
 from etsearch.search.policy import BasePolicy, Decision
 from etsearch.search.returnability import returnable_mask
 
-__all__ = ["SafeBoPolicy", "lognormal_ei"]
+__all__ = ["SafeBoPolicy", "budget_gain", "lognormal_ei"]
 
 FloatArray = NDArray[np.float64]
 
@@ -119,6 +121,33 @@ def lognormal_ei(mu: FloatArray, var: FloatArray, best: float) -> FloatArray:
     return out
 
 
+def budget_gain(mu: FloatArray, var: FloatArray, best: float, points: int = 129) -> float:
+    """E[max(b − min_j e^{Y_j}, 0)], Y_j ~ 𝒩(μ_j, v_j) independent: the gain of measuring all.
+
+    E = ∫₀ᵇ P(min_j N_j < t) dt = ∫₀ᵇ (1 − Π_j (1 − Φ((ln t − μ_j)/√v_j))) dt, by the
+    trapezoidal rule on ``points`` equally spaced t. For one node it is :func:`lognormal_ei`.
+    Treating the nodes as independent overstates the gain of correlated neighbours, so a stop
+    rule built on it stops later, never earlier, than the exact joint gain would.
+
+    Args:
+        mu: Posterior means of ln N, shape (m,), m >= 1.
+        var: Posterior variances of ln N >= 0, shape (m,).
+        best: The incumbent b > 0, in units of N.
+        points: Quadrature points on [0, b], >= 3.
+
+    Returns:
+        The expected saving, in units of N (frames), >= 0.
+    """
+    mu = np.asarray(mu, dtype=float)
+    sd = np.sqrt(np.maximum(np.asarray(var, dtype=float), 1e-24))
+    t = np.linspace(0.0, best, points)[1:]  # P(min N < 0) = 0 at t = 0
+    z = (np.log(t)[:, None] - mu[None, :]) / sd[None, :]
+    # log P(N_j >= t) = log Φ(−z); their sum is log P(min_j N_j >= t).
+    p_below = -np.expm1(log_ndtr(-z).sum(axis=1))
+    f = np.concatenate([[0.0], p_below])
+    return float(np.sum(0.5 * (f[1:] + f[:-1])) * (best / (points - 1)))
+
+
 @dataclass(kw_only=True)
 class SafeBoPolicy(BasePolicy):
     """Energy-aware Bayesian optimisation inside the returnable set (see the module docstring).
@@ -131,8 +160,14 @@ class SafeBoPolicy(BasePolicy):
         min_prior_sd: Prior standard deviation of ln N before five measurements.
         well_sd: Smallest prior standard deviation of the well term, in ln N: wherever no
             measurement is within a few centimetres, a well 30 % deep or more stays possible.
-        min_gain: Stop when no candidate's expected saving reaches this, in units of N.
+        min_gain: Stop when the expected saving is below this, in units of N.
         refit_every: Decisions between two marginal-likelihood choices of s² and the share.
+        ml_max: Most measurements the marginal likelihood reads (evenly spread over the
+            order of measurement); beyond ``ml_max`` measurements s² and the share are chosen
+            again only when the count has doubled since the last choice.
+        budget_lookahead: Stop rule: ``True`` weighs the saving expected from the measurements
+            the energy left still buys (:func:`budget_gain`), ``False`` that of one
+            measurement (the rule before this option).
     """
 
     uses_initial_tour: ClassVar[bool] = False
@@ -144,26 +179,22 @@ class SafeBoPolicy(BasePolicy):
     well_sd: float = 0.3
     min_gain: float = 0.05
     refit_every: int = 10
+    ml_max: int = 256
+    budget_lookahead: bool = True
     _hyper: tuple[float, float] | None = field(default=None, repr=False, compare=False)
+    _hyper_k: int = field(default=0, repr=False, compare=False)
     _decisions: int = field(default=0, repr=False, compare=False)
-    _d2: FloatArray | None = field(default=None, repr=False, compare=False)
-    _d2_nodes: list[int] = field(default_factory=list, repr=False, compare=False)
+    _gp: GrowingPosterior | None = field(default=None, repr=False, compare=False)
+    _gp_hyper: tuple[float, float] | None = field(default=None, repr=False, compare=False)
 
-    def _sq_dists(self, nodes: list[int]) -> FloatArray:
-        """Squared distances from every node to each of ``nodes``, shape (n, k), in [m²]."""
-        if nodes[: len(self._d2_nodes)] != self._d2_nodes:
-            self._d2, self._d2_nodes = None, []
-        n, k = self.positions.shape[0], len(nodes)
-        if self._d2 is None or self._d2.shape[1] < k:
-            grown = np.empty((n, max(32, 2 * k)))
-            if self._d2 is not None:
-                grown[:, : len(self._d2_nodes)] = self._d2[:, : len(self._d2_nodes)]
-            self._d2 = grown
-        for node in nodes[len(self._d2_nodes) :]:
-            diff = self.positions - self.positions[node]
-            self._d2[:, len(self._d2_nodes)] = np.einsum("nd,nd->n", diff, diff)
-            self._d2_nodes.append(node)
-        return self._d2[:, :k]
+    def _sq_dists(self, nodes: list[int], targets: FloatArray | None = None) -> FloatArray:
+        """Squared distances from ``targets`` (all nodes) to each of ``nodes``, in [m²].
+
+        Returns:
+            Shape (m, k): m targets (n by default), k = len(nodes).
+        """
+        pt = self.positions if targets is None else targets
+        return np.asarray(cdist(pt, self.positions[nodes], "sqeuclidean"), dtype=float)
 
     def _well_var(self, s2: float, share: float) -> float:
         """Prior variance of the well term: share · s², at least ``well_sd``²."""
@@ -179,17 +210,28 @@ class SafeBoPolicy(BasePolicy):
         """Noise variance of one measured ln N: (2 e)² plus a 10⁻³ floor."""
         return (2.0 * self.estimator_noise) ** 2 + 1e-3
 
-    def _hyperparameters(self, d2kk: FloatArray, y: FloatArray, refit: bool) -> tuple[float, float]:
-        """(s², share) by marginal likelihood over the grid, or the defaults before five."""
+    def _hyperparameters(self, nodes: list[int], y: FloatArray, refit: bool) -> tuple[float, float]:
+        """(s², share) by marginal likelihood over the grid, or the defaults before five.
+
+        At most ``ml_max`` measurements enter the likelihood; beyond that many a new choice is
+        made only once the count has doubled since the last one.
+        """
         if y.size < 5:
             return self.min_prior_sd**2, self.well_fraction
-        if self._hyper is not None and not refit:
+        if self._hyper is not None and (
+            not refit or (y.size > self.ml_max and y.size < 2 * self._hyper_k)
+        ):
             return self._hyper
-        r = y - y.mean()
-        dist = np.sqrt(d2kk)
+        pick = np.arange(y.size)
+        if y.size > self.ml_max:
+            pick = np.unique(np.linspace(0, y.size - 1, self.ml_max).round().astype(np.int64))
+        sub = [nodes[i] for i in pick]
+        ys = y[pick]
+        r = ys - ys.mean()
+        dist = np.sqrt(self._sq_dists(sub, self.positions[sub]))
         short = _matern32(dist, self.length_short)
         long = _matern32(dist, self.length_long)
-        eye = self._noise_var() * np.eye(y.size)
+        eye = self._noise_var() * np.eye(ys.size)
         best, choice = np.inf, (self.min_prior_sd**2, self.well_fraction)
         for share in _SHARE_GRID:
             for s2 in _S2_GRID:
@@ -198,28 +240,34 @@ class SafeBoPolicy(BasePolicy):
                 nll = 0.5 * r @ cho_solve(chol, r) + np.log(np.diag(chol[0])).sum()
                 if nll < best - 1e-12:
                     best, choice = float(nll), (float(s2), float(share))
-        self._hyper = choice
+        self._hyper, self._hyper_k = choice, int(y.size)
         return choice
 
     def posterior(self, *, refit: bool = False) -> tuple[FloatArray, FloatArray]:
         """Posterior mean and variance of ln N at every node, shape (n,) each.
+
+        The factorisation is kept between calls (:class:`GrowingPosterior`) and grown by one
+        rank-one step per new measurement; it is rebuilt only when s² or the share change.
 
         Args:
             refit: Choose s² and the share again by marginal likelihood (else the last choice).
         """
         nodes = list(self.explored)
         y = np.log(np.fromiter(self.explored.values(), dtype=float))
-        d2 = self._sq_dists(nodes)  # (n, k)
         prior_mean = float(y.mean())
-        s2, share = self._hyperparameters(d2[nodes], y, refit or self._hyper is None)
-        kxx = self._kernel(d2[nodes], s2, share) + self._noise_var() * np.eye(len(nodes))
-        chol = cho_factor(kxx, lower=True)
-        kx = self._kernel(d2, s2, share)  # (n, k)
-        mean = prior_mean + kx @ cho_solve(chol, y - prior_mean)
-        v = solve_triangular(chol[0], kx.T, lower=True)  # (k, n)
-        prior_var = self._well_var(s2, share) + (1.0 - share) * s2
-        var = np.maximum(prior_var - np.einsum("kn,kn->n", v, v), 0.0)
-        return mean, var
+        s2, share = self._hyperparameters(nodes, y, refit or self._hyper is None)
+        gp = self._gp
+        if gp is None or self._gp_hyper != (s2, share) or nodes[: gp.size] != gp.nodes:
+            prior_var = self._well_var(s2, share) + (1.0 - share) * s2
+            gp = GrowingPosterior(self.positions.shape[0], prior_var, self._noise_var())
+            d2 = self._sq_dists(nodes)  # (n, k)
+            gp.rebuild(nodes, y, self._kernel(d2[nodes], s2, share), self._kernel(d2, s2, share).T)
+            self._gp, self._gp_hyper = gp, (s2, share)
+        else:
+            for i in range(gp.size, len(nodes)):
+                d2 = self._sq_dists([nodes[i]])[:, 0]
+                gp.append(nodes[i], float(y[i]), self._kernel(d2, s2, share))
+        return gp.posterior(prior_mean)
 
     def surrogate(self) -> FloatArray | None:
         """The posterior mean of N at every node, exp(mean of ln N), shape (n,), or None."""
@@ -250,10 +298,15 @@ class SafeBoPolicy(BasePolicy):
         mean, var = self.posterior(refit=refit)
         best = float(np.exp(mean[self._incumbent(mean)]))
         ei = lognormal_ei(mean[cand], var[cand], best)
-        if ei.max() < self.min_gain:
-            return self.finish(current, energy_left)
         row = self.rows.row(current)
         back = self.rows.column(home)
+        if (
+            self._expected_gain(
+                ei, mean[cand], var[cand], best, row[cand], energy_left - back[current]
+            )
+            < self.min_gain
+        ):
+            return self.finish(current, energy_left)
         detour = np.maximum(row[cand] + back[cand] - back[current], 0.0)
         price = ei.max() / max(energy_left, 1e-9)
         score = ei - price * detour
@@ -268,6 +321,39 @@ class SafeBoPolicy(BasePolicy):
             low_energy=low,
             exp_min=home,
         )
+
+    def _expected_gain(
+        self,
+        ei: FloatArray,
+        mean: FloatArray,
+        var: FloatArray,
+        best: float,
+        moves: FloatArray,
+        spare: float,
+    ) -> float:
+        """The saving the stop rule weighs, in units of N.
+
+        Without ``budget_lookahead`` the largest single EI_N. With it, the joint gain
+        (:func:`budget_gain`) of the m candidates of largest EI_N, m the number of moves the
+        energy beyond the way home still buys at the median cost of a move from here.
+
+        Args:
+            ei: EI_N of the candidates, shape (c,).
+            mean: Posterior means of ln N at the candidates, shape (c,).
+            var: Posterior variances of ln N at the candidates, shape (c,).
+            best: The incumbent, in units of N.
+            moves: Energy of the move from the current node to each candidate, shape (c,), [J].
+            spare: Energy left beyond the way home from the current node, in [J].
+        """
+        top = float(ei.max())
+        if not self.budget_lookahead or top >= self.min_gain:
+            return top
+        step = max(float(np.median(moves)), 1e-9)
+        m = int(np.clip(spare // step, 1, ei.size))
+        if m == 1:
+            return top
+        order = np.argsort(-ei, kind="stable")[:m]
+        return max(top, budget_gain(mean[order], var[order], best))
 
     def finish(self, current: int, energy_left: float) -> Decision:
         """End at the measured node of lowest posterior mean, or else at the best measured node.
