@@ -10,9 +10,9 @@ the best explored feasible node, and it ends by returning there (:meth:`BasePoli
   :func:`make_policy`.
 * ``brute_force``: every node on one short tour (nearest neighbour, then 2-opt, on the energy
   metric), followed while the budget allows.
-* ``gp_ei``: a Gaussian-process surrogate of N (Matérn 5/2 + white noise, normalised values,
-  hyperparameters by marginal likelihood over a grid; numpy, what scikit-learn's
-  ``GaussianProcessRegressor`` computed before issue 15) and the expected
+* ``gp_ei``: a Gaussian-process surrogate of N (scikit-learn's ``GaussianProcessRegressor``,
+  Matérn 5/2 + white noise, hyperparameters fitted by marginal likelihood every 10 decisions,
+  the posterior in between computed in numpy) and the expected
   improvement below the best measured N per joule of the detour (the way back included) plus
   the median move from the current node.
 * ``safe_bo``: :class:`etsearch.search.safe_bo.SafeBoPolicy`, beyond the paper.
@@ -20,6 +20,7 @@ the best explored feasible node, and it ends by returning there (:meth:`BasePoli
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -33,7 +34,7 @@ from etsearch.choices import Evaluation, PolicyName, ReturnReserve
 from etsearch.errors import ArgumentError
 from etsearch.search.gp_factor import GrowingPosterior
 from etsearch.search.policy import BasePolicy, Decision, PaperPolicy
-from etsearch.search.safe_bo import SafeBoPolicy
+from etsearch.search.safe_bo import SafeBoPolicy, one_blas_thread
 
 __all__ = [
     "POLICIES",
@@ -180,26 +181,21 @@ def matern52(r: FloatArray, length: float) -> FloatArray:
     return (1.0 + a + a * a / 3.0) * np.exp(-a)
 
 
-#: ``gp_ei``'s marginal-likelihood grid: length scales [m] (scikit-learn's bounds were
-#: 0.01–2 m) and noise-to-signal variance ratios g.
-_GP_LENGTHS = tuple(float(v) for v in np.logspace(-2.0, np.log10(2.0), 12))
-_GP_NOISE_RATIOS = (1e-6, 1e-4, 1e-3, 1e-2, 1e-1, 1.0)
-
-
 @dataclass(kw_only=True)
 class GpEiPolicy(BasePolicy):
     """Expected improvement per joule under a Gaussian-process surrogate of N.
 
-    The GP is the one scikit-learn's ``GaussianProcessRegressor`` built here until issue 15
-    (Matérn ν = 5/2 times a constant plus white noise, ``normalize_y``), written in numpy so
-    that a decision costs milliseconds rather than 0.6 s. On the normalised values
-    z = (N − mean)/sd the covariance is c (R_ℓ + g I), R_ℓ the Matérn correlation of length ℓ.
-    (ℓ, g) are chosen by marginal likelihood over a grid (12 lengths from 0.01 to 2 m, g in
-    10⁻⁶…1), with c in closed form for each (c = zᵀ(R_ℓ + g I)⁻¹z / k, kept in 10⁻³…10³), every
-    ``refit_every`` decisions and at the first; scikit-learn ran L-BFGS from one start over the
-    same parameters. Between two choices the factorisation grows by one rank-one step per new
-    measurement (:class:`~etsearch.search.gp_factor.GrowingPosterior`). The predictive variance
-    includes the white noise, as scikit-learn's did.
+    The GP is scikit-learn's ``GaussianProcessRegressor`` (Matérn ν = 5/2 times a constant
+    plus white noise, ``normalize_y``). Its hyperparameters are fitted by scikit-learn
+    (marginal likelihood, L-BFGS from ℓ = 0.1 m, c = 1, noise 10⁻², as before issue 15) at the
+    first decision and every ``refit_every`` decisions. Every decision in between used to
+    refit the GP with scikit-learn on the fixed kernel (0.6 s a decision); the same posterior
+    is now computed in numpy and kept between decisions
+    (:class:`~etsearch.search.gp_factor.GrowingPosterior`, one rank-one step per new
+    measurement). On the values normalised to z = (N − mean)/sd the covariance is c R_ℓ + w I
+    (R_ℓ the Matérn correlation of length ℓ, w the white noise); the predictive variance
+    includes w, as scikit-learn's did. The decisions are those of the scikit-learn code up to
+    rounding (tests/test_gp_ei.py).
 
     EI(j) = E[max(b − Z_j, 0)] with b the best measured N and Z_j the GP's posterior at node j;
     the policy takes the explorable unexplored node with the largest EI(j) / (ΔE(j) + E_med),
@@ -222,24 +218,23 @@ class GpEiPolicy(BasePolicy):
         return list(self.explored), np.fromiter(self.explored.values(), dtype=float)
 
     def _choose(self, nodes: list[int], y: FloatArray) -> tuple[float, float, float]:
-        """(ℓ, g, c) by marginal likelihood on the normalised values (class docstring)."""
-        from scipy.linalg import cho_factor, cho_solve
+        """(ℓ [m], g = w / c, c) fitted by scikit-learn's marginal likelihood (class docstring)."""
+        from sklearn.exceptions import ConvergenceWarning
+        from sklearn.gaussian_process import GaussianProcessRegressor
+        from sklearn.gaussian_process.kernels import ConstantKernel, Matern, WhiteKernel
 
-        sd = float(y.std())
-        z = (y - y.mean()) / (sd if sd > 0.0 else 1.0)
-        k = z.size
-        r = cdist(self.positions[nodes], self.positions[nodes])
-        best, choice = np.inf, (0.1, 1e-2, 1.0)
-        for length in _GP_LENGTHS:
-            corr = matern52(r, length)
-            for g in _GP_NOISE_RATIOS:
-                chol = cho_factor(corr + g * np.eye(k), lower=True)
-                q = float(z @ cho_solve(chol, z))
-                c = float(np.clip(q / k, 1e-3, 1e3))
-                nll = 0.5 * q / c + 0.5 * k * np.log(c) + float(np.log(np.diag(chol[0])).sum())
-                if nll < best - 1e-12:
-                    best, choice = nll, (float(length), float(g), c)
-        return choice
+        kernel = ConstantKernel(1.0, (1e-3, 1e3)) * Matern(
+            length_scale=0.1, length_scale_bounds=(1e-2, 2.0), nu=2.5
+        ) + WhiteKernel(1e-2, (1e-6, 1.0))
+        gp = GaussianProcessRegressor(kernel=kernel, normalize_y=True, random_state=0)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ConvergenceWarning)
+            gp.fit(self.positions[nodes], y)
+        fitted = gp.kernel_
+        c = float(fitted.k1.k1.constant_value)
+        length = float(fitted.k1.k2.length_scale)
+        w = float(fitted.k2.noise_level)
+        return length, w / c, c
 
     def _fit(self) -> tuple[FloatArray, FloatArray]:
         """Posterior mean and standard deviation of N at every node, shape (n,) each."""
@@ -256,7 +251,8 @@ class GpEiPolicy(BasePolicy):
         length, g, c = self._kernel
         gp = self._gp
         if gp is None or self._gp_for != self._kernel or nodes[: gp.size] != gp.nodes:
-            gp = GrowingPosterior(self.positions.shape[0], c, c * g)
+            # scikit-learn adds alpha = 1e-10 to the diagonal besides the white noise.
+            gp = GrowingPosterior(self.positions.shape[0], c, c * g + 1e-10)
             r = cdist(self.positions, self.positions[nodes])  # (n, k)
             gp.rebuild(nodes, y, c * matern52(r[nodes], length), c * matern52(r, length).T)
             self._gp, self._gp_for = gp, self._kernel
@@ -280,7 +276,8 @@ class GpEiPolicy(BasePolicy):
         """
         if self._kernel is None or not self.explored:
             return None
-        return self._predict(*self._data())[0]
+        with one_blas_thread():
+            return self._predict(*self._data())[0]
 
     def decide(self, current: int, energy_left: float) -> Decision:
         """The best EI per joule among explorable unexplored nodes, or the way home."""
@@ -288,7 +285,8 @@ class GpEiPolicy(BasePolicy):
         cand = _unexplored(self, mask)
         if cand.size == 0:
             return self.finish(current, energy_left)
-        mean, sd_all = self._fit()
+        with one_blas_thread():
+            mean, sd_all = self._fit()
         mu, sd = mean[cand], np.maximum(sd_all[cand], 1e-12)
         best = min(self.explored.values())
         z = (best - mu) / sd

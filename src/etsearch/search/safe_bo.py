@@ -29,10 +29,14 @@ What it assumes is what the project knows, not what it fits on the fly:
   λ = EI_max / E_left: spending all that is left on one move must buy at least the best single
   expected saving. The policy moves to argmax EI_N(j) − λ ΔE(j). Unlike EI / (E + 1 J), a
   tiny move scores its own (small) expected saving and cannot win on a small denominator.
-* **Stop rule.** Stop (and go home) when no candidate is expected to save ``min_gain`` frames
-  (0.05 N by default): when the incumbent is well below what the surrogate expects anywhere
-  unmeasured. On a near-flat field the well term keeps that expectation above 0.05 N, so there
-  it does not stop early (it spends the budget, as the other policies do).
+* **Stop rule.** Stop (and go home) when the saving expected from the rest of the budget is
+  below ``min_gain`` frames (0.05 N by default). The rest of the budget buys
+  m = ⌊(E_left − E(c, h)) / E_med⌋ more moves at the median cost E_med of a move from here; the
+  saving is E[max(b − min_j N_j, 0)] over the m candidates of largest EI_N, treated as
+  independent (:func:`budget_gain`). Energy left at the end buys nothing, so many small
+  chances of a deeper unseen well are worth the search while the budget lasts (the single
+  largest EI_N, m = 1, stopped the paper's two-minimum field at its local minimum with half
+  the budget left; ``budget_lookahead=False`` restores it).
 * **No initial tour.** The four initial nodes of section 4.1 cost about 1 kJ under the irb4600
   drive train (half of a tight budget); ``safe_bo`` declines them and lets the acquisition
   spread its first measurements.
@@ -40,9 +44,12 @@ What it assumes is what the project knows, not what it fits on the fly:
   so every move keeps the way back to the best measured node; the final move to the
   lowest-posterior node is taken only if the best measured node stays reachable from it.
 
-Cost: one Cholesky factorisation of the k × k measured covariance and one k × n triangular
-solve per decision (k measured nodes, n nodes), plus 24 factorisations for the marginal
-likelihood every ``refit_every`` decisions; ``bench policies`` reports the mean (``decision_ms``).
+Cost: the posterior is kept between decisions (:class:`~etsearch.search.gp_factor.GrowingPosterior`)
+and grown by one rank-one step, O(k n), per new measurement (k measured nodes, n nodes); the mean
+and variance at every node cost one k × n product. A fresh factorisation, O(k² n), is needed only
+when the marginal likelihood changes s² or the share; the likelihood reads at most ``ml_max``
+(256) measurements, and beyond that many it is chosen again only when the count has doubled.
+``bench policies`` reports the mean decision time (``decision_ms``).
 """
 
 from __future__ import annotations
@@ -63,7 +70,7 @@ from etsearch.search.gp_factor import GrowingPosterior
 from etsearch.search.policy import BasePolicy, Decision
 from etsearch.search.returnability import returnable_mask
 
-__all__ = ["SafeBoPolicy", "budget_gain", "lognormal_ei"]
+__all__ = ["SafeBoPolicy", "budget_gain", "lognormal_ei", "one_blas_thread"]
 
 FloatArray = NDArray[np.float64]
 
@@ -80,7 +87,7 @@ def _blas_controller() -> Any:
 
 
 @contextmanager
-def _one_blas_thread() -> Iterator[None]:
+def one_blas_thread() -> Iterator[None]:
     """Run BLAS on one thread while the block runs.
 
     The k × n solves are small, and on a loaded two-core machine OpenBLAS's threads made one
@@ -283,7 +290,7 @@ class SafeBoPolicy(BasePolicy):
 
     def decide(self, current: int, energy_left: float) -> Decision:
         """The candidate of largest EI_N − λ ΔE in the returnable set, or the way home."""
-        with _one_blas_thread():
+        with one_blas_thread():
             return self._decide(current, energy_left)
 
     def _decide(self, current: int, energy_left: float) -> Decision:
@@ -364,7 +371,7 @@ class SafeBoPolicy(BasePolicy):
         base = super().finish(current, energy_left)
         if not self.explored:
             return base
-        with _one_blas_thread():
+        with one_blas_thread():
             mean, _ = self.posterior()
         target = self._incumbent(mean)
         home = self.home()
