@@ -338,3 +338,33 @@ def test_decision_timing_grows_the_map_and_reports_its_figures() -> None:
     assert _interval([1.0, 0.0, 0.0, 1.0], True)["mean"] == 0.5
     got = _interval([2.0, 4.0, 6.0], False)
     assert got["mean"] == pytest.approx(4.0) and got["low"] < 4.0 < got["high"]
+
+
+def test_the_summary_sums_and_averages_over_scenarios() -> None:
+    from etsearch.experiments.policy_benchmark import policies_summary
+
+    def row(scenario: str, policy: str, final: float, oracle: float, viol: float) -> dict:
+        cell = lambda v: {"mean": v, "low": v, "high": v}  # noqa: E731
+        return {
+            "scenario": scenario,
+            "policy": policy,
+            "runs": 20,
+            "final_regret": cell(final),
+            "oracle_regret": cell(oracle),
+            "budget_violations": cell(0.0),
+            "return_violations": cell(viol),
+            "decision_ms": cell(3.0 if scenario == "a" else 7.0),
+        }
+
+    result = {
+        "policies": ["p", "q"],
+        "rows": [
+            row("a", "p", 1.0, 0.5, 0.0),
+            row("b", "p", 3.0, 1.5, 0.05),
+            row("a", "q", 2, 2, 0),
+        ],
+    }
+    p, q = policies_summary(result)
+    assert p["sum_final_regret"] == 4.0 and p["sum_oracle_regret"] == 2.0
+    assert p["mean_oracle_regret"] == 1.0 and p["return_violations"] == 1
+    assert p["max_decision_ms"] == 7.0 and q["mean_oracle_regret"] == 2.0

@@ -524,7 +524,8 @@ def policies_summary(result: dict[str, Any]) -> list[dict[str, Any]]:
 
     Returns:
         One dict per policy, in the benchmark's order: ``policy``, ``sum_final_regret`` and
-        ``sum_oracle_regret`` (sums over scenarios of the mean), ``budget_violations`` and
+        ``sum_oracle_regret`` (sums over scenarios of the mean), ``mean_oracle_regret`` (their
+        mean over scenarios), ``budget_violations`` and
         ``return_violations`` (run counts), ``max_decision_ms`` (the largest per-scenario mean).
     """
     out = []
@@ -535,6 +536,7 @@ def policies_summary(result: dict[str, Any]) -> list[dict[str, Any]]:
                 "policy": policy,
                 "sum_final_regret": float(sum(r["final_regret"]["mean"] for r in rows)),
                 "sum_oracle_regret": float(sum(r["oracle_regret"]["mean"] for r in rows)),
+                "mean_oracle_regret": float(np.mean([r["oracle_regret"]["mean"] for r in rows])),
                 "budget_violations": int(
                     sum(round(r["budget_violations"]["mean"] * r["runs"]) for r in rows)
                 ),
