@@ -331,7 +331,8 @@ def test_decision_timing_grows_the_map_and_reports_its_figures() -> None:
     )
     t = decision_timing(sc, 10, decisions=3)
     assert t.measured == 10 and t.nodes > 10 and 0 < t.candidates <= t.nodes - 10
-    assert 1 <= t.decisions <= 3 and t.first_ms > 0 and t.max_ms >= t.mean_ms > 0
+    assert t.decisions == 3 and t.first_ms > 0 and t.max_ms >= t.mean_ms > 0
+    assert t.max_cpu_ms >= t.cpu_ms >= 0.0 and t.first_cpu_ms >= 0.0
     with pytest.raises(ArgumentError, match="measured = 0"):
         decision_timing(sc, 0)
     # The benchmark's intervals are those of etsearch.experiments.intervals.

@@ -293,7 +293,10 @@ class DecisionTiming:
         mean_ms: Mean wall time of the following decisions, each after one new measurement
             (the map grows as in a run), in [ms].
         max_ms: The largest of those, in [ms].
-        cpu_ms: Mean CPU time of those decisions (this process), in [ms].
+        cpu_ms: Mean CPU time of those decisions (this process), in [ms]; on a loaded
+            machine the honest figure (the wall time includes waiting for a core).
+        max_cpu_ms: The largest CPU time of those decisions, in [ms].
+        first_cpu_ms: CPU time of the first decision, in [ms].
         decisions: Number of those decisions.
     """
 
@@ -304,6 +307,8 @@ class DecisionTiming:
     mean_ms: float
     max_ms: float
     cpu_ms: float
+    max_cpu_ms: float
+    first_cpu_ms: float
     decisions: int
 
     def to_dict(self) -> dict[str, float]:
@@ -317,8 +322,9 @@ def decision_timing(
     """Time the decisions of ``scenario``'s policy after ``measured`` random nodes are measured.
 
     The measured nodes are drawn with the scenario's seed and take their true N; every timed
-    decision is followed by the measurement of the chosen node (true N), so the map grows by
-    one node a decision, as in a run. The energy left is the scenario's budget.
+    decision is followed by the measurement of the chosen node (true N), or of a random
+    unmeasured node where the policy would stop, so the map grows by one node a decision, as
+    in a run. The energy left stays at the scenario's budget (a timing harness, not a run).
 
     Raises:
         ArgumentError: ``measured`` outside 1..n−1 or ``decisions`` < 1.
@@ -362,9 +368,11 @@ def decision_timing(
         walls.append(time.perf_counter() - t0)
         cpus.append(time.process_time() - c0)
         nxt = decision.next_node
-        if nxt == current:
-            break
-        energy -= float(setup.rows.row(current)[nxt])
+        if nxt in policy.explored:  # it would stop or go home: time the next map anyway
+            unmeasured = np.setdiff1d(np.arange(n), np.fromiter(policy.explored, dtype=np.int64))
+            if unmeasured.size == 0:
+                break
+            nxt = int(rng.choice(unmeasured))
         current = nxt
         policy.observe(current, float(true_n[current]))
     rest = walls[1:] or walls
@@ -376,6 +384,8 @@ def decision_timing(
         mean_ms=1000.0 * float(np.mean(rest)),
         max_ms=1000.0 * float(np.max(rest)),
         cpu_ms=1000.0 * float(np.mean(cpus[1:] or cpus)),
+        max_cpu_ms=1000.0 * float(np.max(cpus[1:] or cpus)),
+        first_cpu_ms=1000.0 * cpus[0],
         decisions=len(rest),
     )
 
