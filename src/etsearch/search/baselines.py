@@ -11,7 +11,8 @@ the best explored feasible node, and it ends by returning there (:meth:`BasePoli
 * ``brute_force``: every node on one short tour (nearest neighbour, then 2-opt, on the energy
   metric), followed while the budget allows.
 * ``gp_ei``: a Gaussian-process surrogate of N (scikit-learn's ``GaussianProcessRegressor``,
-  Matérn 5/2 + white noise, hyperparameters fitted by marginal likelihood) and the expected
+  Matérn 5/2 + white noise, hyperparameters fitted by marginal likelihood every 10 decisions,
+  the posterior in between computed in numpy) and the expected
   improvement below the best measured N per joule of the detour (the way back included) plus
   the median move from the current node.
 * ``safe_bo``: :class:`etsearch.search.safe_bo.SafeBoPolicy`, beyond the paper.
@@ -26,12 +27,14 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial.distance import cdist
 from scipy.special import ndtr
 
 from etsearch.choices import Evaluation, PolicyName, ReturnReserve
 from etsearch.errors import ArgumentError
+from etsearch.search.gp_factor import GrowingPosterior
 from etsearch.search.policy import BasePolicy, Decision, PaperPolicy
-from etsearch.search.safe_bo import SafeBoPolicy
+from etsearch.search.safe_bo import SafeBoPolicy, one_blas_thread
 
 __all__ = [
     "POLICIES",
@@ -42,6 +45,7 @@ __all__ = [
     "SafeBoPolicy",
     "energy_tour",
     "make_policy",
+    "matern52",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -171,66 +175,109 @@ class BruteForcePolicy(BasePolicy):
         return _decision(self, current, int(self.tour[self._step]), float("nan"), energy_left)
 
 
+def matern52(r: FloatArray, length: float) -> FloatArray:
+    """Matérn ν = 5/2 correlation (1 + √5 r/ℓ + 5r²/(3ℓ²)) exp(−√5 r/ℓ); r in [m], same shape."""
+    a = np.sqrt(5.0) * np.asarray(r, dtype=float) / length
+    return (1.0 + a + a * a / 3.0) * np.exp(-a)
+
+
 @dataclass(kw_only=True)
 class GpEiPolicy(BasePolicy):
     """Expected improvement per joule under a Gaussian-process surrogate of N.
 
-    The GP (Matérn ν = 5/2 with a white-noise term, ``normalize_y``) is refitted on every
-    explored node before each decision; its hyperparameters are re-optimised by marginal
-    likelihood every ``refit_every`` decisions and kept in between. EI(j) = E[max(c − Z_j, 0)]
-    with c the best measured N and Z_j the GP's posterior at node j; the policy takes the
-    explorable unexplored node with the largest EI(j) / (ΔE(j) + E_med), where
-    ΔE(j) = E(P_c, P_j) + E(P_j, P_h) − E(P_c, P_h) is the detour with the way back to the home
-    node h and E_med the median energy of a move from c to an explorable node. Until issue 15
-    the denominator was E(P_c, P_j) + 1 J, which rewarded tiny moves (180–200 of them on flat
+    The GP is scikit-learn's ``GaussianProcessRegressor`` (Matérn ν = 5/2 times a constant
+    plus white noise, ``normalize_y``). Its hyperparameters are fitted by scikit-learn
+    (marginal likelihood, L-BFGS from ℓ = 0.1 m, c = 1, noise 10⁻², as before issue 15) at the
+    first decision and every ``refit_every`` decisions. Every decision in between used to
+    refit the GP with scikit-learn on the fixed kernel (0.6 s a decision); the same posterior
+    is now computed in numpy and kept between decisions
+    (:class:`~etsearch.search.gp_factor.GrowingPosterior`, one rank-one step per new
+    measurement). On the values normalised to z = (N − mean)/sd the covariance is c R_ℓ + w I
+    (R_ℓ the Matérn correlation of length ℓ, w the white noise); the predictive variance
+    includes w, as scikit-learn's did. The decisions are those of the scikit-learn code up to
+    rounding (tests/test_gp_ei.py).
+
+    EI(j) = E[max(b − Z_j, 0)] with b the best measured N and Z_j the GP's posterior at node j;
+    the policy takes the explorable unexplored node with the largest EI(j) / (ΔE(j) + E_med),
+    where ΔE(j) = E(P_c, P_j) + E(P_j, P_h) − E(P_c, P_h) is the detour with the way back to the
+    home node h and E_med the median energy of a move from c to an explorable node. Until issue
+    15 the denominator was E(P_c, P_j) + 1 J, which rewarded tiny moves (180–200 of them on flat
     fields, up to 71 s a run); E_med bounds that. When the largest EI is below
     ``min_improvement`` (in units of N), it returns to the best node and stops.
     """
 
     min_improvement: float = 0.05
     refit_every: int = 10
-    _kernel: Any = field(default=None, repr=False)
+    #: The chosen (ℓ [m], g, c), or None before the first fit.
+    _kernel: tuple[float, float, float] | None = field(default=None, repr=False)
     _fits: int = field(default=0, repr=False)
+    _gp: GrowingPosterior | None = field(default=None, repr=False, compare=False)
+    _gp_for: tuple[float, float, float] | None = field(default=None, repr=False, compare=False)
 
-    def _fit(self) -> Any:
+    def _data(self) -> tuple[list[int], FloatArray]:
+        return list(self.explored), np.fromiter(self.explored.values(), dtype=float)
+
+    def _choose(self, nodes: list[int], y: FloatArray) -> tuple[float, float, float]:
+        """(ℓ [m], g = w / c, c) fitted by scikit-learn's marginal likelihood (class docstring)."""
         from sklearn.exceptions import ConvergenceWarning
         from sklearn.gaussian_process import GaussianProcessRegressor
         from sklearn.gaussian_process.kernels import ConstantKernel, Matern, WhiteKernel
 
-        idx = np.fromiter(self.explored, dtype=np.int64)
-        y = np.fromiter(self.explored.values(), dtype=float)
-        # Hyperparameters are re-optimised every `refit_every` decisions (and at first);
-        # in between the last fitted kernel is reused, which keeps long runs cheap.
+        kernel = ConstantKernel(1.0, (1e-3, 1e3)) * Matern(
+            length_scale=0.1, length_scale_bounds=(1e-2, 2.0), nu=2.5
+        ) + WhiteKernel(1e-2, (1e-6, 1.0))
+        gp = GaussianProcessRegressor(kernel=kernel, normalize_y=True, random_state=0)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ConvergenceWarning)
+            gp.fit(self.positions[nodes], y)
+        fitted = gp.kernel_
+        c = float(fitted.k1.k1.constant_value)
+        length = float(fitted.k1.k2.length_scale)
+        w = float(fitted.k2.noise_level)
+        return length, w / c, c
+
+    def _fit(self) -> tuple[FloatArray, FloatArray]:
+        """Posterior mean and standard deviation of N at every node, shape (n,) each."""
+        nodes, y = self._data()
         optimise = self._kernel is None or self._fits % self.refit_every == 0
         self._fits += 1
         if optimise:
-            kernel = ConstantKernel(1.0, (1e-3, 1e3)) * Matern(
-                length_scale=0.1, length_scale_bounds=(1e-2, 2.0), nu=2.5
-            ) + WhiteKernel(1e-2, (1e-6, 1.0))
-            gp = GaussianProcessRegressor(kernel=kernel, normalize_y=True, random_state=0)
+            self._kernel = self._choose(nodes, y)
+        return self._predict(nodes, y)
+
+    def _predict(self, nodes: list[int], y: FloatArray) -> tuple[FloatArray, FloatArray]:
+        if self._kernel is None:
+            raise ArgumentError("gp_ei has no fitted kernel yet")
+        length, g, c = self._kernel
+        gp = self._gp
+        if gp is None or self._gp_for != self._kernel or nodes[: gp.size] != gp.nodes:
+            # scikit-learn adds alpha = 1e-10 to the diagonal besides the white noise.
+            gp = GrowingPosterior(self.positions.shape[0], c, c * g + 1e-10)
+            r = cdist(self.positions, self.positions[nodes])  # (n, k)
+            gp.rebuild(nodes, y, c * matern52(r[nodes], length), c * matern52(r, length).T)
+            self._gp, self._gp_for = gp, self._kernel
         else:
-            gp = GaussianProcessRegressor(kernel=self._kernel, normalize_y=True, optimizer=None)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", ConvergenceWarning)
-            gp.fit(self.positions[idx], y)
-        self._kernel = gp.kernel_
-        return gp
+            for i in range(gp.size, len(nodes)):
+                r = cdist(self.positions, self.positions[[nodes[i]]])[:, 0]
+                gp.append(nodes[i], float(y[i]), c * matern52(r, length))
+        sd = float(y.std())
+        scale = sd if sd > 0.0 else 1.0
+        mean, var = gp.posterior(float(y.mean()))
+        # GrowingPosterior works in the units of z for the variance (its kernel is c R) and,
+        # because the posterior mean is invariant to the kernel's scale, directly in N for
+        # the mean. The predictive variance adds the white noise c g, as scikit-learn's did.
+        return mean, scale * np.sqrt(var + c * g)
 
     def surrogate(self) -> FloatArray | None:
         """The GP's posterior mean of N at every node, shape (n,), or None before its first fit.
 
-        Uses the last fitted kernel without re-optimising it and leaves the policy's state
-        (the kernel, the fit counter) untouched.
+        Uses the last chosen hyperparameters without choosing them again and leaves the fit
+        counter untouched.
         """
         if self._kernel is None or not self.explored:
             return None
-        from sklearn.gaussian_process import GaussianProcessRegressor
-
-        idx = np.fromiter(self.explored, dtype=np.int64)
-        y = np.fromiter(self.explored.values(), dtype=float)
-        gp = GaussianProcessRegressor(kernel=self._kernel, normalize_y=True, optimizer=None)
-        gp.fit(self.positions[idx], y)
-        return np.asarray(gp.predict(self.positions), dtype=float)
+        with one_blas_thread():
+            return self._predict(*self._data())[0]
 
     def decide(self, current: int, energy_left: float) -> Decision:
         """The best EI per joule among explorable unexplored nodes, or the way home."""
@@ -238,10 +285,10 @@ class GpEiPolicy(BasePolicy):
         cand = _unexplored(self, mask)
         if cand.size == 0:
             return self.finish(current, energy_left)
-        gp = self._fit()
-        mu, sd = gp.predict(self.positions[cand], return_std=True)
+        with one_blas_thread():
+            mean, sd_all = self._fit()
+        mu, sd = mean[cand], np.maximum(sd_all[cand], 1e-12)
         best = min(self.explored.values())
-        sd = np.maximum(sd, 1e-12)
         z = (best - mu) / sd
         ei = (best - mu) * ndtr(z) + sd * np.exp(-0.5 * z * z) / np.sqrt(2.0 * np.pi)
         if ei.max() < self.min_improvement:
