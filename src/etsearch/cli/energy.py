@@ -8,7 +8,7 @@ from typing import Annotated
 import numpy as np
 import typer
 
-from etsearch.choices import Gravity, MotorModel, MotorPreset
+from etsearch.choices import Executor, Gravity, MotorModel, MotorPreset
 from etsearch.cli import _common as ui
 from etsearch.cli._common import (
     JsonOption,
@@ -204,3 +204,73 @@ def energy_drive_train(
         ui.console.print(
             f"{name}: fails the checks (a)-(c); joints that cannot hold the arm: {weak}"
         )
+
+
+@energy_app.command("matrix")
+def energy_matrix(
+    scenario: Annotated[
+        str | None,
+        typer.Option("--scenario", help="Scenario file or bundled name (default: paper)."),
+    ] = None,
+    executor: Annotated[
+        Executor, choice_option(Executor, "--executor", help="local (processes here) or ray.")
+    ] = Executor.LOCAL,
+    address: Annotated[
+        str | None,
+        typer.Option("--address", help="Ray cluster address (HEAD:6379 or auto); default: local."),
+    ] = None,
+    workers: Annotated[
+        int, typer.Option("--workers", min=1, help="Parallel chunks (1: in this process).")
+    ] = 1,
+    chunk_rows: Annotated[
+        int, typer.Option("--chunk-rows", min=1, help="Rows per chunk (one cache file each).")
+    ] = 64,  # energy_rows.DEFAULT_CHUNK_ROWS (not imported here: `etsearch --help` stays light)
+    max_chunks: Annotated[
+        int | None,
+        typer.Option("--max-chunks", min=1, help="Compute at most this many chunks now."),
+    ] = None,
+    set_: SetOption = None,
+    as_json: JsonOption = False,
+) -> None:
+    """Fill the cache with a scenario's whole energy matrix, in chunks on an executor.
+
+    Rows already cached are kept; the missing ones are split into chunks that run in this
+    process, on a process pool (--workers N) or on Ray (--executor ray [--address HOST:PORT]).
+    Each chunk is written to the cache when it returns; the matrix is assembled at the end.
+
+    Example: etsearch energy matrix --scenario paper_fig22 --workers 2 --max-chunks 2 --json
+    """
+    from etsearch.dynamics.energy_rows import default_cache_dir
+    from etsearch.experiments.energy_matrix import compute_matrix
+    from etsearch.search.loop import setup_search
+
+    if address is not None and executor != "ray":
+        raise typer.BadParameter("only used with --executor ray", param_hint="--address")
+    sc = load(scenario or str(default_scenario()), list(set_ or []))
+    cache_dir = default_cache_dir()
+    setup = setup_search(sc, cache_dir=cache_dir)
+    with ui.stage_progress() as progress:
+        report = compute_matrix(
+            setup.rows,
+            cache_dir,
+            executor=executor,
+            workers=workers,
+            address=address,
+            chunk_rows=chunk_rows,
+            max_chunks=max_chunks,
+            progress=lambda done, total: progress("energy", done, total),
+        )
+    if as_json:
+        typer.echo(json.dumps(report.to_dict(), indent=2))
+        return
+    state = (
+        f"assembled in {report.matrix_file}"
+        if report.complete
+        else f"{report.chunks_total - report.chunks_computed} chunk(s) left for a later call"
+    )
+    ui.console.print(
+        f"energy matrix {report.nodes} x {report.nodes} ({report.key}): {report.rows_cached} "
+        f"rows were cached, {report.chunks_computed} chunk(s) of up to {report.chunk_rows} rows "
+        f"computed ({report.cpu_s:.1f} s CPU in the workers, {report.wall_s:.1f} s wall, worker "
+        f"peak {report.worker_peak_rss_bytes / 2**20:.0f} MiB); {state}"
+    )

@@ -429,6 +429,26 @@ class EnergyModel:
         self._limits = (m.I_peak, m.T_peak, m.V_bus, m.n_max)
         self._rated = bool(np.isfinite(np.concatenate(self._limits)).any())
 
+    def __reduce__(self) -> tuple[type[EnergyModel], tuple[object, ...]]:
+        """Pickle the fields only; the Pinocchio model and its thread pool are built again.
+
+        So a model can be sent to a worker process or a Ray task (a chunk of the energy matrix,
+        :mod:`etsearch.experiments.energy_matrix`); the copy gives the same energies.
+        """
+        return (
+            EnergyModel,
+            (
+                self.settings,
+                self.motors,
+                self.robot,
+                self.payload,
+                self.threads,
+                self.extra_payload_kg,
+                self.link_mass_scale,
+                self.arm,
+            ),
+        )
+
     @property
     def threads_used(self) -> int:
         """Threads that ``rneaInParallel`` runs with."""

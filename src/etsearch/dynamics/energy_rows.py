@@ -3,7 +3,11 @@
 Each iteration of the search needs the energy of the move from the current node to every node
 (eq. 8), and below E_T also from every node to the best explored node (eq. 13). Both are one
 batched call of :meth:`etsearch.dynamics.energy.EnergyModel.energies`; this class adds the node
-configurations and a least-recently-used cache, so a node visited twice costs nothing.
+configurations, a least-recently-used cache in memory, so a node visited twice costs nothing,
+and the cache folder (:mod:`etsearch.dynamics.row_store`), so that a row computed by one run is
+read by the next. Only the rows a run asks for are computed; the whole matrix only when asked
+(:meth:`EnergyRows.precompute`, or in chunks on an executor with
+:mod:`etsearch.experiments.energy_matrix`).
 """
 
 from __future__ import annotations
@@ -19,12 +23,21 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from etsearch.cachefile import cache_path, read_cache, write_cache
+from etsearch.cachefile import cache_path, read_cache
 from etsearch.dynamics.energy import EnergyBatch, EnergyModel
+from etsearch.dynamics.row_store import RowStore
 from etsearch.errors import ArgumentError, CacheError, CacheWarning
 from etsearch.stages import stage
 
-__all__ = ["CorrectedRows", "EnergyCorrection", "EnergyRows", "default_cache_dir"]
+__all__ = [
+    "DEFAULT_CHUNK_ROWS",
+    "CorrectedRows",
+    "EnergyCorrection",
+    "EnergyRows",
+    "default_cache_dir",
+    "energy_rows_block",
+    "plan_chunks",
+]
 
 
 def default_cache_dir() -> Path:
@@ -39,16 +52,78 @@ def default_cache_dir() -> Path:
 FloatArray = NDArray[np.float64]
 
 
+#: Rows per chunk of a whole matrix: one part file each (about 1 MiB at 2 185 nodes).
+DEFAULT_CHUNK_ROWS = 64
+
+
+def energy_rows_block(
+    model: EnergyModel, configurations: FloatArray, start: int, stop: int
+) -> FloatArray:
+    """Rows ``start .. stop-1`` of E[i, j] = E(P_i, P_j), shape (stop - start, n), in [J].
+
+    Each row is one batched call ``model.energies(q[i], q)``, exactly as :meth:`EnergyRows.row`
+    computes it on demand, so a row is the same to the bit whether a search, a serial
+    :meth:`EnergyRows.precompute` or a worker of a distributed matrix computed it.
+
+    Args:
+        model: The energy model.
+        configurations: Joint configuration per node, shape (n, 6), in [rad].
+        start: First row, >= 0.
+        stop: One past the last row, <= n.
+    """
+    q = np.asarray(configurations, dtype=float)
+    out = np.empty((stop - start, q.shape[0]))
+    for k, i in enumerate(range(start, stop)):
+        with stage("energy"):
+            out[k] = model.energies(q[i], q).energy_J
+    return out
+
+
+def plan_chunks(missing: ArrayLike, chunk_rows: int = DEFAULT_CHUNK_ROWS) -> list[tuple[int, int]]:
+    """Cover the ``missing`` rows with chunks ``(start, stop)`` of at most ``chunk_rows`` rows.
+
+    Chunks lie on the grid of multiples of ``chunk_rows`` and hold only missing rows (a block
+    with rows already cached splits around them), so no row is computed twice.
+
+    Args:
+        missing: Row indices, ascending.
+        chunk_rows: Rows per chunk, >= 1.
+
+    Returns:
+        The chunks in ascending order.
+    """
+    if chunk_rows < 1:
+        raise ArgumentError(f"chunk_rows = {chunk_rows}: need at least 1 row per chunk")
+    chunks: list[tuple[int, int]] = []
+    for i in np.asarray(missing, dtype=np.int64).tolist():
+        if chunks and chunks[-1][1] == i and i % chunk_rows != 0:
+            chunks[-1] = (chunks[-1][0], i + 1)
+        else:
+            chunks.append((i, i + 1))
+    return chunks
+
+
 class EnergyRows:
-    """Cached energy rows and columns over a fixed set of node configurations.
+    """Energy rows and columns over a fixed set of node configurations, computed on demand.
+
+    A row (or column) is looked up in memory (the last ``max_cached`` used), then in the cache
+    folder when one is attached (:meth:`attach`, :mod:`etsearch.dynamics.row_store`), and only
+    then computed, and the computed one is written to the folder for the next run. The numbers
+    are the same whichever way a row came: a cached row is the bytes a computation gave.
 
     Args:
         model: The energy model.
         configurations: One joint configuration per node, shape (n, 6), in [rad]
             (see :func:`etsearch.robot.space.camera_configurations`).
-        max_cached: How many rows and columns to keep.
+        max_cached: How many rows and columns to keep in memory.
         matrix: A precomputed matrix E[i, j] = E(P_i, P_j), shape (n, n), in [J]
             (:meth:`precompute`); rows and columns are then read from it.
+
+    Attributes:
+        hits: Rows and columns served from memory.
+        loaded: Rows and columns read from the cache folder.
+        misses: Rows and columns computed.
+        store: The cache folder's rows of this key, or None (nothing on disk).
     """
 
     def __init__(
@@ -71,8 +146,10 @@ class EnergyRows:
         self.configurations = q
         self.max_cached = int(max_cached)
         self.matrix = matrix
-        self._cache: OrderedDict[tuple[str, int], EnergyBatch] = OrderedDict()
+        self.store: RowStore | None = None
+        self._cache: OrderedDict[tuple[str, int], FloatArray] = OrderedDict()
         self.hits = 0
+        self.loaded = 0
         self.misses = 0
 
     @property
@@ -85,43 +162,67 @@ class EnergyRows:
             raise ArgumentError(f"node index {index} is outside 0..{self.size - 1}")
         return int(index)
 
-    def _lookup(self, kind: str, index: int) -> EnergyBatch:
+    def _remember(self, key: tuple[str, int], energy: FloatArray) -> FloatArray:
+        self._cache[key] = energy
+        if len(self._cache) > self.max_cached:
+            self._cache.popitem(last=False)
+        return energy
+
+    def _compute(self, kind: str, index: int) -> EnergyBatch:
+        q = self.configurations
+        with stage("energy"):
+            if kind == "row":
+                return self.model.energies(q[index], q)
+            return self.model.energies(q, np.broadcast_to(q[index], q.shape))
+
+    def _lookup(self, kind: str, index: int) -> FloatArray:
         key = (kind, self._check(index))
         hit = self._cache.get(key)
         if hit is not None:
             self._cache.move_to_end(key)
             self.hits += 1
             return hit
+        axis = "r" if kind == "row" else "c"
+        if self.store is not None:
+            with stage("energy"):
+                stored = self.store.read(axis, key[1])
+            if stored is not None:
+                self.loaded += 1
+                return self._remember(key, stored)
         self.misses += 1
-        q = self.configurations
-        with stage("energy"):
-            if kind == "row":
-                batch = self.model.energies(q[key[1]], q)
-            else:
-                batch = self.model.energies(q, np.broadcast_to(q[key[1]], q.shape))
-        self._cache[key] = batch
-        if len(self._cache) > self.max_cached:
-            self._cache.popitem(last=False)
-        return batch
+        energy = self._compute(kind, key[1]).energy_J
+        if self.store is not None:
+            self.store.write(axis, key[1], energy[None, :])
+        return self._remember(key, energy)
 
     def row_batch(self, source: int) -> EnergyBatch:
-        """All moves from ``source`` to every node, with settling times and feasibility."""
-        return self._lookup("row", source)
+        """All moves from ``source`` to every node, computed now, with settling and feasibility.
+
+        The row's energies are remembered (and written to an attached cache folder) as
+        :meth:`row` would.
+        """
+        index = self._check(source)
+        self.misses += 1
+        batch = self._compute("row", index)
+        if self.store is not None:
+            self.store.write("r", index, batch.energy_J[None, :])
+        self._remember(("row", index), batch.energy_J)
+        return batch
 
     def row(self, source: int) -> FloatArray:
         """E(P_source, P_j) for every node j, shape (n,), in [J]; 0 at j = source."""
         if self.matrix is not None:
             return np.asarray(self.matrix[self._check(source)])
-        return self.row_batch(source).energy_J
+        return self._lookup("row", source)
 
     def column(self, target: int) -> FloatArray:
         """E(P_i, P_target) for every node i, shape (n,), in [J] (moves back to ``target``)."""
         if self.matrix is not None:
             return np.asarray(self.matrix[:, self._check(target)])
-        return self._lookup("column", target).energy_J
+        return self._lookup("column", target)
 
     def clear(self) -> None:
-        """Forget every cached row and column."""
+        """Forget every row and column held in memory (the cache folder keeps its files)."""
         self._cache.clear()
 
     def cache_key(self) -> str:
@@ -141,17 +242,26 @@ class EnergyRows:
         """The file of this matrix in ``cache_dir``: ``energy-<key>.cache``."""
         return cache_path(cache_dir, "energy", self.cache_key())
 
-    def load_cached(self, cache_dir: str | Path) -> bool:
-        """Serve rows from a matrix saved by :meth:`precompute`, if one exists for this key.
+    def attach(self, cache_dir: str | Path) -> RowStore:
+        """Read and write this key's rows and columns in ``cache_dir`` from now on."""
+        if self.store is None or self.store.cache_dir != Path(cache_dir):
+            self.store = RowStore(cache_dir, self.cache_key(), self.size)
+            self.store.scan()
+        return self.store
 
-        The file must carry this key, the shape (n, n) and a matching checksum
+    def load_cached(self, cache_dir: str | Path) -> bool:
+        """Attach ``cache_dir`` (:meth:`attach`); serve rows from its whole matrix if it has one.
+
+        The matrix file must carry this key, the shape (n, n) and a matching checksum
         (:func:`etsearch.cachefile.read_cache`). A file that fails any check is never used: a
         :class:`~etsearch.errors.CacheWarning` says why, the file is removed and False is
         returned, so that the rows are computed (and :meth:`precompute` writes a good file).
+        Without a matrix the rows already cached one by one are still read on demand.
 
         Returns:
-            Whether the matrix was loaded.
+            Whether the whole matrix was loaded.
         """
+        self.attach(cache_dir)
         path = self.cache_file(cache_dir)
         if not path.is_file():
             return False
@@ -180,17 +290,33 @@ class EnergyRows:
         self.matrix = matrix
         return True
 
+    def missing_rows(self) -> NDArray[np.int64]:
+        """Rows not yet in the attached cache folder (every row without one), ascending."""
+        if self.matrix is not None:
+            return np.zeros(0, dtype=np.int64)
+        if self.store is None:
+            return np.arange(self.size, dtype=np.int64)
+        return self.store.missing("r")
+
     def precompute(
         self,
         cache_dir: str | Path | None = None,
         progress: Callable[[int, int], None] | None = None,
+        chunk_rows: int = DEFAULT_CHUNK_ROWS,
     ) -> NDArray[np.float64]:
-        """Compute (or load) the whole matrix E[i, j] and serve rows from it from now on.
+        """Compute (or load) the whole matrix E[i, j] here, and serve rows from it from now on.
+
+        With a cache folder the rows already there (a matrix file, or rows and chunks written
+        by earlier runs) are reused; the missing ones are computed in chunks of ``chunk_rows``
+        rows, each written as it finishes (an interrupted precompute resumes), and the whole is
+        assembled into ``energy-<key>.cache``. A corrupt or foreign file is reported and
+        replaced. :func:`etsearch.experiments.energy_matrix.compute_matrix` does the same on
+        an executor (process pool, Ray).
 
         Args:
-            cache_dir: Folder for ``energy-<key>.cache``; reused when present and valid (a
-                corrupt or foreign file is reported and replaced). ``None``: no disk.
-            progress: Called as ``progress(done, total)`` after each row.
+            cache_dir: Folder of the cache files. ``None``: no disk.
+            progress: Called as ``progress(done, total)`` after each row, in rows.
+            chunk_rows: Rows per chunk file, >= 1.
 
         Returns:
             The matrix, shape (n, n), in [J].
@@ -198,22 +324,32 @@ class EnergyRows:
         if cache_dir is not None and self.load_cached(cache_dir) and self.matrix is not None:
             return self.matrix
         n = self.size
-        out = np.empty((n, n))
-        for i in range(n):
-            with stage("energy"):
-                out[i] = self.model.energies(self.configurations[i], self.configurations).energy_J
-            if progress is not None:
-                progress(i + 1, n)
-        if cache_dir is not None:
-            write_cache(
-                self.cache_file(cache_dir),
-                "energy",
-                self.cache_key(),
-                {"matrix": out},
-                meta={"nodes": n, "what": "energy matrix E[i, j] in J"},
-            )
-        self.matrix = out
-        return out
+        if cache_dir is None or self.store is None:
+            out = np.empty((n, n))
+            for i in range(n):
+                out[i] = energy_rows_block(self.model, self.configurations, i, i + 1)[0]
+                if progress is not None:
+                    progress(i + 1, n)
+            self.matrix = out
+            return out
+        for _ in range(2):  # a second pass only when a part went bad meanwhile
+            missing = self.store.missing("r")
+            done = n - missing.size
+            for start, stop in plan_chunks(missing, chunk_rows):
+                block = np.empty((stop - start, n))
+                for k, i in enumerate(range(start, stop)):
+                    block[k] = energy_rows_block(self.model, self.configurations, i, i + 1)[0]
+                    done += 1
+                    if progress is not None:
+                        progress(done, n)
+                self.store.write("r", start, block)
+            matrix = self.store.assemble()
+            if matrix is not None:
+                break
+        else:
+            raise CacheError(f"the energy rows in {str(self.store.cache_dir)!r} keep failing")
+        self.matrix = matrix
+        return matrix
 
 
 class EnergyCorrection:
@@ -262,6 +398,7 @@ class CorrectedRows(EnergyRows):
     def __init__(self, base: EnergyRows, correction: EnergyCorrection) -> None:
         super().__init__(base.model, base.configurations, base.max_cached, base.matrix)
         self._cache = base._cache
+        self.store = base.store
         self.base = base
         self.correction = correction
 

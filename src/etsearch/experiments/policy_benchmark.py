@@ -301,6 +301,7 @@ def bench_policies(
         :func:`policies_summary`), ``wall_s`` and ``cpu_s`` (this process and its finished
         workers; a Ray cluster's CPU is not counted).
     """
+    from etsearch.experiments.energy_matrix import compute_matrix
     from etsearch.experiments.executors import run_tasks
 
     if seeds is not None and not 1 <= seeds <= 10_000:
@@ -309,7 +310,8 @@ def bench_policies(
     n_seeds = cfg.seeds if seeds is None else seeds
     wall0, cpu0 = time.perf_counter(), _cpu_s()
     cache_dir = str(default_cache_dir())
-    # Every energy matrix the suite needs is computed (or loaded) once, before the workers.
+    # Every energy matrix the suite needs (the oracle and the multi-hop return check read all
+    # rows) is computed once, before the runs: in chunks on the suite's executor, into the cache.
     done_keys: set[str] = set()
     for _, file, overrides in entries:
         sc = load_scenario(file, _overrides(overrides))
@@ -319,8 +321,13 @@ def bench_policies(
             continue
         done_keys.add(key)
         if setup.rows.matrix is None:
-            setup.rows.precompute(
-                cache_dir, progress=(lambda d, n: progress("energy", d, n)) if progress else None
+            compute_matrix(
+                setup.rows,
+                cache_dir,
+                executor=executor,
+                workers=workers or os.cpu_count() or 1,
+                address=address,
+                progress=(lambda d, n: progress("energy", d, n)) if progress else None,
             )
     jobs = []
     index = []

@@ -9,8 +9,11 @@ A sweep file names a scenario, the seeds and the overrides::
     set:                               # applied to every run
       policy.k_sd: 50
 
-Runs that share the grid and the energy settings share one energy matrix, computed once (and
-kept in the cache folder) before the workers start; the workers only run the policy.
+The runs ask for the energy rows they visit (:class:`~etsearch.dynamics.energy_rows.EnergyRows`),
+which the cache folder keeps for every later run and sweep; a short sweep never waits for the
+whole matrix. Only when a run needs every row (the brute-force policy,
+:func:`etsearch.experiments.energy_matrix.needs_matrix`) is the matrix computed first, in
+chunks on the sweep's executor (:func:`~etsearch.experiments.energy_matrix.compute_matrix`).
 
 The runs go through :func:`etsearch.experiments.executors.run_tasks`, locally or on Ray. With an
 output folder, each finished run is appended at once to ``OUT/runs.jsonl`` under a stable key (see
@@ -69,7 +72,7 @@ class SweepConfig(BaseModel):
         seeds: Number of seeds (0..n-1) or an explicit list.
         vary: Dotted field -> values; rows are the cartesian product.
         set: Dotted field -> value applied to every run.
-        cache: Keep energy matrices in the cache folder.
+        cache: Read and keep energy rows in the cache folder.
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid", strict=True)
@@ -273,13 +276,47 @@ def _setup_for(scenario: Scenario, cache_dir: str | None) -> Any:
 
     key = _energy_key(scenario)
     setup = _SETUPS.get(key)
-    if setup is None:
-        setup = setup_search(scenario)
-        if cache_dir is not None:
-            setup.rows.load_cached(cache_dir)
+    if setup is None or (cache_dir is not None and setup.rows.store is None):
+        setup = setup_search(scenario, cache_dir=cache_dir)
         _SETUPS[key] = setup
+    elif cache_dir is not None and setup.rows.matrix is None:
+        setup.rows.load_cached(cache_dir)  # assembled meanwhile (compute_matrix)
     setup.scenario = scenario
     return setup
+
+
+def _matrices_first(
+    scenarios: Sequence[Scenario],
+    cache_dir: str,
+    *,
+    executor: Executor | str,
+    workers: int | None,
+    address: str | None,
+    retries: int,
+    progress: Callable[[str, int, int], None] | None,
+) -> None:
+    """Compute, in chunks on the executor, the whole matrix of the runs that need one."""
+    from etsearch.experiments.energy_matrix import compute_matrix, needs_matrix
+
+    wanted: dict[str, Scenario] = {}
+    for sc in scenarios:
+        if needs_matrix(sc):
+            wanted.setdefault(_energy_key(sc), sc)
+    for k, sc in enumerate(wanted.values()):
+
+        def rows_done(done: int, total: int, k: int = k) -> None:
+            if progress is not None:
+                progress("energy", done + k * total, total * len(wanted))
+
+        compute_matrix(
+            _setup_for(sc, cache_dir).rows,
+            cache_dir,
+            executor=executor,
+            workers=workers,
+            address=address,
+            retries=retries,
+            progress=rows_done,
+        )
 
 
 def _one_run(job: tuple[str, list[str], str | None]) -> dict[str, Any]:
@@ -393,7 +430,8 @@ def run_sweep(
         path: The sweep file.
         workers: Parallel runs (see :func:`etsearch.experiments.executors.run_tasks`); all cores
             by default, ``1`` runs them one after the other in this process.
-        progress: Called as ``progress(stage, done, total)``; stage is ``"energy"`` or ``"runs"``.
+        progress: Called as ``progress(stage, done, total)``; stage is ``"energy"`` (rows of a
+            whole matrix, only when a run needs one) or ``"runs"``.
             For ``"runs"`` it is called once per run finished by this call, and ``done`` counts
             the runs taken from ``runs.jsonl`` too.
         out_dir: Folder for ``runs.jsonl``, one JSON line per finished run, written (flushed and
@@ -444,21 +482,16 @@ def run_sweep(
         dict(stored[k]["run"]) if k in stored else None for k in keys
     ]
     todo = [i for i, r in enumerate(results) if r is None]
-    if cache_dir is not None and todo:
-        setups: dict[str, Scenario] = {}
-        for i in todo:
-            sc = firsts[i // len(seed_list)]
-            setups.setdefault(_energy_key(sc), sc)
-        for k, sc in enumerate(setups.values()):
-            setup = _setup_for(sc, cache_dir)
-            if setup.rows.matrix is not None:
-                continue
-
-            def rows_done(done: int, total: int, k: int = k) -> None:
-                if progress is not None:
-                    progress("energy", done + k * total, total * len(setups))
-
-            setup.rows.precompute(cache_dir, progress=rows_done)
+    if cache_dir is not None:
+        _matrices_first(
+            [firsts[i // len(seed_list)] for i in todo],
+            cache_dir,
+            executor=executor,
+            workers=workers,
+            address=address,
+            retries=retries,
+            progress=progress,
+        )
     log = _RunLog(log_path, list(stored.values())) if log_path is not None else None
     resumed = len(jobs) - len(todo)
 
