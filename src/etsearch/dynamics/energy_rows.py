@@ -332,7 +332,9 @@ class EnergyRows:
                     progress(i + 1, n)
             self.matrix = out
             return out
-        for _ in range(2):  # a second pass only when a part went bad meanwhile
+        for attempt in range(2):  # a second pass only when parts went away meanwhile
+            if attempt and self.load_cached(cache_dir) and self.matrix is not None:
+                return self.matrix  # another process assembled the matrix from the parts
             missing = self.store.missing("r")
             done = n - missing.size
             for start, stop in plan_chunks(missing, chunk_rows):
