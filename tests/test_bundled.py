@@ -69,7 +69,9 @@ def test_unknown_names_list_the_bundled_ones(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     monkeypatch.chdir(tmp_path)
-    with pytest.raises(ScenarioError, match="bundled scenarios: cell_lighting, paper, "):
+    with pytest.raises(
+        ScenarioError, match="bundled scenarios: cell_lighting, panda_cell, paper, "
+    ):
         load_scenario("papr")
     with pytest.raises(ScenarioError, match=r"bundled sweeps: .*table3_k_sd"):
         load_sweep("nope")

@@ -81,6 +81,7 @@ class MotorPreset(StrEnum):
     IRB4600 = "irb4600"
     UR5 = "ur5"
     UR10 = "ur10"
+    PANDA = "panda"
 
 
 class MotorModel(StrEnum):

@@ -23,10 +23,11 @@ import json
 import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import numpy as np
 import yaml
+from numpy.typing import NDArray
 from pydantic import BaseModel, Field, ValidationError, field_validator, model_validator
 
 from etsearch.choices import (
@@ -42,10 +43,12 @@ from etsearch.choices import (
     NoiseSource,
     PolicyName,
     ReturnReserve,
+    RobotModel,
 )
 from etsearch.dynamics.drive_train import check_holding
 from etsearch.dynamics.energy import EnergyModel, EnergySettings
-from etsearch.errors import ScenarioError
+from etsearch.errors import ModelError, ScenarioError
+from etsearch.robot.arms import arm_spec, check_can_carry
 from etsearch.robot.camera import ZED2_RESOLUTIONS, StereoCamera
 from etsearch.robot.motors import MOTOR_PRESETS, MotorParameters
 from etsearch.robot.space import (
@@ -54,12 +57,16 @@ from etsearch.robot.space import (
     SpaceParameters,
     SpaceSettings,
     build_nodes,
+    camera_configurations,
     compute_geometry,
     lattice_bounds,
 )
 from etsearch.settings import SETTINGS_CONFIG, error_text
 from etsearch.vision.fields import GaussianMixtureField, GridField, load_grid_field
 from etsearch.vision.sensor import Interferer, Sensor, SensorParameters
+
+if TYPE_CHECKING:
+    from etsearch.robot.arm_cell import ArmNodes
 
 __all__ = [
     "FIELDS",
@@ -94,6 +101,8 @@ __all__ = [
 ]
 
 
+FloatArray = NDArray[np.float64]
+
 #: Fewest realistic nodes a scenario's grid may have (a search needs somewhere to go).
 MIN_NODES = 2
 
@@ -119,12 +128,15 @@ class RobotConfig(_Section):
     """The arms and the camera.
 
     Attributes:
-        model: Arm model; only ``"irb4600"`` (ABB IRB 4600-45/2.05) exists.
+        model: The camera arm (and the tool arm of its cell): ``"irb4600"`` (ABB IRB
+            4600-45/2.05, the paper's, with section 5's closed form), ``"ur5"``, ``"ur10"``
+            (Universal Robots) or ``"panda"`` (Franka Emika), from example-robot-data with the
+            numerical operational space (:mod:`etsearch.robot.arm_cell`; ``etsearch robots``).
         camera: Camera model; only ``"zed2"`` exists.
         resolution: Image size (width, height) in [px]; one of the Zed 2's modes.
     """
 
-    model: Literal["irb4600"] = "irb4600"
+    model: Annotated[RobotModel, Field(strict=False)] = RobotModel.IRB4600
     camera: Literal["zed2"] = "zed2"
     resolution: tuple[int, int] = (1920, 1080)
 
@@ -141,13 +153,19 @@ class RobotConfig(_Section):
 SpaceConfig = SpaceSettings
 
 
-JointValues = float | tuple[float, float, float, float, float, float]
+#: One number for every joint, or one per joint (6, or 7 for the Panda).
+JointValues = (
+    float
+    | tuple[float, float, float, float, float, float]
+    | tuple[float, float, float, float, float, float, float]
+)
 
 
 class MotorsConfig(_Section):
-    """Motor and gear parameters of the six joint drives (Table A4 and overrides).
+    """Motor and gear parameters of the joint drives (a preset and overrides).
 
-    Every field but ``preset`` is optional: one number for all joints, or a list of six. Units:
+    Every field but ``preset`` is optional: one number for all joints, or a list of one per
+    joint (six; seven for the Panda). Units:
     R [Ω], L [H], K_b [V·s/rad], K_m [N·m/A], J_a and J_g [kg·m², motor side], B_m
     [N·m·s/rad, motor side], r [-], tau_c, T_rated and T_peak [N·m, motor side], I_peak [A],
     n_rated and n_max [rad/s, motor shaft], V_bus [V].
@@ -160,7 +178,9 @@ class MotorsConfig(_Section):
     Attributes:
         preset: Starting point; ``"irb4600"`` (the default: a plausible IRB 4600 drive train,
             docs/energy.md) or ``"table_a4"`` (the paper's Table A4 on every joint, not
-            physical; the paper's experiments use it).
+            physical; the paper's experiments use it) for the IRB 4600; ``"ur5"``, ``"ur10"``,
+            ``"panda"`` for those arms (estimates, docs/arms.md). Each arm takes only its own
+            preset (the IRB 4600 also ``table_a4``).
     """
 
     preset: MotorPreset = MotorPreset.IRB4600
@@ -180,19 +200,35 @@ class MotorsConfig(_Section):
     n_max: JointValues | None = None
     V_bus: JointValues | None = None
 
-    def parameters(self) -> MotorParameters:
-        """The resolved per-joint parameters.
+    def parameters(self, robot: str = "irb4600") -> MotorParameters:
+        """The resolved per-joint parameters of the camera arm ``robot``.
 
         Raises:
-            ScenarioError: An override breaks a rule of MotorParameters (``energy.motors.R``),
-                or the peak torque or current cannot hold the camera arm up
-                (``energy.motors.T_peak``, ``energy.motors.I_peak``).
+            ScenarioError: A preset of another arm (``energy.motors.preset``), an override that
+                breaks a rule of MotorParameters (``energy.motors.R``), or a peak torque or
+                current that cannot hold the camera arm up (``energy.motors.T_peak``,
+                ``energy.motors.I_peak``).
         """
+        spec = arm_spec(robot)
+        allowed = [str(spec.motor_preset)] if spec.motor_preset else []
+        if spec.urdf is None:
+            allowed.append(str(MotorPreset.TABLE_A4))
+        if str(self.preset) not in allowed:
+            raise ScenarioError(
+                f"energy.motors.preset = {str(self.preset)!r} is not a drive train of "
+                f"robot.model {robot!r}; choose {' or '.join(allowed) or 'none (no preset yet)'}",
+                field="energy.motors.preset",
+            )
         base = MOTOR_PRESETS[self.preset]()
         overrides = {k: getattr(self, k) for k in type(self).model_fields if k != "preset"}
         try:
             motors = base.with_overrides(**{k: v for k, v in overrides.items() if v is not None})
-            check_holding(motors)
+            if spec.urdf is None:
+                check_holding(motors)
+            else:
+                from etsearch.dynamics.arm_drive_train import check_arm_holding
+
+                check_arm_holding(robot, motors)
         except ScenarioError as exc:
             raise _in_section("energy.motors", exc) from exc
         return motors
@@ -615,30 +651,85 @@ class Scenario(_Section):
         """Inputs of section 5 for :func:`etsearch.robot.space.compute_geometry`."""
         return SpaceParameters(**dict(self.space), camera=self.camera())
 
+    @property
+    def closed_form(self) -> bool:
+        """Whether the camera arm is the IRB 4600, with section 5's closed-form space and cell."""
+        return arm_spec(self.robot.model).urdf is None
+
     def geometry(self) -> SpaceGeometry:
-        """The derived geometry of section 5.
+        """The derived geometry of section 5 (the IRB 4600's closed form).
 
         Raises:
-            ScenarioError: ``space.L_VT`` below eq. (60) or ``space.L_M`` outside eq. (73).
+            ScenarioError: ``space.L_VT`` below eq. (60) or ``space.L_M`` outside eq. (73), or a
+                camera arm other than the IRB 4600 (``robot.model``: its cell is
+                :meth:`arm_nodes`' numerical one).
         """
+        if not self.closed_form:
+            raise ScenarioError(
+                f"robot.model {str(self.robot.model)!r}: section 5's closed-form geometry is the "
+                "IRB 4600's; this arm has the numerical cell (etsearch.robot.arm_cell), which "
+                "the MuJoCo cell, rendering and recordings do not take yet",
+                field="robot.model",
+            )
         try:
             return compute_geometry(self.space_parameters())
         except ScenarioError as exc:
             raise _in_section("space", exc) from exc
 
+    def check_arm(self) -> None:
+        """Refuse a camera arm that cannot carry the camera (``robot.model``, one line)."""
+        try:
+            check_can_carry(str(self.robot.model), self.camera())
+        except ModelError as exc:
+            raise ScenarioError(str(exc), field="robot.model") from exc
+
+    def arm_nodes(self) -> ArmNodes:
+        """The numerical cell, nodes and configurations of a camera arm other than the IRB 4600.
+
+        Raises:
+            ScenarioError: The arm cannot carry the camera (``robot.model``), the tool arm
+                cannot reach the marker (``space.L_M``), or the IRB 4600 (closed form).
+            UnreachableError: No realistic node; the message says which check emptied the set.
+        """
+        if self.closed_form:
+            raise ScenarioError(
+                "robot.model 'irb4600' has section 5's closed-form cell (Scenario.nodes)",
+                field="robot.model",
+            )
+        from etsearch.robot.arm_cell import arm_nodes  # scipy, on first use
+
+        self.check_arm()
+        s = self.space
+        return arm_nodes(
+            str(self.robot.model),
+            s.L_M,
+            s.grid_resolution,
+            s.L_VT,
+            camera=self.camera(),
+            marker_diameter=s.marker_diameter,
+            min_marker_pixels=s.min_marker_pixels,
+        )
+
     def nodes(self) -> NodeGrid:
         """The node grid at ``space.grid_resolution``, ideal and realistic.
+
+        The IRB 4600's is section 5's closed form; every other arm's is numerical
+        (:meth:`arm_nodes`; its ``positions`` are the candidates in the view cone).
 
         Raises:
             ScenarioError: The geometry is invalid, or ``space.grid_resolution`` is too fine
                 (too many lattice points) or too coarse (fewer than :data:`MIN_NODES`
                 realistic nodes).
+            UnreachableError: A numerical cell without any realistic node.
         """
-        geometry = self.geometry()
-        try:
-            nodes = build_nodes(geometry, self.space.grid_resolution, camera=self.camera())
-        except ScenarioError as exc:
-            raise _in_section("space", exc) from exc
+        if self.closed_form:
+            geometry = self.geometry()
+            try:
+                nodes = build_nodes(geometry, self.space.grid_resolution, camera=self.camera())
+            except ScenarioError as exc:
+                raise _in_section("space", exc) from exc
+        else:
+            nodes = self.arm_nodes().node_grid()
         if nodes.nodes_realistic < MIN_NODES:
             raise ScenarioError(
                 f"space.grid_resolution = {self.space.grid_resolution} m leaves "
@@ -648,13 +739,47 @@ class Scenario(_Section):
             )
         return nodes
 
+    def configurations(self, nodes: NodeGrid | None = None) -> FloatArray:
+        """One joint configuration per realistic node, the one every move uses.
+
+        Args:
+            nodes: The scenario's :meth:`nodes` (computed when not given).
+
+        Returns:
+            Joint angles, shape (n, nq), in [rad] (nq = 6, 7 for the Panda): the IRB 4600's
+            deterministic closed-form choice (:func:`~etsearch.robot.space.camera_configurations`)
+            or the numerical cell's (:func:`~etsearch.robot.arm_cell.continuous_configurations`).
+        """
+        nodes = self.nodes() if nodes is None else nodes
+        if self.closed_form:
+            return camera_configurations(nodes.realistic_positions, camera=self.camera())
+        arm = self.arm_nodes()
+        if not np.array_equal(arm.grid.positions[arm.grid.realistic], nodes.realistic_positions):
+            raise ScenarioError("nodes: not this scenario's node grid", field="space")
+        return np.array(arm.configurations, copy=True)
+
+    def motors(self) -> MotorParameters:
+        """The camera arm's drive train (``energy.motors`` for ``robot.model``)."""
+        return self.energy.motors.parameters(str(self.robot.model))
+
     def energy_model(self, threads: int | None = None) -> EnergyModel:
         """The motor-energy model of the camera arm, as the ``energy`` section sets it."""
+        if self.closed_form:
+            return EnergyModel(
+                settings=self.energy.settings(),
+                motors=self.energy.motors.parameters(),
+                payload="camera",
+                threads=threads,
+            )
+        from etsearch.robot.arm_cell import arm_joint_limits
+
         return EnergyModel(
             settings=self.energy.settings(),
-            motors=self.energy.motors.parameters(),
+            motors=self.motors(),
+            robot=arm_joint_limits(str(self.robot.model)),
             payload="camera",
             threads=threads,
+            arm=str(self.robot.model),
         )
 
 
@@ -827,12 +952,15 @@ def parse_scenario(data: Any, source: str = "<scenario>") -> Scenario:
     except ValidationError as exc:
         raise ScenarioError(_format_error(source, exc)) from exc
     try:
-        geometry = scenario.geometry()
-        try:
-            lattice_bounds(geometry, scenario.space.grid_resolution)
-        except ScenarioError as exc:
-            raise _in_section("space", exc) from exc
-        scenario.energy.motors.parameters()
+        if scenario.closed_form:
+            geometry = scenario.geometry()
+            try:
+                lattice_bounds(geometry, scenario.space.grid_resolution)
+            except ScenarioError as exc:
+                raise _in_section("space", exc) from exc
+        else:
+            scenario.check_arm()
+        scenario.motors()
         if scenario.noise.field.kind == FieldKind.GRID:
             scenario.noise.field.build(np.random.default_rng(0))
     except ScenarioError as exc:

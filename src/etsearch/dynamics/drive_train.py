@@ -125,8 +125,9 @@ class GravityLoad:
 
     Attributes:
         payload_kg: Point payload at the flange, in [kg].
-        torque: Largest |g_j(q)| per joint, shape (6,), in [N·m], joint side.
-        pose: The pose at which each joint's maximum occurs, shape (6, 6), row j for joint j,
+        torque: Largest |g_j(q)| per joint, shape (n,) (n joints: 6, or 7 for the Panda), in
+            [N·m], joint side.
+        pose: The pose at which each joint's maximum occurs, shape (n, n), row j for joint j,
             in [rad].
         poses_searched: How many poses the grid held.
     """
@@ -186,7 +187,9 @@ def _margin(capacity: FloatArray, load: FloatArray) -> FloatArray:
 
 @dataclass(frozen=True, eq=False)
 class DriveTrainCheck:
-    """The consistency checks of one drive train on the IRB 4600 (all arrays shape (6,)).
+    """The consistency checks of one drive train, all arrays one value per joint.
+
+    Shape (n,): 6 on the IRB 4600 and the URs, 7 on the Panda.
 
     Attributes:
         motors: The checked parameters.
@@ -196,7 +199,7 @@ class DriveTrainCheck:
             which reach top speed only briefly.
         speed_over_max: motor_speed / n_max (0: no rating); must not exceed 1.
         gravity: Worst static gravity torque over the searched poses, in [N·m], joint side.
-        gravity_pose: Where each joint's worst gravity occurs, shape (6, 6), in [rad] (any pose
+        gravity_pose: Where each joint's worst gravity occurs, shape (n, n), in [rad] (any pose
             for a joint without load; ``to_dict`` writes null there).
         peak_joint_torque: T_peak · r, in [N·m] (inf: no rating).
         rated_joint_torque: T_rated · r, in [N·m] (inf: no rating).
@@ -242,7 +245,7 @@ class DriveTrainCheck:
 
     @property
     def cannot_hold(self) -> tuple[int, ...]:
-        """Joint numbers (1–6) whose peak torque or current cannot hold the arm."""
+        """Joint numbers (from 1) whose peak torque or current cannot hold the arm."""
         return tuple(int(j) + 1 for j in np.flatnonzero(~self.holds))
 
     @property
@@ -257,7 +260,7 @@ class DriveTrainCheck:
 
         def words(ok: NDArray[np.bool_], rated: NDArray[np.bool_], load: bool) -> list[str]:
             out = []
-            for j in range(6):
+            for j in range(m.joints):
                 if load and not loaded[j]:
                     out.append("no load")
                 elif not rated[j]:
@@ -323,10 +326,10 @@ def holds_the_arm(
 
     Args:
         motors: The drive train.
-        gravity: Joint-side gravity torque to hold, shape (6,), in [N·m].
+        gravity: Joint-side gravity torque to hold, shape (n,), in [N·m].
 
     Returns:
-        ``(holds, torque_needed, current_needed)``: shape (6,) each; the motor torque
+        ``(holds, torque_needed, current_needed)``: shape (n,) each; the motor torque
         gravity / r in [N·m] and the current gravity / (r K_m) in [A] holding needs.
     """
     torque_needed = gravity / motors.r
@@ -370,9 +373,9 @@ def assemble_check(
     Args:
         motors: The drive train.
         payload_kg: The payload the loads were computed with, in [kg].
-        motor_speed: Motor speed at each axis' top speed, shape (6,), in [rad/s].
+        motor_speed: Motor speed at each axis' top speed, shape (n,), in [rad/s].
         load: The worst static gravity load and its pose.
-        link_inertia: The link side's inertia about each axis at the typical pose, shape (6,),
+        link_inertia: The link side's inertia about each axis at the typical pose, shape (n,),
             in [kg·m²] (the diagonal of M(q)).
     """
     holds, _, current = holds_the_arm(motors, load.torque)
@@ -405,7 +408,11 @@ def _grouped(value: float) -> str:
 
 
 def check_holding(
-    motors: MotorParameters, *, robot: IRB4600 = _ARM, payload_kg: float = 0.0
+    motors: MotorParameters,
+    *,
+    robot: IRB4600 = _ARM,
+    payload_kg: float = 0.0,
+    gravity: FloatArray | None = None,
 ) -> None:
     """Raise when the peak torque or the peak current cannot hold the arm up in some pose.
 
@@ -415,6 +422,9 @@ def check_holding(
         motors: The drive train.
         robot: Joint limits searched for the worst pose.
         payload_kg: Point payload at the flange, in [kg] (0: the camera arm, as scenarios use it).
+        gravity: The worst joint-side gravity torque to hold, shape (n,), in [N·m]; ``None``:
+            the IRB 4600's (:func:`worst_gravity` with ``robot`` and ``payload_kg``). Other arms
+            pass their own (:func:`etsearch.dynamics.arm_drive_train.arm_worst_gravity`).
 
     Raises:
         ScenarioError: ``T_peak = [...]: joint 2 needs at least 7.69 N·m at the motor to hold the
@@ -422,7 +432,8 @@ def check_holding(
     """
     if np.isinf(motors.T_peak).all() and np.isinf(motors.I_peak).all():
         return
-    gravity = worst_gravity(float(payload_kg), robot).torque
+    if gravity is None:
+        gravity = worst_gravity(float(payload_kg), robot).torque
     holds, torque, current = holds_the_arm(motors, gravity)
     if holds.all():
         return

@@ -414,8 +414,17 @@ class EnergyModel:
             )
         else:
             self._model = load_arm_pinocchio(self.arm)
-            if self._model.nq != 6:
-                raise ArgumentError(f"arm = {self.arm!r} has {self._model.nq} joints; need 6")
+        self._nq = int(self._model.nq)
+        if self.motors.joints != self._nq:
+            raise ArgumentError(
+                f"motors: {self.motors.joints} joint drives, but arm {self.arm!r} has "
+                f"{self._nq} joints"
+            )
+        if len(self.robot.max_speed) != self._nq or len(self.robot.max_accel) != self._nq:
+            raise ArgumentError(
+                f"robot: speed and acceleration limits for {len(self.robot.max_speed)} joints, "
+                f"but arm {self.arm!r} has {self._nq} joints"
+            )
         if self.settings.gravity == "balanced":
             self._model.gravity.linear = np.zeros(3)
         self._threads = max(1, self.threads or os.cpu_count() or 1)
@@ -428,6 +437,11 @@ class EnergyModel:
         m = self.motors
         self._limits = (m.I_peak, m.T_peak, m.V_bus, m.n_max)
         self._rated = bool(np.isfinite(np.concatenate(self._limits)).any())
+
+    @property
+    def joints(self) -> int:
+        """Number of joints of the arm, nq (6; 7 for the Panda)."""
+        return self._nq
 
     @property
     def threads_used(self) -> int:
@@ -602,7 +616,7 @@ class EnergyModel:
         drive = (voltage - (m.K_b / m.r) * qd) / m.L  # eq. (28): L dI/dt = V - K_b/r q' - R I
         a = m.R / m.L
         h = np.diff(t)
-        shape = (-1,) + (1,) * (u.ndim - 2) + (6,)
+        shape = (-1,) + (1,) * (u.ndim - 2) + (self._nq,)
         ah = np.multiply.outer(h, a).reshape(shape)
         decay = np.exp(-ah)
         phi1 = -np.expm1(-ah) / a
@@ -668,8 +682,9 @@ class EnergyModel:
             qd = prof.qd[:, None, None] * d
             qdd = prof.qdd[:, None, None] * d
             k = d.shape[0]
-            u = self.torques(q.reshape(-1, 6), qd.reshape(-1, 6), qdd.reshape(-1, 6))
-            drive = self._drive(prof.t, qd, qdd, u.reshape(n, k, 6))
+            nq = self._nq
+            u = self.torques(q.reshape(-1, nq), qd.reshape(-1, nq), qdd.reshape(-1, nq))
+            drive = self._drive(prof.t, qd, qdd, u.reshape(n, k, nq))
             out[sl] = self._integrate(drive.voltage * drive.current, prof.t).sum(axis=-1)
             if self._rated:
                 ratio[sl], current[sl] = self._limit_ratio(drive)
@@ -749,7 +764,7 @@ class EnergyModel:
         scale = np.zeros(m)
         settle = np.zeros(m)
         duration = np.zeros(m)
-        peak = np.zeros((m, 6))
+        peak = np.zeros((m, self._nq))
         limit = np.zeros(m)
         current = np.zeros(m)
         exceeds = np.zeros(m, dtype=bool)
@@ -872,8 +887,8 @@ class EnergyModel:
         regeneration). The terms add up to ``energy_J``. Paper motor model: ``copper``,
         ``inductance`` and ``back_emf`` (eqs. 27–28), and ``braking`` likewise.
         """
-        qa = np.asarray(q_a, dtype=float).reshape(6)
-        qb = np.asarray(q_b, dtype=float).reshape(6)
+        qa = np.asarray(q_a, dtype=float).reshape(self._nq)
+        qb = np.asarray(q_b, dtype=float).reshape(self._nq)
         batch = self.energies(qa, qb)
         scale = float(batch.scale_s[0])
         prof = self.profile(scale if scale > 0.0 or not self.smooth else None)
@@ -896,7 +911,7 @@ class EnergyModel:
         return MoveEnergy(
             energy_J=energy,
             net_J=net if not still else 0.0,
-            per_joint_J=per_joint if not still else np.zeros(6),
+            per_joint_J=per_joint if not still else np.zeros(self._nq),
             breakdown_J=breakdown if not still else dict.fromkeys(breakdown, 0.0),
             regenerated_J=returned if not still else 0.0,
             settling_s=float(batch.settling_s[0]),

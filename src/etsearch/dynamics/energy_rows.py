@@ -44,7 +44,8 @@ class EnergyRows:
 
     Args:
         model: The energy model.
-        configurations: One joint configuration per node, shape (n, 6), in [rad]
+        configurations: One joint configuration per node, shape (n, nq) (nq: the model's
+            joints), in [rad]
             (see :func:`etsearch.robot.space.camera_configurations`).
         max_cached: How many rows and columns to keep.
         matrix: A precomputed matrix E[i, j] = E(P_i, P_j), shape (n, n), in [J]
@@ -59,9 +60,10 @@ class EnergyRows:
         matrix: NDArray[np.float64] | None = None,
     ):
         q = np.asarray(configurations, dtype=float)
-        if q.ndim != 2 or q.shape[1] != 6 or not np.isfinite(q).all():
+        nq = model.joints
+        if q.ndim != 2 or q.shape[1] != nq or not np.isfinite(q).all():
             raise ArgumentError(
-                f"configurations must be a finite array of shape (n, 6); got {q.shape}"
+                f"configurations must be a finite array of shape (n, {nq}); got {q.shape}"
             )
         if matrix is not None and np.shape(matrix) != (q.shape[0], q.shape[0]):
             raise ArgumentError(

@@ -140,6 +140,7 @@ ARMS: dict[RobotModel, ArmSpec] = {
         payload_kg=3.0,
         reach_m=0.855,
         source="Franka Emika Panda datasheet (3 kg, 855 mm)",
+        motor_preset="panda",
     ),
 }
 

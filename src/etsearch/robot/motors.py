@@ -1,12 +1,13 @@
-"""DC motors and gears of the six joints: Table A4 of the paper and a physical IRB 4600 preset.
+"""DC motors and gears of the joints: Table A4, a physical IRB 4600 preset and the cobots' presets.
 
-Every parameter is per joint (shape (6,)). Table A4 gives one value for all joints, which is the
-``table_a4`` preset; it is not physical (reflected through r = 200 the rotor inertia swamps the
-arm and copper loss is 99 % of every move, erratum 7c). ``irb4600`` is a plausible per-joint drive
-train built from public datasheets of comparable parts (docs/energy.md, "The irb4600 drive
-train"). Units are SI throughout: Table A4's back-emf constant of 7 mV/rpm is 0.0668 V·s/rad
-(erratum 8), its "damping ratio" B_m is read as a viscous damping coefficient on the motor shaft
-in N·m·s/rad, and J_a, J_g are motor-side inertias in kg·m². Motor speeds are in rad/s.
+Every parameter is per joint (shape (n,): six joints, seven for the Panda). Table A4 gives one
+value for all joints, which is the ``table_a4`` preset; it is not physical (reflected through
+r = 200 the rotor inertia swamps the arm and copper loss is 99 % of every move, erratum 7c).
+``irb4600`` is a plausible per-joint drive train built from public datasheets of comparable
+parts (docs/energy.md, "The irb4600 drive train"). Units are SI throughout: Table A4's back-emf
+constant of 7 mV/rpm is 0.0668 V·s/rad (erratum 8), its "damping ratio" B_m is read as a viscous
+damping coefficient on the motor shaft in N·m·s/rad, and J_a, J_g are motor-side inertias in
+kg·m². Motor speeds are in rad/s.
 """
 
 from __future__ import annotations
@@ -24,11 +25,14 @@ from etsearch.errors import ScenarioError
 
 __all__ = [
     "MOTOR_PRESETS",
+    "PANDA_SPEED_MAX",
+    "PANDA_TORQUE_MAX",
     "RPM",
     "UR_BUS_V",
     "UR_GEAR_RATIO",
     "MotorParameters",
     "irb4600",
+    "panda",
     "table_a4",
     "ur5",
     "ur10",
@@ -44,13 +48,14 @@ FloatArray = NDArray[np.float64]
 _POSITIVE, _NON_NEGATIVE, _LIMIT = "> 0", ">= 0", "> 0 (inf: no rating)"
 
 
-def _joint_array(name: str, value: ArrayLike, *, rule: str) -> FloatArray:
+def _joint_array(name: str, value: ArrayLike, *, rule: str, joints: int = 6) -> FloatArray:
     arr = np.asarray(value, dtype=float)
     if arr.ndim == 0:
-        arr = np.full(6, float(arr))
-    if arr.shape != (6,):
+        arr = np.full(joints, float(arr))
+    if arr.shape != (joints,):
         raise ScenarioError(
-            f"{name} must be one number or a list of 6 (one per joint); got shape {arr.shape}",
+            f"{name} must be one number or a list of {joints} (one per joint); "
+            f"got shape {arr.shape}",
             field=name,
         )
     if rule == _LIMIT:
@@ -100,6 +105,11 @@ _RULES = {
 class MotorParameters:
     """Armature circuit, rotor and gear of each joint's drive.
 
+    Every field holds one value per joint, shape (n,) with n the arm's joint count (6 for the
+    IRB 4600 and the URs, 7 for the Panda; the shapes below say (6,) for the six-joint arms). The
+    count is that of the fields given as lists (all of them the same length; 6 when every field
+    is one number); a single number is repeated on every joint.
+
     Attributes:
         R: Armature resistance, shape (6,), in [Ω].
         L: Armature inductance, shape (6,), in [H].
@@ -129,21 +139,42 @@ class MotorParameters:
     J_g: FloatArray
     B_m: FloatArray
     r: FloatArray
-    tau_c: FloatArray = field(default_factory=lambda: np.zeros(6))
-    T_rated: FloatArray = field(default_factory=lambda: np.full(6, np.inf))
-    T_peak: FloatArray = field(default_factory=lambda: np.full(6, np.inf))
-    I_peak: FloatArray = field(default_factory=lambda: np.full(6, np.inf))
-    n_rated: FloatArray = field(default_factory=lambda: np.full(6, np.inf))
-    n_max: FloatArray = field(default_factory=lambda: np.full(6, np.inf))
-    V_bus: FloatArray = field(default_factory=lambda: np.full(6, np.inf))
+    tau_c: FloatArray = field(default_factory=lambda: np.asarray(0.0))
+    T_rated: FloatArray = field(default_factory=lambda: np.asarray(np.inf))
+    T_peak: FloatArray = field(default_factory=lambda: np.asarray(np.inf))
+    I_peak: FloatArray = field(default_factory=lambda: np.asarray(np.inf))
+    n_rated: FloatArray = field(default_factory=lambda: np.asarray(np.inf))
+    n_max: FloatArray = field(default_factory=lambda: np.asarray(np.inf))
+    V_bus: FloatArray = field(default_factory=lambda: np.asarray(np.inf))
 
     def __post_init__(self) -> None:
+        lengths = {
+            f.name: int(np.size(getattr(self, f.name)))
+            for f in fields(self)
+            if np.ndim(getattr(self, f.name)) > 0
+        }
+        counts = sorted(set(lengths.values()))
+        if len(counts) > 1:
+            listed = ", ".join(f"{k}: {v}" for k, v in lengths.items())
+            raise ScenarioError(
+                f"every motor parameter must have one value per joint, the same count for all; "
+                f"got {listed}",
+                field=next(iter(lengths)),
+            )
+        joints = counts[0] if counts else 6
         for f in fields(self):
             object.__setattr__(
-                self, f.name, _joint_array(f.name, getattr(self, f.name), rule=_RULES[f.name])
+                self,
+                f.name,
+                _joint_array(f.name, getattr(self, f.name), rule=_RULES[f.name], joints=joints),
             )
         _not_below("T_peak", self.T_peak, "T_rated", self.T_rated)
         _not_below("n_max", self.n_max, "n_rated", self.n_rated)
+
+    @property
+    def joints(self) -> int:
+        """Number of joint drives, n."""
+        return int(self.R.shape[0])
 
     @property
     def I_rated(self) -> FloatArray:
@@ -171,17 +202,21 @@ class MotorParameters:
         return self.L / self.R
 
     def with_overrides(self, **values: Any) -> MotorParameters:
-        """A copy with some parameters replaced (each a number or 6 numbers)."""
+        """A copy with some parameters replaced (each a number or one number per joint)."""
         unknown = sorted(set(values) - {f.name for f in fields(self)})
         if unknown:
             allowed = ", ".join(f.name for f in fields(self))
             raise ScenarioError(
                 f"unknown motor parameter(s) {', '.join(unknown)}; allowed: {allowed}"
             )
-        return replace(self, **{k: v for k, v in values.items() if v is not None})
+        given = {k: v for k, v in values.items() if v is not None}
+        # one number is repeated on every joint of this drive train; a list has one per joint
+        n = self.joints
+        given = {k: _joint_array(k, v, rule=_RULES[k], joints=n) for k, v in given.items()}
+        return replace(self, **given)
 
     def to_dict(self) -> dict[str, list[float]]:
-        """Plain-JSON view, one list of 6 per parameter."""
+        """Plain-JSON view, one list of n (one value per joint) per parameter."""
         return {f.name: getattr(self, f.name).tolist() for f in fields(self)}
 
 
@@ -273,11 +308,11 @@ def _strain_wave_drive(
     """A 48 V cobot drive train designed from the URDF's joint ratings (docs/energy.md).
 
     Args:
-        effort: The URDF's joint effort limits, taken as the rated joint torque T_rated · r,
-            shape (6,), in [N·m].
-        velocity: The URDF's joint speed limits q̇_max, shape (6,), in [rad/s].
+        effort: The rated joint torque T_rated · r, shape (n,), in [N·m] (the UR URDFs' effort
+            limits, the Panda's published torque limits).
+        velocity: The URDF's joint speed limits q̇_max, shape (n,), in [rad/s].
         K_m: Torque constant, wound so that the peak line-to-line back-emf at q̇_max,
-            (√6/3) K_m r q̇_max, stays below 0.8 V_bus; shape (6,), in [N·m/A].
+            (√6/3) K_m r q̇_max, stays below 0.8 V_bus; shape (n,), in [N·m/A].
         r: Gear ratio.
 
     The rest follows the rules of the irb4600 preset: T_peak = 2 T_rated, J_a from the power law
@@ -300,14 +335,14 @@ def _strain_wave_drive(
         J_a=j_a,
         J_g=0.10 * j_a,
         B_m=0.04 * effort / velocity / r**2,
-        r=np.full(6, r),
+        r=np.full(effort.size, r),
         tau_c=0.03 * effort / r,
         T_rated=t_rated,
         T_peak=2.0 * t_rated,
         I_peak=2.0 * t_rated / k_m,
-        n_rated=np.full(6, 3000.0 * RPM),
-        n_max=np.full(6, 5000.0 * RPM),
-        V_bus=np.full(6, UR_BUS_V),
+        n_rated=np.full(effort.size, 3000.0 * RPM),
+        n_max=np.full(effort.size, 5000.0 * RPM),
+        V_bus=np.full(effort.size, UR_BUS_V),
     )
 
 
@@ -339,10 +374,37 @@ def ur10() -> MotorParameters:
     )
 
 
+#: The Panda's published joint torque limits τ_max, in [N·m] (Franka's "Robot and interface
+#: specifications", FCI documentation; also the ``effort`` of example-robot-data's panda.urdf).
+PANDA_TORQUE_MAX = (87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0)
+#: The Panda's published joint speed limits q̇_max, in [rad/s] (same sources).
+PANDA_SPEED_MAX = (2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61)
+
+
+def panda() -> MotorParameters:
+    """A plausible drive train of the Franka Emika Panda, seven joints (not Franka's data).
+
+    Franka publishes the joint torque limits τ_max (87 N·m on joints 1–4, 12 N·m on 5–7), the
+    speed limits (2.175 and 2.61 rad/s), the acceleration limits and a 48 V DC supply of the arm,
+    but no motor or gear data. τ_max is read as the rated (continuous) joint torque r · T_rated,
+    as the UR URDFs' efforts are: the arm holds its rated 3 kg in every pose, which needs 79 N·m
+    on joint 2 (check (c); reading τ_max as the peak, with half of it rated, gives 1.8 × the
+    rated current there, docs/arms.md). K_m = 0.19 N·m/A on joints 1–4 and 0.14 N·m/A on 5–7
+    (the 48 V winding rule, and K_b r q̇_max + R I_rated within √1.5 · 48 V); the gear ratio is
+    an estimate (strain-wave gear, 100). The rest by :func:`_strain_wave_drive`.
+    """
+    return _strain_wave_drive(
+        effort=list(PANDA_TORQUE_MAX),
+        velocity=list(PANDA_SPEED_MAX),
+        K_m=[0.19, 0.19, 0.19, 0.19, 0.14, 0.14, 0.14],
+    )
+
+
 #: Named motor presets a scenario can start from (``energy.motors.preset``).
 MOTOR_PRESETS: dict[MotorPreset, Callable[[], MotorParameters]] = {
     MotorPreset.TABLE_A4: table_a4,
     MotorPreset.IRB4600: irb4600,
     MotorPreset.UR5: ur5,
     MotorPreset.UR10: ur10,
+    MotorPreset.PANDA: panda,
 }

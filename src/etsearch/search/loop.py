@@ -29,7 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 from etsearch.config.scenario import Scenario
 from etsearch.dynamics.energy_rows import CorrectedRows, EnergyCorrection, EnergyRows
 from etsearch.errors import ScenarioError
-from etsearch.robot.space import NodeGrid, camera_configurations
+from etsearch.robot.space import NodeGrid
 from etsearch.search.baselines import make_policy
 from etsearch.search.policy import boundary_nodes, initial_nodes
 from etsearch.search.world import AnalyticWorld, MoveOutcome, World
@@ -181,7 +181,7 @@ class SearchSetup:
     Attributes:
         scenario: The scenario.
         nodes: The node grid.
-        configurations: Joint configuration of each realistic node, shape (n, 6), in [rad].
+        configurations: Joint configuration of each realistic node, shape (n, nq), in [rad].
         rows: Energy rows over the realistic nodes.
         initial: The four initial nodes (indices into the realistic nodes).
     """
@@ -238,7 +238,7 @@ def setup_search(
     """
     nodes = scenario.nodes()
     check_field(scenario, nodes.realistic_positions)
-    q = camera_configurations(nodes.realistic_positions, camera=scenario.camera())
+    q = scenario.configurations(nodes)
     if rows is None:
         rows = EnergyRows(scenario.energy_model(), q)
         if cache_dir is not None:

@@ -1,0 +1,55 @@
+# A Franka Emika Panda as the camera arm: the cell of cell_lighting scaled to a cobot (docs/arms.md).
+#
+# - The arms: the camera arm and the tool arm are both Pandas from example-robot-data; the tool
+#   arm's axis 1 stands L_VT = 1.5 m from the camera arm's, facing it, and holds its screwdriver
+#   tip 50 mm above the marker at L_M = 0.70 m. The operational space is numerical (IK of the
+#   URDF arm, joint limits, self-collision, the tool arm's envelope): 239 realistic nodes on
+#   this 60 mm grid.
+# - The drive train: the panda preset (estimates, 48 V; docs/arms.md).
+# - Lights: cell_lighting's scene section (the shaded rig). The MuJoCo cell, rendering and
+#   recordings take the IRB 4600 only for now, so this scenario runs the analytic world: every
+#   move costs the energy model's joules, N comes from the noise field below (a global and a
+#   local minimum among the nodes), not from rendered frames.
+name: panda_cell
+description: >-
+  A Panda camera arm in a cobot cell: marker at 0.70 m, a Panda tool arm 1.5 m away, the
+  numerical operational space and the panda drive train; analytic world.
+seed: 0
+backend: analytic
+robot:
+  model: panda
+  camera: zed2
+  resolution: [1280, 720]
+space:
+  L_M: 0.70
+  L_VT: 1.50
+  grid_resolution: 0.06
+energy:
+  e_bound: 1.0e3
+  e_threshold: 3.0e2
+  tau_in: 0.01
+  reference: smooth
+  motor_model: physical
+  gravity: full
+  speed_limit: time_scale
+  motors:
+    preset: panda
+scene:
+  light_rig: shaded
+  light_scale: 1.0
+  headlight: 0.1
+noise:
+  source: field
+  sigma_target: 1.0
+  global_min_tolerance: 0.05
+  field:
+    kind: gaussians
+    base: 8.0
+    terms:
+      - {center: [0.40, 0.12, 0.66], amplitude: -5.0, width: 0.08}  # global minimum, sigma 3
+      - {center: [0.18, -0.12, 0.60], amplitude: -3.5, width: 0.08}  # local minimum, sigma 4.5
+policy:
+  name: paper
+  k_est: 5.0
+  k_sd: 50.0
+  evaluation: expected
