@@ -144,3 +144,59 @@ def test_robots_command_still_lists_every_arm() -> None:
         check=True,
     ).stdout
     assert all(name in out for name in CELLS)
+
+
+@pytest.mark.parametrize("robot", ["ur5", "panda"])
+def test_the_mujoco_cell_holds_the_urdf_arms(robot: str) -> None:
+    """Camera arm at the node, tool tip above the marker, the arm's mass and dynamics kept."""
+    import mujoco
+    import pinocchio as pin
+
+    from etsearch.robot.arms import load_arm_mujoco
+    from etsearch.sim.cell import build_cell
+
+    scenario = load_scenario(CELLS[robot])
+    cell = build_cell(scenario.cell_layout(), scenario.motors())
+    m = cell.model
+    nq = load_arm_pinocchio(robot).nq
+    assert cell.cam_qpos.size == cell.tool_qpos.size == cell.actuators.size == nq
+    d = mujoco.MjData(m)
+    nodes = scenario.nodes()
+    q = scenario.configurations(nodes)
+    for k in (0, len(q) // 2, len(q) - 1):
+        cell.reset(d, q[k])
+        centre = d.site_xpos[m.site("cam_optical_center").id]
+        np.testing.assert_allclose(centre, nodes.realistic_positions[k], atol=2e-5)
+    tip = d.site_xpos[m.site("tool_tool_tip").id]
+    np.testing.assert_allclose(tip, [scenario.space.L_M, 0.0, TOOL_TIP_CLEARANCE], atol=2e-5)
+    cam_mass = sum(m.body_mass[i] for i in range(m.nbody) if m.body(i).name.startswith("cam_"))
+    assert cam_mass == pytest.approx(float(sum(load_arm_mujoco(robot).body_mass)), rel=1e-12)
+    # the joint-space inertia (without the drives' armature) is Pinocchio's
+    pm = load_arm_pinocchio(robot)
+    full = np.zeros((m.nv, m.nv))
+    mujoco.mj_fullM(m, d, full)
+    mass = full[np.ix_(cell.cam_dof, cell.cam_dof)] - np.diag(m.dof_armature[cell.cam_dof])
+    pmass = pin.crba(pm, pm.createData(), q[-1])
+    pmass = np.triu(pmass) + np.triu(pmass, 1).T
+    np.testing.assert_allclose(mass, pmass, rtol=1e-8, atol=1e-8 * np.abs(pmass).max())
+
+
+@pytest.mark.parametrize("robot", ["ur5", "panda"])
+def test_simulated_moves_of_the_urdf_arms_cost_what_the_model_says(robot: str) -> None:
+    from etsearch.sim.world import build_simulator
+
+    scenario = load_scenario(CELLS[robot])
+    _, _, sim = build_simulator(
+        scenario, scenario.simulation.mismatch, resolution=scenario.robot.resolution
+    )
+    model = scenario.energy_model(threads=1)
+    nodes = scenario.nodes()
+    q = scenario.configurations(nodes)
+    rng = np.random.default_rng(5)
+    for a, b in rng.choice(len(q), size=(2, 2), replace=False):
+        sim.reset(q[a])
+        planned = model.energies(q[a], q[b])
+        move = sim.move(q[b], smooth=model.profile(float(planned.scale_s[0])).smooth)
+        assert move.settled and move.final_error_rad < 1e-3
+        assert move.energy_measured_J == pytest.approx(planned.energy_J[0], rel=0.05)
+        np.testing.assert_allclose(move.optical_centre, nodes.realistic_positions[b], atol=1e-3)

@@ -152,8 +152,8 @@ def testbed_renders(
     index = spread_nodes(setup.positions, nodes)
     scene = scenario.scene
     cell = build_cell(
-        scenario.geometry(),
-        scenario.energy.motors.parameters(),
+        scenario.cell_layout(),
+        scenario.motors(),
         resolution=resolution,
         light_rig=scene.light_rig,
         light_scale=scene.light_scale,

@@ -66,7 +66,7 @@ from etsearch.vision.fields import GaussianMixtureField, GridField, load_grid_fi
 from etsearch.vision.sensor import Interferer, Sensor, SensorParameters
 
 if TYPE_CHECKING:
-    from etsearch.robot.arm_cell import ArmNodes
+    from etsearch.robot.arm_cell import ArmCell, ArmNodes
 
 __all__ = [
     "FIELDS",
@@ -675,6 +675,15 @@ class Scenario(_Section):
             return compute_geometry(self.space_parameters())
         except ScenarioError as exc:
             raise _in_section("space", exc) from exc
+
+    def cell_layout(self) -> SpaceGeometry | ArmCell:
+        """Where the arms and the marker stand, what the MuJoCo cell is composed from.
+
+        Section 5's geometry for the IRB 4600, the numerical cell
+        (:class:`~etsearch.robot.arm_cell.ArmCell`) for every other arm
+        (:func:`etsearch.sim.cell.build_cell` takes either).
+        """
+        return self.geometry() if self.closed_form else self.arm_nodes().cell
 
     def check_arm(self) -> None:
         """Refuse a camera arm that cannot carry the camera (``robot.model``, one line)."""

@@ -50,6 +50,7 @@ __all__ = [
     "ROBOT_MODELS",
     "ArmSpec",
     "RobotInfo",
+    "arm_mjspec",
     "arm_spec",
     "arm_urdf",
     "check_can_carry",
@@ -328,13 +329,61 @@ def _rpy_quat(rpy: tuple[float, float, float]) -> NDArray[np.float64]:
     return quat
 
 
+def arm_mjspec(name: str, *, tool_length: float | None = None) -> mujoco.MjSpec:
+    """The MuJoCo spec (not compiled) of an example-robot-data arm, from :func:`arm_urdf`'s text.
+
+    Args:
+        name: A ``robot.model`` other than ``irb4600``.
+        tool_length: ``None``: the camera arm (the camera's links, inertia, shell and eye cameras
+            on the flange). Otherwise the tool arm: no camera, a screwdriver of this length in
+            [m] on the flange frame (a massless 8 mm capsule along the approach axis, the
+            IRB 4600 cell's ``pj_tool`` is a tool of 127 mm) with a site ``tool_tip`` at its end.
+
+    Raises:
+        ModelError: Unknown arm, the IRB 4600, or MuJoCo cannot read the text.
+    """
+    spec = arm_spec(name)
+    if spec.urdf is None:
+        raise ModelError(f"robot.model {str(spec.name)!r} is a bundled MJCF model, not a URDF")
+    import mujoco
+
+    root = ET.fromstring(arm_urdf(name, camera=tool_length is None))
+    if tool_length is not None:
+        rpy = " ".join(repr(v) for v in spec.flange_rpy)
+        _fixed_link(root, "tool", spec.flange_link, "0 0 0", rpy)
+    extension = ET.SubElement(root, "mujoco")
+    ET.SubElement(
+        extension, "compiler", discardvisual="true", fusestatic="false", balanceinertia="false"
+    )
+    try:
+        arm = mujoco.MjSpec.from_string(ET.tostring(root, encoding="unicode"))
+    except ValueError as exc:
+        raise ModelError(f"MuJoCo could not read robot.model {name!r}: {exc}") from exc
+    if tool_length is None:
+        _add_eyes(arm)
+        arm.modelname = f"{spec.name}_camera"
+    else:
+        tool = arm.body("tool")
+        tool.add_geom(
+            name="tool_shaft",
+            type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+            fromto=[0.0, 0.0, 0.0, float(tool_length), 0.0, 0.0],
+            size=[0.004, 0, 0],
+            mass=0.0,
+            rgba=[0.75, 0.75, 0.78, 1.0],
+        )
+        tool.add_site(name="tool_tip", pos=[float(tool_length), 0.0, 0.0], size=[0.004, 0, 0])
+        arm.modelname = f"{spec.name}_tool"
+    return arm
+
+
 def load_arm_mujoco(name: str) -> mujoco.MjModel:
     """The camera arm ``name`` with the camera (and its two eye cameras) on its flange, in MuJoCo.
 
     Every other arm than the IRB 4600 is compiled from the very text Pinocchio reads
     (:func:`arm_urdf`: STL collision meshes, static bodies kept, the camera's links and inertia),
     and the ``zed2`` body gets the shell geom and the two eye cameras of ``models/zed2.xml``; the
-    body ``optical_center`` sits at C.
+    body ``optical_center`` sits at C (:func:`arm_mjspec`).
 
     Raises:
         ModelError: Unknown arm, or MuJoCo cannot compile the model.
@@ -342,18 +391,8 @@ def load_arm_mujoco(name: str) -> mujoco.MjModel:
     spec = arm_spec(name)
     if spec.urdf is None:
         return load_mujoco_arm("camera")
-    import mujoco
-
-    root = ET.fromstring(arm_urdf(name))
-    extension = ET.SubElement(root, "mujoco")
-    ET.SubElement(
-        extension, "compiler", discardvisual="true", fusestatic="false", balanceinertia="false"
-    )
     try:
-        arm = mujoco.MjSpec.from_string(ET.tostring(root, encoding="unicode"))
-        _add_eyes(arm)
-        arm.modelname = f"{spec.name}_camera"
-        return arm.compile()
+        return arm_mjspec(name).compile()
     except ValueError as exc:
         raise ModelError(f"MuJoCo could not compile robot.model {name!r}: {exc}") from exc
 

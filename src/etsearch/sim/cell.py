@@ -1,11 +1,19 @@
-"""The MuJoCo cell: two IRB 4600 arms, the Zed-2-like camera, the marker, machines and lights.
+"""The MuJoCo cell: two arms (IRB 4600s, or two arms of example-robot-data), the camera, the marker.
 
 The scene is composed with ``mujoco.MjSpec`` from the bundled files, so no model is copied:
-``models/cell.xml`` (floor, machines, marker, lights) receives the camera arm
-(``arm_xml("camera")``, prefix ``cam_``) at the origin and the tool arm (``arm_xml("tool")``,
-prefix ``tool_``) at X = 2 a1 + L_VT, turned to face it (section 5.1). The marker moves to L_M
-(eq. 74) and the tool arm holds its screwdriver tip 50 mm above it. The camera arm's joints get
-Table A4's motor and gear: a motor actuator with gear r per joint, armature r² J_m and damping
+``models/cell.xml`` (floor, machines, marker, lights) receives the camera arm (prefix ``cam_``) at
+the origin and the tool arm (prefix ``tool_``) on X̄_V, turned to face it (section 5.1). The
+marker moves to L_M (eq. 74) and the tool arm holds its screwdriver tip 50 mm above it.
+
+* The IRB 4600 cell (a :class:`~etsearch.robot.space.SpaceGeometry`): ``arm_xml("camera")`` and
+  ``arm_xml("tool")``, the tool arm at X = 2 a1 + L_VT, its pose from the closed-form IK.
+* The cell of an example-robot-data arm (an :class:`~etsearch.robot.arm_cell.ArmCell`): the
+  camera arm and the tool arm are the same URDF arm (:func:`etsearch.robot.arms.arm_mjspec`, the
+  STL collision meshes drawn, colliding with nothing, as the IRB 4600's geoms), the tool arm's
+  axis 1 at X = L_VT, its pose ``ArmCell.tool_home`` (numerical IK).
+
+The camera arm's joints (every joint of the ``cam_`` bodies, in chain order) get the drive
+train's motor and gear: a motor actuator with gear r per joint, armature r² J_m and damping
 r² B_m (the motor side reflected to the joint). The tool arm is static (gravity-compensated,
 never actuated).
 """
@@ -21,6 +29,8 @@ from numpy.typing import NDArray
 from etsearch.assets import arm_xml, model_path
 from etsearch.choices import LightRig
 from etsearch.errors import ModelError
+from etsearch.robot.arm_cell import ArmCell
+from etsearch.robot.arms import arm_mjspec
 from etsearch.robot.kinematics import ik
 from etsearch.robot.motors import MotorParameters
 from etsearch.robot.space import CAMERA_DOWN_ROTATION, SpaceGeometry
@@ -55,11 +65,11 @@ class Cell:
 
     Attributes:
         model: The MuJoCo model.
-        cam_qpos: qpos addresses of the camera arm's joints, shape (6,).
-        cam_dof: dof addresses of the camera arm's joints, shape (6,).
-        tool_qpos: qpos addresses of the tool arm's joints, shape (6,).
-        tool_home: The tool arm's configuration (tip above the marker), shape (6,), in [rad].
-        actuators: Actuator ids of the camera arm's motors, shape (6,).
+        cam_qpos: qpos addresses of the camera arm's joints, shape (nq,) (6; 7 for the Panda).
+        cam_dof: dof addresses of the camera arm's joints, shape (nq,).
+        tool_qpos: qpos addresses of the tool arm's joints, shape (nq,).
+        tool_home: The tool arm's configuration (tip above the marker), shape (nq,), in [rad].
+        actuators: Actuator ids of the camera arm's motors, shape (nq,).
         motor_torque_limit: Motor-side torque limit of each drive, in [N·m]: its current
             reference stays within this over K_m (and within I_peak).
     """
@@ -89,8 +99,17 @@ def _tool_home(geometry: SpaceGeometry, tool_length: float) -> NDArray[np.float6
     return ik(flange, CAMERA_DOWN_ROTATION)[0]
 
 
+def _arm_joints(spec: mujoco.MjSpec, prefix: str) -> list[str]:
+    """Names of the hinge joints of the bodies named ``prefix…``, in the spec's (chain) order."""
+    return [
+        j.name
+        for j in spec.joints
+        if j.name.startswith(prefix) and j.type == mujoco.mjtJoint.mjJNT_HINGE
+    ]
+
+
 def build_cell(
-    geometry: SpaceGeometry,
+    geometry: SpaceGeometry | ArmCell,
     motors: MotorParameters,
     *,
     resolution: tuple[int, int] = (1920, 1080),
@@ -108,7 +127,8 @@ def build_cell(
     """Compose and compile the cell.
 
     Args:
-        geometry: Section 5's geometry (L_M, L_VT, the tool arm's base).
+        geometry: Section 5's geometry of the IRB 4600 cell (L_M, L_VT, the tool arm's base),
+            or the numerical cell of an example-robot-data arm.
         motors: The camera arm's motors and gears as the plant has them (armature r² J_m,
             damping r² B_m, gear r; :func:`etsearch.sim.plant.plant_motors`).
         resolution: Image size of both eyes, in [px].
@@ -132,14 +152,31 @@ def build_cell(
         raise ModelError(f"unknown light rig {light_rig!r}; choose one of {', '.join(LIGHT_RIGS)}")
     spec = mujoco.MjSpec.from_file(str(model_path("cell")))
     spec.option.timestep = timestep
-    cam_spec = mujoco.MjSpec.from_string(arm_xml("camera"))
-    tool_spec = mujoco.MjSpec.from_string(arm_xml("tool"))
-    spec.worldbody.add_frame(pos=[0.0, 0.0, 0.0]).attach_body(cam_spec.body("base"), "cam_", "")
+    urdf = isinstance(geometry, ArmCell)
+    if isinstance(geometry, ArmCell):
+        cam_spec = arm_mjspec(geometry.robot)
+        tool_spec = arm_mjspec(geometry.robot, tool_length=geometry.tool_length)
+        for arm in (cam_spec, tool_spec):
+            for geom in arm.geoms:  # drawn, colliding with nothing (as the IRB 4600's geoms)
+                geom.contype, geom.conaffinity = 2, 0
+        cam_root, tool_root = cam_spec.worldbody.first_body(), tool_spec.worldbody.first_body()
+        tool_home = np.asarray(geometry.tool_home, dtype=float)
+    else:
+        cam_spec = mujoco.MjSpec.from_string(arm_xml("camera"))
+        tool_spec = mujoco.MjSpec.from_string(arm_xml("tool"))
+        cam_root, tool_root = cam_spec.body("base"), tool_spec.body("base")
+        tool_home = _tool_home(geometry, tool_length)
+    spec.worldbody.add_frame(pos=[0.0, 0.0, 0.0]).attach_body(cam_root, "cam_", "")
     tool_frame = spec.worldbody.add_frame(pos=[geometry.tool_base_x, 0.0, 0.0], quat=[0, 0, 0, 1])
-    tool_frame.attach_body(tool_spec.body("base"), "tool_", "")
+    tool_frame.attach_body(tool_root, "tool_", "")
     spec.body("marker").pos = [geometry.L_M, 0.0, 0.0]
+    cam_joints, tool_joints = _arm_joints(spec, "cam_"), _arm_joints(spec, "tool_")
+    if motors.joints != len(cam_joints):
+        raise ModelError(
+            f"the drive train has {motors.joints} joints, the camera arm {len(cam_joints)}"
+        )
 
-    for k, name in enumerate(CAM_JOINTS):
+    for k, name in enumerate(cam_joints):
         joint = spec.joint(name)
         joint.armature = float(motors.r[k] ** 2 * motors.J_m[k])
         joint.damping = [float(motors.r[k] ** 2 * motors.B_m[k]), 0.0, 0.0]
@@ -158,10 +195,17 @@ def build_cell(
     if not (np.isfinite(link_mass_scale) and link_mass_scale > 0.0):
         raise ModelError(f"link_mass_scale = {link_mass_scale!r}: must be finite and > 0")
     if link_mass_scale != 1.0:
-        # the links' inertias come from their geoms' masses: scaling those scales both
-        for k in range(1, 7):
-            for geom in spec.body(f"cam_link{k}").geoms:
-                geom.mass = geom.mass * link_mass_scale
+        if urdf:
+            # the URDF links carry explicit inertials; the camera's own body keeps its mass
+            for body in spec.bodies:
+                if body.name.startswith("cam_") and body.name != "cam_zed2":
+                    body.mass = body.mass * link_mass_scale
+                    body.inertia = np.asarray(body.inertia) * link_mass_scale
+        else:
+            # the links' inertias come from their geoms' masses: scaling those scales both
+            for k in range(1, 7):
+                for geom in spec.body(f"cam_link{k}").geoms:
+                    geom.mass = geom.mass * link_mass_scale
     if payload_kg > 0.0:
         body = spec.body("cam_zed2")
         body.add_geom(
@@ -199,17 +243,18 @@ def build_cell(
     except ValueError as exc:
         raise ModelError(f"MuJoCo could not compile the cell: {exc}") from exc
 
-    def addr(names: tuple[str, ...], kind: str) -> NDArray[np.int64]:
+    def addr(names: list[str], kind: str) -> NDArray[np.int64]:
         ids = [model.joint(n).id for n in names]
         arr = model.jnt_qposadr if kind == "qpos" else model.jnt_dofadr
         return np.array([arr[i] for i in ids], dtype=np.int64)
 
+    motors_ids = [model.actuator(f"motor{k + 1}").id for k in range(len(cam_joints))]
     return Cell(
         model=model,
-        cam_qpos=addr(CAM_JOINTS, "qpos"),
-        cam_dof=addr(CAM_JOINTS, "dof"),
-        tool_qpos=addr(TOOL_JOINTS, "qpos"),
-        tool_home=_tool_home(geometry, tool_length),
-        actuators=np.array([model.actuator(f"motor{k}").id for k in range(1, 7)], dtype=np.int64),
+        cam_qpos=addr(cam_joints, "qpos"),
+        cam_dof=addr(cam_joints, "dof"),
+        tool_qpos=addr(tool_joints, "qpos"),
+        tool_home=tool_home,
+        actuators=np.array(motors_ids, dtype=np.int64),
         motor_torque_limit=float(motor_torque_limit),
     )

@@ -108,8 +108,8 @@ def render_cell(scenario: Scenario) -> Cell:
 
     scene = scenario.scene
     return build_cell(
-        scenario.geometry(),
-        scenario.energy.motors.parameters(),
+        scenario.cell_layout(),
+        scenario.motors(),
         resolution=scenario.robot.resolution,
         light_rig=scene.light_rig,
         light_scale=scene.light_scale,

@@ -410,7 +410,7 @@ class CellSimulator:
     ) -> tuple[FloatArray, FloatArray]:
         """The decimated joint log: times, shape (k,), in [s]; angles, shape (k, 6), in [rad]."""
         if self.trajectory_hz <= 0.0:
-            return np.zeros(0), np.zeros((0, 6))
+            return np.zeros(0), np.zeros((0, q_arr.shape[1]))
         step = max(1, round(1.0 / (self.trajectory_hz * dt)))
         keep = np.unique(np.append(np.arange(0, tt.size, step), tt.size - 1))
         return tt[keep], q_arr[keep]
@@ -440,11 +440,12 @@ class _StepLog:
     """
 
     def __init__(self, n: int, q0: FloatArray, i0: FloatArray) -> None:
-        self.q = np.empty((n + 1, 6))
-        self.current = np.empty((n + 1, 6))
-        self.power = np.empty((n, 6))
-        self.voltage = np.empty((n, 6))
-        self.ref = np.empty((n, 6))
+        j = np.size(q0)
+        self.q = np.empty((n + 1, j))
+        self.current = np.empty((n + 1, j))
+        self.power = np.empty((n, j))
+        self.voltage = np.empty((n, j))
+        self.ref = np.empty((n, j))
         self.q[0] = q0
         self.current[0] = i0
 
@@ -485,7 +486,8 @@ class _Controller:
         gain, zero, pole = 3.0 / tau**2, 1.0 / (3.0 * tau), 3.0 / tau
         a_lead = math.exp(-pole * dt)
         b_lead = (1.0 - a_lead) / pole
-        eye = np.eye(6)
+        n = motors.joints
+        eye = np.eye(n)
         self._A = np.block([[gain * (zero - pole) * eye, gain * eye], [a_lead * eye, b_lead * eye]])
         to_current = 1.0 / (motors.r * motors.K_m)
         coulomb = motors.r * motors.tau_c
@@ -498,11 +500,13 @@ class _Controller:
                 eye * to_current,  # rnea
             ]
         )
-        self._xe = np.zeros(12)  # [x, e]
-        self._z = np.zeros(30)  # [v, x', q̇, sgn, rnea]
-        self.x, self._err = self._xe[0:6], self._xe[6:12]
-        self._vx, self.v = self._z[0:12], self._z[0:6]
-        self._qd, self.sign, self._rnea = self._z[12:18], self._z[18:24], self._z[24:30]
+        self._xe = np.zeros(2 * n)  # [x, e]
+        self._z = np.zeros(5 * n)  # [v, x', q̇, sgn, rnea]
+        self.x, self._err = self._xe[0:n], self._xe[n : 2 * n]
+        self._vx, self.v = self._z[0 : 2 * n], self._z[0:n]
+        self._qd, self.sign = self._z[2 * n : 3 * n], self._z[3 * n : 4 * n]
+        self._rnea = self._z[4 * n : 5 * n]
+        self._n = n
         self._speed_gain = motors.r / COULOMB_SMOOTHING_RAD_S
         self._out = out
 
@@ -516,7 +520,7 @@ class _Controller:
         """
         np.subtract(ref, q, out=self._err)
         np.dot(self._A, self._xe, out=self._vx)
-        self.x[:] = self._z[6:12]
+        self.x[:] = self._z[self._n : 2 * self._n]
         self._qd[:] = qd
         np.multiply(self._speed_gain, qd, out=self.sign)
         np.tanh(self.sign, out=self.sign)

@@ -139,7 +139,8 @@ class DriveLoop:
         a_n, _ = _winding(nominal, dt)
         gain = nominal.R / (1.0 - a_n)  # [V/A]
         a_t, mean_t = _winding(plant, dt)
-        eye = np.eye(6)
+        n = nominal.joints
+        eye = np.eye(n)
         # v = K̂_b r q̇ + G (i* − â i)
         self.K_v = np.hstack([eye * nominal.K_b * nominal.r, -eye * gain * a_n, eye * gain])
         # i∞ = (v − K_b r q̇)/R;  ī = m i + (1 − m) i∞;  i' = a i + (1 − a) i∞;  τ = K_m ī
@@ -148,23 +149,26 @@ class DriveLoop:
 
         def mix(keep: FloatArray) -> FloatArray:
             rows = (1.0 - keep)[:, None] * to_inf
-            rows[:, 6:12] += eye * keep
+            rows[:, n : 2 * n] += eye * keep
             return rows
 
         mean_rows = mix(mean_t)
         self.K_o = np.vstack([mean_rows, mix(a_t), plant.K_m[:, None] * mean_rows])
-        self.current_limit = np.broadcast_to(np.asarray(current_limit, dtype=float), (6,)).copy()
+        self.current_limit = np.broadcast_to(np.asarray(current_limit, dtype=float), (n,)).copy()
         self.voltage_limit = plant.V_bus.copy()
         self.limits_current = bool(np.isfinite(self.current_limit).any())
         self.limits_voltage = bool(np.isfinite(self.voltage_limit).any())
-        self.state = np.zeros(24) if state is None else state
-        if self.state.shape != (24,) or self.state.dtype != np.float64:
-            raise ValueError("state must be a float64 array of shape (24,)")
+        self.joints = n
+        self.state = np.zeros(4 * n) if state is None else state
+        if self.state.shape != (4 * n,) or self.state.dtype != np.float64:
+            raise ValueError(f"state must be a float64 array of shape ({4 * n},)")
         s = self.state
-        self.speed, self.current, self.ref, self.voltage = s[0:6], s[6:12], s[12:18], s[18:24]
-        self.out = np.zeros(18)
-        self.mean_current, self._next, self.torque = self.out[0:6], self.out[6:12], self.out[12:18]
-        self.power = np.zeros(6)
+        self.speed, self.current = s[0:n], s[n : 2 * n]
+        self.ref, self.voltage = s[2 * n : 3 * n], s[3 * n : 4 * n]
+        self.out = np.zeros(3 * n)
+        self.mean_current, self._next = self.out[0:n], self.out[n : 2 * n]
+        self.torque = self.out[2 * n : 3 * n]
+        self.power = np.zeros(n)
 
     def reset(self, current: FloatArray | None = None) -> None:
         """Set the winding currents (zeros by default), in [A]."""
@@ -181,7 +185,7 @@ class DriveLoop:
         if self.limits_current:
             np.minimum(ref, self.current_limit, out=ref)
             np.maximum(ref, -self.current_limit, out=ref)
-        np.dot(self.K_v, s[0:18], out=v)
+        np.dot(self.K_v, s[0 : 3 * self.joints], out=v)
         if self.limits_voltage:
             np.minimum(v, self.voltage_limit, out=v)
             np.maximum(v, -self.voltage_limit, out=v)

@@ -19,9 +19,9 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from etsearch.assets import load_pinocchio_arm
 from etsearch.config.scenario import MismatchConfig, Scenario
 from etsearch.dynamics.energy_rows import EnergyRows
+from etsearch.robot.arms import load_arm_pinocchio
 from etsearch.robot.motors import MotorParameters
 from etsearch.search.world import MeasuredMove, Measurement, MoveOutcome
 from etsearch.sim.cell import Cell, build_cell
@@ -55,7 +55,7 @@ def build_simulator(
         The plant's drives, the compiled cell and the simulator.
     """
     sim_cfg, scene, energy = scenario.simulation, scenario.scene, scenario.energy
-    nominal = energy.motors.parameters()
+    nominal = scenario.motors()
     plant = plant_motors(
         nominal,
         friction_scale=mismatch.friction_scale,
@@ -64,7 +64,7 @@ def build_simulator(
     )
     balanced = energy.gravity == "balanced"
     cell = build_cell(
-        scenario.geometry(),
+        scenario.cell_layout(),
         plant,
         resolution=resolution,
         light_rig=scene.light_rig,
@@ -79,7 +79,7 @@ def build_simulator(
     )
     sim = CellSimulator(
         cell,
-        load_pinocchio_arm("camera"),
+        load_arm_pinocchio(str(scenario.robot.model)),
         nominal,
         tau_in=energy.tau_in,
         settling_band=energy.settling_band,

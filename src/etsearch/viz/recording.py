@@ -758,8 +758,8 @@ def _kinematic_cell(scenario: Scenario) -> Any:
     from etsearch.sim.cell import build_cell
 
     return build_cell(
-        scenario.geometry(),
-        scenario.energy.motors.parameters(),
+        scenario.cell_layout(),
+        scenario.motors(),
         resolution=scenario.robot.resolution,
     )
 
