@@ -6,10 +6,10 @@
 #   URDF arm, joint limits, self-collision, the tool arm's envelope): 239 realistic nodes on
 #   this 60 mm grid.
 # - The drive train: the panda preset (estimates, 48 V; docs/arms.md).
-# - Lights: cell_lighting's scene section (the shaded rig). The MuJoCo cell, rendering and
-#   recordings take the IRB 4600 only for now, so this scenario runs the analytic world: every
-#   move costs the energy model's joules, N comes from the noise field below (a global and a
-#   local minimum among the nodes), not from rendered frames.
+# - Lights: cell_lighting's scene section (the shaded rig). N comes from the noise field below
+#   (a global and a local minimum among the nodes). The analytic world by default (every move
+#   costs the energy model's joules); `--backend mujoco` runs the loop in the MuJoCo cell with
+#   both arms (simulated drives, rendered frames with the field's sigma; docs/arms.md).
 name: panda_cell
 description: >-
   A Panda camera arm in a cobot cell: marker at 0.70 m, a Panda tool arm 1.5 m away, the

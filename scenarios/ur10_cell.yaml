@@ -6,10 +6,10 @@
 #   URDF arm, joint limits, self-collision, the tool arm's envelope): 275 realistic nodes on
 #   this 80 mm grid.
 # - The drive train: the ur10 preset (estimates, 48 V; docs/arms.md).
-# - Lights: cell_lighting's scene section (the shaded rig). The MuJoCo cell, rendering and
-#   recordings take the IRB 4600 only for now, so this scenario runs the analytic world: every
-#   move costs the energy model's joules, N comes from the noise field below (a global and a
-#   local minimum among the nodes), not from rendered frames.
+# - Lights: cell_lighting's scene section (the shaded rig). N comes from the noise field below
+#   (a global and a local minimum among the nodes). The analytic world by default (every move
+#   costs the energy model's joules); `--backend mujoco` runs the loop in the MuJoCo cell with
+#   both arms (simulated drives, rendered frames with the field's sigma; docs/arms.md).
 name: ur10_cell
 description: >-
   A UR10 camera arm in a cobot cell: marker at 1.00 m, a UR10 tool arm 2.2 m away, the numerical

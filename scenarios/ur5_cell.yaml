@@ -6,10 +6,10 @@
 #   URDF arm, joint limits, self-collision, the tool arm's envelope): 130 realistic nodes on
 #   this 60 mm grid.
 # - The drive train: the ur5 preset (estimates from the URDF's joint ratings, 48 V).
-# - Lights: cell_lighting's scene section (the shaded rig). The MuJoCo cell, rendering and
-#   recordings take the IRB 4600 only for now, so this scenario runs the analytic world: every
-#   move costs the energy model's joules, N comes from the noise field below (a global and a
-#   local minimum among the nodes), not from rendered frames.
+# - Lights: cell_lighting's scene section (the shaded rig). N comes from the noise field below
+#   (a global and a local minimum among the nodes). The analytic world by default (every move
+#   costs the energy model's joules); `--backend mujoco` runs the loop in the MuJoCo cell with
+#   both arms (simulated drives, rendered frames with the field's sigma; docs/arms.md).
 name: ur5_cell
 description: >-
   A UR5 camera arm in a cobot cell: marker at 0.70 m, a UR5 tool arm 1.5 m away, the numerical

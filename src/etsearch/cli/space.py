@@ -38,12 +38,32 @@ def space_report(scenario: Scenario) -> dict[str, Any]:
     """The operational space of a scenario as a JSON-ready dict.
 
     The keys of :data:`SPACE_KEYS` come first; the rest of section 5's quantities, the Table A1
-    radii (``table_a1``) and the grid settings follow.
+    radii (``table_a1``) and the grid settings follow. For an arm other than the IRB 4600 the
+    space is numerical: the cell's figures (:meth:`etsearch.robot.arm_cell.ArmCell.to_dict`:
+    ``L_VT_disjoint`` = r_Vr + r_Tr from the model, ``d``, ``Z_max``) and the counts of every check
+    (:meth:`etsearch.robot.numerical_space.NumericalNodeGrid.to_dict`), ``chain`` ``numerical``.
     """
+    report: dict[str, Any]
+    if not scenario.closed_form:
+        arm = scenario.arm_nodes()
+        nodes = scenario.nodes()
+        report = {
+            key: value
+            for key, value in arm.cell.to_dict().items()
+            if key in SPACE_KEYS or key == "robot"
+        }
+        report["nodes_ideal"] = nodes.nodes_ideal
+        report["nodes_realistic"] = nodes.nodes_realistic
+        report["grid_resolution"] = nodes.resolution
+        report["scenario"] = scenario.name
+        report["chain"] = "numerical"
+        for key, value in {**arm.cell.to_dict(), **arm.grid.to_dict()}.items():
+            report.setdefault(key, value)
+        return report
     geometry = scenario.geometry()
     nodes = scenario.nodes()
     full = geometry.to_dict()
-    report: dict[str, Any] = {key: full[key] for key in SPACE_KEYS if key in full}
+    report = {key: full[key] for key in SPACE_KEYS if key in full}
     report["nodes_ideal"] = nodes.nodes_ideal
     report["nodes_realistic"] = nodes.nodes_realistic
     report["grid_resolution"] = nodes.resolution
@@ -53,7 +73,28 @@ def space_report(scenario: Scenario) -> dict[str, Any]:
     return report
 
 
+def _arm_space_table(report: dict[str, Any]) -> Table:
+    table = Table(title=f"Camera operational space ({report['scenario']}, {report['robot']})")
+    table.add_column("quantity")
+    table.add_column("value", justify="right")
+    for key in ("L_M", "L_VT", "L_VT_disjoint", "r_Vr", "r_Tr", "d", "Z_max"):
+        table.add_row(key, f"{report[key]:.4f} m")
+    for key in (
+        "candidates",
+        "reachable_looking_down",
+        "dexterous",
+        "self_collision",
+        "tool_interference",
+        "nodes_realistic",
+    ):
+        table.add_row(key, str(report[key]))
+    table.add_row("grid_resolution", f"{report['grid_resolution']} m")
+    return table
+
+
 def _space_table(report: dict[str, Any]) -> Table:
+    if report["chain"] == "numerical":
+        return _arm_space_table(report)
     table = Table(title=f"Camera operational space ({report['scenario']}, chain {report['chain']})")
     table.add_column("quantity")
     table.add_column("value", justify="right")
@@ -85,9 +126,17 @@ def validate(
     from etsearch.search.loop import check_field
 
     scenario = load(file, set_)
-    geometry = scenario.geometry()
     nodes = scenario.nodes()
     check_field(scenario, nodes.realistic_positions)
+    if not scenario.closed_form:
+        cell = scenario.arm_nodes().cell
+        ui.console.print(
+            f"{file}: ok (scenario {scenario.name!r}, seed {scenario.seed}, robot.model "
+            f"{cell.robot}, {nodes.nodes_realistic} nodes, L_M {cell.L_M} m, tool arm at "
+            f"L_VT {cell.L_VT} m)"
+        )
+        return
+    geometry = scenario.geometry()
     ui.console.print(
         f"{file}: ok (scenario {scenario.name!r}, seed {scenario.seed}, {nodes.nodes_realistic} "
         "nodes, "
@@ -99,8 +148,20 @@ def numerical_report(scenario: Scenario) -> dict[str, Any]:
     """The numerical operational space of the scenario's arm beside the closed form's.
 
     The view cone and the tool arm come from the scenario's geometry; ``agreement`` is the
-    Jaccard agreement of the two realistic node sets (docs/arms.md).
+    Jaccard agreement of the two realistic node sets (docs/arms.md). Only the IRB 4600 has a
+    closed form to compare with.
+
+    Raises:
+        ScenarioError: The scenario's arm is not the IRB 4600 (its space is numerical already).
     """
+    if not scenario.closed_form:
+        from etsearch.errors import ScenarioError
+
+        raise ScenarioError(
+            f"--numerical: robot.model {str(scenario.robot.model)!r} has no closed form to "
+            "compare with; its space is numerical already (etsearch space without --numerical)",
+            field="robot.model",
+        )
     from etsearch.robot.numerical_space import (  # SciPy's spatial: imported on use
         ToolArmEnvelope,
         ViewCone,

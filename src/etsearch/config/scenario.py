@@ -667,8 +667,8 @@ class Scenario(_Section):
         if not self.closed_form:
             raise ScenarioError(
                 f"robot.model {str(self.robot.model)!r}: section 5's closed-form geometry is the "
-                "IRB 4600's; this arm has the numerical cell (etsearch.robot.arm_cell), which "
-                "the MuJoCo cell, rendering and recordings do not take yet",
+                "IRB 4600's; this arm has the numerical cell (Scenario.arm_nodes, "
+                "Scenario.cell_layout)",
                 field="robot.model",
             )
         try:

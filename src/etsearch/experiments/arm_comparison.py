@@ -215,6 +215,7 @@ def compare_arms(
     policies: Sequence[str] = ("paper", "safe_bo"),
     overrides: Sequence[str] = (),
     moves: int = TYPICAL_MOVES,
+    grid_scale: float = 1.0,
 ) -> ArmComparison:
     """Every arm of ``robots`` in its cell, with the comparison's field and budget.
 
@@ -224,6 +225,8 @@ def compare_arms(
         policies: ``policy.name`` values.
         overrides: ``--set`` overrides applied to every cell first (e.g. a coarser grid).
         moves: Random node pairs for the typical move.
+        grid_scale: Factor on each cell's own ``space.grid_resolution`` (> 1: coarser grids,
+            fewer nodes, a quicker comparison).
 
     Raises:
         ArgumentError: An arm without a cell, or fewer than one seed.
@@ -231,16 +234,19 @@ def compare_arms(
     from etsearch.search.loop import run_search, setup_search
 
     unknown = [r for r in robots if r not in ARM_CELLS]
-    if unknown or seeds < 1:
+    if unknown or seeds < 1 or not grid_scale > 0.0:
         raise ArgumentError(
-            f"robots {unknown} / seeds {seeds}: choose from {', '.join(ARM_CELLS)}, seeds >= 1"
+            f"robots {unknown} / seeds {seeds} / grid_scale {grid_scale}: choose from "
+            f"{', '.join(ARM_CELLS)}, seeds >= 1, grid_scale > 0"
         )
     wall0, cpu0 = time.perf_counter(), time.process_time()
     rows = []
     for robot in robots:
-        base = load_scenario(ARM_CELLS[robot], list(overrides))
+        grid = load_scenario(ARM_CELLS[robot]).space.grid_resolution * grid_scale
+        own = [*overrides, f"space.grid_resolution={round(grid, 6)!r}"]
+        base = load_scenario(ARM_CELLS[robot], own)
         nodes, move, dist, per_m = typical_moves(base, moves)
-        extra = [*overrides, *comparable_overrides(base, move)]
+        extra = [*own, *comparable_overrides(base, move)]
         scenario = load_scenario(ARM_CELLS[robot], extra)
         setup = setup_search(scenario)
         policy_rows = []

@@ -149,7 +149,7 @@ class ArmCell:
             "robot": self.robot,
             "L_M": self.L_M,
             "L_VT": self.L_VT,
-            "L_VT_min": self.r_Vr + self.r_Tr,
+            "L_VT_disjoint": self.r_Vr + self.r_Tr,
             "shoulder_height": self.shoulder_height,
             "r_Vr": self.r_Vr,
             "r_Tr": self.r_Tr,
