@@ -14,7 +14,7 @@ import yaml
 from etsearch import ScenarioError, load_scenario, scenario_path
 from etsearch.choices import RobotModel
 from etsearch.cli import main
-from etsearch.errors import UnreachableError
+from etsearch.errors import ArgumentError, UnreachableError
 from etsearch.robot.arm_cell import TOOL_TIP_CLEARANCE, _tip_chain, arm_cell
 from etsearch.robot.arms import ARMS, load_arm_pinocchio
 from etsearch.robot.motors import MotorParameters, panda
@@ -200,3 +200,45 @@ def test_simulated_moves_of_the_urdf_arms_cost_what_the_model_says(robot: str) -
         assert move.settled and move.final_error_rad < 1e-3
         assert move.energy_measured_J == pytest.approx(planned.energy_J[0], rel=0.05)
         np.testing.assert_allclose(move.optical_centre, nodes.realistic_positions[b], atol=1e-3)
+
+
+def test_the_comparison_makes_the_cells_comparable() -> None:
+    """The field's minima sit on realistic nodes and the budget is 40 typical moves."""
+    from etsearch.experiments.arm_comparison import (
+        BUDGET_MOVES,
+        comparable_overrides,
+        compare_arms,
+        typical_moves,
+    )
+    from etsearch.search.loop import scenario_field
+
+    base = load_scenario("ur5_cell", ["space.grid_resolution=0.12"])
+    nodes, move, dist, per_m = typical_moves(base, 50)
+    assert nodes == base.nodes().nodes_realistic and move > 0.0 and dist > 0.0
+    assert per_m == pytest.approx(per_m) and per_m > move  # moves are shorter than a metre
+    scenario = load_scenario(
+        "ur5_cell", ["space.grid_resolution=0.12", *comparable_overrides(base, move)]
+    )
+    assert scenario.energy.e_bound == pytest.approx(BUDGET_MOVES * move)
+    positions = scenario.nodes().realistic_positions
+    sigma = scenario_field(scenario).sigma(positions)
+    centre = scenario.noise.field.terms[0].center
+    assert np.min(np.linalg.norm(positions - np.asarray(centre), axis=1)) < 1e-9
+    assert int(np.argmin(sigma)) == int(np.argmin(np.linalg.norm(positions - centre, axis=1)))
+    result = compare_arms(["ur5"], seeds=1, moves=50, grid_scale=2.0)
+    (row,) = result.rows
+    assert row.nodes == nodes and {p.policy for p in row.policies} == {"paper", "safe_bo"}
+    assert all(p.final_regret >= 0.0 and p.energy_used_J <= row.e_bound_J for p in row.policies)
+    assert "| `ur5` | 120 mm |" in result.to_markdown()
+    with pytest.raises(ArgumentError, match="choose from irb4600"):
+        compare_arms(["ur3"], seeds=1)
+
+
+def test_the_space_figure_of_a_cobot_cell(tmp_path: Path) -> None:
+    from PIL import Image
+
+    from etsearch.viz.figures import plot_space
+
+    out = plot_space(load_scenario("ur5_cell"), tmp_path / "space.png", dpi=50)
+    with Image.open(out) as image:
+        assert image.size[0] > 300 and image.size[1] > 100

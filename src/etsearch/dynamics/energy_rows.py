@@ -60,7 +60,8 @@ class EnergyRows:
         matrix: NDArray[np.float64] | None = None,
     ):
         q = np.asarray(configurations, dtype=float)
-        nq = model.joints
+        # the model's joint count; without a model (rows read from ``matrix``) any width
+        nq = model.joints if model is not None else (q.shape[1] if q.ndim == 2 else 6)
         if q.ndim != 2 or q.shape[1] != nq or not np.isfinite(q).all():
             raise ArgumentError(
                 f"configurations must be a finite array of shape (n, {nq}); got {q.shape}"

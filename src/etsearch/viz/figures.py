@@ -538,7 +538,12 @@ def plot_space(scenario: Scenario, path: str | Path, *, dpi: int = DEFAULT_DPI) 
 
     Returns:
         The written path.
+
+    An arm other than the IRB 4600 has no closed form: its figure shows the numerical cell's
+    candidates (:func:`_plot_numerical_space`).
     """
+    if not scenario.closed_form:
+        return _plot_numerical_space(scenario, path, dpi=dpi)
     geometry = scenario.geometry()
     nodes = scenario.nodes()
     pos = nodes.positions
@@ -586,6 +591,56 @@ def plot_space(scenario: Scenario, path: str | Path, *, dpi: int = DEFAULT_DPI) 
     fig.suptitle(
         f"camera operational space ({scenario.name}, chain {geometry.chain}, "
         f"L_M = {geometry.L_M} m, grid {h * 1000:.0f} mm)",
+        fontsize=9,
+    )
+    fig.tight_layout()
+    return _save(fig, path, dpi)
+
+
+def _plot_numerical_space(scenario: Scenario, path: str | Path, *, dpi: int) -> Path:
+    """The numerical cell of a URDF arm: its candidates, which check dropped each, the arms.
+
+    Left: the X-Z slice at Y = 0; middle: the X-Y layer at the middle height; right: the node
+    cloud. Candidates are the lattice points in the view cone (81) below Z_max (67); each is
+    realistic, or dropped by the first check it fails (reach looking down, dexterity,
+    self-collision, the tool arm's envelope).
+    """
+    arm = scenario.arm_nodes()
+    grid, cell = arm.grid, arm.cell
+    pos, h = grid.positions, grid.resolution
+    groups = (
+        (~grid.reachable, "0.75", "not reached looking down"),
+        (grid.reachable & ~grid.dexterous, "tab:orange", "not dexterous"),
+        (grid.reachable & grid.dexterous & ~grid.collision_free, "tab:purple", "self-collision"),
+        (
+            grid.reachable & grid.dexterous & grid.collision_free & ~grid.clear_of_tool,
+            "tab:red",
+            "in the tool arm's envelope",
+        ),
+        (grid.realistic, "tab:blue", "realistic"),
+    )
+    fig = _figure(15, 4.8)
+    ax_xz, ax_xy = fig.add_subplot(1, 3, 1), fig.add_subplot(1, 3, 2)
+    ax3 = fig.add_subplot(1, 3, 3, projection="3d")
+    mid = np.abs(pos[:, 1]) < 0.5 * h
+    layers = np.unique(np.round(pos[:, 2], 9))
+    z_mid = float(layers[np.argmin(np.abs(layers - np.median(pos[grid.realistic, 2])))])
+    layer = np.abs(pos[:, 2] - z_mid) < 0.5 * h
+    for keep, color, label in groups:
+        ax_xz.scatter(pos[mid & keep, 0], pos[mid & keep, 2], s=8, c=color, label=label)
+        ax_xy.scatter(pos[layer & keep, 0], pos[layer & keep, 1], s=8, c=color, label=label)
+    for ax in (ax_xz, ax_xy):
+        ax.plot([cell.L_M], [0.0], "k*", ms=9, label="marker")
+    ax_xz.axvline(cell.tool_base_x, color="0.4", ls="--", lw=1, label="tool arm, axis 1")
+    ax_xz.set(xlabel="X_V [m]", ylabel="Z_V [m]", title="X-Z slice at Y_V = 0")
+    ax_xy.set(xlabel="X_V [m]", ylabel="Y_V [m]", title=f"X-Y layer at Z_V = {z_mid:.3f} m")
+    ax_xz.legend(fontsize=7)
+    ax3.scatter(*pos[grid.realistic].T, s=3, c="tab:blue", label="realistic")
+    ax3.set(xlabel="X_V [m]", ylabel="Y_V [m]", zlabel="Z_V [m]")
+    ax3.set_title(f"nodes: {pos.shape[0]} candidates, {grid.nodes_realistic} realistic", fontsize=9)
+    fig.suptitle(
+        f"numerical operational space ({scenario.name}, {cell.robot}, L_M = {cell.L_M} m, "
+        f"L_VT = {cell.L_VT} m, grid {h * 1000:.0f} mm)",
         fontsize=9,
     )
     fig.tight_layout()
