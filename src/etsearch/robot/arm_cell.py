@@ -239,9 +239,9 @@ def arm_cell(
     home = _tool_home(robot, L_M, vt, tool_length)
     if home is None:
         raise ScenarioError(
-            f"space.L_M = {L_M} m: the tool arm ({robot}, axis 1 at X = {vt:.4f} m, "
-            f"envelope r_Tr = {r_t:.4f} m) cannot hold its tip {TOOL_TIP_CLEARANCE} m above "
-            f"the marker; put it at L_M >= {vt - r_t:.3f} m or shorten space.L_VT",
+            f"space.L_M = {L_M} m: the tool arm ({robot}, axis 1 at X = space.L_VT = {vt:.4f} "
+            f"m, {vt - L_M:.4f} m from the marker) cannot hold its tip {TOOL_TIP_CLEARANCE} m "
+            "above the marker, tip down; bring the marker and the tool arm closer",
             field="space.L_M",
         )
     cone = ViewCone.from_camera(
