@@ -97,6 +97,14 @@ def test_another_arms_preset_is_refused(tmp_path: Path) -> None:
     assert isinstance(panda(), MotorParameters)
 
 
+def _run_ok(args: list[str], capsys: pytest.CaptureFixture[str]) -> str:
+    """Standard output of ``etsearch ARGS``, which must exit 0."""
+    with pytest.raises(SystemExit) as exc:
+        main(args)
+    assert exc.value.code in (0, None)
+    return capsys.readouterr().out
+
+
 def _exit_line(args: list[str], capsys: pytest.CaptureFixture[str]) -> str:
     with pytest.raises(SystemExit) as exc:
         main(args)
@@ -242,3 +250,19 @@ def test_the_space_figure_of_a_cobot_cell(tmp_path: Path) -> None:
     out = plot_space(load_scenario("ur5_cell"), tmp_path / "space.png", dpi=50)
     with Image.open(out) as image:
         assert image.size[0] > 300 and image.size[1] > 100
+
+
+def test_the_energy_commands_take_the_scenarios_arm(capsys: pytest.CaptureFixture[str]) -> None:
+    import json
+
+    points = ["--from", "0.36", "0.0", "0.6", "--to", "0.42", "0.12", "0.66"]
+    move = json.loads(_run_ok(["energy", "--scenario", "panda_cell", *points, "--json"], capsys))
+    assert move["preset"] == "panda" and len(move["per_joint_J"]) == 7
+    assert 0.0 < move["energy_J"] < 100.0
+    check = json.loads(
+        _run_ok(["energy", "drive-train", "--scenario", "panda_cell", "--json"], capsys)
+    )
+    assert check["payload_kg"] == 3.0 and check["passed"]
+    assert len(check["torque"]["gravity_Nm"]) == 7
+    line = _exit_line(["energy", "table1", "--scenario", "ur5_cell"], capsys)
+    assert "Table 1 is the paper's move of the IRB 4600" in line

@@ -92,7 +92,13 @@ def energy(
         items.append(f"energy.gravity={gravity}")
     base = scenario or str(default_scenario())
     sc = load(base, items)
-    q = camera_configurations(np.array([from_, to], dtype=float))
+    points = np.array([from_, to], dtype=float)
+    if sc.closed_form:
+        q = camera_configurations(points)
+    else:
+        from etsearch.robot.arm_cell import looking_down_configurations
+
+        q = looking_down_configurations(str(sc.robot.model), points)
     for point, row in zip((from_, to), q, strict=True):
         if not np.isfinite(row).all():
             raise UnreachableError(
@@ -142,7 +148,13 @@ def energy_table1(
     preset_name = str(MotorPreset.TABLE_A4)
     items = [*(set_ or []), *([f"energy.motors.preset={preset}"] if preset is not None else [])]
     if scenario is not None or items:
-        motors_section = load(scenario or str(default_scenario()), items).energy.motors
+        loaded = load(scenario or str(default_scenario()), items)
+        if not loaded.closed_form:
+            raise ArgumentError(
+                f"--scenario: robot.model {str(loaded.robot.model)!r}; Table 1 is the paper's "
+                "move of the IRB 4600 (use a scenario of robot.model irb4600)"
+            )
+        motors_section = loaded.energy.motors
         motors, preset_name = motors_section.parameters(), str(motors_section.preset)
     settings = TABLE1_SETTINGS.with_overrides(
         motor_model=model,
@@ -173,8 +185,13 @@ def energy_drive_train(
         choice_option(MotorPreset, "--preset", help="Motor preset (default: the scenario's)."),
     ] = None,
     payload: Annotated[
-        float, typer.Option("--payload", help="Point payload at the flange in [kg].")
-    ] = 45.0,
+        float | None,
+        typer.Option(
+            "--payload",
+            help="Point payload at the flange in [kg] (default: the arm's rated payload, "
+            "45 kg on the IRB 4600).",
+        ),
+    ] = None,
     scenario: MotorsScenarioOption = None,
     set_: SetOption = None,
     as_json: JsonOption = False,
@@ -183,11 +200,18 @@ def energy_drive_train(
 
     Example: etsearch energy drive-train --preset irb4600 --payload 20
     """
+    from etsearch.dynamics.arm_drive_train import check_arm_drive_train
     from etsearch.dynamics.drive_train import check_drive_train
+    from etsearch.robot.arms import arm_spec
 
     items = ([f"energy.motors.preset={preset}"] if preset is not None else []) + list(set_ or [])
     sc = load(scenario or str(default_scenario()), items)
-    check = check_drive_train(sc.energy.motors.parameters(), payload_kg=payload)
+    robot = str(sc.robot.model)
+    payload = arm_spec(robot).payload_kg if payload is None else payload
+    if sc.closed_form:
+        check = check_drive_train(sc.energy.motors.parameters(), payload_kg=payload)
+    else:
+        check = check_arm_drive_train(robot, sc.motors(), payload_kg=payload)
     if as_json:
         typer.echo(json.dumps(check.to_dict(), indent=2, allow_nan=False))
         return

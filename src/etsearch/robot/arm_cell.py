@@ -38,7 +38,7 @@ from functools import lru_cache
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from etsearch.choices import RobotModel
 from etsearch.errors import ScenarioError
@@ -51,6 +51,7 @@ from etsearch.robot.numerical_space import (
     SerialChain,
     ToolArmEnvelope,
     ViewCone,
+    _solve_with_seeds,
     build_numerical_nodes,
     solve_ik,
 )
@@ -66,6 +67,7 @@ __all__ = [
     "arm_joint_limits",
     "arm_nodes",
     "continuous_configurations",
+    "looking_down_configurations",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -302,6 +304,35 @@ def continuous_configurations(
             out[node] = qn[0]
         placed.append(int(node))
     return out
+
+
+def looking_down_configurations(
+    robot: str, positions: ArrayLike, settings: IKSettings | None = None
+) -> FloatArray:
+    """Joint angles that put the optical centre at each position, camera straight down.
+
+    The IK of :func:`~etsearch.robot.numerical_space.build_numerical_nodes` (seeded random
+    starts, then neighbours), then :func:`continuous_configurations` over the solved ones.
+
+    Args:
+        robot: A ``robot.model`` with a URDF.
+        positions: Optical-centre positions, shape (n, 3), in [m].
+        settings: IK settings.
+
+    Returns:
+        Joint angles, shape (n, nq), in [rad]; NaN rows where no solution inside the limits was
+        found.
+    """
+    s = settings or IKSettings()
+    chain = SerialChain.from_pinocchio(load_arm_pinocchio(robot))
+    p = np.atleast_2d(np.asarray(positions, dtype=float))
+    rot = np.broadcast_to(CAMERA_DOWN_ROTATION, (p.shape[0], 3, 3)).copy()
+    q, ok = _solve_with_seeds(
+        chain, p, rotations=rot, limits=True, settings=s, rng=np.random.default_rng(s.seed)
+    )
+    if ok.any():
+        q[ok] = continuous_configurations(chain, p[ok], q[ok], s)
+    return q
 
 
 @dataclass(frozen=True)
