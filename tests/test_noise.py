@@ -26,6 +26,7 @@ from etsearch.vision.noise import (
     read_image,
     to_channel,
 )
+from etsearch.vision.noise._patches import window_sums
 
 liu_module = sys.modules["etsearch.vision.noise.liu2013"]
 SINGLE = ("liu2013", "immerkaer", "wavelet_mad", "chen2015")
@@ -399,3 +400,48 @@ def test_cli_estimate_unknown_choices_are_usage_errors(
         main(["estimate", image_files["grey8"][0], *args])
     assert info.value.code == 2
     assert match in capsys.readouterr().err
+
+
+# --- liu2013's texture strength and patch means from the image: the patch matrix's numbers --
+
+
+def _reference_texture_strength(patches: np.ndarray, d: int) -> np.ndarray:
+    """ξ of each patch row from the patch matrix (the implementation before issue 16)."""
+    y = patches.reshape(-1, d, d)
+    gh, gv = np.diff(y, axis=2), np.diff(y, axis=1)
+    return np.einsum("ijk,ijk->i", gh, gh) + np.einsum("ijk,ijk->i", gv, gv)
+
+
+@pytest.mark.parametrize("shape", [(40, 57), (376, 672), (1080, 1920)])
+def test_liu2013_texture_strength_is_the_patch_matrix_one(shape: tuple[int, int]) -> None:
+    from etsearch.vision.noise._patches import grid_stride, patch_matrix
+
+    img = noisy(smooth_image(shape), 4.0, 3)
+    d = liu_module.PATCH_SIZE
+    stride = grid_stride(img.shape, d, liu_module.MAX_PATCHES)
+    patches = patch_matrix(img, d, stride)
+    xi = liu_module._texture_strength(img, d, stride)
+    np.testing.assert_allclose(xi, _reference_texture_strength(patches, d), rtol=1e-12)
+    grid = liu_module._grid(img.shape, d, stride)
+    means = window_sums(img, d, d, grid, stride).reshape(-1) / (d * d)
+    np.testing.assert_allclose(means, patches.mean(axis=1), rtol=1e-12)
+
+
+@pytest.mark.parametrize("height, width, stride", [(5, 4, 3), (4, 5, 1), (7, 7, 4), (1, 1, 2)])
+def test_window_sums_are_sliding_window_sums(height: int, width: int, stride: int) -> None:
+    from numpy.lib.stride_tricks import sliding_window_view
+
+    values = np.random.default_rng(2).random((41, 58))
+    ref = sliding_window_view(values, (height, width))[::stride, ::stride].sum(axis=(2, 3))
+    np.testing.assert_allclose(window_sums(values, height, width, ref.shape, stride), ref)
+    with pytest.raises(ValueError, match="does not fit"):
+        window_sums(values, height, width, (ref.shape[0] + 1, ref.shape[1]), stride)
+
+
+def test_grey_of_a_uint8_frame_is_the_weighted_sum_bit_for_bit() -> None:
+    rgb = np.random.default_rng(4).integers(0, 256, size=(37, 53, 3), dtype=np.uint8)
+    w = GREY_WEIGHTS
+    f = rgb.astype(np.float64)
+    expected = f[:, :, 0] * w[0] + f[:, :, 1] * w[1] + f[:, :, 2] * w[2]
+    np.testing.assert_array_equal(to_channel(rgb, "grey"), expected)
+    np.testing.assert_array_equal(to_channel(rgb.astype(np.float32), "grey"), expected)

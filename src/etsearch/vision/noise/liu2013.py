@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from etsearch.vision.noise._patches import check_size, grid_stride, patch_matrix
+from etsearch.vision.noise._patches import check_size, grid_stride, patch_matrix, window_sums
 from etsearch.vision.noise._types import NoiseEstimate
 from etsearch.vision.noise.channels import as_image, to_channel
 
@@ -65,12 +65,32 @@ class _Gram:
         return max(float(np.linalg.eigvalsh(cov)[0]), 0.0)
 
 
-def _texture_strength(patches: NDArray[np.float64], d: int) -> NDArray[np.float64]:
-    """ξ = ‖D_h y‖² + ‖D_v y‖² of each patch row y (forward differences), shape (n,)."""
-    y = patches.reshape(-1, d, d)
-    gh = np.diff(y, axis=2)
-    gv = np.diff(y, axis=1)
-    return np.einsum("ijk,ijk->i", gh, gh) + np.einsum("ijk,ijk->i", gv, gv)
+def _texture_strength(img: NDArray[np.float64], d: int, stride: int) -> NDArray[np.float64]:
+    """ξ = ‖D_h y‖² + ‖D_v y‖² of every d × d patch y of the grid (forward differences).
+
+    Computed on the image, not on the patch matrix: the squared differences of neighbouring
+    pixels are summed over each patch's d × (d - 1) and (d - 1) × d windows
+    (:func:`~etsearch.vision.noise._patches.window_sums`), the same numbers as the differences
+    inside each patch row, summed in another order.
+
+    Args:
+        img: The channel, shape (H, W).
+        d: Patch side, in [px].
+        stride: Patch-grid pitch, in [px].
+
+    Returns:
+        ξ per patch, shape (n,), in the order of :func:`patch_matrix`'s rows.
+    """
+    grid = _grid(img.shape, d, stride)
+    gh = np.square(np.diff(img, axis=1))
+    gv = np.square(np.diff(img, axis=0))
+    xi = window_sums(gh, d, d - 1, grid, stride) + window_sums(gv, d - 1, d, grid, stride)
+    return xi.reshape(-1)
+
+
+def _grid(shape: tuple[int, ...], d: int, stride: int) -> tuple[int, int]:
+    """The patch grid's shape (rows, cols) for d × d patches at ``stride`` on an (H, W) image."""
+    return -(-(shape[0] - d + 1) // stride), -(-(shape[1] - d + 1) // stride)
 
 
 def _clip_limit(image: NDArray[np.generic]) -> float | None:
@@ -126,7 +146,7 @@ def liu2013(
     check_size(img, d, "liu2013")
     stride = grid_stride(img.shape, d, MAX_PATCHES)
     patches = patch_matrix(img, d, stride)
-    xi = _texture_strength(patches, d)
+    xi = _texture_strength(img, d, stride)
     trace = 2.0 * 2.0 * d * (d - 1)  # tr(D_hᵀD_h) + tr(D_vᵀD_v) for forward differences
     from scipy.stats import gamma  # imported here: scipy.stats costs 0.26 s of CPU
 
@@ -135,7 +155,9 @@ def liu2013(
     fewest = MIN_PATCHES_PER_DIM * n
 
     top = _clip_limit(as_image(image))
-    means = patches.mean(axis=1) if top is not None else None
+    means = None
+    if top is not None:  # each patch's mean, from the image (as patches.mean(axis=1))
+        means = window_sums(img, d, d, _grid(img.shape, d, stride), stride).reshape(-1) / n
 
     def sigma2_of(selected: NDArray[np.bool_] | None) -> tuple[float, int]:
         m = patches.shape[0] if selected is None else int(np.count_nonzero(selected))
