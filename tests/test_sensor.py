@@ -151,3 +151,41 @@ def test_average_reduces_sigma_by_sqrt_n(rng: np.random.Generator) -> None:
     a2, _ = sensor.average(img, (0, 0, 0), rng, 16)
     achieved = np.std((a1 - a2) @ w) / math.sqrt(2)
     assert achieved == pytest.approx(sensor.sigma_true(img, e) / 4, rel=0.05)
+
+
+# --- σ_true from the frame's histogram: exact, and the same numbers as pixel by pixel -------
+
+
+@pytest.mark.parametrize("bits", [8, 10, 12])
+@pytest.mark.parametrize("channel", ["grey", "red", "blue"])
+@pytest.mark.parametrize("stride", [1, 2, 3])
+def test_sigma_true_from_levels_is_the_per_pixel_rms(bits: int, channel: str, stride: int) -> None:
+    rng = np.random.default_rng(bits + stride)
+    img = rng.integers(0, 256, size=(61, 83, 3), dtype=np.uint8)  # every level, clipped too
+    img[:8] = 255
+    sensor = Sensor(SensorParameters(bits=bits), (Interferer((0.0, 0.0, 0.0), 3.0, 0.5),))
+    exposure = sensor.auto_exposure(img, (0.4, 0.0, 0.0))
+    per_pixel = float(np.sqrt(sensor.variance_map(img, exposure, channel, stride=stride).mean()))
+    assert sensor.sigma_true(img, exposure, channel, stride=stride) == pytest.approx(
+        per_pixel, rel=1e-12
+    )
+    # each level's variance is the per-pixel model's at that level
+    levels = np.arange(256, dtype=np.uint8)
+    flat = np.stack([levels] * 3, axis=-1)[None]
+    np.testing.assert_allclose(
+        sensor.level_variances(exposure),
+        sensor.variance_map(flat, exposure, "red")[0],
+        rtol=1e-15,
+    )
+
+
+def test_sigma_true_of_a_float_frame_goes_pixel_by_pixel() -> None:
+    img = _scene()
+    sensor = Sensor()
+    exposure = sensor.auto_exposure(img, (1.0, 0.0, 0.0))
+    as_float = img.astype(np.float64)
+    assert sensor.sigma_true(as_float, exposure) == pytest.approx(
+        sensor.sigma_true(img, exposure), rel=1e-12
+    )
+    # the histogram is of this frame: a darker frame is another σ
+    assert sensor.sigma_true(img // 2, exposure) != pytest.approx(sensor.sigma_true(img, exposure))

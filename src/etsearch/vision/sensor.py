@@ -290,9 +290,32 @@ class Sensor:
 
     def _means(self, clean: ArrayLike, exposure: Exposure) -> tuple[FloatArray, float]:
         """Mean signal electrons per pixel and channel (H, W, 3), and dark electrons."""
+        return self._means_of(_relative(clean), exposure)
+
+    def _means_of(self, relative: FloatArray, exposure: Exposure) -> tuple[FloatArray, float]:
+        """Mean signal electrons of rendered values in [0, 1] (any shape), and dark electrons."""
         p = self.parameters
-        mu_e = p.quantum_efficiency * p.photon_flux * exposure.exposure_s * _relative(clean)
+        mu_e = p.quantum_efficiency * p.photon_flux * exposure.exposure_s * relative
         return mu_e, p.dark_current_e_s * exposure.exposure_s
+
+    def _variance_dn255(self, relative: FloatArray, exposure: Exposure) -> FloatArray:
+        """Noise variance of rendered values, elementwise, on the 0–255 scale, clipping included.
+
+        Args:
+            relative: Rendered values of one colour channel each, any shape, in [0, 1].
+            exposure: The exposure of the frame.
+
+        Returns:
+            Variances in [DN²] (0–255 scale), the shape of ``relative``.
+        """
+        p = self.parameters
+        mu_e, mu_d = self._means_of(relative, exposure)
+        k = exposure.system_gain
+        scale = 255.0 / p.max_dn
+        sigma_i_dn = exposure.interference_sigma / scale
+        var_dn = k * k * (mu_e + mu_d + p.read_noise_e**2) + sigma_i_dn**2 + 1.0 / 12.0
+        var_dn = clipped_normal_variance(k * mu_e, var_dn, 0.0, float(p.max_dn))
+        return var_dn * (scale * scale)
 
     def variance_map(
         self, clean: ArrayLike, exposure: Exposure, channel: str = "grey", *, stride: int = 1
@@ -308,23 +331,40 @@ class Sensor:
         Returns:
             Variances in [DN²] (0–255 scale), shape (H // stride, W // stride) (rounded up).
         """
-        weights = _weights(channel)
-        p = self.parameters
+        w2 = np.square(np.asarray(_weights(channel)))
         clean = np.asarray(clean)[::stride, ::stride]
-        mu_e, mu_d = self._means(clean, exposure)
-        k = exposure.system_gain
-        scale = 255.0 / p.max_dn
-        sigma_i_dn = exposure.interference_sigma / scale
-        var_dn = k * k * (mu_e + mu_d + p.read_noise_e**2) + sigma_i_dn**2 + 1.0 / 12.0
-        var_dn = clipped_normal_variance(k * mu_e, var_dn, 0.0, float(p.max_dn))
-        w2 = np.square(np.asarray(weights))
-        return (var_dn * w2).sum(axis=-1) * scale * scale
+        return (self._variance_dn255(_relative(clean), exposure) * w2).sum(axis=-1)
+
+    def level_variances(self, exposure: Exposure) -> FloatArray:
+        """The noise variance of one colour channel at each 8-bit rendered level 0…255.
+
+        A pixel whose rendered channel c has level v_c has the variance
+        Σ_c w_c² · ``level_variances(exposure)[v_c]`` in a channel of weights w; the same
+        numbers as :meth:`variance_map`, which evaluates them pixel by pixel.
+
+        Returns:
+            Variances in [DN²] on the 0–255 scale, shape (256,).
+        """
+        return self._variance_dn255(np.arange(256, dtype=np.float64) / 255.0, exposure)
 
     def sigma_true(
         self, clean: ArrayLike, exposure: Exposure, channel: str = "grey", *, stride: int = 1
     ) -> float:
-        """Expected σ of a frame: the RMS of the per-pixel σ, in [DN] on the 0–255 scale."""
-        return float(np.sqrt(self.variance_map(clean, exposure, channel, stride=stride).mean()))
+        """Expected σ of a frame: the RMS of the per-pixel σ, in [DN] on the 0–255 scale.
+
+        Exact over every ``stride``-th pixel (default: every pixel). An 8-bit rendered frame
+        has only 256 levels a channel, so the per-pixel variances come from
+        :meth:`level_variances` and the frame's histogram (a few milliseconds at 1080p); other
+        frames go pixel by pixel through :meth:`variance_map`.
+        """
+        img = np.asarray(clean)
+        if img.dtype != np.uint8 or img.ndim != 3 or img.shape[-1] != 3:
+            return float(np.sqrt(self.variance_map(img, exposure, channel, stride=stride).mean()))
+        w2 = np.square(np.asarray(_weights(channel)))
+        counts = _channel_histograms(img[::stride, ::stride])
+        pixels = float(counts[0].sum())
+        mean_var = float(w2 @ (counts @ self.level_variances(exposure))) / pixels
+        return math.sqrt(max(mean_var, 0.0))
 
     def capture(
         self,
@@ -400,6 +440,16 @@ def _relative(clean: ArrayLike) -> FloatArray:
     if img.ndim != 3 or img.shape[-1] != 3:
         raise SensorError(f"a rendered frame must have shape (H, W, 3); got {img.shape}")
     return img.astype(np.float64) / 255.0
+
+
+def _channel_histograms(img: NDArray[np.uint8]) -> FloatArray:
+    """Pixel counts of each level 0…255 per colour channel of a uint8 RGB frame, shape (3, 256)."""
+    import cv2  # imported here: a heavy import
+
+    img = np.ascontiguousarray(img)
+    return np.stack(
+        [cv2.calcHist([img], [c], None, [256], [0, 256]).ravel() for c in range(3)]
+    ).astype(np.float64)
 
 
 def _grey(rel: FloatArray) -> FloatArray:
