@@ -6,6 +6,7 @@ import json
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import mujoco
@@ -315,14 +316,102 @@ def test_only_the_measured_eye_is_rendered_and_both_eyes_change_nothing(
 
 
 def test_scene_sets_the_shadow_map_and_msaa(cell_scenario) -> None:
-    assert (cell_scenario.scene.shadow_size, cell_scenario.scene.msaa_samples) == (2048, 0)
-    scenario = load_scenario(CELL, [*SMALL, "scene.shadow_size=1024", "scene.msaa_samples=4"])
+    assert (cell_scenario.scene.shadow_size, cell_scenario.scene.msaa_samples) == (1024, 0)
+    scenario = load_scenario(CELL, [*SMALL, "scene.shadow_size=2048", "scene.msaa_samples=4"])
     cell = render_cell(scenario)
     taker = FrameTaker(scenario, cell.model)
     try:
-        assert cell.model.vis.quality.shadowsize == 1024
+        assert cell.model.vis.quality.shadowsize == 2048
         assert cell.model.vis.quality.offsamples == 4
     finally:
         taker.close()
     with pytest.raises(EtsearchError, match=r"scene\.shadow_size"):
         load_scenario(CELL, [*SMALL, "scene.shadow_size=1000"])
+
+
+# --- the truth map renders only the measured eye, exactly, and its cost (a printout) -------
+
+
+def test_truth_renders_only_the_measured_eye(truth, cell_scenario) -> None:
+    assert cell_scenario.noise.eye == "left"
+    np.testing.assert_array_equal(truth.sigma, truth.sigma_left)
+    for name in ("sigma_right", "gain_db_right", "metered_right"):
+        assert np.isnan(getattr(truth, name)).all(), name
+    assert np.isfinite(truth.gain_db_left).all() and np.isfinite(truth.interference).all()
+    summary = truth.summary(cell_scenario.space.grid_resolution)
+    json.dumps(summary, allow_nan=False)  # no NaN reaches the JSON
+    assert summary["gain_db_range"] == [truth.gain_db_left.min(), truth.gain_db_left.max()]
+
+
+def test_truth_of_both_eyes_fills_both_columns(nodes) -> None:
+    pos, q = nodes
+    both = load_scenario(CELL, [*SMALL, "noise.eye=both"])
+    tm = compute_truth(both, pos[:2], q[:2], cache_dir=None)
+    assert np.isfinite(tm.sigma_right).all() and np.isfinite(tm.gain_db_right).all()
+    np.testing.assert_allclose(tm.sigma, np.sqrt((tm.sigma_left**2 + tm.sigma_right**2) / 2))
+
+
+def test_truth_cost_per_node_at_720p_printout(cell_scenario, nodes) -> None:
+    """Benchmark printout (not a timed test): CPU per node of the truth map at 1280×720.
+
+    Run with ``-s`` to see it. Issue 16's target is 0.3 s CPU a node on a 2-core CPU.
+    """
+    from etsearch.stages import StageClock
+
+    pos, q = nodes
+    scenario = load_scenario(CELL, ["space.grid_resolution=0.08"])  # the scenario's 1280×720
+    assert tuple(scenario.robot.resolution) == (1280, 720)
+    k = 6
+    clock = StageClock()
+    with clock.activate():
+        compute_truth(scenario, pos[:1], q[:1], cache_dir=None)  # GL context, first frame
+        clock.times.clear()
+        cpu0 = time.process_time()
+        compute_truth(scenario, pos[1 : k + 1], q[1 : k + 1], cache_dir=None)
+        cpu = time.process_time() - cpu0
+    stages = clock.to_dict()
+    assert stages["render"]["calls"] == k  # one frame a node: the measured eye only
+    render, sensor = (stages[s]["cpu_s"] / k for s in ("render", "sensor"))
+    print(
+        f"\ntruth map at 1280x720: {cpu / k:.3f} s CPU a node "
+        f"(render {render:.3f} s, sensor {sensor:.3f} s)"
+    )
+
+
+def test_renders_are_new_arrays(cell_scenario, nodes) -> None:
+    _, q = nodes
+    cell = render_cell(cell_scenario)
+    data = mujoco.MjData(cell.model)
+    taker = FrameTaker(cell_scenario, cell.model)
+    try:
+        cell.reset(data, q[0])
+        first = taker.render(data)
+        kept = {eye: img.copy() for eye, img in first.items()}
+        cell.reset(data, q[-1])
+        taker.render(data)  # another view: must not overwrite the frames handed out before
+    finally:
+        taker.close()
+    for eye in kept:
+        np.testing.assert_array_equal(first[eye], kept[eye])
+    assert not np.shares_memory(first["left"], first["right"])
+
+
+def test_shadow_map_size_keeps_the_truth_ranking(truth, nodes) -> None:
+    """The default 1024² shadow maps rank the nodes as 2048² ones (Spearman ≥ 0.95)."""
+    from scipy.stats import spearmanr
+
+    pos, q = nodes
+    finer = compute_truth(
+        load_scenario(CELL, [*SMALL, "scene.shadow_size=2048"]), pos, q, cache_dir=None
+    )
+    rho = spearmanr(finer.sigma, truth.sigma)[0]
+    assert rho >= 0.95
+    assert np.max(np.abs(truth.sigma / finer.sigma - 1.0)) < 0.01
+    # the check can fail: the shade of the work lamp is what ranks the nodes
+    unshaded = compute_truth(
+        load_scenario(CELL, [*SMALL, "scene.light_rig=workshop", "noise.interference=[]"]),
+        pos,
+        q,
+        cache_dir=None,
+    )
+    assert spearmanr(unshaded.sigma, truth.sigma)[0] < 0.95

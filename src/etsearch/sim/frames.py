@@ -207,7 +207,8 @@ class FrameTaker:
     ) -> dict[str, Image]:
         """Clean frames of ``eyes`` (default both) at the current state, uint8 RGB (H, W, 3)."""
         with stage("render"):
-            return {eye: render_camera(self.renderer, data, EYES[eye]).copy() for eye in eyes}
+            # render_camera returns a new array on every call: no copy needed
+            return {eye: render_camera(self.renderer, data, EYES[eye]) for eye in eyes}
 
     def _field_sigma(self, position: FloatArray) -> float:
         if self.field is None:
@@ -341,27 +342,33 @@ class FrameTaker:
         )
 
     def expected(
-        self, data: mujoco.MjData, *, stride: int = 2
+        self, data: mujoco.MjData, *, stride: int = 1
     ) -> tuple[dict[str, float], dict[str, Exposure]]:
-        """The expected σ per eye at the current state, without drawing any noise.
+        """The expected σ of the measured eye(s) at the current state, without drawing noise.
+
+        Only the measured eye(s) (``noise.eye``) are rendered: nothing else enters σ_true.
 
         Args:
             data: The cell's state.
-            stride: Evaluate the sensor's per-pixel variance on every ``stride``-th pixel.
+            stride: Evaluate the sensor's per-pixel variance on every ``stride``-th pixel
+                (default every pixel: exact, from the frame's histogram,
+                :meth:`~etsearch.vision.sensor.Sensor.sigma_true`).
 
         Returns:
-            σ_true per eye in [DN] (0–255 scale), and the exposures (``sensor`` only).
+            σ_true per measured eye in [DN] (0–255 scale), and the exposures (``sensor``
+            only).
         """
         position = self.optical_centre(data)
         if self.sensor is None:
             sigma = self._field_sigma(position)
-            return {eye: sigma for eye in EYES}, {}
+            return {eye: sigma for eye in self.eyes}, {}
         sigmas: dict[str, float] = {}
         exposures: dict[str, Exposure] = {}
-        for eye, img in self.render(data).items():
-            exposure = self.sensor.auto_exposure(img, position, self.metering_roi(data, eye))
-            exposures[eye] = exposure
-            sigmas[eye] = self.sensor.sigma_true(img, exposure, self.channel, stride=stride)
+        for eye, img in self.render(data, self.eyes).items():
+            with stage("sensor"):
+                exposure = self.sensor.auto_exposure(img, position, self.metering_roi(data, eye))
+                exposures[eye] = exposure
+                sigmas[eye] = self.sensor.sigma_true(img, exposure, self.channel, stride=stride)
         return sigmas, exposures
 
     def combined(self, per_eye: dict[str, float]) -> float:

@@ -2,9 +2,9 @@
 
 For ``noise.source: sensor`` nothing but the scene decides the noise, so the true N map has to be
 rendered: the camera arm is put at every realistic node (statically, at its IK configuration),
-both eyes are rendered, the auto-exposure runs and the sensor model gives the expected σ of each
-frame without drawing noise (:meth:`etsearch.sim.frames.FrameTaker.expected`). N_true =
-⌈(σ_true / σ_target)²⌉ over the scenario's measured eye(s) and channel.
+the measured eye(s) are rendered, the auto-exposure runs and the sensor model gives the exact
+expected σ of each frame without drawing noise (:meth:`etsearch.sim.frames.FrameTaker.expected`).
+N_true = ⌈(σ_true / σ_target)²⌉ over the scenario's measured eye(s) and channel.
 
 The map is cached on disk under a key of everything it depends on (scene, sensor, space, robot,
 the bundled model files and :data:`TRUTH_VERSION`), so a scenario's truth is rendered once.
@@ -16,6 +16,7 @@ from __future__ import annotations
 import hashlib
 import io
 import json
+import math
 import warnings
 import zipfile
 from collections.abc import Callable
@@ -46,8 +47,9 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 
-#: Bumped whenever the sensor model or the rendering of the truth changes.
-TRUTH_VERSION = 1
+#: Bumped whenever the sensor model or the rendering of the truth changes (2: only the measured
+#: eye(s) rendered, σ_true exact over every pixel instead of every second one).
+TRUTH_VERSION = 2
 
 
 @dataclass(frozen=True)
@@ -58,7 +60,9 @@ class TruthMap:
         positions: Node positions, shape (n, 3), in [m].
         sigma: σ_true over the measured eye(s), shape (n,), in [DN] on the 0–255 scale.
         N: ⌈(σ_true / σ_target)²⌉, shape (n,).
-        sigma_left, sigma_right: σ_true per eye, shape (n,), in [DN].
+        sigma_left, sigma_right: σ_true per eye, shape (n,), in [DN]. Only the measured eye(s)
+            (``noise.eye``) are rendered: an eye that is not measured has NaN here and in its
+            gain and metered columns (``source: sensor``).
         gain_db_left, gain_db_right: The auto-exposure's analogue gain, shape (n,), in [dB]
             (zeros for ``source: field``).
         metered_left, metered_right: Metered mean rendered grey level, shape (n,), in [0, 1].
@@ -170,7 +174,7 @@ class TruthMap:
             "N_max": float(self.N.max()),
             "global_min_node": i,
             "global_min_position": self.positions[i].tolist(),
-            "gain_db_range": [float(self.gain_db_left.min()), float(self.gain_db_left.max())],
+            "gain_db_range": _measured_range(self.gain_db_left, self.gain_db_right),
             "interference_range": [float(self.interference.min()), float(self.interference.max())],
             "key": self.key,
         }
@@ -178,6 +182,15 @@ class TruthMap:
             minima = local_minima(self.positions, self.sigma, lattice_step)
             out["local_minima"] = [int(m) for m in minima]
         return out
+
+
+def _measured_range(*columns: FloatArray) -> list[float]:
+    """[min, max] over the columns' finite values (an eye that was not rendered is NaN)."""
+    values = np.concatenate(columns)
+    values = values[np.isfinite(values)]
+    if values.size == 0:
+        return [math.nan, math.nan]
+    return [float(values.min()), float(values.max())]
 
 
 def local_minima(positions: FloatArray, values: FloatArray, step: float) -> NDArray[np.int64]:
@@ -228,7 +241,7 @@ def compute_truth(
     field: NoiseField | None = None,
     cache_dir: str | Path | None = None,
     progress: Callable[[int, int], None] | None = None,
-    stride: int = 2,
+    stride: int = 1,
 ) -> TruthMap:
     """The true N map of a scenario over its realistic nodes.
 
@@ -241,7 +254,8 @@ def compute_truth(
             cached map that fails its checks (corrupt, truncated, another key, other nodes) is
             reported as a :class:`~etsearch.errors.CacheWarning`, rendered again and replaced.
         progress: Called as ``progress(done, total)`` while rendering.
-        stride: The sensor's per-pixel variance is evaluated on every ``stride``-th pixel.
+        stride: The sensor's per-pixel variance is evaluated on every ``stride``-th pixel
+            (default 1: every pixel, exactly, from each frame's histogram).
 
     Returns:
         The map.
@@ -275,6 +289,7 @@ def compute_truth(
     cell = render_cell(scenario)
     data = mujoco.MjData(cell.model)
     taker = FrameTaker(scenario, cell.model)
+    eyes = taker.eyes  # only the measured eye(s) are rendered; the other's columns are NaN
     cols: dict[str, list[float]] = {
         k: [] for k in ("sl", "sr", "gl", "gr", "ml", "mr", "i", "s", "N")
     }
@@ -283,13 +298,12 @@ def compute_truth(
             cell.reset(data, configurations[k])
             sig, exp = taker.expected(data, stride=stride)
             s = taker.combined(sig)
-            cols["sl"].append(sig["left"])
-            cols["sr"].append(sig["right"])
-            cols["gl"].append(exp["left"].gain_db)
-            cols["gr"].append(exp["right"].gain_db)
-            cols["ml"].append(exp["left"].metered)
-            cols["mr"].append(exp["right"].metered)
-            cols["i"].append(exp["left"].interference_sigma)
+            for eye, tag in (("left", "l"), ("right", "r")):
+                measured = eye in sig
+                cols["s" + tag].append(sig[eye] if measured else np.nan)
+                cols["g" + tag].append(exp[eye].gain_db if measured else np.nan)
+                cols["m" + tag].append(exp[eye].metered if measured else np.nan)
+            cols["i"].append(exp[eyes[0]].interference_sigma)
             cols["s"].append(s)
             cols["N"].append(frames_needed(s, scenario.noise.sigma_target))
             if progress is not None:
