@@ -567,8 +567,9 @@ class SceneConfig(_Section):
         light_scale: Multiplier on every light's intensity, > 0.
         headlight: MuJoCo's headlight intensity, in [0, 1] (dimmed by default).
         shadow_size: Side of each light's shadow map, in [px] (a power of two, 256–8192).
-            2048 renders a 1080p frame in half the CPU time of 4096 on Mesa's software
-            rasteriser, and changes the frame by 0.09 DN on average (docs/frames.md).
+            1024 renders a 1080p frame in 0.32 s of CPU on Mesa's software rasteriser
+            (2048: 0.39 s, 4096: 0.70 s) and changes it by 0.25 DN on average against 2048;
+            the rendered truth map ranks the nodes as before (docs/frames.md).
         msaa_samples: Multisample anti-aliasing samples of the offscreen buffer (0: off, the
             default; MSAA only softens edges, which the sensor's noise swamps).
     """
@@ -576,7 +577,7 @@ class SceneConfig(_Section):
     light_rig: LightRig = LightRig.WORKSHOP
     light_scale: Annotated[float, Field(gt=0.0, le=10.0)] = 1.0
     headlight: Annotated[float, Field(ge=0.0, le=1.0)] = 0.1
-    shadow_size: Literal[256, 512, 1024, 2048, 4096, 8192] = 2048
+    shadow_size: Literal[256, 512, 1024, 2048, 4096, 8192] = 1024
     msaa_samples: Literal[0, 2, 4, 8] = 0
 
 
