@@ -445,3 +445,12 @@ def test_grey_of_a_uint8_frame_is_the_weighted_sum_bit_for_bit() -> None:
     expected = f[:, :, 0] * w[0] + f[:, :, 1] * w[1] + f[:, :, 2] * w[2]
     np.testing.assert_array_equal(to_channel(rgb, "grey"), expected)
     np.testing.assert_array_equal(to_channel(rgb.astype(np.float32), "grey"), expected)
+
+
+def test_liu2013_threshold_is_scipy_stats_gamma_ppf() -> None:
+    from scipy.stats import gamma
+
+    for q, shape, scale in [(liu_module.CONFIDENCE, 12.5, 6.4), (0.5, 2.0, 1.0), (0.99, 24.5, 2.0)]:
+        assert liu_module._gamma_ppf(q, shape, scale) == pytest.approx(
+            gamma.ppf(q, a=shape, scale=scale), rel=1e-14
+        )

@@ -88,6 +88,17 @@ def _texture_strength(img: NDArray[np.float64], d: int, stride: int) -> NDArray[
     return xi.reshape(-1)
 
 
+def _gamma_ppf(q: float, shape: float, scale: float) -> float:
+    """The q-quantile of Gamma(shape, scale): ``scipy.stats.gamma.ppf``'s own formula.
+
+    ``scale · gammaincinv(shape, q)`` from ``scipy.special`` (0.2 s to import) instead of
+    ``scipy.stats`` (over 1 s of CPU on a loaded 2-core machine, paid by a run's first estimate).
+    """
+    from scipy.special import gammaincinv
+
+    return float(gammaincinv(shape, q)) * scale
+
+
 def _grid(shape: tuple[int, ...], d: int, stride: int) -> tuple[int, int]:
     """The patch grid's shape (rows, cols) for d × d patches at ``stride`` on an (H, W) image."""
     return -(-(shape[0] - d + 1) // stride), -(-(shape[1] - d + 1) // stride)
@@ -148,9 +159,7 @@ def liu2013(
     patches = patch_matrix(img, d, stride)
     xi = _texture_strength(img, d, stride)
     trace = 2.0 * 2.0 * d * (d - 1)  # tr(D_hᵀD_h) + tr(D_vᵀD_v) for forward differences
-    from scipy.stats import gamma  # imported here: scipy.stats costs 0.26 s of CPU
-
-    tau_per_sigma2 = float(gamma.ppf(CONFIDENCE, a=n / 2.0, scale=2.0 * trace / n))
+    tau_per_sigma2 = _gamma_ppf(CONFIDENCE, n / 2.0, 2.0 * trace / n)
     sums = _Gram(patches)
     fewest = MIN_PATCHES_PER_DIM * n
 
