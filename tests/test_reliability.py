@@ -374,12 +374,15 @@ def _interrupt(
 
 @pytest.mark.slow
 def test_ctrl_c_during_a_run_exits_130_within_a_second(tmp_path: Path) -> None:
-    proc = _etsearch("run", FIG22, "--out", str(tmp_path), "--no-plot")
+    # An empty cache of its own: with the energy rows cached by earlier runs, paper_fig22 can
+    # finish within the 6 s wait on a quiet machine.
+    cache = {"ETSEARCH_CACHE": str(tmp_path / "cache")}
+    proc = _etsearch("run", FIG22, "--out", str(tmp_path / "out"), "--no-plot", env=cache)
     took, err = _interrupt(proc, 6.0)
     assert proc.returncode == 130, err
     assert took < 1.0
     assert err.strip().splitlines() == ["etsearch: interrupted"]
-    assert not (tmp_path / "result.json").exists()
+    assert not (tmp_path / "out" / "result.json").exists()
 
 
 @pytest.mark.slow
