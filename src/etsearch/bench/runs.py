@@ -161,8 +161,7 @@ def bench_search(
     * ``run_s``: wall time of one ``run_search`` of the scenario from a cold start (node grid,
       configurations and every energy row it needs computed inside the timing; no disk cache).
     """
-    from etsearch.search.baselines import make_policy
-    from etsearch.search.loop import run_search, setup_search
+    from etsearch.search.loop import run_search, scenario_policy, setup_search
 
     def report(stage: str, done: int, total: int) -> None:
         if progress is not None:
@@ -182,17 +181,8 @@ def bench_search(
     n = setup.positions.shape[0]
     rng = np.random.default_rng(scenario.seed)
     pol = scenario.policy
-    policy = make_policy(
-        pol.name,
-        positions=setup.positions,
-        rows=setup.rows,
-        e_threshold=scenario.energy.e_threshold,
-        rng=np.random.default_rng(scenario.seed),
-        k_est=pol.k_est,
-        k_sd=pol.k_sd,
-        evaluation=pol.evaluation,
-        return_reserve=pol.return_reserve,
-        estimator_noise=scenario.noise.estimator_noise,
+    policy = scenario_policy(
+        scenario, setup.positions, setup.rows, np.random.default_rng(scenario.seed)
     )
     nodes = rng.choice(n, size=min(explored, n), replace=False)
     for node in nodes:

@@ -26,7 +26,48 @@ from etsearch.errors import ArgumentError
 from etsearch.robot.space import camera_configurations
 from etsearch.sim.frames import FrameTaker, frames_needed, render_cell
 
-__all__ = ["AveragingPoint", "AveragingResult", "average_at_node"]
+__all__ = ["AveragingPoint", "AveragingResult", "NodeView", "average_at_node", "node_view"]
+
+
+@dataclass(frozen=True)
+class NodeView:
+    """The rendered cell with the camera arm at rest at one realistic node.
+
+    Attributes:
+        position: The node's optical-centre position, in [m], shape (3,).
+        cell: The render cell (:func:`etsearch.sim.frames.render_cell`).
+        data: Its MjData, with the arm at the node's configuration.
+        taker: A frame taker on the cell; close it when done.
+    """
+
+    position: Any
+    cell: Any
+    data: mujoco.MjData
+    taker: FrameTaker
+
+
+def node_view(scenario: Scenario, node: int) -> NodeView:
+    """Put the camera arm at realistic node ``node`` in a render cell, with a frame taker.
+
+    Raises:
+        ArgumentError: ``node`` is not a realistic node of the scenario.
+    """
+    positions = scenario.nodes().realistic_positions
+    if not 0 <= node < positions.shape[0]:
+        raise ArgumentError(
+            f"node {node} does not exist; the scenario has {positions.shape[0]} realistic nodes "
+            f"(0 to {positions.shape[0] - 1})"
+        )
+    q = camera_configurations(positions[node : node + 1], camera=scenario.camera())[0]
+    field = None
+    if scenario.noise.source == "field":
+        from etsearch.search.loop import scenario_field
+
+        field = scenario_field(scenario)
+    cell = render_cell(scenario)
+    data = mujoco.MjData(cell.model)
+    cell.reset(data, q)
+    return NodeView(positions[node], cell, data, FrameTaker(scenario, cell.model, field))
 
 
 @dataclass(frozen=True)
@@ -111,22 +152,8 @@ def average_at_node(
     ns = [int(n) for n in ns]
     if not ns or min(ns) < 1:
         raise ArgumentError(f"frame counts must be >= 1; got {ns}")
-    positions = scenario.nodes().realistic_positions
-    if not 0 <= node < positions.shape[0]:
-        raise ArgumentError(
-            f"node {node} does not exist; the scenario has {positions.shape[0]} realistic nodes "
-            f"(0 to {positions.shape[0] - 1})"
-        )
-    q = camera_configurations(positions[node : node + 1], camera=scenario.camera())[0]
-    field = None
-    if scenario.noise.source == "field":
-        from etsearch.search.loop import scenario_field
-
-        field = scenario_field(scenario)
-    cell = render_cell(scenario)
-    data = mujoco.MjData(cell.model)
-    cell.reset(data, q)
-    taker = FrameTaker(scenario, cell.model, field)
+    view = node_view(scenario, node)
+    data, taker = view.data, view.taker
     rng = np.random.default_rng(np.random.SeedSequence([scenario.seed, node, 7]))
     channel = scenario.noise.channel
     try:
@@ -161,7 +188,7 @@ def average_at_node(
             )
     finally:
         taker.close()
-    p = positions[node]
+    p = view.position
     return AveragingResult(
         node=int(node),
         position=(float(p[0]), float(p[1]), float(p[2])),

@@ -329,8 +329,7 @@ def decision_timing(
     Raises:
         ArgumentError: ``measured`` outside 1..n−1 or ``decisions`` < 1.
     """
-    from etsearch.search.baselines import make_policy
-    from etsearch.search.loop import analytic_world
+    from etsearch.search.loop import analytic_world, scenario_policy
 
     setup = _setup(scenario, cache_dir)
     n = setup.positions.shape[0]
@@ -340,18 +339,8 @@ def decision_timing(
         raise ArgumentError(f"decisions = {decisions}: need at least 1")
     true_n = analytic_world(scenario, setup).true_n
     rng = np.random.default_rng(scenario.seed)
-    pol = scenario.policy
-    policy = make_policy(
-        pol.name,
-        positions=setup.positions,
-        rows=setup.rows,
-        e_threshold=scenario.energy.e_threshold,
-        rng=np.random.default_rng(scenario.seed),
-        k_est=pol.k_est,
-        k_sd=pol.k_sd,
-        evaluation=pol.evaluation,
-        return_reserve=pol.return_reserve,
-        estimator_noise=scenario.noise.estimator_noise,
+    policy = scenario_policy(
+        scenario, setup.positions, setup.rows, np.random.default_rng(scenario.seed)
     )
     nodes = rng.choice(n, size=measured, replace=False)
     for node in nodes:

@@ -31,6 +31,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from etsearch.config.scenario import Scenario
 from etsearch.errors import ArgumentError
+from etsearch.experiments.averaging import node_view
 from etsearch.robot.space import camera_configurations
 from etsearch.sim.frames import EYES, FrameTaker, frames_needed, render_cell
 from etsearch.sim.observe import MarkerObserver
@@ -146,23 +147,9 @@ def precision_at_node(
         raise ArgumentError(f"frame counts must be >= 1; got {ns}")
     if repeats < 2:
         raise ArgumentError(f"repeats is {repeats}; a spread needs at least 2")
-    positions = scenario.nodes().realistic_positions
-    if not 0 <= node < positions.shape[0]:
-        raise ArgumentError(
-            f"node {node} does not exist; the scenario has {positions.shape[0]} realistic nodes "
-            f"(0 to {positions.shape[0] - 1})"
-        )
-    q = camera_configurations(positions[node : node + 1], camera=scenario.camera())[0]
-    field_ = None
-    if scenario.noise.source == "field":
-        from etsearch.search.loop import scenario_field
-
-        field_ = scenario_field(scenario)
-    cell = render_cell(scenario)
-    data = mujoco.MjData(cell.model)
-    cell.reset(data, q)
-    taker = FrameTaker(scenario, cell.model, field_)
-    observer = MarkerObserver(cell.model, scenario.camera())
+    view = node_view(scenario, node)
+    data, taker = view.data, view.taker
+    observer = MarkerObserver(view.cell.model, scenario.camera())
     rng = np.random.default_rng(np.random.SeedSequence([scenario.seed, node, 20]))
     points: list[PrecisionPoint] = []
     try:
@@ -191,7 +178,7 @@ def precision_at_node(
     if len(good) > 1:
         slope_p = loglog_slope([g.n for g in good], [g.precision_m for g in good])
         slope_c = loglog_slope([g.n for g in good], [g.centre_spread_px["left"] for g in good])
-    p = positions[node]
+    p = view.position
     return PrecisionResult(
         node=int(node),
         position=(float(p[0]), float(p[1]), float(p[2])),

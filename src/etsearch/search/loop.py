@@ -330,6 +330,29 @@ def _nearest_distance(positions: FloatArray, explored: list[int], node: int) -> 
     return float(d.min())
 
 
+def scenario_policy(
+    scenario: Scenario, positions: FloatArray, rows: Any, rng: np.random.Generator
+) -> Any:
+    """The scenario's policy (``policy.name`` with its settings) over ``positions`` [m], (n, 3).
+
+    ``rows`` are the planner's energy rows (:class:`~etsearch.dynamics.energy_rows.EnergyRows`
+    or a corrected view); ``rng`` is the policy's own random stream.
+    """
+    pol = scenario.policy
+    return make_policy(
+        pol.name,
+        positions=positions,
+        rows=rows,
+        e_threshold=scenario.energy.e_threshold,
+        rng=rng,
+        k_est=pol.k_est,
+        k_sd=pol.k_sd,
+        evaluation=pol.evaluation,
+        return_reserve=pol.return_reserve,
+        estimator_noise=scenario.noise.estimator_noise,
+    )
+
+
 def run_search(
     scenario: Scenario,
     *,
@@ -387,21 +410,9 @@ def _search(
     truth_n = truth.true_n if true_n is None else np.asarray(true_n, dtype=float)
     if truth_n.shape != (n,):
         raise ValueError(f"true_n has shape {truth_n.shape}; expected ({n},), one per node")
-    pol = scenario.policy
     correction = EnergyCorrection() if scenario.energy.online_correction else None
     planner_rows = setup.rows if correction is None else CorrectedRows(setup.rows, correction)
-    policy = make_policy(
-        pol.name,
-        positions=positions,
-        rows=planner_rows,
-        e_threshold=scenario.energy.e_threshold,
-        rng=rng_policy,
-        k_est=pol.k_est,
-        k_sd=pol.k_sd,
-        evaluation=pol.evaluation,
-        return_reserve=pol.return_reserve,
-        estimator_noise=scenario.noise.estimator_noise,
-    )
+    policy = scenario_policy(scenario, positions, planner_rows, rng_policy)
     run = _Run(
         scenario,
         setup,
