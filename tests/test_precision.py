@@ -137,8 +137,13 @@ def test_the_mujoco_world_observes_the_marker_and_can_aim_at_a_precision() -> No
 
     sets = [*SMALL, "space.grid_resolution=0.16", "noise.precision_repeats=8"]
     results = {}
-    for objective in ("sigma", "precision"):
-        scenario = load_scenario(CELL, [*sets, f"noise.objective={objective}"])
+    cases = {
+        "sigma": ["noise.objective=sigma"],
+        "precision": ["noise.objective=precision"],
+        "paper": ["noise.objective=sigma", "noise.reject_unobservable=false"],
+    }
+    for objective, extra in cases.items():
+        scenario = load_scenario(CELL, [*sets, *extra])
         setup = setup_search(scenario)
         world = MujocoWorld(
             scenario, setup.positions, setup.configurations, setup.rows, scenario_field(scenario)
@@ -169,8 +174,10 @@ def test_the_mujoco_world_observes_the_marker_and_can_aim_at_a_precision() -> No
         h = dict(hidden.summary or {})
         assert h["marker_detected"] is False and h["precision_m"] is None
         assert h["marker_position"] is None and "min_area_px" in h["marker_reason"]
-        # not a valid final node under the precision objective; the paper's N under sigma
-        assert (1.0e4 if objective == "precision" else h["N_sigma"]) == hidden.N
+        # never a valid final node, under either objective; the paper's N from σ̂ alone only
+        # with reject_unobservable false
+        assert (h["N_sigma"] if objective == "paper" else 1.0e4) == hidden.N
+        assert h["N_sigma"] < 1.0e4
     # four averaged frames: about half the single-frame spread
     assert final["precision_m"] < s["precision_m"]
 

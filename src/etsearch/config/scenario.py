@@ -503,8 +503,12 @@ class NoiseConfig(_Section):
         precision_target_m: The 3D precision the averaged frames must reach, in [m], > 0
             (``objective: precision``).
         precision_repeats: Independent captures per measured node for its precision, >= 2.
-        unobservable_N: N given to a node where the marker is not observable under
-            ``objective: precision`` (no precision reaches the target there), >= 1.
+        unobservable_N: N given to a node where the marker is not observable (MuJoCo backend):
+            no precision reaches a target there, and it is not a valid final node, >= 1.
+        reject_unobservable: Under ``objective: sigma``, also give an unobservable node
+            ``unobservable_N`` (default; issue 20: such a node is never a valid final node).
+            ``false`` keeps the paper's N from σ̂ alone there. Under ``objective: precision``
+            an unobservable node always gets ``unobservable_N``.
     """
 
     source: NoiseSource = NoiseSource.FIELD
@@ -521,6 +525,7 @@ class NoiseConfig(_Section):
     precision_target_m: Annotated[float, Field(gt=0.0, le=1.0)] = 0.002
     precision_repeats: Annotated[int, Field(ge=2, le=1000)] = 16
     unobservable_N: Annotated[float, Field(ge=1.0)] = 1.0e4
+    reject_unobservable: bool = True
 
     def sensor_model(self) -> Sensor:
         """The sensor with the scenario's interference sources and highlight limit."""

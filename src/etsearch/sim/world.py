@@ -15,9 +15,13 @@ Both eyes are rendered at every node, and the marker is observed in the noisy pa
 ``marker_error_m`` and ``precision_m`` (the 3D spread of ``noise.precision_repeats`` independent
 single-frame captures, :mod:`etsearch.sim.precision`). With ``noise.objective: precision`` the N
 returned is ⌈(precision_m / precision_target_m)²⌉ instead (``noise.unobservable_N`` where the
-marker is not observable). :meth:`MujocoWorld.observe_final` averages the final node's N frames.
-These draws come from streams of their own (seeded by the scenario's seed and the node), so they
-never change the measurement stream: with ``objective: sigma`` a run decides as before.
+marker is not observable). Under ``objective: sigma`` a node where the marker is not observable
+gets ``noise.unobservable_N`` too (it is never a valid final node), unless
+``noise.reject_unobservable`` is false (the paper's N from σ̂ alone).
+:meth:`MujocoWorld.observe_final` averages the final node's N frames. These draws come from
+streams of their own (seeded by the scenario's seed and the node), so they never change the
+measurement stream: with ``objective: sigma`` a run at nodes where the marker is observable
+decides as before.
 """
 
 from __future__ import annotations
@@ -160,6 +164,7 @@ class MujocoWorld:
         self.precision_target_m = float(noise.precision_target_m)
         self.precision_repeats = int(noise.precision_repeats)
         self.unobservable_N = float(noise.unobservable_N)
+        self.reject_unobservable = bool(noise.reject_unobservable)
         self.seed = int(scenario.seed)
         self._moves: list[MeasuredMove] = []
         self._measurements: list[Measurement] = []
@@ -199,7 +204,12 @@ class MujocoWorld:
             if math.isfinite(precision) and precision > 0.0
             else self.unobservable_N
         )
-        n = n_precision if self.objective == "precision" else frames.N
+        if self.objective == "precision":
+            n = n_precision
+        elif not seen.observable and self.reject_unobservable:
+            n = self.unobservable_N  # the marker cannot be found here: not a valid final node
+        else:
+            n = frames.N
         summary = frames.summary() | seen.summary()
         summary["saturated_fraction"] = {
             eye: {"frame": saturated_fraction(img), "marker_region": _region(img, seen, eye)}
