@@ -138,9 +138,9 @@ def test_the_mujoco_world_observes_the_marker_and_can_aim_at_a_precision() -> No
     sets = [*SMALL, "space.grid_resolution=0.16", "noise.precision_repeats=8"]
     results = {}
     cases = {
-        "sigma": ["noise.objective=sigma"],
+        "sigma": ["noise.objective=sigma"],  # the paper's N, the default
         "precision": ["noise.objective=precision"],
-        "paper": ["noise.objective=sigma", "noise.reject_unobservable=false"],
+        "reject": ["noise.objective=sigma", "noise.reject_unobservable=true"],
     }
     for objective, extra in cases.items():
         scenario = load_scenario(CELL, [*sets, *extra])
@@ -174,9 +174,9 @@ def test_the_mujoco_world_observes_the_marker_and_can_aim_at_a_precision() -> No
         h = dict(hidden.summary or {})
         assert h["marker_detected"] is False and h["precision_m"] is None
         assert h["marker_position"] is None and "min_area_px" in h["marker_reason"]
-        # never a valid final node, under either objective; the paper's N from σ̂ alone only
-        # with reject_unobservable false
-        assert (h["N_sigma"] if objective == "paper" else 1.0e4) == hidden.N
+        # the paper's N from σ̂ alone under sigma (the default); never a valid final node under
+        # precision, or under sigma with reject_unobservable
+        assert (h["N_sigma"] if objective == "sigma" else 1.0e4) == hidden.N
         assert h["N_sigma"] < 1.0e4
     # four averaged frames: about half the single-frame spread
     assert final["precision_m"] < s["precision_m"]

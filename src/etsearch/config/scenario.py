@@ -506,9 +506,11 @@ class NoiseConfig(_Section):
         unobservable_N: N given to a node where the marker is not observable (MuJoCo backend):
             no precision reaches a target there, and it is not a valid final node, >= 1.
         reject_unobservable: Under ``objective: sigma``, also give an unobservable node
-            ``unobservable_N`` (default; issue 20: such a node is never a valid final node).
-            ``false`` keeps the paper's N from σ̂ alone there. Under ``objective: precision``
-            an unobservable node always gets ``unobservable_N``.
+            ``unobservable_N`` (so it is never a valid final node). Off by default: the paper's
+            N from σ̂ alone, because the large N spreads through the paper's inverse-distance
+            estimate (with it on, README command 1 reached the global minimum in 1 of 10
+            seeds instead of 10 of 10; docs/precision.md). Under ``objective: precision`` an
+            unobservable node always gets ``unobservable_N``.
     """
 
     source: NoiseSource = NoiseSource.FIELD
@@ -525,7 +527,7 @@ class NoiseConfig(_Section):
     precision_target_m: Annotated[float, Field(gt=0.0, le=1.0)] = 0.002
     precision_repeats: Annotated[int, Field(ge=2, le=1000)] = 16
     unobservable_N: Annotated[float, Field(ge=1.0)] = 1.0e4
-    reject_unobservable: bool = True
+    reject_unobservable: bool = False
 
     def sensor_model(self) -> Sensor:
         """The sensor with the scenario's interference sources and highlight limit."""

@@ -15,9 +15,8 @@ Both eyes are rendered at every node, and the marker is observed in the noisy pa
 ``marker_error_m`` and ``precision_m`` (the 3D spread of ``noise.precision_repeats`` independent
 single-frame captures, :mod:`etsearch.sim.precision`). With ``noise.objective: precision`` the N
 returned is ⌈(precision_m / precision_target_m)²⌉ instead (``noise.unobservable_N`` where the
-marker is not observable). Under ``objective: sigma`` a node where the marker is not observable
-gets ``noise.unobservable_N`` too (it is never a valid final node), unless
-``noise.reject_unobservable`` is false (the paper's N from σ̂ alone).
+marker is not observable). Under ``objective: sigma`` such a node keeps the paper's N from σ̂
+unless ``noise.reject_unobservable`` is true (then it gets ``noise.unobservable_N`` too).
 :meth:`MujocoWorld.observe_final` averages the final node's N frames. These draws come from
 streams of their own (seeded by the scenario's seed and the node), so they never change the
 measurement stream: with ``objective: sigma`` a run at nodes where the marker is observable
