@@ -13,6 +13,7 @@ import typer
 from rich.console import Console
 
 from etsearch._version import __version__
+from etsearch.choices import Executor
 from etsearch.files import atomic_write_json
 
 if TYPE_CHECKING:
@@ -274,6 +275,17 @@ def choice_option(choices: type[E], name: str, *, help: str) -> Any:
     """
     del choices  # the annotation carries the enum; the argument documents the call site
     return typer.Option(name, help=help, case_sensitive=True)
+
+
+#: Where jobs run (``sweep``, ``energy matrix``, ``bench policies``).
+ExecutorOption = Annotated[
+    Executor, choice_option(Executor, "--executor", help="local (processes here) or ray.")
+]
+#: The Ray cluster to use with ``--executor ray``.
+AddressOption = Annotated[
+    str | None,
+    typer.Option("--address", help="Ray cluster address (HEAD:6379 or auto); default: local."),
+]
 
 
 def print_figures(result: dict[str, Any], as_json: bool) -> None:

@@ -11,6 +11,8 @@ import typer
 from etsearch.choices import Backend, Executor
 from etsearch.cli import _common as ui
 from etsearch.cli._common import (
+    AddressOption,
+    ExecutorOption,
     JsonOption,
     SetOption,
     bench_app,
@@ -180,10 +182,8 @@ def bench_policies_cmd(
         int | None, typer.Option("--seeds", min=1, max=10_000, help="Seeds per cell.")
     ] = None,
     workers: Annotated[int | None, typer.Option("--workers", help="Worker processes.")] = None,
-    executor: Annotated[
-        Executor, choice_option(Executor, "--executor", help="local or ray.")
-    ] = Executor.LOCAL,
-    address: Annotated[str | None, typer.Option("--address", help="Ray cluster address.")] = None,
+    executor: ExecutorOption = Executor.LOCAL,
+    address: AddressOption = None,
     out: Annotated[Path | None, typer.Option("--out", help="Output folder.")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the JSON to stdout.")] = False,
 ) -> None:

@@ -11,6 +11,8 @@ import typer
 from etsearch.choices import Executor, Gravity, MotorModel, MotorPreset
 from etsearch.cli import _common as ui
 from etsearch.cli._common import (
+    AddressOption,
+    ExecutorOption,
     JsonOption,
     SetOption,
     choice_option,
@@ -236,13 +238,8 @@ def energy_matrix(
         str | None,
         typer.Option("--scenario", help="Scenario file or bundled name (default: paper)."),
     ] = None,
-    executor: Annotated[
-        Executor, choice_option(Executor, "--executor", help="local (processes here) or ray.")
-    ] = Executor.LOCAL,
-    address: Annotated[
-        str | None,
-        typer.Option("--address", help="Ray cluster address (HEAD:6379 or auto); default: local."),
-    ] = None,
+    executor: ExecutorOption = Executor.LOCAL,
+    address: AddressOption = None,
     workers: Annotated[
         int, typer.Option("--workers", min=1, help="Parallel chunks (1: in this process).")
     ] = 1,

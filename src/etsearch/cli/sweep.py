@@ -13,9 +13,10 @@ from rich.table import Table
 from etsearch.choices import Executor
 from etsearch.cli import _common as ui
 from etsearch.cli._common import (
+    AddressOption,
+    ExecutorOption,
     SetOption,
     app,
-    choice_option,
     stage_progress,
     write_json_atomic,
 )
@@ -30,13 +31,8 @@ def sweep(
     workers: Annotated[
         int | None, typer.Option("--workers", help="Parallel runs (worker processes or Ray CPUs).")
     ] = None,
-    executor: Annotated[
-        Executor, choice_option(Executor, "--executor", help="local (processes here) or ray.")
-    ] = Executor.LOCAL,
-    address: Annotated[
-        str | None,
-        typer.Option("--address", help="Ray cluster address (HEAD:6379 or auto); default: local."),
-    ] = None,
+    executor: ExecutorOption = Executor.LOCAL,
+    address: AddressOption = None,
     resume: Annotated[
         bool, typer.Option("--resume", help="Keep the runs in OUT/runs.jsonl; run the rest.")
     ] = False,
