@@ -59,3 +59,22 @@ def test_changelog_has_unreleased_and_a_release() -> None:
     text = CHANGELOG.read_text(encoding="utf-8")
     assert "## [Unreleased]" in text
     assert RELEASE.search(text), "no '## [x.y.z] - YYYY-MM-DD' section"
+
+
+def empty_fenced_blocks(text: str) -> list[int]:
+    """Line numbers (1-based) of fenced code blocks that hold nothing: a doubled fence."""
+    lines = text.splitlines()
+    opens = [i for i, line in enumerate(lines) if line.startswith("```")]
+    return [opens[k] + 1 for k in range(0, len(opens) - 1, 2) if opens[k + 1] == opens[k] + 1]
+
+
+@pytest.mark.parametrize("page", [README, *DOCS], ids=lambda p: p.name)
+def test_code_fences_pair_up(page: Path) -> None:
+    text = page.read_text(encoding="utf-8")
+    assert sum(line.startswith("```") for line in text.splitlines()) % 2 == 0
+    assert empty_fenced_blocks(text) == []
+
+
+def test_the_fence_check_sees_a_doubled_fence() -> None:
+    assert empty_fenced_blocks("```bash\n```bash\nls\n```\n```\n") == [1, 4]
+    assert empty_fenced_blocks("```bash\nls\n```\n") == []
