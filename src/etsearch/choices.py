@@ -34,6 +34,7 @@ __all__ = [
     "ReturnReserve",
     "RobotModel",
     "SpeedLimit",
+    "StopReason",
 ]
 
 
@@ -216,3 +217,16 @@ class LightRig(StrEnum):
     UNIFORM = "uniform"
     DIM = "dim"
     SHADED = "shaded"
+
+
+class StopReason(StrEnum):
+    """Why a search run stopped (``stop_reason`` of ``result.json``)."""
+
+    CONVERGED = "converged"
+    """No unexplored node was expected to need fewer frames than the best one seen."""
+    NO_AFFORDABLE_MOVE = "no_affordable_move"
+    """The energy left could pay for no further move."""
+    MAX_ITERATIONS = "max_iterations"
+    """The run reached ``policy.max_iterations``."""
+    BUDGET_OVERRUN = "budget_overrun"
+    """A simulated move drew more energy than the budget had left."""

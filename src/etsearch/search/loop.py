@@ -20,19 +20,21 @@ import dataclasses
 import itertools
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from etsearch.choices import StopReason
 from etsearch.config.scenario import Scenario
 from etsearch.dynamics.energy_rows import CorrectedRows, EnergyCorrection, EnergyRows
 from etsearch.errors import ScenarioError
 from etsearch.robot.space import NodeGrid
 from etsearch.search.baselines import make_policy
 from etsearch.search.policy import boundary_nodes, initial_nodes
+from etsearch.search.result import PathRecord, SearchResult
 from etsearch.search.world import AnalyticWorld, MoveOutcome, World
 from etsearch.vision.fields import SIGMA_FLOOR, NoiseField
 
@@ -53,135 +55,6 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
-
-
-@dataclass(frozen=True)
-class PathRecord:
-    """One visited node.
-
-    Attributes:
-        index: Node index (into the realistic nodes).
-        position: Optical-centre position, shape (3,), in [m].
-        N: N measured with one frame there.
-        energy_left_J: Budget left after arriving, in [J].
-        move_energy_J: Energy debited for the move that arrived here, in [J] (0 at the start):
-            the model's energy in the analytic world, the measured one in the MuJoCo world.
-        phase: ``"start"``, ``"initial"``, ``"search"`` or ``"return"`` (the move home after
-            the search stopped).
-        energy_model_J: The energy model's price of that move, in [J].
-        energy_measured_J: Energy the simulated motors drew (MuJoCo backend), in [J].
-        settling_s: Simulated settling time of the move (MuJoCo backend), in [s].
-        tracking_error_rad: Largest deviation from the designed response (MuJoCo), in [rad].
-        sigma_estimate: The estimator's σ̂ of the frame(s) taken here (rendered worlds), in [DN]
-            on the 0–255 scale; None on a revisit (nothing is measured again).
-        sigma_true: The noise model's expected σ of those frames, same units.
-        peak_current_A: Largest |i| of each joint's winding over the move (MuJoCo), shape (6,),
-            in [A].
-        saturated_s: Time of the move with a drive at its current or voltage limit (MuJoCo),
-            in [s].
-        energy_model_error: Relative error of the planner's price of the move against the
-            measured energy, price / measured − 1 (MuJoCo), before the move updated the
-            online correction (``energy.online_correction``); the nominal model's without it.
-    """
-
-    index: int
-    position: tuple[float, float, float]
-    N: float
-    energy_left_J: float
-    move_energy_J: float
-    phase: str
-    energy_model_J: float | None = None
-    energy_measured_J: float | None = None
-    settling_s: float | None = None
-    tracking_error_rad: float | None = None
-    sigma_estimate: float | None = None
-    sigma_true: float | None = None
-    peak_current_A: tuple[float, ...] | None = None
-    saturated_s: float | None = None
-    energy_model_error: float | None = None
-
-
-@dataclass(frozen=True)
-class SearchResult:
-    """The outcome of one run; :meth:`to_dict` is the ``result.json`` object.
-
-    Attributes:
-        scenario: Scenario name.
-        seed: The seed.
-        iterations: Number of search moves (after the initial nodes).
-        initial_moves: Number of moves to initial nodes.
-        return_moves: Moves home after the search stopped (0 or 1).
-        path: Every visited node in order.
-        final_node, final_position, final_N: Where the camera stopped and the N it measured.
-        final_true_N: The field's true N there.
-        global_min_node, global_min_N: The true minimum over the realistic nodes.
-        reached_global_min: final_true_N within ``noise.global_min_tolerance`` of global_min_N.
-        regret_N: final_true_N − global_min_N.
-        energy_budget_J, energy_used_J: The budget and what was spent, in [J].
-        avg_dis_new_m: Eq. (87): mean distance from each search move's node to the nearest node
-            explored before it (0 for a revisit), in [m].
-        stop_reason: ``"converged"``, ``"no_affordable_move"``, ``"max_iterations"`` or
-            ``"budget_overrun"`` (a simulated move drew more than the budget had left).
-        best_explored_node, best_explored_N: The visited node with the smallest measured N
-            among those that may be final (the policy's home).
-        unfit_nodes: Measured nodes that may not be final (the marker is not observable there;
-            ``noise.final_needs_marker``), in the order measured.
-        ended_at_best_explored: Whether the camera stopped there (a run that explored a good
-            node but could not afford to go back ends elsewhere).
-        explored_nodes: Number of distinct nodes visited.
-        nodes: Number of realistic nodes.
-        parameters: The policy and energy parameters of the run.
-        motion_s: Time the arm spent moving: the model's duration of every move of the path,
-            summed, in [s].
-        mean_power_W: ``energy_used_J`` / ``motion_s``, in [W] (0 without a move).
-        preset: The drive-train preset the energy was priced with (``energy.motors.preset``).
-        final_observation: The marker at the final node after averaging its N frames
-            (rendering worlds: ``marker_detected``, ``marker_error_m``, ``precision_m``, ...;
-            :meth:`etsearch.sim.world.MujocoWorld.observe_final`), else None.
-    """
-
-    scenario: str
-    seed: int
-    iterations: int
-    initial_moves: int
-    path: tuple[PathRecord, ...]
-    final_node: int
-    final_position: tuple[float, float, float]
-    final_N: float
-    final_true_N: float
-    global_min_node: int
-    global_min_N: float
-    reached_global_min: bool
-    regret_N: float
-    energy_budget_J: float
-    energy_used_J: float
-    avg_dis_new_m: float
-    stop_reason: str
-    best_explored_node: int
-    best_explored_N: float
-    ended_at_best_explored: bool
-    explored_nodes: int
-    nodes: int
-    parameters: dict[str, Any] = field(default_factory=dict)
-    motion_s: float = 0.0
-    mean_power_W: float = 0.0
-    preset: str = ""
-    return_moves: int = 0
-    final_observation: dict[str, Any] | None = None
-    unfit_nodes: tuple[int, ...] = ()
-
-    def to_dict(self) -> dict[str, Any]:
-        """Plain-JSON view (the ``result.json`` contract)."""
-        out = asdict(self)
-        out["path"] = [
-            asdict(p)
-            | {"position": list(p.position)}
-            | ({"peak_current_A": list(p.peak_current_A)} if p.peak_current_A else {})
-            for p in self.path
-        ]
-        out["final_position"] = list(self.final_position)
-        out["unfit_nodes"] = list(self.unfit_nodes)
-        return out
 
 
 @dataclass
@@ -435,14 +308,12 @@ def _search(
     if policy.uses_initial_tour:
         run.initial_tour()
     stop_reason = run.search()
-    if stop_reason != "budget_overrun":
+    if stop_reason is not StopReason.BUDGET_OVERRUN:
         run.return_home()
     result = run.result(stop_reason, truth_n)
-    observe_final = getattr(run.world, "observe_final", None)  # rendering worlds only
-    if callable(observe_final):
-        result = dataclasses.replace(
-            result, final_observation=observe_final(result.final_node, result.final_N)
-        )
+    final = run.world.observe_final(result.final_node, result.final_N)  # None: not rendering
+    if final is not None:
+        result = dataclasses.replace(result, final_observation=final)
     return result
 
 
@@ -521,23 +392,25 @@ class _Run:
             if self.energy < 0.0:
                 break
 
-    def search(self) -> str:
+    def search(self) -> StopReason:
         """Let the policy decide move after move; the reason the search stopped."""
         for _ in range(self.scenario.policy.max_iterations):
             if self.energy < 0.0:
-                return "budget_overrun"
+                return StopReason.BUDGET_OVERRUN
             t0 = time.perf_counter()
             decision = self.policy.decide(self.current, self.energy)
             if self.decision_timer is not None:
                 self.decision_timer(time.perf_counter() - t0)
             if decision.next_node == self.current:
-                return "no_affordable_move" if decision.n_explorable <= 1 else "converged"
+                if decision.n_explorable <= 1:
+                    return StopReason.NO_AFFORDABLE_MOVE
+                return StopReason.CONVERGED
             nxt = decision.next_node
             explored = list(self.policy.explored)
             self.distances.append(_nearest_distance(self.setup.positions, explored, nxt))
             self.iterations += 1
             self._move(nxt, "search", self.iterations, decision)
-        return "max_iterations"
+        return StopReason.MAX_ITERATIONS
 
     def return_home(self) -> None:
         """After the search stopped: move to the policy's home node if not there and affordable.
@@ -625,7 +498,7 @@ class _Run:
         src, dst = (np.asarray(side, dtype=np.int64) for side in zip(*moves, strict=True))
         return float(self.setup.rows.model.energies(q[src], q[dst]).duration_s.sum())
 
-    def result(self, stop_reason: str, truth_n: FloatArray) -> SearchResult:
+    def result(self, stop_reason: StopReason, truth_n: FloatArray) -> SearchResult:
         """The result of the run, scored against the true N at every node."""
         scenario, policy, current = self.scenario, self.policy, self.current
         pol = scenario.policy

@@ -18,6 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from etsearch.dynamics.energy_rows import EnergyRows
+from etsearch.search.observation import FinalObservation, FrameSummary
 from etsearch.vision.fields import NoiseField
 
 __all__ = ["AnalyticWorld", "Frames", "MeasuredMove", "Measurement", "MoveOutcome", "World"]
@@ -65,8 +66,8 @@ class Measurement:
             (rendered worlds); None where no frame is rendered.
         sigma_true: The noise model's expected σ of those frames, same units; None likewise.
         frames: The frames themselves (rendered worlds), else None.
-        summary: The JSON-ready numbers of the frames (the ``frames`` entries of
-            ``result.json``), else None.
+        summary: The numbers of the frames (the ``frames`` entries of ``result.json``), else
+            None.
         fit: Whether the node may be the final node (False where the marker is not
             observable, ``noise.final_needs_marker``); its N informs the search either way.
     """
@@ -76,7 +77,7 @@ class Measurement:
     sigma_estimate: float | None = None
     sigma_true: float | None = None
     frames: Frames | None = None
-    summary: Mapping[str, Any] | None = None
+    summary: FrameSummary | None = None
     fit: bool = True
 
 
@@ -167,6 +168,14 @@ class World(Protocol):
         """Move the camera from ``source`` to ``target``; what it cost (energy in [J])."""
         ...
 
+    def observe_final(self, node: int, n_frames: float) -> FinalObservation | None:
+        """The marker at the final ``node`` after averaging its ``n_frames`` frames.
+
+        A rendering world looks (:meth:`etsearch.sim.world.MujocoWorld.observe_final`); a world
+        that renders nothing returns None.
+        """
+        ...
+
     def close(self) -> None:
         """Free what the world holds (a renderer); a world that holds nothing does nothing."""
         ...
@@ -239,6 +248,10 @@ class AnalyticWorld:
     def move(self, source: int, target: int) -> MoveOutcome:
         """The move at the model's price: energy debited = model energy, in [J]."""
         return MoveOutcome(energy_J=float(self.rows.row(source)[target]))
+
+    def observe_final(self, node: int, n_frames: float) -> None:
+        """None: the analytic world renders no frame to observe the marker in."""
+        del node, n_frames
 
     def close(self) -> None:
         """Nothing to free."""

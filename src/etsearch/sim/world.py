@@ -40,6 +40,7 @@ from etsearch.config.scenario import MismatchConfig, Scenario
 from etsearch.dynamics.energy_rows import EnergyRows
 from etsearch.robot.arms import load_arm_pinocchio
 from etsearch.robot.motors import MotorParameters
+from etsearch.search.observation import FinalObservation, FrameSummary
 from etsearch.search.world import MeasuredMove, Measurement, MoveOutcome
 from etsearch.sim.cell import Cell, build_cell
 from etsearch.sim.frames import EYES, FrameTaker, Window, frames_needed, to_local
@@ -246,13 +247,13 @@ class MujocoWorld:
             sigma_estimate=float(frames.sigma_estimate),
             sigma_true=float(frames.sigma_true),
             frames=frames,
-            summary=summary,
+            summary=FrameSummary.from_dict(summary),
             fit=bool(seen.observable) or not self.final_needs_marker,
         )
         self._measurements.append(measurement)
         return measurement
 
-    def observe_final(self, node: int, n_frames: float) -> dict[str, Any]:
+    def observe_final(self, node: int, n_frames: float) -> FinalObservation:
         """The marker at the final node after averaging its N frames (``final_observation``).
 
         One capture of N averaged frames per eye gives ``marker_detected`` and
@@ -264,8 +265,8 @@ class MujocoWorld:
             n_frames: Its N.
 
         Returns:
-            Plain JSON: ``node``, ``frames_averaged``, ``marker_detected``, ``marker_error_m``,
-            ``precision_m``, ``marker_position``, ``marker_truth``, ``marker_reason``.
+            ``node``, ``frames_averaged``, ``marker_detected``, ``marker_error_m``,
+            ``precision_m``, ``marker_position``, ``marker_truth``, ``marker_reason``, ...
         """
         data = self.sim.data
         mujoco.mj_forward(self.sim.model, data)
@@ -277,19 +278,19 @@ class MujocoWorld:
             point, _ = meter.measure(n, self.precision_repeats, rng)
         precision = point.precision_m if averaged.observable else math.nan
         summary = averaged.summary()
-        return {
-            "node": int(node),
-            "frames_averaged": n,
-            "marker_detected": summary["marker_detected"],
-            "marker_error_m": summary["marker_error_m"],
-            "precision_m": None if math.isnan(precision) else precision,
-            "precision_detected": point.detected,
-            "marker_position": summary["marker_position"],
-            "marker_truth": summary["marker_truth"],
-            "marker_reason": summary["marker_reason"],
-            "objective": self.objective,
-            "precision_target_m": self.precision_target_m,
-        }
+        return FinalObservation(
+            node=int(node),
+            frames_averaged=n,
+            marker_detected=summary["marker_detected"],
+            marker_error_m=summary["marker_error_m"],
+            precision_m=None if math.isnan(precision) else precision,
+            precision_detected=point.detected,
+            marker_position=summary["marker_position"],
+            marker_truth=summary["marker_truth"],
+            marker_reason=summary["marker_reason"],
+            objective=self.objective,
+            precision_target_m=self.precision_target_m,
+        )
 
     def move(self, source: int, target: int) -> MoveOutcome:
         """Simulate the move; the measured energy is the one debited, in [J]."""
