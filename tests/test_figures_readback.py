@@ -10,7 +10,10 @@ import pytest
 from matplotlib.collections import PolyCollection
 from PIL import Image
 
+from etsearch.choices import StopReason
 from etsearch.experiments.intervals import mean_interval, wilson_interval
+from etsearch.search.report import RunReport
+from etsearch.search.result import PathRecord, SearchResult
 from etsearch.viz import figures
 
 
@@ -22,23 +25,39 @@ def _cloud() -> tuple[np.ndarray, np.ndarray]:
     return p, n
 
 
-def _result(p: np.ndarray, n: np.ndarray) -> dict[str, Any]:
+def _result(p: np.ndarray, n: np.ndarray) -> RunReport:
     order = [0, 40, 300, 500, int(np.argmin(n))]
     phases = ["start", "initial", "initial", "search", "search"]
-    return {
-        "scenario": "synthetic",
-        "seed": 0,
-        "iterations": 2,
-        "reached_global_min": True,
-        "energy_used_J": 9.0e3,
-        "energy_budget_J": 1.0e4,
-        "stop_reason": "converged",
-        "global_min_node": int(np.argmin(n)),
-        "final_position": p[order[-1]].tolist(),
-        "path": [
-            {"position": p[i].tolist(), "phase": ph} for i, ph in zip(order, phases, strict=True)
-        ],
-    }
+    path = tuple(
+        PathRecord(i, tuple(p[i].tolist()), float(n[i]), 1.0e4 - 2.0e3 * k, 2.0e3 * (k > 0), ph)
+        for k, (i, ph) in enumerate(zip(order, phases, strict=True))
+    )
+    g = int(np.argmin(n))
+    result = SearchResult(
+        scenario="synthetic",
+        seed=0,
+        iterations=2,
+        initial_moves=2,
+        path=path,
+        final_node=g,
+        final_position=tuple(p[g].tolist()),
+        final_N=float(n[g]),
+        final_true_N=float(n[g]),
+        global_min_node=g,
+        global_min_N=float(n[g]),
+        reached_global_min=True,
+        regret_N=0.0,
+        energy_budget_J=1.0e4,
+        energy_used_J=9.0e3,
+        avg_dis_new_m=0.1,
+        stop_reason=StopReason.CONVERGED,
+        best_explored_node=g,
+        best_explored_N=float(n[g]),
+        ended_at_best_explored=True,
+        explored_nodes=5,
+        nodes=int(p.shape[0]),
+    )
+    return RunReport(result)
 
 
 def _coloured_share(image: Image.Image, box: tuple[int, int, int, int]) -> float:

@@ -279,9 +279,9 @@ def test_plot_finds_the_rendered_truth_in_the_cache(
 
     pos, _ = nodes
     monkeypatch.setenv("ETSEARCH_CACHE", str(cache))
-    np.testing.assert_array_equal(_cached_truth({"truth": {"key": truth.key}}, pos), truth.N)
-    assert _cached_truth({"truth": {"key": "0000"}}, pos) is None
-    assert _cached_truth({}, pos) is None
+    np.testing.assert_array_equal(_cached_truth({"key": truth.key}, pos), truth.N)
+    assert _cached_truth({"key": "0000"}, pos) is None
+    assert _cached_truth(None, pos) is None
 
 
 def test_measurements_are_deterministic(cell_scenario, nodes) -> None:

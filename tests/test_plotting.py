@@ -6,6 +6,7 @@ import io
 import json
 import os
 import subprocess
+from dataclasses import replace
 import sys
 from pathlib import Path
 
@@ -294,11 +295,15 @@ def test_a_simulated_run_gets_the_energy_model_error_figure(run_dir: Path, tmp_p
     with pytest.raises(PlotInputError, match="not a simulated run"):
         plotting.plot_energy_model_error(result, tmp_path / "e.png")
     # the same run as a simulated one would write it: an error on every move, shrinking
-    moves = len(result["path"]) - 1
-    for k, rec in enumerate(result["path"][1:]):
-        rec["energy_model_error"] = -0.25 * 0.8**k
-    result["parameters"] |= {"online_correction": True, "energy_correction_scale": 1.33}
-    paths = plotting.plot_result(result, tmp_path, dpi=60)
+    run = result.result
+    moves = len(run.path) - 1
+    path = (
+        run.path[0],
+        *(replace(rec, energy_model_error=-0.25 * 0.8**k) for k, rec in enumerate(run.path[1:])),
+    )
+    params = run.parameters | {"online_correction": True, "energy_correction_scale": 1.33}
+    simulated = replace(result, result=replace(run, path=path, parameters=params))
+    paths = plotting.plot_result(simulated, tmp_path, dpi=60)
     names = (*RESULT_FIGURES, plotting.ENERGY_ERROR_FIGURE)
     assert_pngs(paths, tmp_path, names)
     assert moves > 3

@@ -293,6 +293,9 @@ class _FramedWorld:
     def close(self) -> None:
         pass
 
+    def observe_final(self, node: int, n_frames: float) -> None:
+        del node, n_frames
+
     def measure(self, node: int, rng: np.random.Generator) -> Measurement:
         n = self.inner.measure(node, rng).N
         clean = {s: np.full((72, 128, 3), 90 + 10 * k, np.uint8) for k, s in enumerate("lr")}

@@ -12,6 +12,7 @@ import pytest
 from etsearch import load_scenario, scenario_path
 from etsearch.bench.noise import NoiseBenchReport
 from etsearch.cli.reports import energy_ratio_summary, outcome, run_summary_rows
+from etsearch.search.report import EnergyRatio, RunReport
 from etsearch.errors import EtsearchError
 from etsearch.experiments.policy_benchmark import METRICS, PolicyMetrics, run_metrics
 from etsearch.experiments.sweep import SweepReport, SweepRow
@@ -137,28 +138,29 @@ def test_settle_detector_by_hand() -> None:
 def test_energy_ratio_summary_by_hand() -> None:
     assert energy_ratio_summary([]) is None
     summary = energy_ratio_summary([_measured(1.02), _measured(0.98), _measured(1.10)])
-    assert summary == {"moves": 3, "min": 0.98, "median": 1.02, "max": 1.10}
-    assert list(summary) == ["moves", "min", "median", "max"]
+    assert summary is not None
+    assert summary.to_dict() == {"moves": 3, "min": 0.98, "median": 1.02, "max": 1.10}
+    assert list(summary.to_dict()) == ["moves", "min", "median", "max"]
 
 
 def test_run_summary_rows_show_the_energy_ratio_only_when_simulated() -> None:
     scenario, setup = _small()
     result = run_search(scenario, setup=setup)  # type: ignore[arg-type]
-    rows = run_summary_rows(result, result.to_dict())
+    rows = run_summary_rows(RunReport(result))
     assert rows[0][0] == "outcome"
     assert rows[1] == (
         "iterations",
         f"{result.iterations} (+{result.initial_moves} to initial nodes)",
     )
     assert "measured / model energy" not in dict(rows)
-    report = result.to_dict() | {"energy_ratio": {"median": 1.0, "min": 0.9, "max": 1.1}}
-    assert dict(run_summary_rows(result, report))["measured / model energy"] == (
+    report = RunReport(result, energy_ratio=EnergyRatio(moves=3, min=0.9, median=1.0, max=1.1))
+    assert dict(run_summary_rows(report))["measured / model energy"] == (
         "1.0000 (min 0.9000, max 1.1000)"
     )
     # the nodes where the marker was not observable, only when there were some
     assert "marker not observable" not in dict(rows)
     blind = dataclasses.replace(result, unfit_nodes=(3, 7))
-    assert dict(run_summary_rows(blind, blind.to_dict()))["marker not observable"] == (
+    assert dict(run_summary_rows(RunReport(blind)))["marker not observable"] == (
         "at 2 measured nodes (never a final node)"
     )
 

@@ -110,7 +110,7 @@ def energy(
     move = sc.energy_model().move(q[0], q[1])
     report = move_report(from_, to, sc, move)
     if as_json:
-        typer.echo(json.dumps(report, indent=2))
+        typer.echo(json.dumps(report.to_dict(), indent=2))
         return
     table = quantity_table("one move", move_rows(move))
     ui.console.print(table)

@@ -1,14 +1,15 @@
 """The reports the commands print and write, built apart from the commands.
 
-Each builder returns the JSON object a command writes (exactly the keys and order of its
-contract) or the (quantity, value) rows of the table it prints; :func:`quantity_table` turns
-such rows into the two-column table every report command prints.
+Each builder returns the typed report a command writes (its ``to_dict()`` is exactly the keys
+and order of its contract) or the (quantity, value) rows of the table it prints;
+:func:`quantity_table` turns such rows into the two-column table every report command prints.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -16,6 +17,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from rich.markup import escape
 from rich.table import Table
+
+from etsearch.choices import StopReason
+from etsearch.search.report import EnergyRatio, RunReport
 
 if TYPE_CHECKING:
     from etsearch.config.scenario import Scenario
@@ -45,68 +49,57 @@ def quantity_table(title: str, rows: Sequence[Row], *, escape_keys: bool = False
     return table
 
 
-def energy_ratio_summary(moves: Sequence[MeasuredMove]) -> dict[str, Any] | None:
+def energy_ratio_summary(moves: Sequence[MeasuredMove]) -> EnergyRatio | None:
     """The ``energy_ratio`` entry of ``result.json``: measured / model energy over the moves.
 
     Args:
         moves: The figures of the simulated moves (``World.moves``).
 
     Returns:
-        ``{"moves", "min", "median", "max"}``, or None without simulated moves.
+        The ratio's count, min, median and max, or None without simulated moves.
     """
     if not moves:
         return None
     ratios = np.array([m.energy_ratio for m in moves])
-    return {
-        "moves": int(ratios.size),
-        "min": float(ratios.min()),
-        "median": float(np.median(ratios)),
-        "max": float(ratios.max()),
-    }
+    return EnergyRatio(
+        moves=int(ratios.size),
+        min=float(ratios.min()),
+        median=float(np.median(ratios)),
+        max=float(ratios.max()),
+    )
 
 
 def run_report(
     result: SearchResult, scenario: Scenario, file: str, run_world: RunWorld
-) -> dict[str, Any]:
-    """The ``result.json`` object of ``etsearch run``.
+) -> RunReport:
+    """The ``result.json`` of ``etsearch run`` (write its :meth:`~RunReport.to_dict`).
 
     Args:
         result: The search's result.
         scenario: The scenario it ran.
         file: The scenario file given on the command line.
         run_world: The world it ran in (backend, truth, the frames and moves it recorded).
-
-    Returns:
-        ``schema_version`` (:data:`etsearch.config.schema.RESULT_SCHEMA_VERSION`), then
-        :meth:`SearchResult.to_dict` followed by ``backend``, ``noise_source``, ``truth``
-        (rendered truth only), ``frames`` (rendered measurements only), ``scenario_file``,
-        ``scenario_config`` and ``energy_ratio`` (simulated moves only), in that order.
     """
     world = run_world.world
-    from etsearch.config.schema import RESULT_SCHEMA_VERSION  # imported on use: --help stays fast
-
-    report = {"schema_version": RESULT_SCHEMA_VERSION, **result.to_dict()}
-    report["backend"] = run_world.backend
-    report["noise_source"] = scenario.noise.source
-    if run_world.truth is not None:
-        report["truth"] = run_world.truth.summary()
-    frames = [dict(m.summary) for m in world.measurements if m.summary is not None]
-    if frames:
-        report["frames"] = frames
-    report["scenario_file"] = str(Path(file).resolve())
-    report["scenario_config"] = scenario.model_dump(mode="json")
-    ratio = energy_ratio_summary(world.moves)
-    if ratio is not None:
-        report["energy_ratio"] = ratio
-    return report
+    return RunReport(
+        result=result,
+        backend=run_world.backend,
+        noise_source=scenario.noise.source,
+        truth=None if run_world.truth is None else run_world.truth.summary(),
+        frames=tuple(m.summary for m in world.measurements if m.summary is not None),
+        scenario_file=str(Path(file).resolve()),
+        scenario_config=scenario.model_dump(mode="json"),
+        energy_ratio=energy_ratio_summary(world.moves),
+    )
 
 
 #: Why a run stopped, in words (:attr:`SearchResult.stop_reason` -> sentence).
 STOP_REASONS: dict[str, str] = {
-    "converged": "no unexplored node was expected to need fewer frames than the best one seen",
-    "no_affordable_move": "the energy left could pay for no further move",
-    "max_iterations": "it reached policy.max_iterations",
-    "budget_overrun": "a simulated move drew more energy than the budget had left",
+    StopReason.CONVERGED: "no unexplored node was expected to need fewer frames than the best "
+    "one seen",
+    StopReason.NO_AFFORDABLE_MOVE: "the energy left could pay for no further move",
+    StopReason.MAX_ITERATIONS: "it reached policy.max_iterations",
+    StopReason.BUDGET_OVERRUN: "a simulated move drew more energy than the budget had left",
 }
 
 
@@ -145,17 +138,16 @@ def outcome(result: SearchResult, true_n: ArrayLike | None = None) -> str:
     return f"{where}; stopped because {why}"
 
 
-def run_summary_rows(
-    result: SearchResult, report: dict[str, Any], true_n: ArrayLike | None = None
-) -> list[tuple[str, str]]:
+def run_summary_rows(report: RunReport, true_n: ArrayLike | None = None) -> list[Row]:
     """The (quantity, value) rows of the summary table ``etsearch run`` prints.
 
     The first row, ``outcome``, is :func:`outcome`'s sentence.
     """
+    result = report.result
     rows = [
         ("outcome", outcome(result, true_n)),
         ("iterations", f"{result.iterations} (+{result.initial_moves} to initial nodes)"),
-        ("stop reason", result.stop_reason),
+        ("stop reason", str(result.stop_reason)),
         ("final node", f"{result.final_node} at {np.round(result.final_position, 3).tolist()} m"),
         ("final N (measured / true)", f"{result.final_N:.3f} / {result.final_true_N:.3f}"),
         ("global minimum N", f"{result.global_min_N:.3f} (node {result.global_min_node})"),
@@ -175,13 +167,10 @@ def run_summary_rows(
                 f"at {count} measured node{'s' if count != 1 else ''} (never a final node)",
             )
         )
-    if "energy_ratio" in report:
-        r = report["energy_ratio"]
+    r = report.energy_ratio
+    if r is not None:
         rows.append(
-            (
-                "measured / model energy",
-                f"{r['median']:.4f} (min {r['min']:.4f}, max {r['max']:.4f})",
-            )
+            ("measured / model energy", f"{r.median:.4f} (min {r.min:.4f}, max {r.max:.4f})")
         )
     return rows
 
@@ -205,10 +194,36 @@ def truth_rows(report: dict[str, Any]) -> list[Row]:
     ]
 
 
+@dataclass(frozen=True)
+class MoveReport:
+    """The ``etsearch energy --json`` object of one move.
+
+    Attributes:
+        start: The start optical centre (X, Y, Z), in [m].
+        end: The end optical centre, in [m].
+        model: The motor model (``energy.motor_model``).
+        gravity: Who holds the arm up (``energy.gravity``).
+        preset: The drive-train preset (``energy.motors.preset``).
+        move: The move's energy.
+    """
+
+    start: tuple[float, ...]
+    end: tuple[float, ...]
+    model: str
+    gravity: str
+    preset: str
+    move: MoveEnergy
+
+    def to_dict(self) -> dict[str, Any]:
+        """``from``, ``to``, ``model``, ``gravity``, ``preset``, then the move's keys."""
+        head = {"from": list(self.start), "to": list(self.end), "model": self.model}
+        return head | {"gravity": self.gravity, "preset": self.preset, **self.move.to_dict()}
+
+
 def move_report(
     start: Sequence[float], end: Sequence[float], scenario: Scenario, move: MoveEnergy
-) -> dict[str, Any]:
-    """The ``etsearch energy --json`` object of one move.
+) -> MoveReport:
+    """The ``etsearch energy --json`` report of one move (write its ``to_dict()``).
 
     Args:
         start: The start optical centre (X, Y, Z), in [m].
@@ -216,14 +231,9 @@ def move_report(
         scenario: The scenario whose energy section priced it.
         move: The move's energy.
     """
-    return {
-        "from": list(start),
-        "to": list(end),
-        "model": scenario.energy.motor_model,
-        "gravity": scenario.energy.gravity,
-        "preset": str(scenario.energy.motors.preset),
-        **move.to_dict(),
-    }
+    energy = scenario.energy
+    preset = str(energy.motors.preset)
+    return MoveReport(tuple(start), tuple(end), energy.motor_model, energy.gravity, preset, move)
 
 
 def _per_joint(values: NDArray[np.float64], limits: NDArray[np.float64], unit: str) -> str:

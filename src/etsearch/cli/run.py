@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
@@ -24,6 +24,13 @@ from etsearch.cli._common import (
 from etsearch.cli.reports import quantity_table, run_report, run_summary_rows
 from etsearch.files import check_output_dir
 from etsearch.stages import stage
+
+if TYPE_CHECKING:
+    from etsearch.config.scenario import Scenario
+    from etsearch.search.loop import SearchObserver, SearchSetup
+    from etsearch.search.report import RunReport
+    from etsearch.search.result import SearchResult
+    from etsearch.sim.backends import RunWorld
 
 
 @app.command()
@@ -62,9 +69,6 @@ def run(
 
     Example: etsearch run scenarios/paper_fig22.yaml --out runs/a --seed 3 --set policy.k_est=10
     """
-    from etsearch.dynamics.energy_rows import default_cache_dir
-    from etsearch.search.loop import analytic_world, run_search, setup_search
-
     scenario = load(file, set_, seed)
     check_output_dir(out, "--out")  # before any work: a run is never lost to its output folder
     recorder = None
@@ -72,10 +76,26 @@ def run(
         from etsearch.viz.recording import RerunRecorder
 
         recorder = RerunRecorder(record)  # checks the path before any work
-    with status("building the node grid and the energy model"), stage("setup"):
-        setup = setup_search(scenario, cache_dir=default_cache_dir())
+    setup, run_world = _setup(scenario, backend)
+    result = _search(scenario, setup, run_world, recorder)
+    report = run_report(result, scenario, file, run_world)
+    write_json_atomic(out / "result.json", report.to_dict())
+    figures = _figures(report, scenario, setup, run_world, out, plot=plot or plots, all_=plots)
+    if as_json:
+        typer.echo(json.dumps(report.to_dict(), indent=2))
+    _print_summary(report, scenario, setup, run_world, to_err=as_json)
+    written = [out / "result.json", *figures, *([record] if record is not None else [])]
+    ui.err_console.print(f"wrote {', '.join(str(p) for p in written)}")
+
+
+def _setup(scenario: Scenario, backend: Backend | None) -> tuple[SearchSetup, RunWorld]:
+    """The node grid and energy model of a run, and the world it runs in."""
+    from etsearch.dynamics.energy_rows import default_cache_dir
+    from etsearch.search.loop import setup_search
     from etsearch.sim.backends import make_world
 
+    with status("building the node grid and the energy model"), stage("setup"):
+        setup = setup_search(scenario, cache_dir=default_cache_dir())
     with stage_progress() as update, stage("setup"):
         run_world = make_world(
             scenario,
@@ -84,45 +104,69 @@ def run(
             cache_dir=default_cache_dir(),
             progress=lambda done, total: update("rendering the true N map", done, total),
         )
+    return setup, run_world
+
+
+def _search(
+    scenario: Scenario, setup: SearchSetup, run_world: RunWorld, recorder: SearchObserver | None
+) -> SearchResult:
+    """The search itself, with its progress bar; the world is closed afterwards."""
+    from etsearch.search.loop import run_search
+
     with search_progress(scenario.energy.e_bound) as progress:
-        world = run_world.world
         try:
-            result = run_search(
+            return run_search(
                 scenario,
                 setup=setup,
                 progress=progress,
-                world=world,
+                world=run_world.world,
                 observer=recorder,
                 true_n=run_world.true_n,
             )
         finally:
             run_world.close()
-    report = run_report(result, scenario, file, run_world)
-    write_json_atomic(out / "result.json", report)
-    figures: list[Path] = []
-    if plots:
+
+
+def _figures(
+    report: RunReport,
+    scenario: Scenario,
+    setup: SearchSetup,
+    run_world: RunWorld,
+    out: Path,
+    *,
+    plot: bool,
+    all_: bool,
+) -> list[Path]:
+    """OUT/path.png (``plot``), or every figure of etsearch plot (``all_``); the written paths."""
+    if all_:
         from etsearch.viz.figures import plot_result
 
         with status("drawing the figures"), stage("plots"):
-            figures = plot_result(report, out, scenario=scenario, true_n=run_world.true_n)
-    elif plot:
-        from etsearch.viz.figures import plot_search
+            return plot_result(report, out, scenario=scenario, true_n=run_world.true_n)
+    if not plot:
+        return []
+    from etsearch.search.loop import analytic_world
+    from etsearch.viz.figures import plot_search
 
-        true_n = run_world.true_n
-        if true_n is None:
-            true_n = analytic_world(scenario, setup).true_n
-        with stage("plots"):
-            figures = [plot_search(report, setup.positions, true_n, out / "path.png")]
-    if as_json:
-        typer.echo(json.dumps(report, indent=2))
+    true_n = run_world.true_n
+    if true_n is None:
+        true_n = analytic_world(scenario, setup).true_n
+    with stage("plots"):
+        return [plot_search(report, setup.positions, true_n, out / "path.png")]
+
+
+def _print_summary(
+    report: RunReport, scenario: Scenario, setup: SearchSetup, run_world: RunWorld, *, to_err: bool
+) -> None:
+    """The summary table of the run (to stderr when the JSON goes to stdout)."""
+    from etsearch.search.loop import analytic_world
+
     title = f"search: {scenario.name} (seed {scenario.seed})"
     truth_n = run_world.true_n
     if truth_n is None and scenario.noise.source == "field":
         truth_n = analytic_world(scenario, setup).true_n  # the field at the nodes: cheap
-    summary = quantity_table(title, run_summary_rows(result, report, truth_n))
-    (ui.err_console if as_json else ui.console).print(summary)
-    written = [out / "result.json", *figures, *([record] if record is not None else [])]
-    ui.err_console.print(f"wrote {', '.join(str(p) for p in written)}")
+    summary = quantity_table(title, run_summary_rows(report, truth_n))
+    (ui.err_console if to_err else ui.console).print(summary)
 
 
 @app.command()

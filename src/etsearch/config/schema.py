@@ -5,6 +5,9 @@ so it never drifts from what ``load_scenario`` accepts; editors that read JSON S
 language server, for instance) use it to complete and check scenario files. The cross-field rules
 (section 5's bounds on ``space.L_M``, drive trains that cannot hold the arm) are not expressible
 in JSON Schema: ``etsearch validate`` still has the last word.
+
+``result.json``'s layout and its ``schema_version`` belong to
+:class:`etsearch.search.report.RunReport` (:data:`etsearch.search.report.RESULT_SCHEMA_VERSION`).
 """
 
 from __future__ import annotations
@@ -13,14 +16,10 @@ from typing import Any
 
 from etsearch.config.scenario import Scenario
 
-__all__ = ["JSON_SCHEMA_DIALECT", "RESULT_SCHEMA_VERSION", "scenario_json_schema"]
+__all__ = ["JSON_SCHEMA_DIALECT", "scenario_json_schema"]
 
 #: The JSON Schema dialect pydantic writes.
 JSON_SCHEMA_DIALECT = "https://json-schema.org/draft/2020-12/schema"
-
-#: The version of ``result.json``'s layout (its ``schema_version`` key). Raise it when a key is
-#: removed, renamed or changes meaning; adding a key keeps the version.
-RESULT_SCHEMA_VERSION = 1
 
 
 def scenario_json_schema() -> dict[str, Any]:

@@ -58,8 +58,8 @@ class FrameSummary(_JsonView):
         exposure: Per eye: ``exposure_s``, ``gain_db``, ``metered``, ``interference_sigma``
             (None with a fixed exposure; the key is then left out).
         marker_detected, marker_error_m, marker_position, marker_truth, marker_depth_m,
-        marker_reason, marker_eyes: The marker as :meth:`etsearch.sim.observe.MarkerSighting.summary`
-            gives it.
+        marker_reason, marker_eyes: The marker, as the sighting's summary gives it
+            (:mod:`etsearch.sim.observe`).
         saturated_fraction: Per eye: the saturated fractions of the frame and marker region.
         precision_m: The marker's precision there, in [m] (None when not observable).
         precision_detected: Captures of the precision measurement that found the marker.
@@ -106,7 +106,7 @@ class FrameSummary(_JsonView):
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> FrameSummary:
         """Read one ``frames`` entry; raises KeyError naming a missing key."""
-        return _from_fields(cls, data, frozenset({"exposure"}))  # type: ignore[no-any-return]
+        return _from_fields(cls, data, frozenset({"exposure"}))
 
 
 @dataclass(frozen=True, eq=True)
@@ -146,4 +146,4 @@ class FinalObservation(_JsonView):
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> FinalObservation:
         """Read ``final_observation``; raises KeyError naming a missing key."""
-        return _from_fields(cls, data, frozenset())  # type: ignore[no-any-return]
+        return _from_fields(cls, data, frozenset())

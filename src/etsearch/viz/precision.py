@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from etsearch.errors import PlotInputError
-from etsearch.viz.figures import DEFAULT_DPI, _figure, _save
+from etsearch.viz.canvas import DEFAULT_DPI, new_figure, save_png
 
 __all__ = ["plot_precision"]
 
@@ -37,7 +37,7 @@ def plot_precision(result: dict[str, Any], path: str | Path, *, dpi: int = DEFAU
         )
     ns = [p["n"] for p in points]
     mm = [1e3 * p["precision_m"] for p in points]
-    fig = _figure(6.4, 4.2)
+    fig = new_figure(6.4, 4.2)
     ax = fig.add_subplot(1, 1, 1)
     ax.loglog(ns, mm, "o-", label="3D precision (√trace cov)")
     ax.loglog(ns, [1e3 * p["depth_spread_m"] for p in points], "s--", label="depth spread")
@@ -56,4 +56,4 @@ def plot_precision(result: dict[str, Any], path: str | Path, *, dpi: int = DEFAU
     )
     ax.legend(loc="lower left", fontsize=8)
     fig.tight_layout()
-    return _save(fig, path, dpi)
+    return save_png(fig, path, dpi)
