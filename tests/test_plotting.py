@@ -6,8 +6,8 @@ import io
 import json
 import os
 import subprocess
-from dataclasses import replace
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import pytest

@@ -12,11 +12,11 @@ import pytest
 from etsearch import load_scenario, scenario_path
 from etsearch.bench.noise import NoiseBenchReport
 from etsearch.cli.reports import energy_ratio_summary, outcome, run_summary_rows
-from etsearch.search.report import EnergyRatio, RunReport
 from etsearch.errors import EtsearchError
 from etsearch.experiments.policy_benchmark import METRICS, PolicyMetrics, run_metrics
 from etsearch.experiments.sweep import SweepReport, SweepRow
 from etsearch.search.loop import SearchSetup, analytic_world, run_search, setup_search
+from etsearch.search.report import EnergyRatio, RunReport
 from etsearch.search.world import MeasuredMove, Measurement, MoveOutcome
 from etsearch.sim.moves import _SettleDetector
 

@@ -110,8 +110,10 @@ def scenario_from_result(report: RunReport, scenario_file: str | Path | None = N
 
 
 def _cached_truth(truth: Mapping[str, Any] | None, positions: np.ndarray) -> np.ndarray | None:
-    """The rendered true N map a result was scored on (its ``truth`` summary names it), if it
-    is in the cache (else None)."""
+    """The rendered true N map a result was scored on, if it is in the cache (else None).
+
+    ``truth`` is the report's truth summary; its ``key`` names the cached map.
+    """
     from etsearch.cachefile import cache_path
     from etsearch.dynamics.energy_rows import default_cache_dir
     from etsearch.sim.truth import load_cached_truth
@@ -122,8 +124,8 @@ def _cached_truth(truth: Mapping[str, Any] | None, positions: np.ndarray) -> np.
     path = cache_path(default_cache_dir(), "truth", key)
     if not path.is_file():
         return None
-    truth = load_cached_truth(path, key, positions)
-    return None if truth is None else truth.N
+    cached = load_cached_truth(path, key, positions)
+    return None if cached is None else cached.N
 
 
 def _scenario_truth(
