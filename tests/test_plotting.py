@@ -275,7 +275,7 @@ def test_quiet_option_silences_a_sweep(
 
 def test_plot_result_takes_a_true_n_map(run_dir: Path, tmp_path: Path) -> None:
     result = plotting.load_result(run_dir)
-    nodes = int(result["nodes"])
+    nodes = int(result.result.nodes)
     paths = plotting.plot_result(result, tmp_path, true_n=[float(i) for i in range(nodes)], dpi=50)
     assert [p.name for p in paths] == list(RESULT_FIGURES)
     with pytest.raises(PlotInputError, match="true_n has shape"):
