@@ -194,6 +194,19 @@ def test_always_returns_to_the_best_measured_node_even_if_unaffordable_under_the
     assert always.explorable(3, 2.0)[1] == 2
 
 
+def test_the_paper_reserve_allows_the_equality_case() -> None:
+    # Eq. (12): E_1 + E_2 <= E_bound. At node 0 (home) with 8 J below E_T: E(0, 3) + E(3, 0)
+    # = 4 + 4 = 8 J, so after the move exactly the reserve for the way back is left: allowed.
+    # Node 1 (1 + 1 = 2 J) is inside; node 2 (10 J out) is not feasible.
+    paper = _paper(ReturnReserve.BELOW_THRESHOLD, e_threshold=100.0)
+    paper.observe(0, 5.0)
+    mask, exp_min, low = paper.explorable(0, 8.0)
+    assert mask.tolist() == [True, True, False, True] and exp_min == 0 and low
+    # A hair less energy and node 3 is out: the reserve is not met.
+    mask, _, _ = paper.explorable(0, 8.0 - 1e-6)
+    assert mask.tolist() == [True, True, False, False]
+
+
 # --- runs -------------------------------------------------------------------------------------
 
 
