@@ -28,7 +28,9 @@ from etsearch.search.loop import analytic_world, run_search, setup_search, start
 from etsearch.search.oracle import oracle, scenario_oracle
 from etsearch.search.policy import PaperPolicy
 from etsearch.search.returnability import (
+    RTOL,
     best_measured,
+    energy_slack,
     path_from_predecessors,
     return_check,
     returnable_mask,
@@ -93,6 +95,63 @@ def test_returnable_mask_by_hand() -> None:
     # From node 0 with 8 J, home 3: E(0, j) + E(j, 3) = [4, 10, 13, 4].
     mask = returnable_mask(E[0], E[:, 3], 8.0)
     assert mask.tolist() == [True, False, False, True]
+
+
+#: Energies left at which the reserve's boundary is pinned: below 1 J (the slack is RTOL J) and
+#: above (the slack is RTOL·E).
+BOUNDARY_ENERGIES = [0.5, 8.0, 3.0e3]
+
+
+def _boundary_costs(energy_left: float) -> dict[str, tuple[float, float]]:
+    """(E(c, j), E(j, h)) pairs whose float sums sit on either side of E + slack [J]."""
+    bound = energy_left + energy_slack(energy_left)
+    outside = float(np.nextafter(bound, np.inf))
+    there = 0.75 * energy_left  # bound - there and outside - there are exact (Sterbenz)
+    costs = {
+        "inside": (there, energy_left + 0.5 * energy_slack(energy_left) - there),
+        "equality": (there, energy_left - there),
+        "at_the_slack": (there, bound - there),
+        "one_ulp_out": (there, outside - there),
+        "outside": (there, energy_left + 2.0 * energy_slack(energy_left) - there),
+    }
+    assert costs["at_the_slack"][0] + costs["at_the_slack"][1] == bound
+    assert costs["one_ulp_out"][0] + costs["one_ulp_out"][1] == outside
+    return costs
+
+
+RESERVE_VERDICTS = {
+    "inside": True,
+    "equality": True,
+    "at_the_slack": True,
+    "one_ulp_out": False,
+    "outside": False,
+}
+
+
+def test_the_reserve_slack_is_rtol_joules() -> None:
+    assert RTOL == 1e-9
+    assert energy_slack(0.0) == energy_slack(0.5) == energy_slack(-1.0) == RTOL
+    assert energy_slack(3.0e3) == 3.0e3 * RTOL
+
+
+@pytest.mark.parametrize("energy_left", BOUNDARY_ENERGIES)
+def test_returnable_mask_boundary(energy_left: float) -> None:
+    # E(c, j) + E(j, h) <= E + RTOL·max(1, |E|): the last float inside passes, the next fails.
+    costs = _boundary_costs(energy_left)
+    row = np.array([c[0] for c in costs.values()])
+    back = np.array([c[1] for c in costs.values()])
+    mask = returnable_mask(row, back, energy_left)
+    assert dict(zip(costs, mask.tolist(), strict=True)) == RESERVE_VERDICTS
+
+
+@pytest.mark.parametrize("energy_left", BOUNDARY_ENERGIES)
+@pytest.mark.parametrize("case", list(RESERVE_VERDICTS))
+def test_return_check_boundary(energy_left: float, case: str) -> None:
+    # A run that ended one move from its best node is stranded only beyond E + slack.
+    out, back = _boundary_costs(energy_left)[case]
+    m = np.array([[0.0, out + back], [out + back, 0.0]])
+    check = return_check([(0, 1.0), (1, 5.0)], energy_left, MatrixRows(m))
+    assert check.violation is not RESERVE_VERDICTS[case]
 
 
 def test_best_measured_ties_go_to_the_lower_index() -> None:
@@ -205,6 +264,31 @@ def test_the_paper_reserve_allows_the_equality_case() -> None:
     # A hair less energy and node 3 is out: the reserve is not met.
     mask, _, _ = paper.explorable(0, 8.0 - 1e-6)
     assert mask.tolist() == [True, True, False, False]
+
+
+@pytest.mark.parametrize("reserve", list(ReturnReserve))
+@pytest.mark.parametrize("energy_left", BOUNDARY_ENERGIES)
+def test_the_policy_reserve_boundary(reserve: ReturnReserve, energy_left: float) -> None:
+    # Node 0 is current and home; node k + 1 costs the k-th pair of _boundary_costs out and back.
+    # Both reserve checks (the returnable set under ``always``, eq. (12) below E_T under
+    # ``below_threshold``) take a move up to E + slack and refuse the next float.
+    costs = _boundary_costs(energy_left)
+    n = len(costs) + 1
+    m = np.zeros((n, n))
+    for k, (out, back) in enumerate(costs.values(), start=1):
+        m[0, k], m[k, 0] = out, back
+    policy = PaperPolicy(
+        positions=np.column_stack([np.arange(n) * 0.1, np.zeros(n), np.zeros(n)]),
+        rows=MatrixRows(m),  # type: ignore[arg-type]
+        e_threshold=2.0 * energy_left,
+        k_est=5.0,
+        k_sd=50.0,
+        return_reserve=reserve,
+    )
+    policy.observe(0, 5.0)
+    mask, home, low = policy.explorable(0, energy_left)
+    assert home == 0 and low and mask[0]
+    assert dict(zip(costs, mask[1:].tolist(), strict=True)) == RESERVE_VERDICTS
 
 
 # --- runs -------------------------------------------------------------------------------------

@@ -35,7 +35,7 @@ from scipy.special import ndtr
 from etsearch.choices import Evaluation, ReturnReserve
 from etsearch.dynamics.energy_rows import EnergyRows
 from etsearch.errors import ArgumentError
-from etsearch.search.returnability import best_measured, returnable_mask
+from etsearch.search.returnability import best_measured, energy_slack, returnable_mask
 
 __all__ = [
     "BasePolicy",
@@ -310,7 +310,9 @@ class BasePolicy(ABC):
         if not low:
             return feasible, exp_min, False
         back = self.rows.column(exp_min)
-        return feasible & (row + back <= energy_left), exp_min, True
+        # eq. (12), E_1 + E_2 <= E, with the reserve checks' slack (returnability.RTOL)
+        reserve = row + back <= energy_left + energy_slack(energy_left)
+        return feasible & reserve, exp_min, True
 
     def finish(self, current: int, energy_left: float) -> Decision:
         """Go home (:meth:`explorable`'s ``exp_min``), or stop if already there."""

@@ -34,6 +34,7 @@ from etsearch.errors import ArgumentError
 __all__ = [
     "ReturnCheck",
     "best_measured",
+    "energy_slack",
     "path_from_predecessors",
     "return_check",
     "returnable_mask",
@@ -43,7 +44,14 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
-#: Relative tolerance of every energy comparison (floating-point sums of joules).
+#: Relative tolerance of every return-reserve comparison, dimensionless ([J] of slack per [J]).
+#: Why it exists: a reserve check compares a sum of move energies, E(c, j) + E(j, h), with the
+#: energy left, itself the budget minus a running sum of moves; both sides carry rounding errors of
+#: a few ulps, so a move that leaves exactly the way back (the equality case of eq. (12)) could be
+#: refused by rounding alone. The slack it grants is :func:`energy_slack`, in [J]:
+#: ``RTOL · max(1 J, |E|)``, far below any move's energy and far above float64 rounding.
+#: The policies' reserve checks (:func:`returnable_mask`, the paper rule of
+#: :meth:`~etsearch.search.policy.BasePolicy.explorable`) and :func:`return_check` all use it.
 RTOL = 1e-9
 
 
@@ -53,6 +61,14 @@ class _Rows(Protocol):
     matrix: NDArray[np.float64] | None
 
     def row(self, source: int) -> FloatArray: ...
+
+
+def energy_slack(energy_left: float) -> float:
+    """The slack of a reserve check at ``energy_left``: ``RTOL · max(1 J, |E|)``, in [J].
+
+    A cost C [J] is within the energy left E [J] when ``C <= E + energy_slack(E)``.
+    """
+    return RTOL * max(1.0, abs(energy_left))
 
 
 def best_measured(explored: Mapping[int, float]) -> int:
@@ -82,7 +98,7 @@ def returnable_mask(row: ArrayLike, back: ArrayLike, energy_left: float) -> NDAr
     """
     r = np.asarray(row, dtype=float)
     b = np.asarray(back, dtype=float)
-    return np.asarray(r + b <= energy_left + RTOL * max(1.0, abs(energy_left)))
+    return np.asarray(r + b <= energy_left + energy_slack(energy_left))
 
 
 def shortest_energies(
@@ -210,5 +226,5 @@ def return_check(path: Sequence[tuple[int, float]], energy_left: float, rows: _R
         back = float(shortest_energies(rows.matrix, best, reverse=True)[0][final])
     else:
         back = float(rows.row(final)[best])
-    violation = final != best and back > energy_left + RTOL * max(1.0, abs(energy_left))
+    violation = final != best and back > energy_left + energy_slack(energy_left)
     return ReturnCheck(final, best, float(energy_left), back, multi, final == best, violation)
