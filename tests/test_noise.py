@@ -101,6 +101,20 @@ def test_known_sigma_on_a_smooth_image(name: str, sigma: float) -> None:
     assert est == pytest.approx(sigma, rel=tol)
 
 
+@pytest.mark.parametrize("sigma", [2.0, 5.0, 10.0, 20.0])
+def test_liu2013_bias_is_below_2_percent(sigma: float) -> None:
+    """Mean of σ̂/σ over 8 seeded images of known σ within 2 % (measured: within 0.03 %).
+
+    One image may miss by 1 % (σ̂/σ has a spread of about 0.6 % here), so the 5 % checks above
+    would pass an estimator that is 4 % high; the mean over seeds resolves the bias itself.
+    """
+    clean = smooth_image()
+    ratios = [
+        estimate_sigma(noisy(clean, sigma, seed), "liu2013").sigma / sigma for seed in range(8)
+    ]
+    assert abs(float(np.mean(ratios)) - 1.0) <= 0.02
+
+
 @pytest.mark.parametrize("clip", [False, True])
 @pytest.mark.parametrize("sigma", [5.0, 10.0, 30.0])
 def test_liu2013_on_flat_regions_with_edges(sigma: float, clip: bool) -> None:
