@@ -74,6 +74,7 @@ def test_a_marker_out_of_the_tool_arms_reach_is_refused() -> None:
     assert arm_cell("ur5", 0.7, 1.5).L_VT == 1.5
 
 
+@pytest.mark.slow
 def test_the_search_runs_on_a_panda(tmp_path: Path) -> None:
     """The analytic loop, unchanged, on a 7-joint arm: it ends at the field's global minimum."""
     from etsearch.search.loop import run_search

@@ -113,6 +113,7 @@ def small_setup():  # type: ignore[no-untyped-def]
     return scenario, setup_search(scenario)
 
 
+@pytest.mark.slow
 def test_the_energy_matrix_is_rebuilt_when_its_file_is_bad(small_setup, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     scenario, setup = small_setup
     rows = setup.rows
@@ -169,6 +170,7 @@ def _fill(args: tuple[str, int]) -> None:
         )
 
 
+@pytest.mark.slow
 def test_two_processes_filling_one_cache_leave_a_whole_file(tmp_path: Path) -> None:
     ctx = multiprocessing.get_context("spawn")
     procs = [ctx.Process(target=_fill, args=((str(tmp_path), s),)) for s in (1, 2)]

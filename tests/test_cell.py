@@ -84,6 +84,7 @@ def test_stereo_eyes_are_120_mm_apart_and_face_the_marker_plane(cell, nodes) -> 
     np.testing.assert_allclose(0.5 * (left.xpos + right.xpos), nodes[0][100], atol=1e-9)
 
 
+@pytest.mark.slow
 def test_both_eyes_see_the_marker(cell, nodes) -> None:
     m = cell.model
     d = mujoco.MjData(m)
@@ -193,6 +194,7 @@ def test_model_mismatch_widens_the_gap(scenario, nodes) -> None:
     assert abs(ratios[1] - 1.0) > abs(ratios[0] - 1.0) + 0.005
 
 
+@pytest.mark.slow
 def test_mujoco_backed_search(scenario) -> None:
     from etsearch.search.loop import analytic_world
     from etsearch.sim.world import MujocoWorld
@@ -214,6 +216,7 @@ def test_mujoco_backed_search(scenario) -> None:
     assert result["energy_used_J"] == pytest.approx(sum(r["energy_measured_J"] for r in moves))
 
 
+@pytest.mark.slow
 def test_run_cli_with_the_mujoco_backend(tmp_path) -> None:
     out = subprocess.run(
         [

@@ -317,6 +317,7 @@ def test_validate_refuses_motors_that_cannot_hold_the_arm(tmp_path: Path) -> Non
     )
 
 
+@pytest.mark.slow
 def test_bench_energy_prints_the_four_figures() -> None:
     out = etsearch("--progress", "bench", "energy", "--json", "--targets", "300", "--repeats", "1")
     assert out.returncode == 0, out.stderr

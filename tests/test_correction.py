@@ -62,6 +62,7 @@ def _mujoco_run(*overrides: str) -> dict:
         world.close()
 
 
+@pytest.mark.slow
 def test_under_a_payload_the_correction_shrinks_the_planners_error() -> None:
     fixed = _mujoco_run()
     corrected = _mujoco_run("energy.online_correction=true")

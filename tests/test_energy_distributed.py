@@ -137,6 +137,7 @@ def test_a_run_is_the_same_from_an_empty_cache_a_filled_one_and_the_matrix(
 # --- the whole matrix in chunks ---------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_chunks_on_a_process_pool_give_the_serial_matrix_and_resume(small, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     scenario, matrix = small
     rows = _rows(scenario, tmp_path)
@@ -185,6 +186,7 @@ def _fill_matrix(cache_dir: str) -> None:
     rows.precompute(cache_dir, chunk_rows=4)
 
 
+@pytest.mark.slow
 def test_two_processes_filling_one_cache_agree(small, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     scenario, matrix = small
     ctx = multiprocessing.get_context("spawn")

@@ -148,6 +148,7 @@ def ray_runtime() -> Iterator[object]:
     ray.shutdown()
 
 
+@pytest.mark.slow
 def test_ray_sweep_matches_the_local_sweep(tmp_path: Path) -> None:
     import ray
 
@@ -173,6 +174,7 @@ def test_ray_unreachable_cluster_is_one_readable_error() -> None:
         run_tasks(slow_square, [1], executor="ray", address="127.0.0.1:1")
 
 
+@pytest.mark.slow
 def test_ray_retries_a_failed_task(
     ray_runtime: object, tmp_path: Path, caplog: pytest.LogCaptureFixture
 ) -> None:
@@ -187,6 +189,7 @@ def test_ray_retries_a_failed_task(
     assert sum("retrying" in r.getMessage() for r in caplog.records) == 4
 
 
+@pytest.mark.slow
 def test_ray_task_that_always_fails_raises(ray_runtime: object) -> None:
     with pytest.raises(ExecutorError, match=r"job 3 of 5 failed after 3 attempt\(s\): ValueError"):
         run_tasks(fails_on_three, range(5), executor="ray", retries=2)

@@ -144,7 +144,10 @@ def test_local_minima_on_a_lattice() -> None:
     assert local_minima(pos, vals, 0.1).tolist() == [2, 0, 4]
 
 
-@pytest.mark.parametrize("scenario", [CELL, FIG22], ids=["sensor", "field"])
+@pytest.mark.parametrize(
+    "scenario",
+    [pytest.param(CELL, id="sensor", marks=pytest.mark.slow), pytest.param(FIG22, id="field")],
+)
 def test_averaging_achieves_sigma_over_sqrt_n(scenario: str) -> None:
     sc = load_scenario(scenario, SMALL)
     result = average_at_node(sc, node=2, ns=(1, 4, 16, 64))
@@ -194,6 +197,7 @@ def test_cli_truth_json(truth, cache, tmp_path: Path) -> None:
     assert TruthMap.load(tmp_path / "truth.npz").N.tolist() == truth.N.tolist()
 
 
+@pytest.mark.slow
 def test_cli_average_json(cache) -> None:
     proc = _cli("average", CELL, *_sets(), "--frames", "1,4", "--node", "1", "--json", cache=cache)
     assert proc.returncode == 0, proc.stderr
@@ -203,6 +207,7 @@ def test_cli_average_json(cache) -> None:
     assert bad.returncode == 2 and "--frames" in bad.stderr
 
 
+@pytest.mark.slow
 def test_mujoco_run_from_rendered_frames_to_regret(truth, cache, tmp_path: Path) -> None:
     """cell_lighting end to end: rendered noisy frames → σ̂ → N → decisions → final node."""
     proc = _cli(
@@ -242,6 +247,7 @@ def test_mujoco_run_from_rendered_frames_to_regret(truth, cache, tmp_path: Path)
     assert final["node"] == report["final_node"] and final["frames_averaged"] >= 1
 
 
+@pytest.mark.slow
 def test_analytic_run_on_the_rendered_truth(truth, cache, tmp_path: Path) -> None:
     proc = _cli("run", CELL, *_sets(), "--no-plot", "--out", str(tmp_path), cache=cache)
     assert proc.returncode == 0, proc.stderr
@@ -409,6 +415,7 @@ def test_renders_are_new_arrays(cell_scenario, nodes) -> None:
     assert not np.shares_memory(first["left"], first["right"])
 
 
+@pytest.mark.slow
 def test_shadow_map_size_keeps_the_truth_ranking(truth, nodes) -> None:
     """The default 1024² shadow maps rank the nodes as 2048² ones (Spearman ≥ 0.95)."""
     from scipy.stats import spearmanr

@@ -80,6 +80,7 @@ def report(cache: Path) -> inv.InvariantReport:
     return inv.bench_invariants(10, seed=1, reruns=2, cache_dir=cache, grids=(0.07,))
 
 
+@pytest.mark.slow
 def test_the_report_has_the_contract_keys_and_counts_every_run(
     report: inv.InvariantReport,
 ) -> None:
@@ -93,6 +94,7 @@ def test_the_report_has_the_contract_keys_and_counts_every_run(
         assert len(out["examples"].get(what, [])) == min(5, out[what])
 
 
+@pytest.mark.slow
 def test_a_differing_rerun_is_counted(cache: Path, report: inv.InvariantReport) -> None:
     case = inv.random_cases(1, seed=1, grids=(0.07,))[0]
     fresh = inv.InvariantReport(runs=1, by_policy={case.policy: dict.fromkeys(CONTRACT[:4], 0)})

@@ -1,8 +1,10 @@
 """The ``slow`` marker: registered, and run by default (CI runs every test).
 
 The quick loop while editing is ``python -m pytest -m "not slow"``: it deselects every test whose
-call takes over 10 s on a loaded 2-core machine. A plain ``python -m pytest`` (what ``.ci/run``
-runs) still runs them all, because nothing in pyproject's addopts deselects a marker.
+call takes over 10 s on a loaded 2-core machine, and every test of a module fixture whose set-up
+takes over 10 s (marking only some of its users would move the set-up, not save it). A plain
+``python -m pytest`` (what ``.ci/run`` runs) still runs them all, because nothing in pyproject's
+addopts deselects a marker.
 """
 
 from __future__ import annotations

@@ -57,6 +57,7 @@ def test_skimage_images_are_grey_float() -> None:
         skimage_images(["lena"])
 
 
+@pytest.mark.slow
 def test_testbed_renders_are_clean_rgb_frames() -> None:
     frames = render_frames(nodes=2, resolution=(320, 180))
     assert len(frames) == 2
@@ -86,6 +87,7 @@ def quick_report() -> dict:
     return json.loads(result.output)
 
 
+@pytest.mark.slow
 def test_bench_noise_quick_json_contract(quick_report: dict) -> None:
     r = quick_report
     assert set(r) >= {"estimators", "groups", "targets", "config"}
@@ -103,6 +105,7 @@ def test_bench_noise_quick_json_contract(quick_report: dict) -> None:
     assert r["config"]["images"][0]["shape"] == [1080, 1920]
 
 
+@pytest.mark.slow
 def test_bench_noise_quick_targets_are_pass_fail(quick_report: dict) -> None:
     targets = quick_report["targets"]
     for key in ("renders_rel_error", "textured_vs_wavelet", "ms_1080p"):
@@ -115,6 +118,7 @@ def test_bench_noise_quick_targets_are_pass_fail(quick_report: dict) -> None:
     assert all(v < 0.05 for k, v in cells.items() if k.endswith("float"))
 
 
+@pytest.mark.slow
 def test_bench_noise_table(quick_report: dict) -> None:
     text = noise_table_markdown(quick_report)
     assert "| liu2013 |" in text and "**textured**" in text and "pass" in text.lower()

@@ -19,6 +19,18 @@ NOTEBOOKS = sorted((Path(__file__).resolve().parents[1] / "notebooks").glob("*.i
 QUICK_ENV = "ETSEARCH_NOTEBOOK_QUICK"
 
 
+#: Notebooks whose run takes under 10 s; every other notebook's run is marked ``slow``.
+QUICK_NOTEBOOKS = frozenset({"03_operational_space.ipynb"})
+
+
+def _run_params() -> list[object]:
+    """One case per notebook; all but :data:`QUICK_NOTEBOOKS` marked ``slow``."""
+    return [
+        pytest.param(p, marks=() if p.name in QUICK_NOTEBOOKS else pytest.mark.slow)
+        for p in NOTEBOOKS
+    ]
+
+
 def test_there_are_notebooks() -> None:
     assert NOTEBOOKS
 
@@ -34,7 +46,7 @@ def test_notebook_is_stored_without_outputs(path: Path) -> None:
     assert not dirty, f"{path.name}: cells {dirty} hold outputs; clear them before committing"
 
 
-@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
+@pytest.mark.parametrize("path", _run_params(), ids=lambda p: p.name)
 def test_notebook_runs(path: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv(QUICK_ENV, "1")  # the kernel inherits it; monkeypatch restores it
     scratch = tmp_path / "tmp"  # the kernel's temporary folder: the notebook must leave it empty

@@ -88,6 +88,7 @@ def test_plot_result_api_returns_the_written_paths(run_dir: Path, tmp_path: Path
     assert_pngs(paths, tmp_path, RESULT_FIGURES)
 
 
+@pytest.mark.slow
 def test_run_plot_and_no_plot_still_work(tmp_path: Path) -> None:
     plain, none = tmp_path / "plain", tmp_path / "none"
     assert etsearch("run", FIG22, *COARSE, "--out", str(plain)).returncode == 0
@@ -164,6 +165,7 @@ def sweep_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return root / "o"
 
 
+@pytest.mark.slow
 def test_plot_sweep_folder_summary_and_runs(sweep_dir: Path, tmp_path: Path) -> None:
     for target in (sweep_dir, sweep_dir / "sweep.json"):
         out = etsearch("plot", str(target), "--out", str(tmp_path))

@@ -615,6 +615,7 @@ def test_surrogate_is_none_without_a_model_and_leaves_gp_state_alone() -> None:
 # --- the bench ------------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_bench_record_reports_the_ratio(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     ticks: list[tuple[int, int]] = []
     result = bench_record(

@@ -463,6 +463,7 @@ def test_oracle_regret_is_never_negative(setup) -> None:
 # --- etsearch oracle --------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_the_oracle_command_prints_the_contract(tmp_path) -> None:
     args = ["space.grid_resolution=0.06", "energy.samples=32", "energy.e_bound=400"]
     env = {**os.environ, "ETSEARCH_CACHE": str(tmp_path / "cache")}

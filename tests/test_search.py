@@ -38,6 +38,7 @@ def _setup(resolution: float) -> SearchSetup:
     return setup_search(_scenario(resolution))  # type: ignore[arg-type]
 
 
+@pytest.mark.slow
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
     resolution=st.sampled_from([0.045, 0.05, 0.06]),

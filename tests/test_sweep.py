@@ -39,6 +39,7 @@ def test_bundled_sweeps_validate(path: Path) -> None:
         load_scenario(scenario, overrides)
 
 
+@pytest.mark.slow
 def test_small_sweep_runs_and_summarises(tmp_path: Path) -> None:
     stages: set[str] = set()
     result = run_sweep(
@@ -58,6 +59,7 @@ def test_small_sweep_runs_and_summarises(tmp_path: Path) -> None:
     assert table.count("\n") == 4 and "Avg_Dis_new" in table
 
 
+@pytest.mark.slow
 def test_sweep_cli_writes_the_table(tmp_path: Path) -> None:
     out = subprocess.run(
         [
