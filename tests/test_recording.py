@@ -17,6 +17,7 @@ from rerun.chunk import RrdReader
 from rerun.error_utils import RerunWarning
 
 from etsearch import load_scenario, scenario_path
+from etsearch.bench.record import bench_record
 from etsearch.cli.app import main
 from etsearch.search.baselines import make_policy
 from etsearch.search.loop import SearchSetup, analytic_world, run_search, setup_search
@@ -25,7 +26,6 @@ from etsearch.search.world import AnalyticWorld, Measurement, MoveOutcome
 from etsearch.viz.recording import (
     RecordingError,
     RerunRecorder,
-    bench_record,
     check_record_path,
     default_blueprint,
     eye_for_nodes,

@@ -214,7 +214,7 @@ def test_bench_policies_refuses_zero_and_negative_seeds(
     for seeds in ("-5", "0"):
         code, _, err = cli(capsys, "bench", "policies", SUITE, "--seeds", seeds)
         assert code == 2 and "--seeds" in one_error_line(err)
-    from etsearch.experiments.policy_benchmark import bench_policies
+    from etsearch.bench.policies import bench_policies
 
     with pytest.raises(ArgumentError, match="--seeds 0"):
         bench_policies(SUITE, seeds=0)

@@ -90,25 +90,19 @@ def bench_plant_cmd(
 
     Example: etsearch bench plant --moves 20 --json
     """
-    import time
-
     from rich.table import Table
 
     from etsearch.assets import scenario_path
-    from etsearch.experiments.plant_validation import validate_plant
+    from etsearch.bench.plant import bench_plant
 
     scenario = load(file or str(scenario_path("paper_fig22")), set_)
-    wall, cpu = time.perf_counter(), time.process_time()
     with stage_progress() as update:
-        result = validate_plant(
+        timed = bench_plant(
             scenario,
             moves=moves,
             progress=lambda done, total: update("simulated moves, all plants", done, total),
         )
-    figures = result.to_dict() | {
-        "wall_s": time.perf_counter() - wall,
-        "cpu_s": time.process_time() - cpu,
-    }
+    result, figures = timed.result, timed.to_dict()
     if as_json:
         typer.echo(json.dumps(figures, indent=2))
     else:
@@ -158,8 +152,8 @@ def bench_record_cmd(
     Example: etsearch bench record --repeats 2 --json
     """
     from etsearch.assets import scenario_path
+    from etsearch.bench.record import bench_record
     from etsearch.dynamics.energy_rows import default_cache_dir
-    from etsearch.viz.recording import bench_record
 
     scenario = load(file or str(scenario_path("paper_fig22")), set_)
     with stage_progress() as update:
@@ -191,11 +185,8 @@ def bench_policies_cmd(
 
     Example: etsearch bench policies scenarios/policy_suite.yaml --seeds 5 --workers 2
     """
-    from etsearch.experiments.policy_benchmark import (
-        bench_policies,
-        load_suite,
-        policies_table_markdown,
-    )
+    from etsearch.bench.policies import bench_policies
+    from etsearch.experiments.policy_benchmark import load_suite, policies_table_markdown
 
     folder = out or Path("runs") / "bench" / load_suite(suite)[0].name
     check_output_dir(folder, "--out")

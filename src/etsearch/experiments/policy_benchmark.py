@@ -34,7 +34,6 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from etsearch.choices import Executor
 from etsearch.config.bundled import FileKind, not_found_hint, resolve_file
 from etsearch.config.scenario import Scenario, load_scenario, read_yaml_file
-from etsearch.dynamics.energy_rows import default_cache_dir
 from etsearch.errors import ArgumentError, ScenarioError
 from etsearch.experiments.intervals import mean_interval, wilson_interval
 from etsearch.files import check_name
@@ -45,12 +44,13 @@ __all__ = [
     "DecisionTiming",
     "PolicyMetrics",
     "SuiteConfig",
-    "bench_policies",
+    "cache_suite_matrices",
     "decision_timing",
     "load_suite",
     "policies_summary",
     "policies_table_markdown",
     "run_metrics",
+    "run_suite",
 ]
 
 #: The metrics reported per policy and scenario.
@@ -379,34 +379,23 @@ def decision_timing(
     )
 
 
-def bench_policies(
-    path: str | Path,
+def cache_suite_matrices(
+    entries: list[tuple[str, Path, dict[str, Any]]],
+    cache_dir: str,
     *,
-    seeds: int | None = None,
-    workers: int | None = None,
     executor: Executor | str = Executor.LOCAL,
+    workers: int | None = None,
     address: str | None = None,
     progress: Callable[[str, int, int], None] | None = None,
-) -> dict[str, Any]:
-    """Run every policy of a suite on every scenario over the seeds.
+) -> None:
+    """Compute every energy matrix a suite needs once, before its runs, into ``cache_dir``.
 
-    Returns:
-        ``{"suite", "seeds", "policies", "scenarios", "rows": [{"scenario", "policy", "runs",
-        <metric>: {"mean", "low", "high"}, ...}], "summary": [...]}`` (``summary``:
-        :func:`policies_summary`), ``wall_s`` and ``cpu_s`` (this process and its finished
-        workers; a Ray cluster's CPU is not counted).
+    The oracle and the multi-hop return check read all rows; they are computed in chunks on the
+    suite's executor (:func:`~etsearch.experiments.energy_matrix.compute_matrix`), one matrix
+    per distinct cache key, and only where none is cached yet.
     """
     from etsearch.experiments.energy_matrix import compute_matrix
-    from etsearch.experiments.executors import run_tasks
 
-    if seeds is not None and not 1 <= seeds <= 10_000:
-        raise ArgumentError(f"--seeds {seeds}: need 1 to 10000 seeds per cell")
-    cfg, entries = load_suite(path)
-    n_seeds = cfg.seeds if seeds is None else seeds
-    wall0, cpu0 = time.perf_counter(), _cpu_s()
-    cache_dir = str(default_cache_dir())
-    # Every energy matrix the suite needs (the oracle and the multi-hop return check read all
-    # rows) is computed once, before the runs: in chunks on the suite's executor, into the cache.
     done_keys: set[str] = set()
     for _, file, overrides in entries:
         sc = load_scenario(file, _overrides(overrides))
@@ -424,6 +413,27 @@ def bench_policies(
                 address=address,
                 progress=(lambda d, n: progress("energy", d, n)) if progress else None,
             )
+
+
+def run_suite(
+    cfg: SuiteConfig,
+    entries: list[tuple[str, Path, dict[str, Any]]],
+    n_seeds: int,
+    cache_dir: str,
+    *,
+    executor: Executor | str = Executor.LOCAL,
+    workers: int | None = None,
+    address: str | None = None,
+    progress: Callable[[str, int, int], None] | None = None,
+) -> list[dict[str, Any]]:
+    """Run every policy of a suite on every scenario over ``n_seeds`` seeds.
+
+    Returns:
+        One row per scenario and policy: ``{"scenario", "policy", "runs", <metric>: {"mean",
+        "low", "high"}, ...}`` (the metrics of :data:`METRICS`).
+    """
+    from etsearch.experiments.executors import run_tasks
+
     jobs = []
     index = []
     for name, file, overrides in entries:
@@ -440,6 +450,16 @@ def bench_policies(
         address=address,
         progress=(lambda d, n: progress("runs", d, n)) if progress else None,
     )
+    return _suite_rows(cfg, entries, index, results)
+
+
+def _suite_rows(
+    cfg: SuiteConfig,
+    entries: list[tuple[str, Path, dict[str, Any]]],
+    index: list[tuple[str, str]],
+    results: list[PolicyMetrics],
+) -> list[dict[str, Any]]:
+    """The rows of :func:`run_suite`: the runs of each scenario and policy, as intervals."""
     rows = []
     for name, _, _ in entries:
         for policy in cfg.policies:
@@ -452,26 +472,7 @@ def bench_policies(
             for metric in METRICS:
                 row[metric] = _interval([r[metric] for r in runs], metric in _FRACTIONS)
             rows.append(row)
-    out: dict[str, Any] = {
-        "suite": cfg.name,
-        "seeds": n_seeds,
-        "policies": list(cfg.policies),
-        "scenarios": [e[0] for e in entries],
-        "rows": rows,
-    }
-    out["summary"] = policies_summary(out)
-    out["wall_s"] = time.perf_counter() - wall0
-    out["cpu_s"] = _cpu_s() - cpu0
-    return out
-
-
-def _cpu_s() -> float:
-    """CPU seconds of this process and of its finished child processes (the workers)."""
-    import resource
-
-    own = resource.getrusage(resource.RUSAGE_SELF)
-    kids = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+    return rows
 
 
 def policies_table_markdown(result: dict[str, Any]) -> str:

@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 import time
 import uuid
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -41,7 +41,6 @@ __all__ = [
     "CAMERA_ENTITIES",
     "RecordingError",
     "RerunRecorder",
-    "bench_record",
     "check_record_path",
     "default_blueprint",
     "eye_for_nodes",
@@ -863,130 +862,3 @@ def _decimate(times: FloatArray, rate_hz: float) -> NDArray[np.int64]:
     slots = np.floor((t - t[0]) * rate_hz + 1e-9).astype(np.int64)
     keep = np.flatnonzero(np.diff(slots, prepend=-1) > 0)
     return np.unique(np.append(keep, t.size - 1))
-
-
-def bench_record(
-    scenario: Scenario,
-    *,
-    repeats: int = 3,
-    backend: str = "analytic",
-    cache_dir: str | Path | None = None,
-    folder: str | Path | None = None,
-    progress: Callable[[int, int], None] | None = None,
-) -> dict[str, Any]:
-    """Time the same run with and without a recording, in one process.
-
-    Each timed run is what ``etsearch run`` does: build the setup (node grid, configurations,
-    energy rows, from ``cache_dir`` when a matrix is cached there), make the world, search.
-    Plain and recorded runs alternate, ``repeats`` of each, and the medians are compared. A
-    second figure times the search alone on one warm setup (every energy row already in
-    memory), the harshest comparison.
-
-    Args:
-        scenario: The scenario.
-        repeats: Timed runs of each kind, >= 1.
-        backend: ``"analytic"`` or ``"mujoco"``.
-        cache_dir: Folder of cached energy matrices (``etsearch sweep`` writes them).
-        folder: Where the recordings go (a temporary folder by default).
-        progress: Called as ``progress(done, total)`` after each of the ``4 * repeats + 1``
-            runs, outside the timed part.
-
-    Returns:
-        ``run_s``, ``record_s`` (medians, in [s]), ``ratio`` (record_s / run_s), ``overhead_s``,
-        ``recorder_s`` (time spent inside the recorder's callbacks, median, less the energy
-        rows it priced first for the explorable set, which the policy then reads from the
-        cache) and
-        ``ratio_recorder`` ((run_s + recorder_s) / run_s, the same ratio without the noise of
-        two separate timings on a shared machine),
-        ``per_visit_ms``, ``visits``, ``rrd_bytes``, ``import_s`` (importing rerun, once per
-        process, not in the timed runs), and the same for the warm search
-        (``search_run_s``, ``search_record_s``, ``search_ratio``).
-    """
-    import tempfile
-
-    from etsearch.search.loop import run_search, setup_search
-
-    if repeats < 1:
-        raise RecordingError(f"repeats = {repeats}; need >= 1")
-    if backend not in ("analytic", "mujoco"):
-        raise RecordingError(f"backend {backend!r}; choose analytic or mujoco")
-    t_import = time.perf_counter()
-    import rerun  # a one-off cost of the process, reported apart (import_s)
-
-    import_s = time.perf_counter() - t_import
-    del rerun
-
-    def make_world(setup: SearchSetup) -> Any:
-        from etsearch.sim.backends import make_world as backend_world
-
-        return backend_world(scenario, setup, backend, cache_dir=cache_dir)
-
-    with tempfile.TemporaryDirectory() as tmp:
-        out = Path(folder) if folder is not None else Path(tmp)
-        files: list[Path] = []
-
-        busy: list[float] = []
-        done: list[int] = []
-
-        def one(record: bool, setup: SearchSetup | None = None) -> tuple[float, int]:
-            t0 = time.perf_counter()
-            s = setup if setup is not None else setup_search(scenario, cache_dir=cache_dir)
-            observer = None
-            if record:
-                files.append(out / f"bench-{len(files)}.rrd")
-                observer = RerunRecorder(files[-1])
-            run_world = make_world(s)
-            result = run_search(
-                scenario,
-                setup=s,
-                world=run_world.world,
-                observer=observer,
-                true_n=run_world.true_n,
-            )
-            run_world.close()  # the MuJoCo world frees its renderer
-            if observer is not None:
-                busy.append(observer.busy_s - observer.rows_s)
-            elapsed = time.perf_counter() - t0
-            done.append(1)
-            if progress is not None:
-                progress(len(done), 4 * repeats + 1)
-            return elapsed, len(result.path)
-
-        plain: list[float] = []
-        recorded: list[float] = []
-        visits = 0
-        for k in range(repeats):
-            order = (False, True) if k % 2 == 0 else (True, False)
-            for record in order:
-                dt, visits = one(record)
-                (recorded if record else plain).append(dt)
-        recorder_s = float(np.median(busy))
-        warm = setup_search(scenario, cache_dir=cache_dir)
-        one(False, warm)  # fill the rows cache
-        warm_plain: list[float] = []
-        warm_recorded: list[float] = []
-        for k in range(repeats):
-            order = (False, True) if k % 2 == 0 else (True, False)
-            for record in order:
-                (warm_recorded if record else warm_plain).append(one(record, warm)[0])
-        rrd_bytes = int(np.median([f.stat().st_size for f in files]))
-    run_s, record_s = float(np.median(plain)), float(np.median(recorded))
-    search_run_s, search_record_s = float(np.median(warm_plain)), float(np.median(warm_recorded))
-    return {
-        "scenario": scenario.name,
-        "backend": backend,
-        "repeats": repeats,
-        "visits": visits,
-        "run_s": run_s,
-        "record_s": record_s,
-        "ratio": record_s / run_s,
-        "overhead_s": record_s - run_s,
-        "recorder_s": recorder_s,
-        "ratio_recorder": (run_s + recorder_s) / run_s,
-        "per_visit_ms": 1e3 * (search_record_s - search_run_s) / max(visits, 1),
-        "rrd_bytes": rrd_bytes,
-        "import_s": import_s,
-        "search_run_s": search_run_s,
-        "search_record_s": search_record_s,
-        "search_ratio": search_record_s / search_run_s,
-    }
