@@ -432,7 +432,7 @@ def test_the_file_is_written_while_the_run_goes(tmp_path: Path, flush_s: float) 
 
 def test_move_timing_matches_the_energy_model() -> None:
     # The delayed step's τ_delay rule, replicated by the recorder without pricing the move.
-    from etsearch.viz.recording import _move_timing
+    from etsearch.viz.recorded_moves import move_timing
 
     setup = setup_search(_scenario(("energy.reference=delayed_step",)))
     rows = setup.rows
@@ -441,7 +441,7 @@ def test_move_timing_matches_the_energy_model() -> None:
     scaled = 0
     for a, b in pairs:
         batch = rows.model.energies(setup.configurations[a], setup.configurations[b][None, :])
-        tau, settle = _move_timing(rows, a, b)
+        tau, settle = move_timing(rows, a, b)
         assert tau == pytest.approx(float(batch.tau_delay_s[0]), rel=1e-12)
         assert settle == pytest.approx(float(batch.settling_s[0]), rel=1e-12)
         scaled += tau != rows.model.settings.tau_delay
