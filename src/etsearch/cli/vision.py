@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 from rich.table import Table
@@ -25,6 +25,9 @@ from etsearch.cli._common import (
 from etsearch.cli.reports import quantity_table, truth_rows
 from etsearch.errors import ArgumentError
 from etsearch.files import check_output_dir
+
+if TYPE_CHECKING:
+    from etsearch.experiments.precision import PrecisionResult
 
 
 @app.command()
@@ -209,17 +212,10 @@ def precision(
 
     Example: etsearch precision scenarios/cell_lighting.yaml --node 3 --frames 1,4,16 --json
     """
-    from rich.markup import escape
-
     from etsearch.experiments.precision import precision_at_node
 
     scenario = load(file, set_)
-    try:
-        ns = [int(v) for v in frames.split(",") if v.strip()]
-    except ValueError:
-        raise ArgumentError(
-            f"--frames {frames!r}: give comma-separated whole numbers, e.g. 1,4,16,64"
-        ) from None
+    ns = _frame_counts(frames)
     if out is not None:
         check_output_dir(out, "--out")
     if all_nodes:
@@ -236,17 +232,39 @@ def precision(
     report = result.to_dict()
     report["scenario"] = scenario.name
     if out is not None:
-        write_json_atomic(out / "precision.json", report)
-        if result.observable:
-            from etsearch.viz.precision import plot_precision
-
-            plot_precision(report, out / "precision.png")
+        _write_precision(report, result.observable, out)
     if as_json:
         typer.echo(json.dumps(report, indent=2))
         return
     if not result.observable:
         ui.console.print(f"node {result.node}: the marker is not observable ({result.reason})")
         return
+    _print_precision(result)
+
+
+def _frame_counts(frames: str) -> list[int]:
+    """``--frames 1,4,16``: the frame counts N, as whole numbers."""
+    try:
+        return [int(v) for v in frames.split(",") if v.strip()]
+    except ValueError:
+        raise ArgumentError(
+            f"--frames {frames!r}: give comma-separated whole numbers, e.g. 1,4,16,64"
+        ) from None
+
+
+def _write_precision(report: dict[str, Any], observable: bool, out: Path) -> None:
+    """OUT/precision.json, and OUT/precision.png where the marker is observable."""
+    write_json_atomic(out / "precision.json", report)
+    if observable:
+        from etsearch.viz.precision import plot_precision
+
+        plot_precision(report, out / "precision.png")
+
+
+def _print_precision(result: PrecisionResult) -> None:
+    """The table of ``etsearch precision`` at one node and the log-log slopes."""
+    from rich.markup import escape
+
     table = Table(
         title=f"precision at node {result.node}: depth {result.depth_m:.3f} m, "
         f"z²/(f·b) {result.depth_resolution_m_per_px * 1e3:.1f} mm/px, "

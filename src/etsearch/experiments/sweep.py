@@ -26,7 +26,6 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
-import os
 import statistics
 from collections import Counter
 from collections.abc import Callable, Mapping, Sequence
@@ -41,7 +40,8 @@ from etsearch.config.bundled import FileKind, not_found_hint, resolve_file
 from etsearch.config.scenario import Scenario, load_scenario, parse_override, read_yaml_file
 from etsearch.dynamics.energy_rows import default_cache_dir
 from etsearch.errors import ArgumentError, ScenarioError
-from etsearch.files import atomic_write_text, check_name
+from etsearch.experiments.sweep_log import RUNS_FILE, RunLog, job_key, read_runs
+from etsearch.files import check_name
 
 __all__ = [
     "RUNS_FILE",
@@ -56,9 +56,6 @@ __all__ = [
     "sweep_table_markdown",
     "with_overrides",
 ]
-
-#: The file in a sweep's output folder that holds one JSON line per finished run.
-RUNS_FILE = "runs.jsonl"
 
 Scalar = float | int | str | bool
 
@@ -339,78 +336,6 @@ def _one_run(job: tuple[str, list[str], str | None]) -> dict[str, Any]:
     }
 
 
-def job_key(scenario_sha256: str, overrides: dict[str, Any], seed: int) -> str:
-    """The stable key of one sweep run, as stored in ``runs.jsonl``.
-
-    Args:
-        scenario_sha256: SHA-256 of the base scenario file's bytes, so that runs of an edited
-            scenario are never taken for runs of the new one.
-        overrides: The run's effective overrides (``set`` merged with the row's ``vary``
-            values), dotted field -> value; the order does not matter.
-        seed: The run's seed.
-
-    Returns:
-        The SHA-256 (hex) of the canonical JSON of the three.
-    """
-    canonical = json.dumps(
-        {"scenario": scenario_sha256, "overrides": overrides, "seed": seed},
-        sort_keys=True,
-        separators=(",", ":"),
-        default=str,
-    )
-    return hashlib.sha256(canonical.encode("utf-8")).hexdigest()
-
-
-def read_runs(path: str | Path) -> dict[str, dict[str, Any]]:
-    """The finished runs in a ``runs.jsonl`` file, by job key.
-
-    Lines that do not parse (the half-written last line of a killed sweep) are skipped; when a
-    key appears twice, the first line wins.
-
-    Args:
-        path: The file; a missing file holds no runs.
-
-    Returns:
-        Job key -> the stored line (``{"key", "seed", "overrides", "run"}``).
-    """
-    path = Path(path)
-    if not path.is_file():
-        return {}
-    found: dict[str, dict[str, Any]] = {}
-    with path.open(encoding="utf-8", errors="replace") as fh:
-        for line in fh:
-            try:
-                entry = json.loads(line)
-            except json.JSONDecodeError:
-                continue
-            if (
-                isinstance(entry, dict)
-                and isinstance(entry.get("key"), str)
-                and isinstance(entry.get("run"), dict)
-            ):
-                found.setdefault(entry["key"], entry)
-    return found
-
-
-class _RunLog:
-    """Appends one JSON line per finished run to ``runs.jsonl``, flushed and fsynced."""
-
-    def __init__(self, path: Path, keep: list[dict[str, Any]]) -> None:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        # Start from a clean file holding only whole lines (a killed run may have left half of
-        # one at the end, which the next append would otherwise glue onto).
-        atomic_write_text(path, "".join(json.dumps(entry) + "\n" for entry in keep))
-        self.fh = path.open("a", encoding="utf-8")
-
-    def append(self, entry: dict[str, Any]) -> None:
-        self.fh.write(json.dumps(entry) + "\n")
-        self.fh.flush()
-        os.fsync(self.fh.fileno())
-
-    def close(self) -> None:
-        self.fh.close()
-
-
 def run_sweep(
     path: str | Path,
     *,
@@ -456,12 +381,61 @@ def run_sweep(
         ExecutorError: A run still failed after ``retries`` retries, or the executor cannot
             start. The runs finished before it stay in ``runs.jsonl``.
     """
-    from etsearch.experiments.executors import run_tasks
-
     if resume and out_dir is None:
         raise ScenarioError("resume needs out_dir, the folder that holds runs.jsonl")
     cfg, scenario_file = load_sweep(path)
-    cfg = with_overrides(cfg, overrides, seeds)
+    plan = _plan(with_overrides(cfg, overrides, seeds), scenario_file)
+    log_path = Path(out_dir) / RUNS_FILE if out_dir is not None else None
+    stored = read_runs(log_path) if resume and log_path is not None else {}
+    results: list[dict[str, Any] | None] = [
+        dict(stored[k]["run"]) if k in stored else None for k in plan.keys
+    ]
+    todo = [i for i, r in enumerate(results) if r is None]
+    if plan.cache_dir is not None:
+        _matrices_first(
+            [plan.firsts[i // len(plan.seed_list)] for i in todo],
+            plan.cache_dir,
+            executor=executor,
+            workers=workers,
+            address=address,
+            retries=retries,
+            progress=progress,
+        )
+    log = RunLog(log_path, list(stored.values())) if log_path is not None else None
+    try:
+        _run_todo(
+            plan,
+            todo,
+            results,
+            log,
+            executor=executor,
+            workers=workers,
+            address=address,
+            retries=retries,
+            progress=progress,
+        )
+    finally:
+        if log is not None:
+            log.close()
+    return _report(plan, results)
+
+
+@dataclass(frozen=True)
+class _SweepPlan:
+    """Every run of a sweep: one job and one key per (combination, seed), combination-major."""
+
+    cfg: SweepConfig
+    scenario_file: Path
+    seed_list: list[int]
+    combos: list[dict[str, Any]]
+    cache_dir: str | None
+    jobs: list[tuple[str, list[str], str | None]]
+    keys: list[str]
+    firsts: list[Scenario]  # the scenario of each combination (its first seed's)
+
+
+def _plan(cfg: SweepConfig, scenario_file: Path) -> _SweepPlan:
+    """The jobs and keys of the sweep; every combination is validated as it is loaded."""
     scenario_sha = hashlib.sha256(scenario_file.read_bytes()).hexdigest()
     seed_list = cfg.seed_list()
     combos = cfg.combinations() or [{}]
@@ -476,65 +450,68 @@ def run_sweep(
         for s in seed_list:
             jobs.append((str(scenario_file), [*overrides, f"seed={s}"], cache_dir))
             keys.append(job_key(scenario_sha, effective, s))
-    log_path = Path(out_dir) / RUNS_FILE if out_dir is not None else None
-    stored = read_runs(log_path) if resume and log_path is not None else {}
-    results: list[dict[str, Any] | None] = [
-        dict(stored[k]["run"]) if k in stored else None for k in keys
-    ]
-    todo = [i for i, r in enumerate(results) if r is None]
-    if cache_dir is not None:
-        _matrices_first(
-            [firsts[i // len(seed_list)] for i in todo],
-            cache_dir,
-            executor=executor,
-            workers=workers,
-            address=address,
-            retries=retries,
-            progress=progress,
-        )
-    log = _RunLog(log_path, list(stored.values())) if log_path is not None else None
-    resumed = len(jobs) - len(todo)
+    return _SweepPlan(cfg, scenario_file, seed_list, combos, cache_dir, jobs, keys, firsts)
+
+
+def _run_todo(
+    plan: _SweepPlan,
+    todo: list[int],
+    results: list[dict[str, Any] | None],
+    log: RunLog | None,
+    *,
+    executor: Executor | str,
+    workers: int | None,
+    address: str | None,
+    retries: int,
+    progress: Callable[[str, int, int], None] | None,
+) -> None:
+    """Run the jobs ``todo`` into ``results``, each logged as soon as it finishes."""
+    from etsearch.experiments.executors import run_tasks
+
+    cfg, seed_list = plan.cfg, plan.seed_list
+    resumed = len(plan.jobs) - len(todo)
 
     def finished(n: int, run: dict[str, Any]) -> None:
         i = todo[n]
         results[i] = run
         if log is not None:
-            combo = combos[i // len(seed_list)]
+            combo = plan.combos[i // len(seed_list)]
             seed = seed_list[i % len(seed_list)]
             overrides = {**cfg.set, **combo}
-            log.append({"key": keys[i], "seed": seed, "overrides": overrides, "run": run})
+            log.append({"key": plan.keys[i], "seed": seed, "overrides": overrides, "run": run})
 
     def runs_done(done: int, total: int) -> None:
         if progress is not None:
-            progress("runs", resumed + done, len(jobs))
+            progress("runs", resumed + done, len(plan.jobs))
 
-    try:
-        run_tasks(
-            _one_run,
-            [jobs[i] for i in todo],
-            executor=executor,
-            workers=workers,
-            address=address,
-            retries=retries,
-            progress=runs_done,
-            on_result=finished,
-        )
-    finally:
-        if log is not None:
-            log.close()
+    run_tasks(
+        _one_run,
+        [plan.jobs[i] for i in todo],
+        executor=executor,
+        workers=workers,
+        address=address,
+        retries=retries,
+        progress=runs_done,
+        on_result=finished,
+    )
+
+
+def _report(plan: _SweepPlan, results: list[dict[str, Any] | None]) -> SweepReport:
+    """One row per combination over its seeds; each run tagged with its combination."""
+    seed_list = plan.seed_list
     runs_all = [r for r in results if r is not None]
     rows = []
-    for c, combo in enumerate(combos):
+    for c, combo in enumerate(plan.combos):
         runs = runs_all[c * len(seed_list) : (c + 1) * len(seed_list)]
         rows.append(SweepRow.from_runs(combo, runs))
         for r in runs:
             r.update(combo)
     return SweepReport(
-        name=cfg.name,
-        scenario=str(scenario_file),
+        name=plan.cfg.name,
+        scenario=str(plan.scenario_file),
         seeds=tuple(seed_list),
-        vary=dict(cfg.vary),
-        set=dict(cfg.set),
+        vary=dict(plan.cfg.vary),
+        set=dict(plan.cfg.set),
         rows=tuple(rows),
         runs=tuple(runs_all),
     )

@@ -152,7 +152,36 @@ def build_cell(
         raise ModelError(f"unknown light rig {light_rig!r}; choose one of {', '.join(LIGHT_RIGS)}")
     spec = mujoco.MjSpec.from_file(str(model_path("cell")))
     spec.option.timestep = timestep
-    urdf = isinstance(geometry, ArmCell)
+    tool_home = _attach_arms(spec, geometry, tool_length)
+    cam_joints, tool_joints = _arm_joints(spec, "cam_"), _arm_joints(spec, "tool_")
+    if motors.joints != len(cam_joints):
+        raise ModelError(
+            f"the drive train has {motors.joints} joints, the camera arm {len(cam_joints)}"
+        )
+    _add_drives(spec, cam_joints, motors, friction_Nm)
+    for body in spec.bodies:
+        if body.name.startswith("tool_") or (gravity_balanced and body.name.startswith("cam_")):
+            body.gravcomp = 1.0
+    _scale_links(spec, isinstance(geometry, ArmCell), link_mass_scale)
+    _add_payload(spec, payload_kg)
+    for cam in ("cam_zed2_left", "cam_zed2_right"):
+        spec.camera(cam).resolution = [int(resolution[0]), int(resolution[1])]
+    _set_lights(spec, geometry, light_rig, light_scale, headlight)
+    try:
+        model = spec.compile()
+    except ValueError as exc:
+        raise ModelError(f"MuJoCo could not compile the cell: {exc}") from exc
+    return _compiled_cell(model, cam_joints, tool_joints, tool_home, motor_torque_limit)
+
+
+def _attach_arms(
+    spec: mujoco.MjSpec, geometry: SpaceGeometry | ArmCell, tool_length: float
+) -> NDArray[np.float64]:
+    """Attach the camera arm (prefix ``cam_``) and the tool arm (``tool_``), place the marker.
+
+    Returns:
+        The tool arm's holding joints, in [rad].
+    """
     if isinstance(geometry, ArmCell):
         cam_spec = arm_mjspec(geometry.robot)
         tool_spec = arm_mjspec(geometry.robot, tool_length=geometry.tool_length)
@@ -170,12 +199,13 @@ def build_cell(
     tool_frame = spec.worldbody.add_frame(pos=[geometry.tool_base_x, 0.0, 0.0], quat=[0, 0, 0, 1])
     tool_frame.attach_body(tool_root, "tool_", "")
     spec.body("marker").pos = [geometry.L_M, 0.0, 0.0]
-    cam_joints, tool_joints = _arm_joints(spec, "cam_"), _arm_joints(spec, "tool_")
-    if motors.joints != len(cam_joints):
-        raise ModelError(
-            f"the drive train has {motors.joints} joints, the camera arm {len(cam_joints)}"
-        )
+    return tool_home
 
+
+def _add_drives(
+    spec: mujoco.MjSpec, cam_joints: list[str], motors: MotorParameters, friction_Nm: float
+) -> None:
+    """The camera arm's reflected armature and damping, dry friction, one motor per joint."""
     for k, name in enumerate(cam_joints):
         joint = spec.joint(name)
         joint.armature = float(motors.r[k] ** 2 * motors.J_m[k])
@@ -189,23 +219,29 @@ def build_cell(
             gear=[float(motors.r[k]), 0, 0, 0, 0, 0],
             ctrllimited=False,  # the drive limits the current (etsearch.sim.plant)
         )
-    for body in spec.bodies:
-        if body.name.startswith("tool_") or (gravity_balanced and body.name.startswith("cam_")):
-            body.gravcomp = 1.0
+
+
+def _scale_links(spec: mujoco.MjSpec, urdf: bool, link_mass_scale: float) -> None:
+    """Scale the mass and inertia of the camera arm's links (a model mismatch)."""
     if not (np.isfinite(link_mass_scale) and link_mass_scale > 0.0):
         raise ModelError(f"link_mass_scale = {link_mass_scale!r}: must be finite and > 0")
-    if link_mass_scale != 1.0:
-        if urdf:
-            # the URDF links carry explicit inertials; the camera's own body keeps its mass
-            for body in spec.bodies:
-                if body.name.startswith("cam_") and body.name != "cam_zed2":
-                    body.mass = body.mass * link_mass_scale
-                    body.inertia = np.asarray(body.inertia) * link_mass_scale
-        else:
-            # the links' inertias come from their geoms' masses: scaling those scales both
-            for k in range(1, 7):
-                for geom in spec.body(f"cam_link{k}").geoms:
-                    geom.mass = geom.mass * link_mass_scale
+    if link_mass_scale == 1.0:
+        return
+    if urdf:
+        # the URDF links carry explicit inertials; the camera's own body keeps its mass
+        for body in spec.bodies:
+            if body.name.startswith("cam_") and body.name != "cam_zed2":
+                body.mass = body.mass * link_mass_scale
+                body.inertia = np.asarray(body.inertia) * link_mass_scale
+    else:
+        # the links' inertias come from their geoms' masses: scaling those scales both
+        for k in range(1, 7):
+            for geom in spec.body(f"cam_link{k}").geoms:
+                geom.mass = geom.mass * link_mass_scale
+
+
+def _add_payload(spec: mujoco.MjSpec, payload_kg: float) -> None:
+    """An extra mass of ``payload_kg`` [kg] on the camera body (a model mismatch)."""
     if payload_kg > 0.0:
         body = spec.body("cam_zed2")
         body.add_geom(
@@ -217,8 +253,16 @@ def build_cell(
             conaffinity=0,
             rgba=[0.8, 0.8, 0.2, 1],
         )
-    for cam in ("cam_zed2_left", "cam_zed2_right"):
-        spec.camera(cam).resolution = [int(resolution[0]), int(resolution[1])]
+
+
+def _set_lights(
+    spec: mujoco.MjSpec,
+    geometry: SpaceGeometry | ArmCell,
+    light_rig: str,
+    light_scale: float,
+    headlight: float,
+) -> None:
+    """The light rig's intensities, its work lamp (aimed at the marker) and the headlight."""
     scale = np.asarray(LIGHT_RIGS[LightRig(light_rig)], dtype=float) * light_scale
     for light, factor in zip(
         ("window", "spot_marker", "spot_left", "spot_right"), scale[:4], strict=True
@@ -238,10 +282,16 @@ def build_cell(
         )
     spec.visual.headlight.diffuse = [headlight] * 3
     spec.visual.headlight.ambient = [0.5 * headlight] * 3
-    try:
-        model = spec.compile()
-    except ValueError as exc:
-        raise ModelError(f"MuJoCo could not compile the cell: {exc}") from exc
+
+
+def _compiled_cell(
+    model: mujoco.MjModel,
+    cam_joints: list[str],
+    tool_joints: list[str],
+    tool_home: NDArray[np.float64],
+    motor_torque_limit: float,
+) -> Cell:
+    """The compiled model with the arms' qpos and dof addresses and the motors' ids."""
 
     def addr(names: list[str], kind: str) -> NDArray[np.int64]:
         ids = [model.joint(n).id for n in names]

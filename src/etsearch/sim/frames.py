@@ -151,6 +151,21 @@ def _combine(values: list[float]) -> float:
     return math.sqrt(sum(v * v for v in values) / len(values))
 
 
+@dataclass
+class _Taken:
+    """What :meth:`FrameTaker.measure` has taken so far, per eye (see :class:`NodeFrames`)."""
+
+    clean: dict[str, Image] = field(default_factory=dict)
+    noisy: dict[str, Image] = field(default_factory=dict)
+    truths: dict[str, float] = field(default_factory=dict)
+    estimates: dict[str, float] = field(default_factory=dict)
+    exposures: dict[str, Exposure] = field(default_factory=dict)
+    offsets: dict[str, tuple[int, int]] = field(default_factory=dict)
+    regions: dict[str, Window] = field(default_factory=dict)
+    patches: int = 0
+    has_patches: bool = False
+
+
 class FrameTaker:
     """Renders, corrupts and measures the stereo camera's frames.
 
@@ -417,11 +432,23 @@ class FrameTaker:
                 :attr:`window_eyes`: those are rendered only around it (see
                 :meth:`window_around`). Without it they are rendered whole.
         """
-        from etsearch.vision.noise import estimate_sigma
-
         seeds = rng.integers(0, 2**63, size=len(EYES))
         streams = {eye: np.random.default_rng(int(s)) for eye, s in zip(EYES, seeds, strict=True)}
         position = self.optical_centre(data)
+        whole, cut = self._plan_eyes(data, windows)
+        taken = _Taken()
+        full = self.render(data, tuple(whole)) if whole else {}
+        for eye in EYES:
+            if eye in cut:
+                self._take_window(data, eye, cut[eye], position, streams[eye], taken)
+            elif eye in full:
+                self._take_whole(data, eye, full[eye], position, streams[eye], taken)
+        return self._node_frames(node, taken)
+
+    def _plan_eyes(
+        self, data: mujoco.MjData, windows: Mapping[str, Window | None] | None
+    ) -> tuple[list[str], dict[str, Window]]:
+        """Which eyes :meth:`measure` renders whole, and the windows of those it renders cut."""
         whole: list[str] = []
         cut: dict[str, Window] = {}
         for eye in EYES:
@@ -435,80 +462,91 @@ class FrameTaker:
                     cut[eye] = win
             elif eye in self.rendered_eyes:
                 whole.append(eye)
-        clean: dict[str, Image] = {}
-        noisy: dict[str, Image] = {}
-        truths: dict[str, float] = {}
-        estimates: dict[str, float] = {}
-        exposures: dict[str, Exposure] = {}
-        offsets: dict[str, tuple[int, int]] = {}
-        regions: dict[str, Window] = {}
-        full = self.render(data, tuple(whole)) if whole else {}
-        patches = 0
-        has_patches = False
-        for eye in EYES:
-            eye_rng = streams[eye]
-            if eye in cut:
-                crop, region = self.render_window(data, eye, cut[eye])
-                roi = self.metering_roi(data, eye)
-                if roi is not None:
-                    roi = to_local(roi, (region[0], region[2]))
-                _, view, truth, exposure = self.corrupt(crop, position, eye_rng, roi)
-                truths[eye] = truth
-                if exposure is not None:
-                    exposures[eye] = exposure
-                regions[eye] = region
-                if eye in self.rendered_eyes:  # a recording wants the whole frame: paste
-                    whole_clean = self.render(data, (eye,))[eye]
-                    whole_noisy = self.corrupt(
-                        whole_clean, position, eye_rng, self.metering_roi(data, eye)
-                    )[1].copy()
-                    rows, cols = slice(region[0], region[1]), slice(region[2], region[3])
-                    whole_clean[rows, cols] = crop
-                    whole_noisy[rows, cols] = view
-                    clean[eye], noisy[eye] = whole_clean, whole_noisy
-                else:
-                    clean[eye], noisy[eye] = crop, view
-                    offsets[eye] = (region[0], region[2])
-                continue
-            if eye not in full:
-                continue
-            img = full[eye]
-            clean[eye] = img
-            regions[eye] = (0, self.height, 0, self.width)
-            roi = self.metering_roi(data, eye)
-            frame, view, truth, exposure = self.corrupt(img, position, eye_rng, roi)
-            noisy[eye] = view
-            truths[eye] = truth
-            if exposure is not None:
-                exposures[eye] = exposure
-            if eye not in self.eyes:
-                continue
-            second = None
-            if self.estimator == "two_frame":
-                second = self.corrupt(img, position, eye_rng, roi)[0]
-            with stage("estimate"):
-                est = estimate_sigma(frame, self.estimator, second=second, channel=self.channel)
-            estimates[eye] = float(est.sigma)
-            if est.patches is not None:
-                patches += int(est.patches)
-                has_patches = True
-        sigma_hat = _combine([estimates[e] for e in self.eyes])
-        sigma_true = _combine([truths[e] for e in self.eyes])
+        return whole, cut
+
+    def _take_window(
+        self,
+        data: mujoco.MjData,
+        eye: str,
+        window: Window,
+        position: FloatArray,
+        eye_rng: np.random.Generator,
+        taken: _Taken,
+    ) -> None:
+        """Render ``eye`` around ``window`` and corrupt it (the whole frame too for a recording)."""
+        crop, region = self.render_window(data, eye, window)
+        roi = self.metering_roi(data, eye)
+        if roi is not None:
+            roi = to_local(roi, (region[0], region[2]))
+        _, view, truth, exposure = self.corrupt(crop, position, eye_rng, roi)
+        taken.truths[eye] = truth
+        if exposure is not None:
+            taken.exposures[eye] = exposure
+        taken.regions[eye] = region
+        if eye in self.rendered_eyes:  # a recording wants the whole frame: paste
+            whole_clean = self.render(data, (eye,))[eye]
+            whole_noisy = self.corrupt(
+                whole_clean, position, eye_rng, self.metering_roi(data, eye)
+            )[1].copy()
+            rows, cols = slice(region[0], region[1]), slice(region[2], region[3])
+            whole_clean[rows, cols] = crop
+            whole_noisy[rows, cols] = view
+            taken.clean[eye], taken.noisy[eye] = whole_clean, whole_noisy
+        else:
+            taken.clean[eye], taken.noisy[eye] = crop, view
+            taken.offsets[eye] = (region[0], region[2])
+
+    def _take_whole(
+        self,
+        data: mujoco.MjData,
+        eye: str,
+        img: Image,
+        position: FloatArray,
+        eye_rng: np.random.Generator,
+        taken: _Taken,
+    ) -> None:
+        """Corrupt the whole frame ``img`` of ``eye``; estimate σ on it when ``eye`` is measured."""
+        from etsearch.vision.noise import estimate_sigma
+
+        taken.clean[eye] = img
+        taken.regions[eye] = (0, self.height, 0, self.width)
+        roi = self.metering_roi(data, eye)
+        frame, view, truth, exposure = self.corrupt(img, position, eye_rng, roi)
+        taken.noisy[eye] = view
+        taken.truths[eye] = truth
+        if exposure is not None:
+            taken.exposures[eye] = exposure
+        if eye not in self.eyes:
+            return
+        second = None
+        if self.estimator == "two_frame":
+            second = self.corrupt(img, position, eye_rng, roi)[0]
+        with stage("estimate"):
+            est = estimate_sigma(frame, self.estimator, second=second, channel=self.channel)
+        taken.estimates[eye] = float(est.sigma)
+        if est.patches is not None:
+            taken.patches += int(est.patches)
+            taken.has_patches = True
+
+    def _node_frames(self, node: int, taken: _Taken) -> NodeFrames:
+        """The record of one measurement: σ and N over the measured eye(s), and every frame."""
+        sigma_hat = _combine([taken.estimates[e] for e in self.eyes])
+        sigma_true = _combine([taken.truths[e] for e in self.eyes])
         return NodeFrames(
             node=int(node),
-            clean=clean,
-            noisy=noisy,
+            clean=taken.clean,
+            noisy=taken.noisy,
             sigma_estimate=sigma_hat,
             sigma_true=sigma_true,
             N=float(frames_needed(sigma_hat, self.sigma_target)),
             N_true=float(frames_needed(sigma_true, self.sigma_target)),
-            estimates=estimates,
-            truths=truths,
-            exposures=exposures,
-            patches=patches if has_patches else None,
+            estimates=taken.estimates,
+            truths=taken.truths,
+            exposures=taken.exposures,
+            patches=taken.patches if taken.has_patches else None,
             estimator=self.estimator,
-            offsets=offsets,
-            regions=regions,
+            offsets=taken.offsets,
+            regions=taken.regions,
         )
 
     def expected(
