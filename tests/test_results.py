@@ -17,7 +17,7 @@ from etsearch.experiments.policy_benchmark import METRICS, PolicyMetrics, run_me
 from etsearch.experiments.sweep import SweepReport, SweepRow
 from etsearch.search.loop import SearchSetup, analytic_world, run_search, setup_search
 from etsearch.search.world import MeasuredMove, Measurement, MoveOutcome
-from etsearch.sim.moves import _SettleDetector
+from etsearch.sim.move_control import SettleDetector
 
 
 @cache
@@ -108,7 +108,7 @@ def test_mujoco_world_returns_typed_results() -> None:
 
 def test_settle_detector_by_hand() -> None:
     q_b, dq = np.array([1.0, 0, 0, 0, 0, 0]), np.array([1.0, 0, 0, 0, 0, 0])
-    det = _SettleDetector(q_b, dq, band=0.05, hold_s=0.2, timeout_s=1.0)
+    det = SettleDetector(q_b, dq, band=0.05, hold_s=0.2, timeout_s=1.0)
     q = np.zeros((5, 6))
     # t = 0 (for the speed), then 10 % off (out), in the band since 0.2, 2 % over, 1 % under
     q[:, 0] = [0.5, 0.9, 0.97, 1.02, 0.99]
@@ -116,18 +116,18 @@ def test_settle_detector_by_hand() -> None:
     assert det.settled and not det.stalled and det.t_settle == 0.2
     assert det.at_rest(q_b, np.zeros(6)) and not det.at_rest(q_b, np.full(6, 1e-3))
     assert not det.at_rest(np.full(6, 0.5), np.zeros(6))  # at rest, but outside the band
-    late = _SettleDetector(q_b, dq, band=0.05, hold_s=0.2, timeout_s=1.0)
+    late = SettleDetector(q_b, dq, band=0.05, hold_s=0.2, timeout_s=1.0)
     moving = np.zeros((11, 6))
     moving[:, 0] = np.linspace(0.0, 0.5, 11)
     assert late.scan(moving, 1, 0.1) and not late.settled and late.t_settle == 1.0
     # at rest 10 % short of the target from t = 0.1: stalled once that has lasted 0.2 s
-    stuck = _SettleDetector(q_b, dq, band=0.05, hold_s=0.2, timeout_s=1.0)
+    stuck = SettleDetector(q_b, dq, band=0.05, hold_s=0.2, timeout_s=1.0)
     still = np.zeros((6, 6))
     still[:, 0] = [0.8, 0.9, 0.9, 0.9, 0.9, 0.9]
     assert stuck.scan(still, 1, 0.1) and stuck.stalled and not stuck.settled
     assert stuck.t_settle == pytest.approx(0.2)
     # ... but not before the reference has arrived
-    early = _SettleDetector(q_b, dq, band=0.05, hold_s=0.2, timeout_s=1.0, end_min=10.0)
+    early = SettleDetector(q_b, dq, band=0.05, hold_s=0.2, timeout_s=1.0, end_min=10.0)
     assert not early.scan(still, 1, 0.1) and not early.stalled
 
 

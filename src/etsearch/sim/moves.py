@@ -50,18 +50,19 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from etsearch.dynamics.energy import COULOMB_SMOOTHING_RAD_S
 from etsearch.dynamics.reference import SmoothResponse, min_jerk
 from etsearch.dynamics.trajectory import joint_response
-from etsearch.errors import ModelError
 from etsearch.robot.motors import MotorParameters
 from etsearch.sim.cell import Cell
+from etsearch.sim.move_control import (
+    NominalController,
+    SettleDetector,
+    StepLog,
+    contiguous_slice,
+)
 from etsearch.sim.plant import DriveLoop
 
 __all__ = ["CHECK_STEPS", "CellSimulator", "SimMove", "SimTiming"]
-
-#: Joint speed below which the arm counts as at rest, in [rad/s].
-REST_SPEED = 1e-4
 
 #: Steps between two checks of settling and rest (5 ms at the default 0.5 ms step): the
 #: settling time is found exactly on the logged angles; only the end of the dwell waits for
@@ -199,9 +200,9 @@ class CellSimulator:
         self.last_move: SimMove | None = None
         self.timing = SimTiming()
         self._site = self.model.site("cam_optical_center").id
-        self._qs = _as_slice(cell.cam_qpos)
-        self._vs = _as_slice(cell.cam_dof)
-        self._us = _as_slice(cell.actuators)
+        self._qs = contiguous_slice(cell.cam_qpos)
+        self._vs = contiguous_slice(cell.cam_dof)
+        self._us = contiguous_slice(cell.actuators)
         current_limit = np.minimum(motors.I_peak, cell.motor_torque_limit / motors.K_m)
         self.drives = DriveLoop(motors, self.plant, self.model.opt.timestep, current_limit)
 
@@ -264,10 +265,10 @@ class CellSimulator:
         q_b = np.asarray(q_b, dtype=float)
         q_a = self.q
         dq = q_b - q_a
-        controller = _Controller(
+        controller = NominalController(
             self.pin_model, self.pin_data, self.motors, self.tau_in, dt, self.drives.ref
         )
-        detector = _SettleDetector(
+        detector = SettleDetector(
             q_b, dq, self.band, self.hold_s, self.timeout_s, 0.0 if smooth is None else smooth.end_s
         )
         # After the move settles, the controller keeps tracking until the arm is at rest at q_b
@@ -279,7 +280,7 @@ class CellSimulator:
             dwell_max, end_min = 1.0 + smooth.duration, smooth.end_s
         n_steps = math.ceil(self.timeout_s / dt) + math.ceil(dwell_max / dt)
         refs = self._reference(q_a, dq, tau_delay, smooth)
-        log = _StepLog(n_steps, q_a, self.drives.current)
+        log = StepLog(n_steps, q_a, self.drives.current)
         k = self._run(refs, q_b, controller, detector, log, n_steps, dwell_max, end_min)
         self.last_move = self._result(log, k, q_a, dq, q_b, tau_delay, smooth, detector, end_min)
         return self.last_move
@@ -288,9 +289,9 @@ class CellSimulator:
         self,
         refs: FloatArray,
         q_b: FloatArray,
-        controller: _Controller,
-        detector: _SettleDetector,
-        log: _StepLog,
+        controller: NominalController,
+        detector: SettleDetector,
+        log: StepLog,
         n_steps: int,
         dwell_max: float,
         end_min: float,
@@ -356,14 +357,14 @@ class CellSimulator:
 
     def _result(
         self,
-        log: _StepLog,
+        log: StepLog,
         k: int,
         q_a: FloatArray,
         dq: FloatArray,
         q_b: FloatArray,
         tau_delay: float,
         smooth: SmoothResponse | None,
-        detector: _SettleDetector,
+        detector: SettleDetector,
         end_min: float,
     ) -> SimMove:
         """The figures of a move that took ``k`` steps."""
@@ -414,220 +415,3 @@ class CellSimulator:
         step = max(1, round(1.0 / (self.trajectory_hz * dt)))
         keep = np.unique(np.append(np.arange(0, tt.size, step), tt.size - 1))
         return tt[keep], q_arr[keep]
-
-
-def _as_slice(index: NDArray[np.int64]) -> slice:
-    """The slice of contiguous addresses (so that indexing gives a view into MjData).
-
-    Raises:
-        ModelError: The addresses are not contiguous (the cell puts the camera arm first).
-    """
-    idx = np.asarray(index)
-    if not (idx.size and np.array_equal(idx, np.arange(idx[0], idx[0] + idx.size))):
-        raise ModelError(f"the camera arm's addresses {idx.tolist()} are not contiguous")
-    return slice(int(idx[0]), int(idx[0]) + idx.size)
-
-
-class _StepLog:
-    """Preallocated per-step logs of one move (rows past the last step are never read).
-
-    Attributes:
-        q: Joint angles after each step (row 0: the start), shape (n + 1, 6), in [rad].
-        current: Winding currents after each step (row 0: the start), shape (n + 1, 6), [A].
-        power: Mean electrical power of each step, shape (n, 6), in [W].
-        voltage: Voltage of each step, shape (n, 6), in [V].
-        ref: Current reference of each step (after its clip), shape (n, 6), in [A].
-    """
-
-    def __init__(self, n: int, q0: FloatArray, i0: FloatArray) -> None:
-        j = np.size(q0)
-        self.q = np.empty((n + 1, j))
-        self.current = np.empty((n + 1, j))
-        self.power = np.empty((n, j))
-        self.voltage = np.empty((n, j))
-        self.ref = np.empty((n, j))
-        self.q[0] = q0
-        self.current[0] = i0
-
-
-class _Controller:
-    """The paper's controller on the nominal model: feedback linearisation (31), Youla G_c(s).
-
-    G_c(s) = (3/τ²)(s + 1/(3τ))/(s + 3/τ) (erratum 1), its lead state integrated exactly over
-    each physics step (zero-order hold on the error); the torque demand uses the nominal model
-    plus the nominal motor-side inertia, damping and Coulomb friction,
-    u = M̂(q) v + Ĥ(q, q̇) + r² Ĵ_m v + r² B̂_m q̇ + r τ̂_c tanh(r q̇/ω_c), and the current
-    reference is i* = u / (r K̂_m). Both linear parts are one matrix product each on a stacked
-    state: [v, x'] = A [x, e] and i* = K_i [v, x', q̇, sgn, rnea].
-
-    Args:
-        pin_model: The nominal camera-arm model.
-        pin_data: Its Pinocchio data.
-        motors: Nominal motor and gear parameters.
-        tau_in: Controller time constant τ, in [s].
-        dt: Physics step, in [s].
-        out: Where to write the current reference, shape (6,), contiguous (the drives' ``ref``).
-
-    Attributes:
-        sign: The smoothed sign of the motor speeds of the last step, tanh(r q̇/ω_c), (6,).
-    """
-
-    def __init__(
-        self,
-        pin_model: pin.Model,
-        pin_data: pin.Data,
-        motors: MotorParameters,
-        tau_in: float,
-        dt: float,
-        out: FloatArray,
-    ) -> None:
-        self.pin_model, self.pin_data, self.motors = pin_model, pin_data, motors
-        tau = tau_in
-        gain, zero, pole = 3.0 / tau**2, 1.0 / (3.0 * tau), 3.0 / tau
-        a_lead = math.exp(-pole * dt)
-        b_lead = (1.0 - a_lead) / pole
-        n = motors.joints
-        eye = np.eye(n)
-        self._A = np.block([[gain * (zero - pole) * eye, gain * eye], [a_lead * eye, b_lead * eye]])
-        to_current = 1.0 / (motors.r * motors.K_m)
-        coulomb = motors.r * motors.tau_c
-        self._K_i = np.hstack(
-            [
-                eye * motors.r**2 * motors.J_m * to_current,  # v
-                eye * 0.0,  # x'
-                eye * motors.r**2 * motors.B_m * to_current,  # q̇
-                eye * coulomb * to_current,  # sgn
-                eye * to_current,  # rnea
-            ]
-        )
-        self._xe = np.zeros(2 * n)  # [x, e]
-        self._z = np.zeros(5 * n)  # [v, x', q̇, sgn, rnea]
-        self.x, self._err = self._xe[0:n], self._xe[n : 2 * n]
-        self._vx, self.v = self._z[0 : 2 * n], self._z[0:n]
-        self._qd, self.sign = self._z[2 * n : 3 * n], self._z[3 * n : 4 * n]
-        self._rnea = self._z[4 * n : 5 * n]
-        self._n = n
-        self._speed_gain = motors.r / COULOMB_SMOOTHING_RAD_S
-        self._out = out
-
-    def step(self, ref: FloatArray, q: FloatArray, qd: FloatArray) -> None:
-        """One control step: writes the current reference i* = u / (r K̂_m) into ``out``.
-
-        Args:
-            ref: The reference, shape (6,), in [rad].
-            q: Joint angles, shape (6,), in [rad].
-            qd: Joint speeds, shape (6,), in [rad/s].
-        """
-        np.subtract(ref, q, out=self._err)
-        np.dot(self._A, self._xe, out=self._vx)
-        self.x[:] = self._z[self._n : 2 * self._n]
-        self._qd[:] = qd
-        np.multiply(self._speed_gain, qd, out=self.sign)
-        np.tanh(self.sign, out=self.sign)
-        self._rnea[:] = pin.rnea(self.pin_model, self.pin_data, q, qd, self.v)  # M̂ v + Ĥ
-        np.dot(self._K_i, self._z, out=self._out)
-
-
-class _SettleDetector:
-    """Tells when a move has settled: every joint within the band for a while.
-
-    The band is a fraction of the move's largest joint step, |q_j − q_b,j| <= band max_k |Δq_k|
-    on every joint. For the designed response (every joint follows the same unit response) that
-    is the same time as a band on each joint's own step; for a plant that differs from the model
-    it does not ask a joint with a tiny step to reach a tolerance far below the steady-state
-    error that the paper's controller (no integral action) leaves under a constant disturbance
-    such as an unmodelled payload.
-
-    Args:
-        q_b: Target joint angles, shape (6,), in [rad].
-        dq: The step q_b − q_a, shape (6,), in [rad].
-        band: Settling band, a fraction of the largest joint step.
-        hold_s: How long the joints must stay in the band, in [s].
-        timeout_s: Longest move, in [s].
-        end_min: When the reference has arrived, in [s]; the arm cannot stall before.
-
-    A plant that differs from the model may come to rest outside the band (the paper's
-    controller has no integral action: an unmodelled payload leaves a steady-state error that
-    can exceed 3 % of a short move). Such a move is over when every joint speed has stayed below
-    :data:`REST_SPEED` for ``hold_s`` after ``end_min``: it did not settle (``settled`` False,
-    ``stalled`` True) and ``t_settle`` is when it came to rest. The camera has stopped and takes
-    its frame there; waiting for the timeout would only count 30 s of holding current.
-
-    Attributes:
-        settled: Whether the move has settled in the band.
-        stalled: Whether it came to rest outside the band.
-        t_settle: The settling time, in [s]: when the joints entered the band for good, when the
-            arm came to rest outside it, or the time the move timed out (``timeout_s`` until one
-            of them happens).
-    """
-
-    def __init__(
-        self,
-        q_b: FloatArray,
-        dq: FloatArray,
-        band: float,
-        hold_s: float,
-        timeout_s: float,
-        end_min: float = 0.0,
-    ) -> None:
-        self.q_b, self.dq = q_b, dq
-        largest = float(np.abs(dq).max(initial=0.0))
-        self._inv_step = 1.0 / largest if largest > 0.0 else 0.0
-        self.band, self.hold_s, self.timeout_s = band, hold_s, timeout_s
-        self.end_min = end_min
-        self.settled = False
-        self.stalled = False
-        self.t_settle = timeout_s
-        self._in_band_since: float | None = None
-        self._rest_since: float | None = None
-
-    def scan(self, q: FloatArray, first: int, dt: float) -> bool:
-        """Take the joint angles after steps ``first``, ``first + 1``, ... (in order).
-
-        Args:
-            q: Joint angles, shape (k + 1, 6), in [rad]; row i is at t = (first − 1 + i) dt
-                (row 0 only gives the first speed).
-            first: The step count at row 1.
-            dt: The step, in [s].
-
-        Returns:
-            True when the move is over unsettled: timed out, or at rest outside the band
-            (``t_settle`` is then that time).
-        """
-        rows = q[1:]
-        rel = np.abs(rows - self.q_b).max(axis=1) * self._inv_step
-        inside = (rel <= self.band).tolist()
-        still = (np.abs(np.diff(q, axis=0)).max(axis=1) <= REST_SPEED * dt).tolist()
-        for j, ok in enumerate(inside):
-            t = (first + j) * dt
-            if still[j] and t >= self.end_min:
-                if self._rest_since is None:
-                    self._rest_since = t
-            else:
-                self._rest_since = None
-            if ok:
-                if self._in_band_since is None:
-                    self._in_band_since = t
-                if t - self._in_band_since >= self.hold_s - 1e-12:
-                    self.settled, self.t_settle = True, self._in_band_since
-                    return False
-            else:
-                self._in_band_since = None
-                if self._rest_since is not None and t - self._rest_since >= self.hold_s - 1e-12:
-                    self.stalled, self.t_settle = True, self._rest_since
-                    return True
-            if t >= self.timeout_s - 1e-12:
-                self.t_settle = t
-                return True
-        return False
-
-    def at_rest(self, q: FloatArray, qd: ArrayLike) -> bool:
-        """Whether the arm is at rest: speeds below 1e-4 rad/s, within the band of q_b.
-
-        With the nominal plant the speed test alone means the angles are within about 1e-6 rad
-        of q_b (the loop's tail decays with τ_in); a mismatched plant comes to rest at its
-        steady-state error, which may be larger than that.
-        """
-        if np.abs(np.asarray(qd)).max() > REST_SPEED:
-            return False
-        return bool(np.abs(q - self.q_b).max() * self._inv_step <= self.band)
