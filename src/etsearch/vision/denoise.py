@@ -33,15 +33,25 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
-from typing import TYPE_CHECKING, Any, Literal
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from etsearch.errors import DenoiseError
-
-if TYPE_CHECKING:
-    from matplotlib.figure import Figure
+from etsearch.vision.denoise_figures import (
+    plot_images,
+    plot_spectra_averaging,
+    plot_spectra_methods,
+    write_figures,
+)
+from etsearch.vision.spectra import (
+    HF_BAND,
+    band_mask,
+    hf_power_ratio,
+    hf_transfer,
+    radial_power_spectrum,
+)
 
 __all__ = [
     "DEFAULT_GAUSSIAN_SIGMA_PX",
@@ -80,8 +90,6 @@ DEFAULT_GAUSSIAN_SIGMA_PX = 2.0
 #: Wavelet of the thresholding filters: MATLAB ``wdenoise``'s default (the paper used MATLAB).
 #: scikit-image's default, Haar (``"db1"``), leaves visible blocks at this noise level.
 DEFAULT_WAVELET = "sym4"
-#: High-frequency band of :func:`hf_power_ratio`, in [cycles/pixel]: the upper half up to Nyquist.
-HF_BAND: tuple[float, float] = (0.25, 0.5)
 #: SNRs accepted, in [dB]. Below -20 dB the image is invisible under the noise; above 60 dB the
 #: noise is below an 8-bit quantisation step.
 SNR_DB_RANGE: tuple[float, float] = (-20.0, 60.0)
@@ -299,115 +307,6 @@ def average_noisy_frames(
     return out
 
 
-# --------------------------------------------------------------------------- spectra
-
-
-def _power(image: FloatArray) -> FloatArray:
-    """``|FFT2(x)|² / (h·w)``, shape (h, w), in [(full scale)²]."""
-    f = np.fft.fft2(image)
-    return (f.real**2 + f.imag**2) / image.size
-
-
-def _radius(shape: tuple[int, ...]) -> FloatArray:
-    """Radial spatial frequency of every FFT bin, shape ``shape``, in [cycles/pixel]."""
-    fy = np.fft.fftfreq(shape[0])
-    fx = np.fft.fftfreq(shape[1])
-    return np.hypot(fy[:, None], fx[None, :])
-
-
-def radial_power_spectrum(image: ArrayLike) -> tuple[FloatArray, FloatArray]:
-    """Radially averaged power spectrum of an image, DC excluded, up to Nyquist.
-
-    The FFT bins are grouped into rings of width ``1/n`` cycles/pixel (``n`` the shorter side)
-    and the power ``|FFT2(x)|² / (h·w)`` is averaged in each ring.
-
-    Args:
-        image: Image, shape (h, w), in [full scale] (any real values; noisy frames may leave
-            [0, 1]).
-
-    Returns:
-        ``(frequency, power)``: ring centres ``k/n`` for ``k = 1 … n//2``, shape (n//2,), in
-        [cycles/pixel]; and mean power in each ring, shape (n//2,), in [(full scale)²].
-    """
-    x = np.asarray(image, dtype=np.float64)
-    n = min(x.shape)
-    ring = np.rint(_radius(x.shape) * n).astype(np.int64).ravel()
-    keep = (ring >= 1) & (ring <= n // 2)
-    sums = np.bincount(ring[keep], weights=_power(x).ravel()[keep], minlength=n // 2 + 1)
-    counts = np.bincount(ring[keep], minlength=n // 2 + 1)
-    k = np.arange(1, n // 2 + 1)
-    return k / n, sums[1:] / counts[1:]
-
-
-def _band_mask(shape: tuple[int, ...], band: tuple[float, float]) -> NDArray[np.bool_]:
-    lo, hi = float(band[0]), float(band[1])
-    if not 0.0 < lo < hi <= 0.5 * math.sqrt(2.0):
-        raise DenoiseError(
-            f"band = {band!r}: need 0 < low < high <= 0.707 cycles/pixel", argument="band"
-        )
-    r = _radius(shape)
-    return (r >= lo) & (r <= hi)
-
-
-def _check_pair(image: ArrayLike, reference: ArrayLike) -> tuple[FloatArray, FloatArray]:
-    x = np.asarray(image, dtype=np.float64)
-    ref = np.asarray(reference, dtype=np.float64)
-    if x.shape != ref.shape or x.ndim != 2:
-        raise DenoiseError(
-            f"image shape {x.shape} and reference shape {ref.shape} must be the same (h, w)",
-            argument="image",
-        )
-    return x, ref
-
-
-def hf_power_ratio(
-    image: ArrayLike, reference: ArrayLike, *, band: tuple[float, float] = HF_BAND
-) -> float:
-    """High-frequency power of an image relative to a reference (the clean image).
-
-    ``Σ_band |X|² / Σ_band |X_ref|²`` over the FFT bins whose radial frequency lies in ``band``.
-    Below 1, the image has lost high-frequency power (a filter has blurred it); above 1, it
-    carries extra power there (residual noise). An average of N frames has the expected ratio
-    ``1 + σ²/(N·P_ref)``, where ``P_ref`` is the reference's mean power per bin in the band.
-
-    Args:
-        image: Image, shape (h, w), in [full scale].
-        reference: Clean image, shape (h, w), in [full scale].
-        band: ``(low, high)`` radial frequencies, in [cycles/pixel].
-
-    Returns:
-        The ratio (dimensionless, >= 0).
-    """
-    x, ref = _check_pair(image, reference)
-    mask = _band_mask(x.shape, band)
-    return float(_power(x)[mask].sum() / _power(ref)[mask].sum())
-
-
-def hf_transfer(
-    image: ArrayLike, reference: ArrayLike, *, band: tuple[float, float] = HF_BAND
-) -> float:
-    """Fraction of a reference's high-frequency content that an image reproduces.
-
-    ``Re Σ_band X·conj(X_ref) / Σ_band |X_ref|²``: the projection of the image's spectrum onto
-    the reference's in the band. Noise that is independent of the reference averages out of it,
-    so it separates kept detail from residual noise, which :func:`hf_power_ratio` cannot: an
-    unbiased estimate (averaging) gives about 1, a blur gives the kernel's gain in the band.
-
-    Args:
-        image: Image, shape (h, w), in [full scale].
-        reference: Clean image, shape (h, w), in [full scale].
-        band: ``(low, high)`` radial frequencies, in [cycles/pixel].
-
-    Returns:
-        The fraction (dimensionless; 1 is perfect transfer).
-    """
-    x, ref = _check_pair(image, reference)
-    mask = _band_mask(x.shape, band)
-    fx = np.fft.fft2(x)[mask]
-    fr = np.fft.fft2(ref)[mask]
-    return float(np.real(np.sum(fx * np.conj(fr))) / np.sum(fr.real**2 + fr.imag**2))
-
-
 # --------------------------------------------------------------------------- the comparison
 
 
@@ -544,6 +443,66 @@ def _score(
     )
 
 
+def _check_filters(
+    shape: tuple[int, ...],
+    gaussian_sigma_px: float,
+    wavelet: str,
+    wavelet_levels: int | None,
+    band: tuple[float, float],
+) -> tuple[float, int]:
+    """The Gaussian kernel's σ in [px] and the wavelet levels of :func:`compare_denoising`, checked.
+
+    Raises:
+        DenoiseError: σ not finite and > 0, a bad band, an unknown wavelet or levels out of range.
+    """
+    import pywt
+
+    g = float(gaussian_sigma_px)
+    if not math.isfinite(g) or g <= 0.0:
+        raise DenoiseError(
+            f"gaussian_sigma_px = {gaussian_sigma_px!r}: need a finite value > 0 px",
+            argument="gaussian_sigma_px",
+        )
+    band_mask(shape, band)
+    try:
+        most = pywt.dwtn_max_level(shape, wavelet)
+    except ValueError:
+        raise DenoiseError(
+            f"wavelet = {wavelet!r} is not a discrete wavelet PyWavelets knows "
+            "(see pywt.wavelist(kind='discrete'))",
+            argument="wavelet",
+        ) from None
+    levels = most if wavelet_levels is None else int(wavelet_levels)
+    if not 1 <= levels <= most:
+        raise DenoiseError(
+            f"wavelet_levels = {wavelet_levels!r}: need 1 <= levels <= {most} for {wavelet!r} "
+            f"on a {shape[0]}×{shape[1]} image",
+            argument="wavelet_levels",
+        )
+    return g, levels
+
+
+def _filtered(noisy: FloatArray, g: float, wavelet: str, levels: int) -> dict[str, FloatArray]:
+    """The noisy frame and its Gaussian-filtered and wavelet-thresholded estimates, by method."""
+    from scipy.ndimage import gaussian_filter
+    from skimage.restoration import denoise_wavelet
+
+    estimates: dict[str, FloatArray] = {
+        "noisy": noisy,
+        "gaussian": gaussian_filter(noisy, sigma=g, mode="reflect"),
+    }
+    for key, method in (("wavelet_bayes", "BayesShrink"), ("wavelet_visu", "VisuShrink")):
+        estimates[key] = denoise_wavelet(
+            noisy,
+            wavelet=wavelet,
+            mode="soft",
+            wavelet_levels=levels,
+            method=method,
+            rescale_sigma=True,
+        )
+    return estimates
+
+
 def compare_denoising(
     image: ArrayLike | None = None,
     *,
@@ -592,10 +551,6 @@ def compare_denoising(
         DenoiseError: Any argument out of range (see :func:`noise_sigma`,
             :func:`average_noisy_frames`).
     """
-    import pywt
-    from scipy.ndimage import gaussian_filter
-    from skimage.restoration import denoise_wavelet
-
     if image is None:
         clean, default_name = default_image()
     else:
@@ -603,44 +558,10 @@ def compare_denoising(
     name = image_name if image_name is not None else default_name
     sigma = noise_sigma(clean, snr_db, definition=snr_definition)
     counts = _check_n_frames(n_frames)
-    g = float(gaussian_sigma_px)
-    if not math.isfinite(g) or g <= 0.0:
-        raise DenoiseError(
-            f"gaussian_sigma_px = {gaussian_sigma_px!r}: need a finite value > 0 px",
-            argument="gaussian_sigma_px",
-        )
-    _band_mask(clean.shape, band)
-    try:
-        most = pywt.dwtn_max_level(clean.shape, wavelet)
-    except ValueError:
-        raise DenoiseError(
-            f"wavelet = {wavelet!r} is not a discrete wavelet PyWavelets knows "
-            "(see pywt.wavelist(kind='discrete'))",
-            argument="wavelet",
-        ) from None
-    levels = most if wavelet_levels is None else int(wavelet_levels)
-    if not 1 <= levels <= most:
-        raise DenoiseError(
-            f"wavelet_levels = {wavelet_levels!r}: need 1 <= levels <= {most} for {wavelet!r} "
-            f"on a {clean.shape[0]}×{clean.shape[1]} image",
-            argument="wavelet_levels",
-        )
-
+    g, levels = _check_filters(clean.shape, gaussian_sigma_px, wavelet, wavelet_levels, band)
     rng = np.random.default_rng(seed)
     noisy = clean + sigma * rng.standard_normal(clean.shape)
-    estimates: dict[str, FloatArray] = {
-        "noisy": noisy,
-        "gaussian": gaussian_filter(noisy, sigma=g, mode="reflect"),
-    }
-    for key, method in (("wavelet_bayes", "BayesShrink"), ("wavelet_visu", "VisuShrink")):
-        estimates[key] = denoise_wavelet(
-            noisy,
-            wavelet=wavelet,
-            mode="soft",
-            wavelet_levels=levels,
-            method=method,
-            rescale_sigma=True,
-        )
+    estimates = _filtered(noisy, g, wavelet, levels)
     averages = average_noisy_frames(clean, sigma, counts, rng=rng, progress=progress)
     labels = dict(_LABELS)
     for n, avg in averages.items():
@@ -665,134 +586,3 @@ def compare_denoising(
         original_power=original_power,
         methods=MappingProxyType(methods),
     )
-
-
-# --------------------------------------------------------------------------- figures
-
-
-def _new_figure(width_in: float, height_in: float) -> Figure:
-    """A figure on the Agg canvas (headless; pyplot's global state is not touched)."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(width_in, height_in), layout="constrained")
-    FigureCanvasAgg(fig)
-    return fig
-
-
-def plot_images(result: DenoiseResult) -> Figure:
-    """Figure 2: the clean image, the noisy frame and the denoised images.
-
-    Args:
-        result: A :func:`compare_denoising` result.
-
-    Returns:
-        The figure (2×3 panels, pixel axes), titles with PSNR [dB] and SSIM.
-    """
-    largest = f"average_{result.n_frames[-1]}"
-    names = ["noisy", "gaussian", "wavelet_bayes", "wavelet_visu", largest]
-    fig = _new_figure(9.0, 6.4)
-    axes = fig.subplots(2, 3, sharex=True, sharey=True)
-    panels = [("original", result.original, None)] + [
-        (result.methods[n].label, result.methods[n].image, result.methods[n]) for n in names
-    ]
-    for ax, (title, img, m) in zip(axes.ravel(), panels, strict=True):
-        ax.imshow(img, cmap="gray", vmin=0.0, vmax=1.0, interpolation="antialiased")
-        if m is not None:
-            title = f"{title}\nPSNR {m.psnr_db:.1f} dB, SSIM {m.ssim:.3f}"
-        ax.set_title(title, fontsize=9)
-    for ax in axes[-1]:
-        ax.set_xlabel("x [px]")
-    for ax in axes[:, 0]:
-        ax.set_ylabel("y [px]")
-    fig.suptitle(
-        f"{result.image_name}: white Gaussian noise at {result.snr_db:g} dB SNR "
-        f"(σ = {result.sigma:.3f} of full scale)",
-        fontsize=10,
-    )
-    return fig
-
-
-def _spectra(result: DenoiseResult, names: Sequence[str], title: str) -> Figure:
-    fig = _new_figure(6.4, 4.4)
-    ax = fig.subplots()
-    for name in names:
-        m = result.methods[name]
-        ax.semilogy(result.frequency, m.power, lw=1.0, label=m.label)
-    ax.semilogy(result.frequency, result.original_power, "k--", lw=1.0, zorder=5, label="original")
-    lo, hi = result.hf_band
-    ax.axvspan(lo, min(hi, 0.5), color="0.9", zorder=0, label="HF band of the ratios")
-    ax.set_xlim(0.0, 0.5)
-    ax.set_xlabel("spatial frequency [cycles/pixel]")
-    ax.set_ylabel("radially averaged power [(full scale)²]")
-    ax.set_title(title, fontsize=10)
-    ax.grid(True, which="major", lw=0.3)
-    ax.legend(fontsize=8)
-    return fig
-
-
-def plot_spectra_averaging(result: DenoiseResult) -> Figure:
-    """Figure 3: radially averaged power spectra of the averages of N frames.
-
-    Args:
-        result: A :func:`compare_denoising` result.
-
-    Returns:
-        The figure: original, noisy and every average, power on a log axis.
-    """
-    names = ["noisy"] + [f"average_{n}" for n in result.n_frames]
-    return _spectra(result, names, "Image averaging: power spectra against N")
-
-
-def plot_spectra_methods(result: DenoiseResult) -> Figure:
-    """Figure 4: radially averaged power spectra of the three kinds of denoising.
-
-    Args:
-        result: A :func:`compare_denoising` result.
-
-    Returns:
-        The figure: original, noisy, Gaussian filter, both wavelet filters and the largest
-        average, power on a log axis.
-    """
-    names = ["noisy", "gaussian", "wavelet_bayes", "wavelet_visu", f"average_{result.n_frames[-1]}"]
-    return _spectra(result, names, "Denoising methods: power spectra")
-
-
-def _save_grey_png(fig: Figure, path: Path, dpi: int) -> None:
-    """Save an all-grey figure as an 8-bit greyscale PNG (a third of the RGB file's size)."""
-    from PIL import Image
-
-    fig.set_dpi(dpi)
-    fig.canvas.draw()
-    rgba = np.asarray(fig.canvas.buffer_rgba())  # type: ignore[attr-defined]
-    Image.fromarray(rgba[..., :3]).convert("L").save(path, optimize=True)
-
-
-def write_figures(result: DenoiseResult, out_dir: str | Path, *, dpi: int = 80) -> dict[str, Path]:
-    """Write Figures 2–4 as PNG files.
-
-    Args:
-        result: A :func:`compare_denoising` result.
-        out_dir: Folder, created if missing.
-        dpi: Resolution, in [dots/inch]; the default keeps each file well under 200 kB.
-
-    Returns:
-        ``{"figure2": path, "figure3": path, "figure4": path}``: ``fig2_images.png``,
-        ``fig3_averaging_spectra.png`` and ``fig4_methods_spectra.png`` in ``out_dir``.
-    """
-    folder = Path(out_dir)
-    folder.mkdir(parents=True, exist_ok=True)
-    written: dict[str, Path] = {}
-    for key, filename, draw in (
-        ("figure2", "fig2_images.png", plot_images),
-        ("figure3", "fig3_averaging_spectra.png", plot_spectra_averaging),
-        ("figure4", "fig4_methods_spectra.png", plot_spectra_methods),
-    ):
-        path = folder / filename
-        fig = draw(result)
-        if key == "figure2":
-            _save_grey_png(fig, path, dpi)
-        else:
-            fig.savefig(path, dpi=dpi)
-        written[key] = path
-    return written
