@@ -17,6 +17,7 @@ from rerun.chunk import RrdReader
 from rerun.error_utils import RerunWarning
 
 from etsearch import load_scenario, scenario_path
+from etsearch.bench.record import bench_record
 from etsearch.cli.app import main
 from etsearch.search.baselines import make_policy
 from etsearch.search.loop import SearchSetup, analytic_world, run_search, setup_search
@@ -25,7 +26,6 @@ from etsearch.search.world import AnalyticWorld, Measurement, MoveOutcome
 from etsearch.viz.recording import (
     RecordingError,
     RerunRecorder,
-    bench_record,
     check_record_path,
     default_blueprint,
     eye_for_nodes,
@@ -435,7 +435,7 @@ def test_the_file_is_written_while_the_run_goes(tmp_path: Path, flush_s: float) 
 
 def test_move_timing_matches_the_energy_model() -> None:
     # The delayed step's τ_delay rule, replicated by the recorder without pricing the move.
-    from etsearch.viz.recording import _move_timing
+    from etsearch.viz.recorded_moves import move_timing
 
     setup = setup_search(_scenario(("energy.reference=delayed_step",)))
     rows = setup.rows
@@ -444,7 +444,7 @@ def test_move_timing_matches_the_energy_model() -> None:
     scaled = 0
     for a, b in pairs:
         batch = rows.model.energies(setup.configurations[a], setup.configurations[b][None, :])
-        tau, settle = _move_timing(rows, a, b)
+        tau, settle = move_timing(rows, a, b)
         assert tau == pytest.approx(float(batch.tau_delay_s[0]), rel=1e-12)
         assert settle == pytest.approx(float(batch.settling_s[0]), rel=1e-12)
         scaled += tau != rows.model.settings.tau_delay
