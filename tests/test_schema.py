@@ -13,8 +13,9 @@ import yaml
 from etsearch import ScenarioError, scenarios_dir
 from etsearch.cli import main
 from etsearch.config.bundled import FileKind, bundled_files
-from etsearch.config.scenario import _StrictLoader, parse_scenario
+from etsearch.config.scenario import parse_scenario
 from etsearch.config.schema import JSON_SCHEMA_DIALECT, scenario_json_schema
+from etsearch.config.yaml_files import _StrictLoader
 
 SCHEMA_FILE = scenarios_dir() / "scenario.schema.json"
 SCENARIOS = [f.path for f in bundled_files(FileKind.SCENARIO)]  # not the sweeps and suites

@@ -1,0 +1,154 @@
+"""The ``noise`` section: where a node's noise comes from, the sensor and the interference."""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import Field, model_validator
+
+from etsearch.choices import Channel, EstimatorName, MeasuredEye, Metering, NoiseSource, Objective
+from etsearch.config.noise_fields import FieldConfig, GaussiansField
+from etsearch.config.section import Point, Section, Width
+from etsearch.vision.sensor import Interferer, Sensor, SensorParameters
+
+__all__ = ["InterfererConfig", "NoiseConfig", "SensorConfig"]
+
+
+class SensorConfig(Section):
+    """The camera sensor (EMVA 1288 linear model, :mod:`etsearch.vision.sensor`).
+
+    Attributes:
+        bits: Bit depth: 8, 10 or 12.
+        quantum_efficiency: Electrons per photon, in (0, 1].
+        full_well_e: Saturation capacity at unit gain, in [e⁻].
+        read_noise_e: Read noise, in [e⁻].
+        dark_current_e_s: Dark current, in [e⁻/s].
+        photon_flux: Photons per pixel per second at a rendered value of 1, in [1/s].
+        exposure_min_s, exposure_max_s: Exposure-time range, in [s].
+        max_gain_db: Largest analogue gain, in [dB].
+        ae_target: Metered mean grey level the auto-exposure aims at, fraction of full scale.
+        metering: ``"mean"`` (whole frame), ``"centre"`` (central half of each side) or
+            ``"marker"`` (a square around the marker's image, ``roi_fraction`` of the frame
+            height on a side).
+        roi_fraction: Side of the marker metering region, a fraction of the frame height.
+        max_saturated_fraction: The auto-exposure's highlight limit: at most this share of the
+            metering region's pixels may reach full scale on average, in [0, 1] (1: off;
+            :class:`etsearch.vision.exposure.HighlightProtectingSensor`).
+    """
+
+    bits: Literal[8, 10, 12] = 8
+    quantum_efficiency: Annotated[float, Field(gt=0.0, le=1.0)] = 0.6
+    full_well_e: Annotated[float, Field(gt=0.0)] = 6000.0
+    read_noise_e: Annotated[float, Field(ge=0.0)] = 3.0
+    dark_current_e_s: Annotated[float, Field(ge=0.0)] = 25.0
+    photon_flux: Annotated[float, Field(gt=0.0)] = 1.0e5
+    exposure_min_s: Annotated[float, Field(gt=0.0)] = 1.0e-4
+    exposure_max_s: Annotated[float, Field(gt=0.0)] = 1.0 / 30.0
+    max_gain_db: Annotated[float, Field(ge=0.0, le=60.0)] = 30.0
+    ae_target: Annotated[float, Field(gt=0.0, lt=1.0)] = 0.45
+    metering: Metering = Metering.MEAN
+    roi_fraction: Annotated[float, Field(gt=0.0, le=1.0)] = 0.2
+    max_saturated_fraction: Annotated[float, Field(ge=0.0, le=1.0)] = 0.01
+
+    @model_validator(mode="after")
+    def _exposure_range(self) -> SensorConfig:
+        if self.exposure_min_s > self.exposure_max_s:
+            raise ValueError(
+                f"exposure_min_s ({self.exposure_min_s}) must not exceed exposure_max_s "
+                f"({self.exposure_max_s})"
+            )
+        return self
+
+    def parameters(self) -> SensorParameters:
+        """The sensor parameters."""
+        return SensorParameters(
+            **self.model_dump(exclude={"roi_fraction", "max_saturated_fraction"})
+        )
+
+
+class InterfererConfig(Section):
+    """An interference source: a machine that adds image noise falling off with distance.
+
+    Attributes:
+        name: A label.
+        position: Where the source is, (x, y, z) in [m], visual-system frame.
+        sigma: Noise it adds at distance 0, in [DN] on the 0–255 scale, >= 0.
+        falloff_m: Distance at which its noise has halved, in [m], > 0.
+    """
+
+    name: str = ""
+    position: Point
+    sigma: Annotated[float, Field(ge=0.0, le=1.0e4)]
+    falloff_m: Width
+
+
+class NoiseConfig(Section):
+    """The image-noise side of the search.
+
+    Attributes:
+        source: Where a node's noise comes from. ``"field"``: the analytic field σ(p) (in the
+            MuJoCo backend, rendered frames get Gaussian noise of that σ). ``"sensor"``: the
+            rendered scene through the sensor model (lighting, shade, gain, interference); the
+            true N map then comes from ``etsearch truth``.
+        sigma_target: Noise level σ_noise_reduced the averaged image must reach, in [DN] on the
+            0–255 scale of ``channel``; a node needs N = ⌈(σ / σ_target)²⌉ frames.
+        field: The spatial noise field σ(p) (``source: field``).
+        estimator_noise: Relative standard deviation of a single-frame σ estimate (the analytic
+            world's estimator-noise model), >= 0.
+        global_min_tolerance: A run "reaches the global minimum" when the true N at its final
+            node is within this relative margin of the smallest true N, >= 0.
+        estimator: The estimator the MuJoCo backend runs on every frame
+            (:mod:`etsearch.vision.noise`).
+        eye: Which eye's frame is measured: ``"left"``, ``"right"`` or ``"both"`` (the RMS of the
+            two estimates).
+        channel: The colour channel σ is measured on: ``"grey"``, ``"red"``, ``"green"``,
+            ``"blue"``.
+        sensor: The sensor model (``source: sensor``).
+        interference: Interference sources (``source: sensor``).
+        objective: What N reaches (MuJoCo backend). ``"sigma"`` (the paper's): the image noise
+            σ_target, N = ⌈(σ̂ / σ_target)²⌉. ``"precision"``: the marker's 3D precision
+            ``precision_target_m``, N = ⌈(p₁ / precision_target_m)²⌉ with p₁ the measured
+            single-frame precision at the node (beyond the paper; docs/precision.md).
+        precision_target_m: The 3D precision the averaged frames must reach, in [m], > 0
+            (``objective: precision``).
+        precision_repeats: Independent captures per measured node for its precision, >= 2.
+        unobservable_N: N given to a node where the marker is not observable (MuJoCo backend):
+            no precision reaches a target there, and it is not a valid final node, >= 1.
+        reject_unobservable: Under ``objective: sigma``, also give an unobservable node
+            ``unobservable_N`` (so it is never a valid final node). Off by default: the paper's
+            N from σ̂ alone, because the large N spreads through the paper's inverse-distance
+            estimate (with it on, README command 1 reached the global minimum in 1 of 10
+            seeds instead of 10 of 10; docs/precision.md). Under ``objective: precision`` an
+            unobservable node always gets ``unobservable_N``.
+        final_needs_marker: A node where the marker is not observable may not be the final
+            node (MuJoCo backend): its N still informs the search's estimates, but the home
+            node (the best measured node, where a run ends) is chosen among the others. True
+            by default; false gives the paper's rule, where any measured node may be final.
+    """
+
+    source: NoiseSource = NoiseSource.FIELD
+    sigma_target: Annotated[float, Field(gt=0.0)] = 1.0
+    field: FieldConfig = GaussiansField()
+    estimator_noise: Annotated[float, Field(ge=0.0, le=1.0)] = 0.0
+    global_min_tolerance: Annotated[float, Field(ge=0.0)] = 0.05
+    estimator: EstimatorName = EstimatorName.LIU2013
+    eye: MeasuredEye = MeasuredEye.LEFT
+    channel: Channel = Channel.GREY
+    sensor: SensorConfig = SensorConfig()
+    interference: tuple[InterfererConfig, ...] = ()
+    objective: Objective = Objective.SIGMA
+    precision_target_m: Annotated[float, Field(gt=0.0, le=1.0)] = 0.002
+    precision_repeats: Annotated[int, Field(ge=2, le=1000)] = 16
+    unobservable_N: Annotated[float, Field(ge=1.0)] = 1.0e4
+    reject_unobservable: bool = False
+    final_needs_marker: bool = True
+
+    def sensor_model(self) -> Sensor:
+        """The sensor with the scenario's interference sources and highlight limit."""
+        from etsearch.vision.exposure import HighlightProtectingSensor
+
+        return HighlightProtectingSensor(
+            self.sensor.parameters(),
+            tuple(Interferer(i.position, i.sigma, i.falloff_m, i.name) for i in self.interference),
+            max_saturated_fraction=self.sensor.max_saturated_fraction,
+        )

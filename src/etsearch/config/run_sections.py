@@ -1,0 +1,119 @@
+"""The ``policy``, ``simulation`` and ``scene`` sections: the search and the MuJoCo backend."""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import Field
+
+from etsearch.choices import Evaluation, LightRig, PolicyName, ReturnReserve
+from etsearch.config.section import Point, Section
+
+__all__ = ["MismatchConfig", "PolicyConfig", "SceneConfig", "SimulationConfig", "StartConfig"]
+
+
+class StartConfig(Section):
+    """Where the camera starts: a node drawn from the seed, anywhere or within a ball.
+
+    Attributes:
+        center: Centre (x, y, z) of the ball, in [m]; ``null`` draws from every node.
+        radius: Radius of the ball, in [m]; the nearest node is used if none lies inside.
+    """
+
+    center: Point | None = None
+    radius: Annotated[float, Field(gt=0.0, le=100.0)] = 0.1
+
+
+class PolicyConfig(Section):
+    """The search policy (sections 4.1–4.3).
+
+    Attributes:
+        name: ``"paper"`` (the paper's algorithm, default) or a baseline: ``"greedy"`` (the
+            paper's with K_sd = 0), ``"random"``, ``"brute_force"``, ``"gp_ei"``
+            (see :mod:`etsearch.search.baselines`).
+        k_est: Exponent K_est of the inverse-distance weights, eq. (4); > 0.
+        k_sd: Spread K_sd of the distance-driven uncertainty, eq. (16), in [1/m]; >= 0.
+        evaluation: ``"expected"`` (closed form of eq. 19, erratum 9) or ``"sampled"``.
+        perpendicular_tolerance: Largest |cos| between the two initial node pairs' lines.
+        max_iterations: Safety cap on the number of search moves (the run then moves home).
+        return_reserve: ``"always"`` (default): no move, at any energy level, from which the
+            best node measured so far is out of reach; ``"below_threshold"``: the paper's rule,
+            the reserve only at or below E_T (eqs. 10–13), which the paper's experiments use.
+        start: Where the camera starts (drawn from the seed).
+    """
+
+    name: PolicyName = PolicyName.PAPER
+    k_est: Annotated[float, Field(gt=0.0)] = 5.0
+    k_sd: Annotated[float, Field(ge=0.0)] = 50.0
+    evaluation: Evaluation = Evaluation.EXPECTED
+    perpendicular_tolerance: Annotated[float, Field(gt=0.0, lt=1.0)] = 0.05
+    max_iterations: Annotated[int, Field(ge=1, le=1_000_000)] = 5000
+    return_reserve: ReturnReserve = ReturnReserve.ALWAYS
+    start: StartConfig = StartConfig()
+
+
+class MismatchConfig(Section):
+    """Differences between the simulated arm (the plant) and the nominal model.
+
+    The nominal model is what the controller and the planner use.
+
+    Each is applied to MuJoCo's plant only (:mod:`etsearch.sim.plant`); the planner's energy
+    model and the controller keep the nominal values.
+
+    Attributes:
+        payload_kg: Extra mass on the camera, in [kg], >= 0.
+        friction_Nm: Extra joint-side dry friction on every camera-arm joint, in [N·m], >= 0.
+        friction_scale: Factor on the drives' viscous and Coulomb friction (B_m, tau_c), > 0.
+        K_m_scale: Factor on the torque and back-emf constants (weaker magnets), > 0.
+        R_scale: Factor on the winding resistance (a warm motor: 1.3 is about 77 K warmer), > 0.
+        link_mass_scale: Factor on the mass and inertia of the camera arm's links, > 0.
+    """
+
+    payload_kg: Annotated[float, Field(ge=0.0)] = 0.0
+    friction_Nm: Annotated[float, Field(ge=0.0)] = 0.0
+    friction_scale: Annotated[float, Field(gt=0.0, le=100.0)] = 1.0
+    K_m_scale: Annotated[float, Field(gt=0.0, le=10.0)] = 1.0
+    R_scale: Annotated[float, Field(gt=0.0, le=10.0)] = 1.0
+    link_mass_scale: Annotated[float, Field(gt=0.0, le=10.0)] = 1.0
+
+
+class SimulationConfig(Section):
+    """The MuJoCo backend (``etsearch run --backend mujoco``).
+
+    Attributes:
+        timestep: Physics and control time step, in [s] (0.5 ms keeps the discretised controller
+            within 3 % of the continuous design's energy).
+        timeout_s: Longest simulated move, in [s].
+        hold_s: How long the joints must stay in the settling band to end a move, in [s].
+        motor_torque_limit_Nm: Motor-side torque limit of each actuator, in [N·m].
+        mismatch: Model mismatch added to MuJoCo only.
+    """
+
+    timestep: Annotated[float, Field(gt=0.0, le=0.01)] = 0.0005
+    timeout_s: Annotated[float, Field(gt=0.0)] = 30.0
+    hold_s: Annotated[float, Field(ge=0.0)] = 0.05
+    motor_torque_limit_Nm: Annotated[float, Field(gt=0.0)] = 20000.0
+    mismatch: MismatchConfig = MismatchConfig()
+
+
+class SceneConfig(Section):
+    """The cell's lights (so that lighting varies across the space).
+
+    Attributes:
+        light_rig: ``"workshop"`` (default), ``"uniform"``, ``"dim"`` or ``"shaded"`` (a work
+            lamp behind the camera arm throws its shadow on the marker from some nodes).
+        light_scale: Multiplier on every light's intensity, > 0.
+        headlight: MuJoCo's headlight intensity, in [0, 1] (dimmed by default).
+        shadow_size: Side of each light's shadow map, in [px] (a power of two, 256–8192).
+            1024 renders a 1080p frame in 0.32 s of CPU on Mesa's software rasteriser
+            (2048: 0.39 s, 4096: 0.70 s) and changes it by 0.25 DN on average against 2048;
+            the rendered truth map ranks the nodes as before (docs/frames.md).
+        msaa_samples: Multisample anti-aliasing samples of the offscreen buffer (0: off, the
+            default; MSAA only softens edges, which the sensor's noise swamps).
+    """
+
+    light_rig: LightRig = LightRig.WORKSHOP
+    light_scale: Annotated[float, Field(gt=0.0, le=10.0)] = 1.0
+    headlight: Annotated[float, Field(ge=0.0, le=1.0)] = 0.1
+    shadow_size: Literal[256, 512, 1024, 2048, 4096, 8192] = 1024
+    msaa_samples: Literal[0, 2, 4, 8] = 0

@@ -1,0 +1,243 @@
+"""YAML files: the strict loader, its size limits, and ``--set section.field=value`` overrides.
+
+The loader refuses duplicate keys, nesting deeper than :data:`MAX_YAML_DEPTH`, documents that
+expand to more than :data:`MAX_YAML_NODES` nodes and files larger than :data:`MAX_YAML_BYTES`;
+it reads ``1e6`` as a number. Every problem is a one-line
+:class:`~etsearch.errors.ScenarioError`.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from etsearch.errors import ScenarioError
+
+__all__ = [
+    "MAX_YAML_BYTES",
+    "MAX_YAML_DEPTH",
+    "MAX_YAML_NODES",
+    "apply_overrides",
+    "parse_override",
+    "parse_yaml",
+    "read_yaml_file",
+]
+
+
+#: Largest YAML file or ``--set`` value read, in [bytes] (scenarios are a few kB).
+MAX_YAML_BYTES = 1 << 20
+
+#: Deepest nesting of lists and mappings a YAML document may have.
+MAX_YAML_DEPTH = 64
+
+#: Most nodes a YAML document may hold once its aliases are expanded (an alias bomb of nine
+#: nested levels expands to about 10⁹).
+MAX_YAML_NODES = 100_000
+
+
+class _StrictLoader(yaml.SafeLoader):
+    """SafeLoader that rejects duplicate keys, deep nesting and alias bombs.
+
+    Nesting deeper than :data:`MAX_YAML_DEPTH` and documents that expand to more than
+    :data:`MAX_YAML_NODES` nodes (aliases counted as often as they are used) are a
+    ``yaml.composer.ComposerError`` before anything is constructed.
+    """
+
+    def __init__(self, stream: Any) -> None:
+        super().__init__(stream)
+        self._depth = 0
+
+    def compose_node(self, parent: Any, index: Any) -> Any:
+        self._depth += 1
+        try:
+            if self._depth > MAX_YAML_DEPTH:
+                event = self.peek_event()
+                raise yaml.composer.ComposerError(
+                    None, None, f"nesting deeper than {MAX_YAML_DEPTH} levels", event.start_mark
+                )
+            return super().compose_node(parent, index)
+        finally:
+            self._depth -= 1
+
+    def get_single_node(self) -> Any:
+        node = super().get_single_node()
+        if node is not None and _expanded_nodes(node, {}, set()) > MAX_YAML_NODES:
+            raise yaml.composer.ComposerError(
+                None,
+                None,
+                f"the document expands to more than {MAX_YAML_NODES} nodes (aliases counted "
+                "each time they are used)",
+                node.start_mark,
+            )
+        return node
+
+
+def _expanded_nodes(node: yaml.Node, memo: dict[int, int], busy: set[int]) -> int:
+    """How many nodes ``node`` stands for once every alias is expanded (memoised per node)."""
+    known = memo.get(id(node))
+    if known is not None:
+        return known
+    if id(node) in busy:  # a recursive alias: infinite once expanded
+        return MAX_YAML_NODES + 1
+    busy.add(id(node))
+    count = 1
+    if isinstance(node, yaml.SequenceNode):
+        for child in node.value:
+            count += _expanded_nodes(child, memo, busy)
+            if count > MAX_YAML_NODES:
+                break
+    elif isinstance(node, yaml.MappingNode):
+        for key, value in node.value:
+            count += _expanded_nodes(key, memo, busy) + _expanded_nodes(value, memo, busy)
+            if count > MAX_YAML_NODES:
+                break
+    busy.discard(id(node))
+    memo[id(node)] = count
+    return count
+
+
+def _construct_mapping(loader: _StrictLoader, node: yaml.MappingNode) -> dict[Any, Any]:
+    loader.flatten_mapping(node)
+    out: dict[Any, Any] = {}
+    for key_node, value_node in node.value:
+        key = loader.construct_object(key_node, deep=True)
+        if key in out:
+            mark = key_node.start_mark
+            raise yaml.constructor.ConstructorError(
+                None, None, f"duplicate key {key!r} (line {mark.line + 1})", mark
+            )
+        out[key] = loader.construct_object(value_node, deep=True)
+    return out
+
+
+_StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+# YAML 1.1 reads 1e6 (no dot) as a string; read it as the number everyone means.
+_StrictLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(
+        r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+        |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+        |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+        |[-+]?\.(?:inf|Inf|INF)
+        |\.(?:nan|NaN|NAN))$""",
+        re.X,
+    ),
+    list("-+0123456789."),
+)
+
+
+def _set_path(data: dict[str, Any], dotted: str, value: Any) -> None:
+    parts = dotted.split(".")
+    if not all(parts):
+        raise ScenarioError(f"--set {dotted!r}: a key looks like section.field, e.g. policy.k_est")
+    node: Any = data
+    for part in parts[:-1]:
+        child = node.get(part)
+        if child is None:
+            child = {}
+            node[part] = child
+        if not isinstance(child, dict):
+            raise ScenarioError(f"--set {dotted!r}: {part!r} is a value, not a section")
+        node = child
+    node[parts[-1]] = value
+
+
+def apply_overrides(data: Mapping[str, Any], overrides: Sequence[str]) -> dict[str, Any]:
+    """Apply ``section.field=value`` overrides to raw scenario data.
+
+    Values are parsed as YAML scalars or lists (``3``, ``0.5``, ``true``, ``[1920, 1080]``).
+
+    Raises:
+        ScenarioError: An override is not of the form ``key=value``.
+    """
+    out: dict[str, Any] = json.loads(json.dumps(data, default=str))
+    for item in overrides:
+        key, value = parse_override(item)
+        _set_path(out, key, value)
+    return out
+
+
+def parse_override(item: str) -> tuple[str, Any]:
+    """Split one ``section.field=value`` override into its key and its parsed value.
+
+    Values are parsed as YAML scalars or lists (``3``, ``0.5``, ``true``, ``[1920, 1080]``).
+
+    Raises:
+        ScenarioError: ``item`` is not of the form ``key=value`` or its value is not YAML.
+    """
+    key, sep, raw = item.partition("=")
+    if not sep or not key.strip():
+        raise ScenarioError(f"--set {item!r}: expected section.field=value")
+    if len(raw) > MAX_YAML_BYTES:
+        raise ScenarioError(
+            f"--set {key.strip()!r}: the value is longer than {MAX_YAML_BYTES} bytes"
+        )
+    try:
+        value = yaml.load(raw, Loader=_StrictLoader)
+    except yaml.YAMLError as exc:
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise ScenarioError(f"--set {key.strip()!r}: cannot parse the value: {problem}") from exc
+    return key.strip(), value
+
+
+def parse_yaml(text: str, source: str) -> Any:
+    """Parse YAML text with the strict loader: no duplicate keys; bounded size, depth, aliases.
+
+    The limits are :data:`MAX_YAML_BYTES`, :data:`MAX_YAML_DEPTH` and :data:`MAX_YAML_NODES`.
+
+    Args:
+        text: The YAML document.
+        source: Name used in error messages (usually the file path).
+
+    Raises:
+        ScenarioError: The text is too long or not valid YAML within those limits.
+    """
+    if len(text) > MAX_YAML_BYTES:
+        raise ScenarioError(f"{source}: the file is larger than {MAX_YAML_BYTES} bytes")
+    try:
+        return yaml.load(text, Loader=_StrictLoader)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise ScenarioError(f"{source}: malformed YAML{where}: {problem}") from exc
+    except RecursionError as exc:  # a safety net below MAX_YAML_DEPTH's own check
+        raise ScenarioError(f"{source}: malformed YAML: nested too deeply") from exc
+
+
+def read_yaml_file(path: str | Path, what: str) -> Any:
+    """Read a YAML file (a scenario, a sweep, a suite) with :func:`parse_yaml`'s limits.
+
+    Args:
+        path: The file.
+        what: What the file is, for the messages (``"scenario"``, ``"sweep"``).
+
+    Raises:
+        ScenarioError: The file is missing, not a file, too large, not UTF-8 text (a binary
+            file), unreadable or not valid YAML.
+    """
+    path = Path(path)
+    source = str(path)
+    if not path.exists():
+        raise ScenarioError(f"{source}: {what} file not found")
+    if not path.is_file():
+        raise ScenarioError(f"{source}: not a file")
+    try:
+        size = path.stat().st_size
+        if size > MAX_YAML_BYTES:
+            raise ScenarioError(
+                f"{source}: the {what} file is {size} bytes, more than {MAX_YAML_BYTES}"
+            )
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(
+            f"{source}: not a text file (not UTF-8 at byte {exc.start}); a {what} file is YAML"
+        ) from exc
+    except OSError as exc:
+        raise ScenarioError(f"{source}: cannot read the file: {exc.strerror or exc}") from exc
+    return parse_yaml(text, source)
