@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from etsearch.errors import ArgumentError, ImageError
+from etsearch.errors import ArgumentError, ImageError, ScenarioError
 from etsearch.vision.marker import DetectorSettings, detect_marker
 from etsearch.vision.stereo import StereoRig
 
@@ -93,7 +93,7 @@ def test_not_observable_cases() -> None:
 def test_bad_input_is_one_error() -> None:
     with pytest.raises(ImageError, match=r"\(H, W, 3\)"):
         detect_marker(np.zeros((10, 10)))
-    with pytest.raises(ArgumentError, match="min_ring"):
+    with pytest.raises(ScenarioError, match=r"DetectorSettings\.min_ring = 1\.5"):
         DetectorSettings(min_ring=1.5)
 
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from etsearch.errors import EtsearchError
+from etsearch.errors import EtsearchError, ScenarioError
 from etsearch.vision.sensor import (
     GREY_WEIGHTS,
     Interferer,
@@ -35,7 +35,7 @@ def test_clipped_normal_variance_matches_sampling(rng: np.random.Generator) -> N
 
 
 def test_per_pixel_variance_matches_monte_carlo(rng: np.random.Generator) -> None:
-    sensor = Sensor(interferers=(Interferer((0.0, 0.0, 0.0), 4.0, 1.0),))
+    sensor = Sensor(interferers=(Interferer(position=(0.0, 0.0, 0.0), sigma=4.0, falloff_m=1.0),))
     img = _scene()
     pos = (1.0, 0.0, 0.0)
     exposure = sensor.auto_exposure(img, pos)
@@ -96,10 +96,10 @@ def test_marker_metering_uses_the_region() -> None:
 
 
 def test_interference_falls_off_with_distance() -> None:
-    src = Interferer((0.0, 0.0, 0.0), 6.0, 0.5)
+    src = Interferer(position=(0.0, 0.0, 0.0), sigma=6.0, falloff_m=0.5)
     d = np.array([[0, 0, 0], [0.5, 0, 0], [1.5, 0, 0]], float)
     assert src.sigma_at(d) == pytest.approx([6.0, 3.0, 0.6])
-    sensor = Sensor(interferers=(src, Interferer((3, 0, 0), 8.0, 0.5)))
+    sensor = Sensor(interferers=(src, Interferer(position=(3, 0, 0), sigma=8.0, falloff_m=0.5)))
     assert sensor.interference_sigma((0.5, 0, 0)) == pytest.approx(math.hypot(3.0, 8.0 / 26.0))
 
 
@@ -129,6 +129,17 @@ def test_shot_noise_is_poisson(rng: np.random.Generator) -> None:
 def test_bad_parameters_name_the_field(kwargs: dict, match: str) -> None:
     with pytest.raises(EtsearchError, match=match):
         SensorParameters(**kwargs)
+
+
+def test_parameters_take_the_physical_rules() -> None:
+    """η is a probability (EMVA 1288): 2 electrons per photon is refused, naming the field."""
+    with pytest.raises(ScenarioError, match=r"SensorParameters\.quantum_efficiency = 2\.0"):
+        SensorParameters(quantum_efficiency=2.0)
+    with pytest.raises(ScenarioError, match="ae_target"):
+        SensorParameters(ae_target=1.0)
+    with pytest.raises(ScenarioError, match="falloff_m"):
+        Interferer(position=(0.0, 0.0, 0.0), sigma=1.0, falloff_m=0.0)
+    assert SensorParameters(quantum_efficiency=1.0).quantum_efficiency == 1.0
 
 
 def test_bad_frames_and_channels(rng: np.random.Generator) -> None:
@@ -163,7 +174,10 @@ def test_sigma_true_from_levels_is_the_per_pixel_rms(bits: int, channel: str, st
     rng = np.random.default_rng(bits + stride)
     img = rng.integers(0, 256, size=(61, 83, 3), dtype=np.uint8)  # every level, clipped too
     img[:8] = 255
-    sensor = Sensor(SensorParameters(bits=bits), (Interferer((0.0, 0.0, 0.0), 3.0, 0.5),))
+    sensor = Sensor(
+        SensorParameters(bits=bits),
+        (Interferer(position=(0.0, 0.0, 0.0), sigma=3.0, falloff_m=0.5),),
+    )
     exposure = sensor.auto_exposure(img, (0.4, 0.0, 0.0))
     per_pixel = float(np.sqrt(sensor.variance_map(img, exposure, channel, stride=stride).mean()))
     assert sensor.sigma_true(img, exposure, channel, stride=stride) == pytest.approx(

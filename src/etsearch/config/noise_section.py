@@ -2,19 +2,19 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated
 
-from pydantic import Field, model_validator
+from pydantic import Field
 
-from etsearch.choices import Channel, EstimatorName, MeasuredEye, Metering, NoiseSource, Objective
+from etsearch.choices import Channel, EstimatorName, MeasuredEye, NoiseSource, Objective
 from etsearch.config.noise_fields import FieldConfig, GaussiansField
-from etsearch.config.section import Point, Section, Width
+from etsearch.config.section import Section
 from etsearch.vision.sensor import Interferer, Sensor, SensorParameters
 
 __all__ = ["InterfererConfig", "NoiseConfig", "SensorConfig"]
 
 
-class SensorConfig(Section):
+class SensorConfig(SensorParameters):
     """The camera sensor (EMVA 1288 linear model, :mod:`etsearch.vision.sensor`).
 
     Attributes:
@@ -36,37 +36,17 @@ class SensorConfig(Section):
             :class:`etsearch.vision.exposure.HighlightProtectingSensor`).
     """
 
-    bits: Literal[8, 10, 12] = 8
-    quantum_efficiency: Annotated[float, Field(gt=0.0, le=1.0)] = 0.6
-    full_well_e: Annotated[float, Field(gt=0.0)] = 6000.0
-    read_noise_e: Annotated[float, Field(ge=0.0)] = 3.0
-    dark_current_e_s: Annotated[float, Field(ge=0.0)] = 25.0
-    photon_flux: Annotated[float, Field(gt=0.0)] = 1.0e5
-    exposure_min_s: Annotated[float, Field(gt=0.0)] = 1.0e-4
-    exposure_max_s: Annotated[float, Field(gt=0.0)] = 1.0 / 30.0
-    max_gain_db: Annotated[float, Field(ge=0.0, le=60.0)] = 30.0
-    ae_target: Annotated[float, Field(gt=0.0, lt=1.0)] = 0.45
-    metering: Metering = Metering.MEAN
+    # The sensor's own fields and rules are SensorParameters'; these two are the scenario's.
+
     roi_fraction: Annotated[float, Field(gt=0.0, le=1.0)] = 0.2
     max_saturated_fraction: Annotated[float, Field(ge=0.0, le=1.0)] = 0.01
 
-    @model_validator(mode="after")
-    def _exposure_range(self) -> SensorConfig:
-        if self.exposure_min_s > self.exposure_max_s:
-            raise ValueError(
-                f"exposure_min_s ({self.exposure_min_s}) must not exceed exposure_max_s "
-                f"({self.exposure_max_s})"
-            )
-        return self
-
     def parameters(self) -> SensorParameters:
-        """The sensor parameters."""
-        return SensorParameters(
-            **self.model_dump(exclude={"roi_fraction", "max_saturated_fraction"})
-        )
+        """The sensor parameters (this section without the metering region and the limit)."""
+        return SensorParameters(**{k: getattr(self, k) for k in SensorParameters.model_fields})
 
 
-class InterfererConfig(Section):
+class InterfererConfig(Interferer):
     """An interference source: a machine that adds image noise falling off with distance.
 
     Attributes:
@@ -76,10 +56,7 @@ class InterfererConfig(Section):
         falloff_m: Distance at which its noise has halved, in [m], > 0.
     """
 
-    name: str = ""
-    position: Point
-    sigma: Annotated[float, Field(ge=0.0, le=1.0e4)]
-    falloff_m: Width
+    # The fields and their rules are Interferer's; the schema's name and text are the section's.
 
 
 class NoiseConfig(Section):
@@ -149,6 +126,6 @@ class NoiseConfig(Section):
 
         return HighlightProtectingSensor(
             self.sensor.parameters(),
-            tuple(Interferer(i.position, i.sigma, i.falloff_m, i.name) for i in self.interference),
+            tuple(Interferer(**dict(i)) for i in self.interference),
             max_saturated_fraction=self.sensor.max_saturated_fraction,
         )

@@ -32,12 +32,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from pydantic import Field
 
-from etsearch.errors import ArgumentError, ImageError
+from etsearch.errors import ImageError
+from etsearch.settings import Settings
 
 __all__ = ["DetectorSettings", "MarkerDetection", "detect_marker", "red_chroma"]
 
@@ -45,8 +47,7 @@ FloatArray = NDArray[np.float64]
 Window = tuple[int, int, int, int]
 
 
-@dataclass(frozen=True)
-class DetectorSettings:
+class DetectorSettings(Settings):
     """Thresholds of :func:`detect_marker`.
 
     Attributes:
@@ -56,26 +57,17 @@ class DetectorSettings:
         min_cnr: Lowest contrast-to-noise ratio (mean chroma of the component over σ_c), ≥ 0.
         pad: Pixels added on every side of the component's bounding box for the centroid, ≥ 1.
         min_ring: Least fraction of bright, neutral pixels around a component, in [0, 1].
+
+    Raises:
+        ScenarioError: A value breaks a rule (the message names the field).
     """
 
-    k_sigma: float = 6.0
-    min_contrast: float = 20.0
-    min_area_px: int = 3
-    min_cnr: float = 5.0
-    pad: int = 2
-    min_ring: float = 0.9
-
-    def __post_init__(self) -> None:
-        if not self.k_sigma > 0.0:
-            raise ArgumentError(f"k_sigma is {self.k_sigma}; it must be > 0")
-        if self.min_contrast < 0.0 or self.min_cnr < 0.0:
-            raise ArgumentError("min_contrast and min_cnr must be >= 0")
-        if self.min_area_px < 1:
-            raise ArgumentError(f"min_area_px is {self.min_area_px}; it must be >= 1")
-        if not 0.0 <= self.min_ring <= 1.0:
-            raise ArgumentError(f"min_ring is {self.min_ring}; it must be in [0, 1]")
-        if self.pad < 1:
-            raise ArgumentError(f"pad is {self.pad}; it must be >= 1")
+    k_sigma: Annotated[float, Field(gt=0.0)] = 6.0
+    min_contrast: Annotated[float, Field(ge=0.0)] = 20.0
+    min_area_px: Annotated[int, Field(ge=1)] = 3
+    min_cnr: Annotated[float, Field(ge=0.0)] = 5.0
+    pad: Annotated[int, Field(ge=1)] = 2
+    min_ring: Annotated[float, Field(ge=0.0, le=1.0)] = 0.9
 
 
 @dataclass(frozen=True)

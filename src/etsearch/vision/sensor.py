@@ -32,12 +32,15 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Annotated, Literal, Self
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from pydantic import Field, model_validator
 
 from etsearch.choices import Channel, Metering
 from etsearch.errors import SensorError
+from etsearch.settings import Settings
 from etsearch.vision.noise.channels import GREY_WEIGHTS
 
 __all__ = [
@@ -66,51 +69,56 @@ CHANNELS: dict[Channel, tuple[float, float, float]] = {
 }
 
 
-@dataclass(frozen=True)
-class SensorParameters:
+#: A coordinate of a point in the cell, in [m] (the cell is a few metres across).
+_Coordinate = Annotated[float, Field(ge=-100.0, le=100.0)]
+
+
+class SensorParameters(Settings):
     """The linear camera model's parameters (defaults: a small-pixel CMOS sensor like the Zed 2's).
+
+    The rules are EMVA 1288's meanings: η is a probability, a capacity, a flux and a time are
+    positive, a noise, a current and a gain in [dB] are not negative.
 
     Attributes:
         bits: Bit depth of the digital numbers: 8, 10 or 12.
         quantum_efficiency: η, electrons per photon, in (0, 1].
-        full_well_e: Saturation capacity at unit gain, in [e⁻].
-        read_noise_e: Read (temporal dark) noise σ_d, in [e⁻].
-        dark_current_e_s: Dark current, in [e⁻/s].
-        photon_flux: Photons per pixel per second at a rendered value of 1, in [1/s].
-        exposure_min_s, exposure_max_s: The exposure-time range, in [s] (t_max is the frame time).
-        max_gain_db: Largest analogue gain, in [dB] (20 log10 g).
-        ae_target: Metered mean grey level the auto-exposure aims at, a fraction of full scale.
+        full_well_e: Saturation capacity at unit gain, in [e⁻], > 0.
+        read_noise_e: Read (temporal dark) noise σ_d, in [e⁻], >= 0.
+        dark_current_e_s: Dark current, in [e⁻/s], >= 0.
+        photon_flux: Photons per pixel per second at a rendered value of 1, in [1/s], > 0.
+        exposure_min_s, exposure_max_s: The exposure-time range, in [s], > 0, min <= max (t_max
+            is the frame time).
+        max_gain_db: Largest analogue gain, in [dB] (20 log10 g), in [0, 60].
+        ae_target: Metered mean grey level the auto-exposure aims at, a fraction of full scale,
+            in (0, 1).
         metering: ``"mean"`` (the whole frame), ``"centre"`` (the central half of each side) or
             ``"marker"`` (a region of interest around the marker's image, as the Zed SDK's
             AEC/AGC ROI does; the caller passes the region, the centre is used without one).
+
+    Raises:
+        ScenarioError: A value breaks a rule (the message names the field).
     """
 
-    bits: int = 8
-    quantum_efficiency: float = 0.6
-    full_well_e: float = 6000.0
-    read_noise_e: float = 3.0
-    dark_current_e_s: float = 25.0
-    photon_flux: float = 1.0e5
-    exposure_min_s: float = 1.0e-4
-    exposure_max_s: float = 1.0 / 30.0
-    max_gain_db: float = 30.0
-    ae_target: float = 0.45
-    metering: str = "mean"
+    bits: Literal[8, 10, 12] = 8
+    quantum_efficiency: Annotated[float, Field(gt=0.0, le=1.0)] = 0.6
+    full_well_e: Annotated[float, Field(gt=0.0)] = 6000.0
+    read_noise_e: Annotated[float, Field(ge=0.0)] = 3.0
+    dark_current_e_s: Annotated[float, Field(ge=0.0)] = 25.0
+    photon_flux: Annotated[float, Field(gt=0.0)] = 1.0e5
+    exposure_min_s: Annotated[float, Field(gt=0.0)] = 1.0e-4
+    exposure_max_s: Annotated[float, Field(gt=0.0)] = 1.0 / 30.0
+    max_gain_db: Annotated[float, Field(ge=0.0, le=60.0)] = 30.0
+    ae_target: Annotated[float, Field(gt=0.0, lt=1.0)] = 0.45
+    metering: Annotated[Metering, Field(strict=False)] = Metering.MEAN
 
-    def __post_init__(self) -> None:
-        if self.bits not in (8, 10, 12):
-            raise SensorError(f"sensor.bits is {self.bits}; choose one of 8, 10, 12")
-        if self.metering not in METERING:
-            raise SensorError(
-                f"sensor.metering is {self.metering!r}; choose one of {', '.join(METERING)}"
+    @model_validator(mode="after")
+    def _exposure_range(self) -> Self:
+        if self.exposure_min_s > self.exposure_max_s:
+            raise ValueError(
+                f"exposure_min_s ({self.exposure_min_s}) must not exceed exposure_max_s "
+                f"({self.exposure_max_s})"
             )
-        if not 0.0 < self.exposure_min_s <= self.exposure_max_s:
-            raise SensorError("sensor.exposure_min_s must be > 0 and <= sensor.exposure_max_s")
-        for name in ("quantum_efficiency", "full_well_e", "photon_flux", "ae_target"):
-            if not getattr(self, name) > 0.0:
-                raise SensorError(f"sensor.{name} must be > 0")
-        if min(self.read_noise_e, self.dark_current_e_s, self.max_gain_db) < 0.0:
-            raise SensorError("sensor.read_noise_e, dark_current_e_s and max_gain_db must be >= 0")
+        return self
 
     @property
     def max_dn(self) -> int:
@@ -123,21 +131,23 @@ class SensorParameters:
         return self.max_dn / self.full_well_e
 
 
-@dataclass(frozen=True)
-class Interferer:
+class Interferer(Settings):
     """A source of electrical interference near the cell.
 
     Attributes:
-        position: Where the source is, shape (3,), in [m], visual-system frame.
-        sigma: Noise it adds at distance 0, in [DN] on the 0–255 scale.
-        falloff_m: Distance at which its noise has fallen to half, in [m].
         name: A label.
+        position: Where the source is, (x, y, z) in [m], visual-system frame.
+        sigma: Noise it adds at distance 0, in [DN] on the 0–255 scale, in [0, 10⁴].
+        falloff_m: Distance at which its noise has fallen to half, in [m], in (0, 100].
+
+    Raises:
+        ScenarioError: A value breaks a rule (the message names the field).
     """
 
-    position: tuple[float, float, float]
-    sigma: float
-    falloff_m: float
     name: str = ""
+    position: tuple[_Coordinate, _Coordinate, _Coordinate]
+    sigma: Annotated[float, Field(ge=0.0, le=1.0e4)]
+    falloff_m: Annotated[float, Field(gt=0.0, le=100.0)]
 
     def sigma_at(self, points: ArrayLike) -> FloatArray:
         """Added noise σ at ``points`` (shape (..., 3), in [m]); shape (...), in [DN] (0–255)."""
@@ -265,14 +275,14 @@ class Sensor:
         p = self.parameters
         grey = _grey(_relative(clean))
         h, w = grey.shape
-        if p.metering == "marker" and roi is not None:
+        if p.metering == Metering.MARKER and roi is not None:
             r0, r1, c0, c1 = (int(v) for v in roi)
             r0, c0 = max(r0, 0), max(c0, 0)
             r1, c1 = min(r1, h), min(c1, w)
             if r1 <= r0 or c1 <= c0:
                 raise SensorError(f"the metering region {roi} lies outside the {w}x{h} frame")
             grey = grey[r0:r1, c0:c1]
-        elif p.metering in ("centre", "marker"):
+        elif p.metering in (Metering.CENTRE, Metering.MARKER):
             grey = grey[h // 4 : h - h // 4, w // 4 : w - w // 4]
         metered = float(grey.mean())
         target_e = p.ae_target * p.full_well_e  # electrons at unit gain for the target level
