@@ -2,19 +2,19 @@
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
 import pytest
+from pydantic import ValidationError
 from scipy import integrate, signal
 
 from etsearch.dynamics import trajectory
+from etsearch.dynamics.energy import EnergySettings
 from etsearch.dynamics.trajectory import (
     DEFAULT_SETTLING_BAND,
     DEFAULT_TAU_DELAY,
     DEFAULT_TAU_IN,
-    ControllerConfig,
     JointResponse,
     delayed_reference,
     joint_response,
@@ -302,7 +302,12 @@ def test_default_constants() -> None:
     assert math.isclose(DEFAULT_TAU_IN, 0.01)
     assert math.isclose(DEFAULT_SETTLING_BAND, 0.03)
     assert math.isclose(DEFAULT_TAU_DELAY, 0.2)
-    assert math.isclose(ControllerConfig().settling_time(), settling_time(), rel_tol=1e-15)
+    defaults = EnergySettings()
+    assert (defaults.tau_in, defaults.tau_delay, defaults.settling_band) == (
+        DEFAULT_TAU_IN,
+        DEFAULT_TAU_DELAY,
+        DEFAULT_SETTLING_BAND,
+    )
 
 
 def test_two_percent_band_gives_a_steeper_slope() -> None:
@@ -393,15 +398,19 @@ def test_shapes_broadcast_over_joints_and_moves() -> None:
     np.testing.assert_allclose(delayed_reference(t, 1.0, 0.0), 1.0, rtol=0)
 
 
-def test_controller_config() -> None:
-    cfg = ControllerConfig(tau_in=0.02, tau_delay=0.1, settling_band=0.05)
-    with pytest.raises(dataclasses.FrozenInstanceError):
+def test_energy_settings_drive_the_controller() -> None:
+    """The controller's three values come from EnergySettings, the one type that holds them."""
+    cfg = EnergySettings(tau_in=0.02, tau_delay=0.1, settling_band=0.05)
+    with pytest.raises(ValidationError):
         cfg.tau_in = 0.1  # type: ignore[misc]
-    t = cfg.time_grid(n=101)
-    np.testing.assert_allclose(cfg.response(t, 0.4).q, joint_response(t, 0.4, 0.02, 0.1).q)
-    assert cfg.settling_time() == settling_time(0.02, 0.1, 0.05)
-    assert cfg.move_duration() == move_duration(0.02, 0.1)
-    assert isinstance(ControllerConfig(tau_in=1, tau_delay=0).tau_in, float)
+    t = time_grid(cfg.tau_in, cfg.tau_delay, n=101)
+    np.testing.assert_allclose(
+        joint_response(t, 0.4, cfg.tau_in, cfg.tau_delay).q, joint_response(t, 0.4, 0.02, 0.1).q
+    )
+    assert settling_time(cfg.tau_in, cfg.tau_delay, cfg.settling_band) == settling_time(
+        0.02, 0.1, 0.05
+    )
+    assert isinstance(EnergySettings(tau_in=1, tau_delay=0).tau_in, float)
 
 
 @pytest.mark.parametrize(
@@ -416,14 +425,14 @@ def test_controller_config() -> None:
         ({"tau_delay": -0.2}, "tau_delay", ">= 0"),
         ({"tau_delay": math.inf}, "tau_delay", "finite"),
         ({"tau_delay": None}, "tau_delay", "None"),
-        ({"settling_band": 0.0}, "settling_band", "(0, 1)"),
-        ({"settling_band": 1.0}, "settling_band", "(0, 1)"),
-        ({"settling_band": 3.0}, "settling_band", "3.0"),
+        ({"band": 0.0}, "band", "(0, 1)"),
+        ({"band": 1.0}, "band", "(0, 1)"),
+        ({"band": 3.0}, "band", "3.0"),
     ],
 )
-def test_config_rejects_bad_values(kwargs: dict, field: str, fragment: str) -> None:
+def test_functions_reject_bad_values(kwargs: dict, field: str, fragment: str) -> None:
     with pytest.raises(ScenarioError) as info:
-        ControllerConfig(**kwargs)
+        settling_time(**kwargs)
     assert info.value.field == field
     assert field in str(info.value)
     assert fragment in str(info.value)

@@ -40,7 +40,6 @@ __all__ = [
     "DEFAULT_SETTLING_BAND",
     "DEFAULT_TAU_DELAY",
     "DEFAULT_TAU_IN",
-    "ControllerConfig",
     "JointResponse",
     "delayed_reference",
     "joint_response",
@@ -112,55 +111,6 @@ class JointResponse:
     def v(self) -> NDArray[np.float64]:
         """Virtual input of the feedback linearisation, equal to q̈, in [rad/s²] (erratum 2)."""
         return self.qdd
-
-
-@dataclass(frozen=True)
-class ControllerConfig:
-    """Joint controller parameters, validated on construction.
-
-    Attributes:
-        tau_in: Controller time constant τ_in of eq. (32), in [s]; finite and > 0.
-        tau_delay: Delay constant τ_delay of the reference, eq. (45), in [s]; finite and >= 0
-            (0 is the plain step of eqs. (37)-(39)).
-        settling_band: Settling band as a fraction of |Δq|; in (0, 1).
-
-    Raises:
-        ScenarioError: If a field is not a finite real number in its allowed range; the message
-            names the field, the value and the range, and ``error.field`` is the field name.
-    """
-
-    tau_in: float = DEFAULT_TAU_IN
-    tau_delay: float = DEFAULT_TAU_DELAY
-    settling_band: float = DEFAULT_SETTLING_BAND
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "tau_in", _check_tau_in(self.tau_in))
-        object.__setattr__(self, "tau_delay", _check_tau_delay(self.tau_delay))
-        object.__setattr__(self, "settling_band", _check_band(self.settling_band, "settling_band"))
-
-    def response(self, t: ArrayLike, delta_q: ArrayLike = 1.0) -> JointResponse:
-        """Response of joints moved by ``delta_q``; see :func:`joint_response`.
-
-        Args:
-            t: Time since the start of the move, in [s], shape (n,), each >= 0.
-            delta_q: Step size q_final − q_initial, in [rad], scalar or shape (j,).
-
-        Returns:
-            The response, with arrays of shape ``t.shape + delta_q.shape``.
-        """
-        return joint_response(t, delta_q, self.tau_in, self.tau_delay)
-
-    def settling_time(self) -> float:
-        """Settling time into ``settling_band``, in [s]; see :func:`settling_time`."""
-        return settling_time(self.tau_in, self.tau_delay, self.settling_band)
-
-    def move_duration(self, rtol: float = DEFAULT_MOVE_RTOL) -> float:
-        """Time horizon of a move, in [s]; see :func:`move_duration`."""
-        return move_duration(self.tau_in, self.tau_delay, rtol)
-
-    def time_grid(self, n: int = 1001, rtol: float = DEFAULT_MOVE_RTOL) -> NDArray[np.float64]:
-        """Graded sample times of a move, in [s], shape (n,); see :func:`time_grid`."""
-        return time_grid(self.tau_in, self.tau_delay, n=n, rtol=rtol)
 
 
 def joint_response(
