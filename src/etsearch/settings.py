@@ -20,7 +20,7 @@ from pydantic_core import ErrorDetails
 
 from etsearch.errors import ScenarioError
 
-__all__ = ["SETTINGS_CONFIG", "Settings", "error_text"]
+__all__ = ["SETTINGS_CONFIG", "Settings", "error_text", "in_section"]
 
 #: Strict (no "1.0" for a number, no 1 for a flag), frozen, no unknown keys, no NaN or inf.
 SETTINGS_CONFIG = ConfigDict(strict=True, frozen=True, extra="forbid", allow_inf_nan=False)
@@ -37,6 +37,19 @@ def error_text(error: ErrorDetails, where: str) -> str:
         return f"{where}: required field is missing"
     text = str(error["msg"]).removeprefix("Value error, ")
     return f"{where} = {error.get('input')!r}: {text}"
+
+
+def in_section(section: str, exc: ScenarioError) -> ScenarioError:
+    """A domain object's error about one of its fields, with the YAML path of its section added.
+
+    Args:
+        section: Dotted YAML path of the section that built the object (``"energy.motors"``).
+        exc: The domain's error; its ``field`` names the field within the object.
+    """
+    text = str(exc)
+    if exc.field and text.startswith(exc.field):
+        return ScenarioError(f"{section}.{text}", field=f"{section}.{exc.field}")
+    return ScenarioError(f"{section}: {text}", field=section)
 
 
 class Settings(BaseModel):

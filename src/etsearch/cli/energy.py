@@ -8,7 +8,7 @@ from typing import Annotated
 import numpy as np
 import typer
 
-from etsearch.choices import Executor, Gravity, MotorModel, MotorPreset
+from etsearch.choices import Executor, Gravity, MotorModel, MotorPreset, RobotModel
 from etsearch.cli import _common as ui
 from etsearch.cli._common import (
     AddressOption,
@@ -76,8 +76,6 @@ def energy(
         return
     if from_ is None or to is None:
         raise typer.BadParameter("give both --from X Y Z and --to X Y Z", param_hint="--from/--to")
-    from etsearch.robot.space import camera_configurations
-
     for option, point in (("--from", from_), ("--to", to)):
         if not np.isfinite(np.asarray(point, dtype=float)).all():
             raise ArgumentError(
@@ -95,12 +93,7 @@ def energy(
     base = scenario or str(default_scenario())
     sc = load(base, items)
     points = np.array([from_, to], dtype=float)
-    if sc.closed_form:
-        q = camera_configurations(points)
-    else:
-        from etsearch.robot.arm_cell import looking_down_configurations
-
-        q = looking_down_configurations(str(sc.robot.model), points)
+    q = sc.cell().looking_down(points)
     for point, row in zip((from_, to), q, strict=True):
         if not np.isfinite(row).all():
             raise UnreachableError(
@@ -151,7 +144,7 @@ def energy_table1(
     items = [*(set_ or []), *([f"energy.motors.preset={preset}"] if preset is not None else [])]
     if scenario is not None or items:
         loaded = load(scenario or str(default_scenario()), items)
-        if not loaded.closed_form:
+        if loaded.robot.model is not RobotModel.IRB4600:
             raise ArgumentError(
                 f"--scenario: robot.model {str(loaded.robot.model)!r}; Table 1 is the paper's "
                 "move of the IRB 4600 (use a scenario of robot.model irb4600)"
@@ -202,18 +195,13 @@ def energy_drive_train(
 
     Example: etsearch energy drive-train --preset irb4600 --payload 20
     """
-    from etsearch.dynamics.arm_drive_train import check_arm_drive_train
-    from etsearch.dynamics.drive_train import check_drive_train
     from etsearch.robot.arms import arm_spec
 
     items = ([f"energy.motors.preset={preset}"] if preset is not None else []) + list(set_ or [])
     sc = load(scenario or str(default_scenario()), items)
     robot = str(sc.robot.model)
     payload = arm_spec(robot).payload_kg if payload is None else payload
-    if sc.closed_form:
-        check = check_drive_train(sc.energy.motors.parameters(), payload_kg=payload)
-    else:
-        check = check_arm_drive_train(robot, sc.motors(), payload_kg=payload)
+    check = sc.check_drive_train(payload)
     if as_json:
         typer.echo(json.dumps(check.to_dict(), indent=2, allow_nan=False))
         return

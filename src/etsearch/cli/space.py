@@ -14,61 +14,25 @@ from etsearch.cli._common import JsonOption, ScenarioArgument, SetOption, app, l
 if TYPE_CHECKING:
     from etsearch.config.scenario import Scenario
 
-#: Keys of ``etsearch space --json`` that other tools read; keep the names.
-SPACE_KEYS: tuple[str, ...] = (
-    "r_V",
-    "r_T",
-    "r_Vr",
-    "r_Tr",
-    "theta1_deg",
-    "theta2_deg",
-    "L_VT_min",
-    "L_M_min",
-    "L_M_max",
-    "d",
-    "Z_max",
-    "Z_min_op",
-    "Z_max_op",
-    "nodes_ideal",
-    "nodes_realistic",
-)
-
 
 def space_report(scenario: Scenario) -> dict[str, Any]:
     """The operational space of a scenario as a JSON-ready dict.
 
-    The keys of :data:`SPACE_KEYS` come first; the rest of section 5's quantities, the Table A1
-    radii (``table_a1``) and the grid settings follow. For an arm other than the IRB 4600 the
-    space is numerical: the cell's figures (:meth:`etsearch.robot.arm_cell.ArmCell.to_dict`:
-    ``L_VT_disjoint`` = r_Vr + r_Tr from the model, ``d``, ``Z_max``) and the counts of every check
+    The keys of :data:`etsearch.robot.cell.SPACE_KEYS` come first; the rest of section 5's
+    quantities, the Table A1 radii (``table_a1``) and the grid settings follow. For an arm other
+    than the IRB 4600 the space is numerical: the cell's figures
+    (:meth:`etsearch.robot.arm_cell.ArmCell.to_dict`: ``L_VT_disjoint`` = r_Vr + r_Tr from the
+    model, ``d``, ``Z_max``) and the counts of every check
     (:meth:`etsearch.robot.numerical_space.NumericalNodeGrid.to_dict`), ``chain`` ``numerical``.
     """
-    report: dict[str, Any]
-    if not scenario.closed_form:
-        arm = scenario.arm_nodes()
-        nodes = scenario.nodes()
-        report = {
-            key: value
-            for key, value in arm.cell.to_dict().items()
-            if key in SPACE_KEYS or key == "robot"
-        }
-        report["nodes_ideal"] = nodes.nodes_ideal
-        report["nodes_realistic"] = nodes.nodes_realistic
-        report["grid_resolution"] = nodes.resolution
-        report["scenario"] = scenario.name
-        report["chain"] = "numerical"
-        for key, value in {**arm.cell.to_dict(), **arm.grid.to_dict()}.items():
-            report.setdefault(key, value)
-        return report
-    geometry = scenario.geometry()
+    figures = scenario.cell().space_figures()
     nodes = scenario.nodes()
-    full = geometry.to_dict()
-    report = {key: full[key] for key in SPACE_KEYS if key in full}
+    report = dict(figures.headline)
     report["nodes_ideal"] = nodes.nodes_ideal
     report["nodes_realistic"] = nodes.nodes_realistic
     report["grid_resolution"] = nodes.resolution
     report["scenario"] = scenario.name
-    for key, value in full.items():
+    for key, value in figures.details.items():
         report.setdefault(key, value)
     return report
 
@@ -93,6 +57,8 @@ def _arm_space_table(report: dict[str, Any]) -> Table:
 
 
 def _space_table(report: dict[str, Any]) -> Table:
+    from etsearch.robot.cell import SPACE_KEYS
+
     if report["chain"] == "numerical":
         return _arm_space_table(report)
     table = Table(title=f"Camera operational space ({report['scenario']}, chain {report['chain']})")
@@ -128,20 +94,8 @@ def validate(
     scenario = load(file, set_)
     nodes = scenario.nodes()
     check_field(scenario, nodes.realistic_positions)
-    if not scenario.closed_form:
-        cell = scenario.arm_nodes().cell
-        ui.console.print(
-            f"{file}: ok (scenario {scenario.name!r}, seed {scenario.seed}, robot.model "
-            f"{cell.robot}, {nodes.nodes_realistic} nodes, L_M {cell.L_M} m, tool arm at "
-            f"L_VT {cell.L_VT} m)"
-        )
-        return
-    geometry = scenario.geometry()
-    ui.console.print(
-        f"{file}: ok (scenario {scenario.name!r}, seed {scenario.seed}, {nodes.nodes_realistic} "
-        "nodes, "
-        f"L_M {geometry.L_M} m in [{geometry.L_M_min:.4f}, {geometry.L_M_max:.4f}) m)"
-    )
+    summary = scenario.cell().summary(nodes)
+    ui.console.print(f"{file}: ok (scenario {scenario.name!r}, seed {scenario.seed}, {summary})")
 
 
 def numerical_report(scenario: Scenario) -> dict[str, Any]:
@@ -154,7 +108,8 @@ def numerical_report(scenario: Scenario) -> dict[str, Any]:
     Raises:
         ScenarioError: The scenario's arm is not the IRB 4600 (its space is numerical already).
     """
-    if not scenario.closed_form:
+    geometry = scenario.cell().geometry()
+    if geometry is None:
         from etsearch.errors import ScenarioError
 
         raise ScenarioError(
@@ -169,7 +124,6 @@ def numerical_report(scenario: Scenario) -> dict[str, Any]:
         build_numerical_nodes,
     )
 
-    geometry = scenario.geometry()
     closed = scenario.nodes()
     grid = build_numerical_nodes(
         str(scenario.robot.model),

@@ -8,7 +8,7 @@ from pydantic import Field, field_validator
 
 from etsearch.choices import MotorPreset, RobotModel
 from etsearch.config.section import Section, in_section
-from etsearch.dynamics.drive_train import check_holding
+from etsearch.dynamics.drive_train import DriveTrainCheck, check_drive_train, check_holding
 from etsearch.dynamics.energy import EnergySettings
 from etsearch.errors import ScenarioError
 from etsearch.robot.arms import arm_spec
@@ -23,6 +23,7 @@ __all__ = [
     "MotorsConfig",
     "RobotConfig",
     "SpaceConfig",
+    "check_arm_drives",
 ]
 
 
@@ -61,6 +62,28 @@ JointValues = (
     | tuple[float, float, float, float, float, float]
     | tuple[float, float, float, float, float, float, float]
 )
+
+
+def check_arm_drives(
+    robot: str, motors: MotorParameters, payload_kg: float | None = None
+) -> DriveTrainCheck:
+    """Checks (a)–(d) of :mod:`etsearch.dynamics.drive_train` on the camera arm ``robot``.
+
+    The IRB 4600's are :func:`~etsearch.dynamics.drive_train.check_drive_train`'s, every
+    other arm's :func:`~etsearch.dynamics.arm_drive_train.check_arm_drive_train`'s (Pinocchio,
+    imported on use), as for the holding check of :meth:`MotorsConfig.parameters`.
+
+    Args:
+        robot: A ``robot.model``.
+        motors: Its drive train.
+        payload_kg: Point payload at the flange, in [kg]; the arm's rated payload by default.
+    """
+    payload = arm_spec(robot).payload_kg if payload_kg is None else float(payload_kg)
+    if arm_spec(robot).urdf is None:
+        return check_drive_train(motors, payload_kg=payload)
+    from etsearch.dynamics.arm_drive_train import check_arm_drive_train
+
+    return check_arm_drive_train(robot, motors, payload_kg=payload)
 
 
 class MotorsConfig(Section):

@@ -43,6 +43,7 @@ from etsearch.config.robot_sections import (
     MotorsConfig,
     RobotConfig,
     SpaceConfig,
+    check_arm_drives,
 )
 from etsearch.config.run_sections import (
     MismatchConfig,
@@ -51,7 +52,7 @@ from etsearch.config.run_sections import (
     SimulationConfig,
     StartConfig,
 )
-from etsearch.config.section import Section, in_section
+from etsearch.config.section import Section
 from etsearch.config.yaml_files import (
     MAX_YAML_BYTES,
     MAX_YAML_DEPTH,
@@ -61,19 +62,17 @@ from etsearch.config.yaml_files import (
     parse_yaml,
     read_yaml_file,
 )
+from etsearch.dynamics.drive_train import DriveTrainCheck
 from etsearch.dynamics.energy import EnergyModel
-from etsearch.errors import ModelError, ScenarioError
-from etsearch.robot.arms import arm_spec, check_can_carry
+from etsearch.errors import ScenarioError
+from etsearch.robot.arms import arm_spec
 from etsearch.robot.camera import StereoCamera
+from etsearch.robot.cell import CameraCell, NumericalCell, camera_cell
 from etsearch.robot.motors import MotorParameters
 from etsearch.robot.space import (
     NodeGrid,
     SpaceGeometry,
     SpaceParameters,
-    build_nodes,
-    camera_configurations,
-    compute_geometry,
-    lattice_bounds,
 )
 from etsearch.settings import error_text
 
@@ -154,6 +153,14 @@ class Scenario(Section):
         """Inputs of section 5 for :func:`etsearch.robot.space.compute_geometry`."""
         return SpaceParameters(**dict(self.space), camera=self.camera())
 
+    def cell(self) -> CameraCell:
+        """The camera cell the scenario describes (:mod:`etsearch.robot.cell`).
+
+        The IRB 4600's is section 5's closed form (:class:`~etsearch.robot.cell.ClosedFormCell`);
+        every other arm's is numerical (:class:`~etsearch.robot.cell.NumericalCell`).
+        """
+        return camera_cell(str(self.robot.model), self.space, self.camera())
+
     @property
     def closed_form(self) -> bool:
         """Whether the camera arm is the IRB 4600, with section 5's closed-form space and cell."""
@@ -167,17 +174,15 @@ class Scenario(Section):
                 camera arm other than the IRB 4600 (``robot.model``: its cell is
                 :meth:`arm_nodes`' numerical one).
         """
-        if not self.closed_form:
+        geometry = self.cell().geometry()
+        if geometry is None:
             raise ScenarioError(
                 f"robot.model {str(self.robot.model)!r}: section 5's closed-form geometry is the "
                 "IRB 4600's; this arm has the numerical cell (Scenario.arm_nodes, "
                 "Scenario.cell_layout)",
                 field="robot.model",
             )
-        try:
-            return compute_geometry(self.space_parameters())
-        except ScenarioError as exc:
-            raise in_section("space", exc) from exc
+        return geometry
 
     def cell_layout(self) -> SpaceGeometry | ArmCell:
         """Where the arms and the marker stand, what the MuJoCo cell is composed from.
@@ -186,14 +191,11 @@ class Scenario(Section):
         (:class:`~etsearch.robot.arm_cell.ArmCell`) for every other arm
         (:func:`etsearch.sim.cell.build_cell` takes either).
         """
-        return self.geometry() if self.closed_form else self.arm_nodes().cell
+        return self.cell().layout()
 
     def check_arm(self) -> None:
         """Refuse a camera arm that cannot carry the camera (``robot.model``, one line)."""
-        try:
-            check_can_carry(str(self.robot.model), self.camera())
-        except ModelError as exc:
-            raise ScenarioError(str(exc), field="robot.model") from exc
+        NumericalCell(str(self.robot.model), self.space, self.camera()).check()
 
     def arm_nodes(self) -> ArmNodes:
         """The numerical cell, nodes and configurations of a camera arm other than the IRB 4600.
@@ -203,24 +205,13 @@ class Scenario(Section):
                 cannot reach the marker (``space.L_M``), or the IRB 4600 (closed form).
             UnreachableError: No realistic node; the message says which check emptied the set.
         """
-        if self.closed_form:
+        cell = self.cell()
+        if not isinstance(cell, NumericalCell):
             raise ScenarioError(
                 "robot.model 'irb4600' has section 5's closed-form cell (Scenario.nodes)",
                 field="robot.model",
             )
-        from etsearch.robot.arm_cell import arm_nodes  # scipy, on first use
-
-        self.check_arm()
-        s = self.space
-        return arm_nodes(
-            str(self.robot.model),
-            s.L_M,
-            s.grid_resolution,
-            s.L_VT,
-            camera=self.camera(),
-            marker_diameter=s.marker_diameter,
-            min_marker_pixels=s.min_marker_pixels,
-        )
+        return cell.arm_nodes()
 
     def nodes(self) -> NodeGrid:
         """The node grid at ``space.grid_resolution``, ideal and realistic.
@@ -234,14 +225,7 @@ class Scenario(Section):
                 realistic nodes).
             UnreachableError: A numerical cell without any realistic node.
         """
-        if self.closed_form:
-            geometry = self.geometry()
-            try:
-                nodes = build_nodes(geometry, self.space.grid_resolution, camera=self.camera())
-            except ScenarioError as exc:
-                raise in_section("space", exc) from exc
-        else:
-            nodes = self.arm_nodes().node_grid()
+        nodes = self.cell().nodes()
         if nodes.nodes_realistic < MIN_NODES:
             raise ScenarioError(
                 f"space.grid_resolution = {self.space.grid_resolution} m leaves "
@@ -258,17 +242,11 @@ class Scenario(Section):
             nodes: The scenario's :meth:`nodes` (computed when not given).
 
         Returns:
-            Joint angles, shape (n, nq), in [rad] (nq = 6, 7 for the Panda): the IRB 4600's
-            deterministic closed-form choice (:func:`~etsearch.robot.space.camera_configurations`)
-            or the numerical cell's (:func:`~etsearch.robot.arm_cell.continuous_configurations`).
+            Joint angles, shape (n, nq), in [rad] (nq = 6, 7 for the Panda): the cell's
+            (:meth:`etsearch.robot.cell.CameraCell.configurations`).
         """
         nodes = self.nodes() if nodes is None else nodes
-        if self.closed_form:
-            return camera_configurations(nodes.realistic_positions, camera=self.camera())
-        arm = self.arm_nodes()
-        if not np.array_equal(arm.grid.positions[arm.grid.realistic], nodes.realistic_positions):
-            raise ScenarioError("nodes: not this scenario's node grid", field="space")
-        return np.array(arm.configurations, copy=True)
+        return self.cell().configurations(nodes)
 
     def motors(self) -> MotorParameters:
         """The camera arm's drive train (``energy.motors`` for ``robot.model``)."""
@@ -276,23 +254,23 @@ class Scenario(Section):
 
     def energy_model(self, threads: int | None = None) -> EnergyModel:
         """The motor-energy model of the camera arm, as the ``energy`` section sets it."""
-        if self.closed_form:
-            return EnergyModel(
-                settings=self.energy.settings(),
-                motors=self.energy.motors.parameters(),
-                payload="camera",
-                threads=threads,
-            )
-        from etsearch.robot.arm_cell import arm_joint_limits
-
+        cell = self.cell()
         return EnergyModel(
             settings=self.energy.settings(),
             motors=self.motors(),
-            robot=arm_joint_limits(str(self.robot.model)),
+            robot=cell.joint_limits(),
             payload="camera",
             threads=threads,
-            arm=str(self.robot.model),
+            arm=cell.robot,
         )
+
+    def check_drive_train(self, payload_kg: float | None = None) -> DriveTrainCheck:
+        """Checks (a)–(d) of :mod:`etsearch.dynamics.drive_train` on the camera arm's drive train.
+
+        Args:
+            payload_kg: Point payload at the flange, in [kg]; the arm's rated payload by default.
+        """
+        return check_arm_drives(str(self.robot.model), self.motors(), payload_kg)
 
 
 # --- loading ----------------------------------------------------------------------------------
@@ -362,14 +340,7 @@ def parse_scenario(data: Any, source: str = "<scenario>") -> Scenario:
     except ValidationError as exc:
         raise ScenarioError(_format_error(source, exc)) from exc
     try:
-        if scenario.closed_form:
-            geometry = scenario.geometry()
-            try:
-                lattice_bounds(geometry, scenario.space.grid_resolution)
-            except ScenarioError as exc:
-                raise in_section("space", exc) from exc
-        else:
-            scenario.check_arm()
+        scenario.cell().check()
         scenario.motors()
         if scenario.noise.field.kind == FieldKind.GRID:
             scenario.noise.field.build(np.random.default_rng(0))

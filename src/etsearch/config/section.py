@@ -12,8 +12,7 @@ from typing import Annotated
 
 from pydantic import BaseModel, Field
 
-from etsearch.errors import ScenarioError
-from etsearch.settings import SETTINGS_CONFIG
+from etsearch.settings import SETTINGS_CONFIG, in_section
 
 __all__ = ["Coordinate", "NoiseLevel", "Point", "Section", "Width", "in_section"]
 
@@ -22,19 +21,6 @@ class Section(BaseModel):
     """A scenario section: frozen, strict, no unknown keys, no NaN or inf."""
 
     model_config = SETTINGS_CONFIG
-
-
-def in_section(section: str, exc: ScenarioError) -> ScenarioError:
-    """A domain object's error about one of its fields, with the YAML path of its section added.
-
-    Args:
-        section: Dotted YAML path of the section that built the object (``"energy.motors"``).
-        exc: The domain's error; its ``field`` names the field within the object.
-    """
-    text = str(exc)
-    if exc.field and text.startswith(exc.field):
-        return ScenarioError(f"{section}.{text}", field=f"{section}.{exc.field}")
-    return ScenarioError(f"{section}: {text}", field=section)
 
 
 #: A coordinate of a point in the cell, in [m] (the cell is a few metres across).
