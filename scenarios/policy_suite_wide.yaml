@@ -1,4 +1,4 @@
-# The wider policy suite of issue 15 (etsearch bench policies scenarios/policy_suite_wide.yaml).
+# The wider policy suite (etsearch bench policies scenarios/policy_suite_wide.yaml).
 # Every scenario starts from paper_fig22.yaml (the irb4600 drive train, E_bound = 1e4 J, 2 %
 # estimator noise) on a coarse 36 mm grid (271 realistic nodes; the 271 x 271 energy matrix
 # takes about 15 s to compute once), under the default return rule (the way back is kept at

@@ -1,4 +1,4 @@
-"""Per-decision time of the policies with many measured nodes (issue 15's ≤ 50 ms target).
+"""Per-decision time of the policies with many measured nodes (the ≤ 50 ms target).
 
 Usage (from the repository root)::
 

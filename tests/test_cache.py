@@ -69,7 +69,7 @@ def _damaged(path: Path, how: str) -> None:
         path.write_bytes(data[:header_len] + bytes(len(data) - header_len))
     elif how == "bad-header":
         path.write_bytes(CACHE_MAGIC + b"{not json\n" + data[len(CACHE_MAGIC) :])
-    elif how == "npy":  # the format before issue 17
+    elif how == "npy":  # the format before the checksummed cache files
         np.save(path.with_suffix(".npy"), _arrays()["matrix"])
         path.write_bytes(path.with_suffix(".npy").read_bytes())
 

@@ -238,7 +238,7 @@ def test_mujoco_run_from_rendered_frames_to_regret(truth, cache, tmp_path: Path)
         # liu2013 reads signal-dependent noise low (docs/frames.md): within 40 %
         assert p["sigma_estimate"] == pytest.approx(p["sigma_true"], rel=0.4)
         assert p["N"] == frames_needed(p["sigma_estimate"], 1.0)
-    # the marker in every measurement and at the final node (issue 20, docs/precision.md)
+    # the marker in every measurement and at the final node (docs/precision.md)
     for entry in report["frames"]:
         assert {"marker_detected", "marker_error_m", "precision_m"} <= set(entry)
         if not entry["marker_detected"]:
@@ -373,7 +373,7 @@ def test_truth_of_both_eyes_fills_both_columns(nodes) -> None:
 def test_truth_cost_per_node_at_720p_printout(cell_scenario, nodes) -> None:
     """Benchmark printout (not a timed test): CPU per node of the truth map at 1280×720.
 
-    Run with ``-s`` to see it. Issue 16's target is 0.3 s CPU a node on a 2-core CPU.
+    Run with ``-s`` to see it. The main job's target is 0.3 s CPU a node on a 2-core CPU.
     """
     from etsearch.stages import StageClock
 

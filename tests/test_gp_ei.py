@@ -48,7 +48,7 @@ def test_predictions_match_scikit_learn_for_the_same_kernel(
 
 
 class _SklearnEachDecision(GpEiPolicy):
-    """``gp_ei`` as it was before issue 15: scikit-learn refits the GP at every decision."""
+    """``gp_ei`` before its numpy posterior: scikit-learn refits the GP at every decision."""
 
     def _fit(self):  # type: ignore[no-untyped-def]
         from sklearn.gaussian_process import GaussianProcessRegressor

@@ -1,6 +1,6 @@
 """The headline metrics, each against a hand-computed case (intervals against scipy).
 
-Each test is written so that the mutations issue 17 found passing every test break it: the
+Each test is written so that the mutations a review found passing every test break it: the
 stranded metric forced to False, ``reached_global_min``'s tolerance ×10, the sweep's
 ``reached_fraction`` divided by n + 1, the 95 % intervals with z = 0.
 """

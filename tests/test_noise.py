@@ -420,7 +420,7 @@ def test_cli_estimate_unknown_choices_are_usage_errors(
 
 
 def _reference_texture_strength(patches: np.ndarray, d: int) -> np.ndarray:
-    """ξ of each patch row from the patch matrix (the implementation before issue 16)."""
+    """ξ of each patch row from the patch matrix (the implementation before the batched one)."""
     y = patches.reshape(-1, d, d)
     gh, gv = np.diff(y, axis=2), np.diff(y, axis=1)
     return np.einsum("ijk,ijk->i", gh, gh) + np.einsum("ijk,ijk->i", gv, gv)

@@ -83,7 +83,7 @@ def test_direction_only_ik_leaves_the_roll_free() -> None:
 
 
 def test_the_irb4600_reproduces_the_closed_form_realistic_set() -> None:
-    """The headline check of the numerical space (issue 19), on a coarse grid to stay fast."""
+    """The headline check of the numerical space, on a coarse grid to stay fast."""
     geometry = compute_geometry(SpaceParameters(chain="table_a1", L_M=2.83))
     h = 0.08
     closed = build_nodes(geometry, h)

@@ -77,7 +77,7 @@ def test_above_e_threshold_the_explorable_set_is_the_feasible_set() -> None:
 
 
 def test_the_default_rule_keeps_the_way_back_above_e_threshold_too() -> None:
-    # return_reserve = always (the default since issue 15): with 30 J > E_T = 10 J the paper's
+    # return_reserve = always (the default): with 30 J > E_T = 10 J the paper's
     # rule allows node 3 (20 J away), the default does not (20 J there + 20 J back to node 1)
     paper = policy(SYMMETRIC, {0: 6.0, 1: 4.0}, e_threshold=10.0)
     assert paper.explorable(1, 30.0)[0].tolist() == [True, True, True, True]

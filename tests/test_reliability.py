@@ -1,6 +1,6 @@
 """Bad inputs and faults end in one line on stderr and exit 2 (130 for Ctrl-C), before the work.
 
-Issue 17's cases, each run through the command line (in process where possible, so the suite
+The reliability cases, each run through the command line (in process where possible, so the suite
 stays fast; in a fresh process where the case needs one: MUJOCO_GL, SIGINT).
 """
 

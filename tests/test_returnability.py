@@ -1,4 +1,4 @@
-"""Issue 15's protocol: the returnable set, the oracle, the move home and the benchmark's checks.
+"""The benchmark protocol: the returnable set, the oracle, the move home and the benchmark's checks.
 
 The small-graph tests use one hand-built 4-node energy graph, checkable on paper:
 

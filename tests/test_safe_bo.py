@@ -163,7 +163,7 @@ def test_the_registry_builds_it_and_is_deterministic() -> None:
     assert run() == run()
 
 
-# --- the growing factorisation and the decisions it keeps (issue 15, item 1) -------------------
+# --- the growing factorisation and the decisions it keeps -----------------------------------
 
 
 def test_the_growing_posterior_matches_a_direct_solve() -> None:
@@ -194,7 +194,7 @@ def test_the_growing_posterior_matches_a_direct_solve() -> None:
 
 
 class _Fresh(SafeBoPolicy):
-    """``safe_bo`` that factorises from scratch at every call (the computation before issue 15's
+    """``safe_bo`` that factorises from scratch at every call (the computation before the
     rank-one updates)."""
 
     def posterior(self, *, refit: bool = False):  # type: ignore[no-untyped-def]
@@ -259,7 +259,7 @@ def test_beyond_ml_max_the_hyperparameters_wait_for_the_count_to_double() -> Non
     assert policy._hyper_k == 60
 
 
-# --- the stop rule that values the energy left (issue 15, item 2) ------------------------------
+# --- the stop rule that values the energy left ----------------------------------------------
 
 
 def test_budget_gain_of_one_node_is_its_expected_improvement() -> None:

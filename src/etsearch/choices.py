@@ -192,7 +192,7 @@ class Evaluation(StrEnum):
 class ReturnReserve(StrEnum):
     """When a policy keeps the energy to return to its best node (``policy.return_reserve``).
 
-    ``always`` (the default, issue 15): at every energy level, the initial tour included, no
+    ``always`` (the default): at every energy level, the initial tour included, no
     move is taken from which the camera could not still reach the best node measured so far.
     ``below_threshold``: the paper's rule, eqs. (10)–(13): only once the energy left is at or
     below E_T, and only to the best explored node still feasible.

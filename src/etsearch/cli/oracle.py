@@ -1,4 +1,4 @@
-"""``etsearch oracle``: the lowest true N a camera can end at within its budget (issue 15)."""
+"""``etsearch oracle``: the lowest true N a camera can end at within its budget."""
 
 from __future__ import annotations
 

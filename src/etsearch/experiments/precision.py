@@ -269,7 +269,7 @@ def premise_over_nodes(
     repeats: int = 16,
     progress: Callable[[int, int], None] | None = None,
 ) -> PremiseResult:
-    """Measure the 3D precision every realistic node reaches with the paper's N (issue 20, 3).
+    """Measure the 3D precision every realistic node reaches with the paper's N.
 
     At each node: σ_true of both eyes (no noise drawn), N_sigma = ⌈(σ_true / σ_target)²⌉,
     ``repeats`` captures of single frames and of N_sigma averaged frames.

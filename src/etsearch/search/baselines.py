@@ -187,7 +187,7 @@ class GpEiPolicy(BasePolicy):
 
     The GP is scikit-learn's ``GaussianProcessRegressor`` (Matérn ν = 5/2 times a constant
     plus white noise, ``normalize_y``). Its hyperparameters are fitted by scikit-learn
-    (marginal likelihood, L-BFGS from ℓ = 0.1 m, c = 1, noise 10⁻², as before issue 15) at the
+    (marginal likelihood, L-BFGS from ℓ = 0.1 m, c = 1, noise 10⁻²) at the
     first decision and every ``refit_every`` decisions. Every decision in between used to
     refit the GP with scikit-learn on the fixed kernel (0.6 s a decision); the same posterior
     is now computed in numpy and kept between decisions

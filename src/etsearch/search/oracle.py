@@ -1,4 +1,4 @@
-"""The oracle: the lowest true N the camera can end at within its budget (issue 15).
+"""The oracle: the lowest true N the camera can end at within its budget.
 
 With full knowledge of the true N map and of the energy graph, the best a camera starting at node
 s with budget E_bound can do is to move along the cheapest (multi-hop) path to the node of

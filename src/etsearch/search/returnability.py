@@ -1,4 +1,4 @@
-"""Returnability over the energy graph (issue 15).
+"""Returnability over the energy graph.
 
 The returnable set, cheapest multi-hop energies, and the check that a run ended able to reach
 its best measured node.
@@ -16,7 +16,7 @@ node can be cheaper than the direct move). Two questions are asked of it:
   That uses the cheapest multi-hop energy (:func:`shortest_energies`), so a run is not blamed for
   a way home that exists through other nodes.
 
-This module imports only numpy and the energy rows; issue 17's invariant bench reuses
+This module imports only numpy and the energy rows; ``etsearch bench invariants`` reuses
 :func:`return_check`.
 """
 

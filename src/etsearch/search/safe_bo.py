@@ -1,4 +1,4 @@
-"""``safe_bo``: energy-aware Bayesian optimisation inside the returnable set (issue 15).
+"""``safe_bo``: energy-aware Bayesian optimisation inside the returnable set.
 
 What it assumes is what the project knows, not what it fits on the fly:
 
