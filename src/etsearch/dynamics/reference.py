@@ -112,7 +112,8 @@ class SmoothResponse:
 
     def designed(self, t: ArrayLike) -> FloatArray:
         """The unit response at arbitrary times ``t`` (any shape), in [1]; 1 after the end."""
-        return np.interp(np.asarray(t, dtype=float), self.dense_t, self.dense_q, right=1.0)
+        q: FloatArray = np.interp(np.asarray(t, dtype=float), self.dense_t, self.dense_q, right=1.0)
+        return q
 
 
 def smooth_response(

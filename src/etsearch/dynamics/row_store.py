@@ -171,7 +171,8 @@ class RowStore:
                 if index in part:
                     values = self._read_part(part)
                     if values is not None:
-                        return values[int(index) - part.start]
+                        row: FloatArray = values[int(index) - part.start]
+                        return row
         return None
 
     def write(self, axis: str, start: int, values: FloatArray) -> Path:

@@ -445,10 +445,10 @@ def _settling_time(tau_in: float, tau_delay: float, band: float) -> float:
         t_peak = brentq(vel, lo, float(grid[i]), xtol=xtol, rtol=4 * np.finfo(float).eps)
     if t_peak is not None and err(t_peak) > band:
         # Overshoot above the band: q decreases monotonically to q_final after the peak.
-        return brentq(lambda s: err(s) - band, t_peak, t_end, xtol=xtol, rtol=1e-15)
+        return float(brentq(lambda s: err(s) - band, t_peak, t_end, xtol=xtol, rtol=1e-15))
     # Otherwise q rises monotonically from 0 through 1 − band (before the peak, if any).
     upper = t_peak if t_peak is not None else t_end
-    return brentq(lambda s: err(s) + band, 0.0, upper, xtol=xtol, rtol=1e-15)
+    return float(brentq(lambda s: err(s) + band, 0.0, upper, xtol=xtol, rtol=1e-15))
 
 
 # --- validation -----------------------------------------------------------------------------

@@ -102,7 +102,8 @@ class IRB4600:
         q = np.asarray(q, dtype=float)
         lo = np.asarray(self.lower) - tol
         hi = np.asarray(self.upper) + tol
-        return np.all((q >= lo) & (q <= hi), axis=-1)
+        inside: NDArray[np.bool_] = np.all((q >= lo) & (q <= hi), axis=-1)
+        return inside
 
 
 @dataclass(frozen=True)
@@ -137,7 +138,8 @@ class IKSolutions:
     @property
     def any_valid(self) -> NDArray[np.bool_]:
         """Whether each pose has at least one solution inside the limits, shape (n,)."""
-        return np.any(self.valid, axis=1)
+        valid: NDArray[np.bool_] = np.any(self.valid, axis=1)
+        return valid
 
 
 def _rot_z(t: FloatArray) -> FloatArray:
@@ -415,7 +417,7 @@ def ik(
             "pose, and not an unreachable one)"
         )
     sols = ik_batch(pos, rot, robot, all_turns=all_turns)
-    q = sols.q[0][sols.valid[0]]
+    q: FloatArray = sols.q[0][sols.valid[0]]
     if q.shape[0] == 0:
         exists = np.isfinite(sols.q[0]).all(axis=-1).any()
         why = "outside the joint limits of Table A2" if exists else "outside the arm's reach"

@@ -105,7 +105,8 @@ def _rodrigues(axis: FloatArray, angle: FloatArray) -> FloatArray:
     """Rotations about one unit axis (3,) by angles (n,), shape (n, 3, 3)."""
     k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
     s, c = np.sin(angle)[:, None, None], np.cos(angle)[:, None, None]
-    return np.eye(3) + s * k + (1.0 - c) * (k @ k)
+    rotations: FloatArray = np.eye(3) + s * k + (1.0 - c) * (k @ k)
+    return rotations
 
 
 @dataclass(frozen=True)
@@ -501,7 +502,8 @@ def _last_joint_offset(chain: SerialChain) -> FloatArray:
     It is constant: the last joint turns about an axis through its own origin.
     """
     origins, _, pos, rot = chain.joint_origins(np.zeros((1, chain.nq)))
-    return rot[0].T @ (origins[0, -1] - pos[0])
+    offset: FloatArray = rot[0].T @ (origins[0, -1] - pos[0])
+    return offset
 
 
 def _shoulder_points(chain: SerialChain, positions: FloatArray) -> FloatArray:
