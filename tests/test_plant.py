@@ -14,7 +14,8 @@ from scipy.integrate import quad, solve_ivp
 
 from etsearch import ScenarioError, load_pinocchio_arm, load_scenario, scenario_path
 from etsearch.config.scenario import MismatchConfig
-from etsearch.dynamics.energy import EnergyModel, _altered_arm
+from etsearch.dynamics.energy import EnergyModel
+from etsearch.dynamics.inverse_dynamics import altered_arm
 from etsearch.errors import ArgumentError
 from etsearch.experiments.plant_validation import validate_plant
 from etsearch.robot.motors import irb4600
@@ -132,7 +133,7 @@ def test_the_altered_arm_matches_the_altered_cell(scenario, payload, scale) -> N
         link_mass_scale=scale,
     )
     m, d = cell.model, mujoco.MjData(cell.model)
-    pm = _altered_arm("camera", payload, scale)
+    pm = altered_arm("camera", payload, scale)
     pd = pm.createData()
     rng = np.random.default_rng(3)
     for _ in range(5):
