@@ -26,6 +26,9 @@ them) from several deterministic seeds: random configurations from the seeded ge
 solution of the nearest solved node. FK and the geometric Jacobian are evaluated for all problems
 at once from Pinocchio's joint placements (:class:`SerialChain`, checked against Pinocchio).
 
+The chain is :mod:`etsearch.robot.serial_chain`, the IK :mod:`etsearch.robot.dls_ik` (both
+re-exported here); this module holds the bounds and the node set.
+
 Lengths in [m], angles in [rad], positions in the visual-system frame (the camera arm's base).
 """
 
@@ -33,28 +36,20 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Annotated, Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from pydantic import Field
-from scipy.spatial import cKDTree
 
-from etsearch.errors import ModelError, UnreachableError
-from etsearch.robot.arms import (
-    OPTICAL_CENTRE,
-    arm_spec,
-    check_can_carry,
-    load_arm_mujoco,
-    load_arm_pinocchio,
-)
+from etsearch.errors import UnreachableError
+from etsearch.robot.arms import arm_spec, check_can_carry, load_arm_mujoco, load_arm_pinocchio
 from etsearch.robot.camera import StereoCamera
+from etsearch.robot.dls_ik import IKSettings, solve_ik, solve_with_seeds
+from etsearch.robot.serial_chain import SerialChain
 from etsearch.robot.space import CAMERA_DOWN_ROTATION, SpaceGeometry
-from etsearch.settings import Settings
 
 if TYPE_CHECKING:
     import mujoco
-    import pinocchio
 
 __all__ = [
     "IKSettings",
@@ -65,286 +60,14 @@ __all__ = [
     "agreement",
     "build_numerical_nodes",
     "solve_ik",
+    "solve_with_seeds",
 ]
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
-_AXES = {
-    "JointModelRX": (1.0, 0.0, 0.0),
-    "JointModelRY": (0.0, 1.0, 0.0),
-    "JointModelRZ": (0.0, 0.0, 1.0),
-}
-
-
-class IKSettings(Settings):
-    """Settings of the batched damped-least-squares IK.
-
-    Attributes:
-        seeds: Random seed configurations tried per problem (before the neighbour passes).
-        neighbour_passes: Passes that seed each unsolved problem with its nearest solved one's q.
-        iterations: Damped-least-squares steps per attempt.
-        damping: λ of Jᵀ(JJᵀ + λ²I)⁻¹, in [m] (and [rad]).
-        max_step: Largest joint step per iteration, in [rad] (the whole step is scaled down).
-        tolerance_m: Largest position error of a solution, in [m].
-        tolerance_rad: Largest orientation error of a solution, in [rad].
-        seed: Seed of the generator that draws the seed configurations.
-    """
-
-    seeds: Annotated[int, Field(ge=1, le=64)] = 6
-    neighbour_passes: Annotated[int, Field(ge=0, le=10)] = 2
-    iterations: Annotated[int, Field(ge=1, le=2000)] = 120
-    damping: Annotated[float, Field(gt=0.0, le=1.0)] = 0.03
-    max_step: Annotated[float, Field(gt=0.0, le=3.2)] = 0.4
-    tolerance_m: Annotated[float, Field(gt=0.0, le=0.01)] = 1e-5
-    tolerance_rad: Annotated[float, Field(gt=0.0, le=0.1)] = 1e-3
-    seed: Annotated[int, Field(ge=0)] = 0
-
-
-def _rodrigues(axis: FloatArray, angle: FloatArray) -> FloatArray:
-    """Rotations about one unit axis (3,) by angles (n,), shape (n, 3, 3)."""
-    k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
-    s, c = np.sin(angle)[:, None, None], np.cos(angle)[:, None, None]
-    rotations: FloatArray = np.eye(3) + s * k + (1.0 - c) * (k @ k)
-    return rotations
-
-
-@dataclass(frozen=True)
-class SerialChain:
-    """Batched forward kinematics of a serial chain of revolute joints, up to one frame.
-
-    Built from a Pinocchio model: joint placements (parent frame → joint frame at q = 0), joint
-    axes in their own frame and the frame's placement in its joint. Every method takes many
-    configurations at once.
-
-    Attributes:
-        placements_R: Joint placement rotations, shape (nq, 3, 3).
-        placements_p: Joint placement translations, shape (nq, 3), in [m].
-        axes: Joint axes in their joint frames, shape (nq, 3).
-        frame_R: Rotation of the end frame in the last joint's frame, shape (3, 3).
-        frame_p: Its translation, shape (3,), in [m].
-        lower, upper: Joint limits, shape (nq,), in [rad].
-    """
-
-    placements_R: FloatArray
-    placements_p: FloatArray
-    axes: FloatArray
-    frame_R: FloatArray
-    frame_p: FloatArray
-    lower: FloatArray
-    upper: FloatArray
-
-    @classmethod
-    def from_pinocchio(cls, model: pinocchio.Model, frame: str = OPTICAL_CENTRE) -> SerialChain:
-        """The chain from the base to ``frame`` of a Pinocchio model of revolute joints.
-
-        Raises:
-            ModelError: The model is not one serial chain of revolute joints ending at ``frame``.
-        """
-        if not model.existFrame(frame):
-            raise ModelError(f"the arm model has no frame {frame!r}")
-        f = model.frames[model.getFrameId(frame)]
-        if f.parentJoint != model.njoints - 1 or list(model.parents) != [
-            0,
-            *range(model.njoints - 1),
-        ]:
-            raise ModelError("the arm model is not one serial chain ending at the camera")
-        axes: list[tuple[float, ...]] = []
-        for joint in model.joints[1:]:
-            kind = joint.shortname()
-            if kind in _AXES:
-                axes.append(_AXES[kind])
-            elif kind == "JointModelRevoluteUnaligned":
-                axes.append(tuple(float(v) for v in joint.extract().axis))
-            else:
-                raise ModelError(f"joint type {kind} is not supported; only revolute joints are")
-        placements = list(model.jointPlacements)[1:]
-        return cls(
-            placements_R=np.array([m.rotation for m in placements]),
-            placements_p=np.array([m.translation for m in placements]),
-            axes=np.array(axes, dtype=float),
-            frame_R=np.array(f.placement.rotation),
-            frame_p=np.array(f.placement.translation),
-            lower=np.array(model.lowerPositionLimit, dtype=float),
-            upper=np.array(model.upperPositionLimit, dtype=float),
-        )
-
-    @property
-    def nq(self) -> int:
-        """Number of joints."""
-        return int(self.axes.shape[0])
-
-    def joint_origins(self, q: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-        """Joint origins and axes and the end frame, for configurations ``q``.
-
-        Args:
-            q: Joint angles, shape (n, nq), in [rad].
-
-        Returns:
-            ``(origins, axes, position, rotation)``: joint origins, shape (n, nq, 3), in [m];
-            joint axes in the base frame, shape (n, nq, 3); end-frame position, shape (n, 3),
-            in [m]; its rotation (axes as columns), shape (n, 3, 3).
-        """
-        q = np.atleast_2d(np.asarray(q, dtype=float))
-        n = q.shape[0]
-        rot = np.broadcast_to(np.eye(3), (n, 3, 3)).copy()
-        pos = np.zeros((n, 3))
-        origins = np.empty((n, self.nq, 3))
-        axes = np.empty((n, self.nq, 3))
-        for j in range(self.nq):
-            pos = pos + rot @ self.placements_p[j]
-            rot = rot @ self.placements_R[j]
-            origins[:, j] = pos
-            axes[:, j] = rot @ self.axes[j]
-            rot = rot @ _rodrigues(self.axes[j], q[:, j])
-        end = pos + rot @ self.frame_p
-        return origins, axes, end, rot @ self.frame_R
-
-    def fk(self, q: ArrayLike) -> tuple[FloatArray, FloatArray]:
-        """End-frame positions, shape (n, 3), in [m], and rotations, shape (n, 3, 3)."""
-        _, _, pos, rot = self.joint_origins(q)
-        return pos, rot
-
-    def jacobian(self, q: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """End-frame pose and geometric Jacobian in the base frame.
-
-        Returns:
-            ``(position, rotation, J)`` with J of shape (n, 6, nq): rows 0–2 the linear velocity
-            of the frame's origin, rows 3–5 the angular velocity.
-        """
-        origins, axes, pos, rot = self.joint_origins(q)
-        linear = np.cross(axes, pos[:, None, :] - origins)
-        jac = np.concatenate([linear, axes], axis=2).transpose(0, 2, 1)
-        return pos, rot, jac
-
-
-def solve_ik(
-    chain: SerialChain,
-    positions: ArrayLike,
-    *,
-    rotations: ArrayLike | None = None,
-    directions: ArrayLike | None = None,
-    seeds: ArrayLike,
-    limits: bool = True,
-    settings: IKSettings | None = None,
-) -> tuple[FloatArray, BoolArray]:
-    """Batched damped-least-squares IK of the end frame, one attempt per problem.
-
-    Exactly one of ``rotations`` (the full orientation) and ``directions`` (only the frame's x
-    axis, the optical axis; the roll about it is free) is given.
-
-    Args:
-        chain: The arm.
-        positions: Target positions, shape (n, 3), in [m].
-        rotations: Target rotations, shape (n, 3, 3).
-        directions: Target x axes, unit vectors, shape (n, 3).
-        seeds: Start configurations, shape (n, nq), in [rad].
-        limits: Project every iterate onto the joint limits.
-        settings: Solver settings.
-
-    Returns:
-        ``(q, solved)``: the final configurations, shape (n, nq), in [rad], and whether each
-        meets the tolerances (and the limits, when ``limits``), shape (n,).
-    """
-    s = settings or IKSettings()
-    target = np.atleast_2d(np.asarray(positions, dtype=float))
-    if (rotations is None) == (directions is None):
-        raise ValueError("give exactly one of rotations and directions")
-    q = np.array(seeds, dtype=float).reshape(target.shape[0], chain.nq)
-    lo, hi = chain.lower, chain.upper
-    if limits:
-        q = np.clip(q, lo, hi)
-    goal = None if rotations is None else np.asarray(rotations, dtype=float)
-    aim = None if directions is None else np.asarray(directions, dtype=float)
-    eye = np.eye(6) * s.damping**2
-    active = np.arange(target.shape[0])
-    for _ in range(s.iterations):
-        if active.size == 0:
-            break
-        pos, rot, jac = chain.jacobian(q[active])
-        e_pos = target[active] - pos
-        if goal is not None:
-            g = goal[active]
-            e_rot = 0.5 * np.sum(np.cross(rot.transpose(0, 2, 1), g.transpose(0, 2, 1)), axis=1)
-        else:
-            axis = rot[:, :, 0]
-            e_rot = np.cross(axis, aim[active])  # type: ignore[index]
-            perp = np.eye(3) - axis[:, :, None] * axis[:, None, :]
-            jac[:, 3:] = perp @ jac[:, 3:]
-        done = (np.linalg.norm(e_pos, axis=1) < 0.01 * s.tolerance_m) & (
-            np.linalg.norm(e_rot, axis=1) < 0.01 * s.tolerance_rad
-        )
-        keep = ~done
-        active, jac = active[keep], jac[keep]
-        err = np.concatenate([e_pos[keep], e_rot[keep]], axis=1)
-        jjt = jac @ jac.transpose(0, 2, 1) + eye
-        step = (jac.transpose(0, 2, 1) @ np.linalg.solve(jjt, err[:, :, None]))[:, :, 0]
-        norm = np.max(np.abs(step), axis=1, keepdims=True)
-        step *= np.minimum(1.0, s.max_step / np.maximum(norm, 1e-300))
-        q[active] += step
-        if limits:
-            q[active] = np.clip(q[active], lo, hi)
-    pos, rot = chain.fk(q)
-    e_pos = np.linalg.norm(target - pos, axis=1)
-    if rotations is not None:
-        goal = np.asarray(rotations, dtype=float)
-        cos = np.clip((np.einsum("nij,nij->n", rot, goal) - 1.0) / 2.0, -1.0, 1.0)
-    else:
-        cos = np.clip(np.einsum("ni,ni->n", rot[:, :, 0], np.asarray(directions)), -1.0, 1.0)
-    solved = (e_pos <= s.tolerance_m) & (np.arccos(cos) <= s.tolerance_rad)
-    if limits:
-        solved &= np.all((q >= lo - 1e-9) & (q <= hi + 1e-9), axis=1)
-    return q, solved
-
-
-def _seed_configurations(chain: SerialChain, count: int, rng: np.random.Generator) -> FloatArray:
-    lo = np.maximum(chain.lower, -math.pi)
-    hi = np.minimum(chain.upper, math.pi)
-    return rng.uniform(lo, hi, size=(count, chain.nq))
-
-
-def _solve_with_seeds(
-    chain: SerialChain,
-    positions: FloatArray,
-    *,
-    rotations: FloatArray | None = None,
-    directions: FloatArray | None = None,
-    limits: bool,
-    settings: IKSettings,
-    rng: np.random.Generator,
-) -> tuple[FloatArray, BoolArray]:
-    """Random seeds first, then neighbour passes, only on the problems still unsolved."""
-    n = positions.shape[0]
-    q_out = np.full((n, chain.nq), np.nan)
-    solved = np.zeros(n, dtype=bool)
-    seeds = _seed_configurations(chain, settings.seeds, rng)
-
-    def attempt(idx: NDArray[np.int64], start: FloatArray) -> None:
-        if idx.size == 0:
-            return
-        q, ok = solve_ik(
-            chain,
-            positions[idx],
-            rotations=None if rotations is None else rotations[idx],
-            directions=None if directions is None else directions[idx],
-            seeds=start,
-            limits=limits,
-            settings=settings,
-        )
-        q_out[idx[ok]] = q[ok]
-        solved[idx[ok]] = True
-
-    for seed in seeds:
-        idx = np.flatnonzero(~solved)
-        attempt(idx, np.broadcast_to(seed, (idx.size, chain.nq)))
-    for _ in range(settings.neighbour_passes):
-        idx = np.flatnonzero(~solved)
-        done = np.flatnonzero(solved)
-        if idx.size == 0 or done.size == 0:
-            break
-        _, nearest = cKDTree(positions[done]).query(positions[idx])
-        attempt(idx, q_out[done[nearest]])
-    return q_out, solved
+#: The old private name of :func:`~etsearch.robot.dls_ik.solve_with_seeds` (``arm_cell`` uses it).
+_solve_with_seeds = solve_with_seeds
 
 
 @dataclass(frozen=True)
@@ -599,54 +322,18 @@ def build_numerical_nodes(
     s = settings or IKSettings()
     rng = np.random.default_rng(s.seed)
     chain = SerialChain.from_pinocchio(load_arm_pinocchio(robot))
-    reach, reach_last = _shoulder_reach(chain, rng)
-    origins, _, _, _ = chain.joint_origins(np.zeros((1, chain.nq)))
-    sh = origins[0, 1]
-    lattice = _lattice(cone, reach, (float(np.hypot(sh[0], sh[1])), float(sh[2])), resolution)
-    positions = (lattice * resolution).astype(np.float64)
-    keep = cone.contains(positions)
-    shoulders = _shoulder_points(chain, positions)
-    keep &= np.linalg.norm(positions - shoulders, axis=1) <= reach
-    # Looking down, the last joint's origin sits at a fixed offset from C: it must be in reach too.
-    last = positions + CAMERA_DOWN_ROTATION @ _last_joint_offset(chain)
-    keep &= np.linalg.norm(last - _shoulder_points(chain, last), axis=1) <= reach_last
-    lattice, positions, shoulders = lattice[keep], positions[keep], shoulders[keep]
+    lattice, positions, shoulders = _candidates(chain, cone, resolution, rng)
     n = positions.shape[0]
-
     rot = np.broadcast_to(CAMERA_DOWN_ROTATION, (n, 3, 3)).copy()
-    q, reachable = _solve_with_seeds(
+    q, reachable = solve_with_seeds(
         chain, positions, rotations=rot, limits=True, settings=s, rng=rng
     )
-
-    dexterous = reachable.copy()
-    toward = shoulders - positions
-    toward /= np.maximum(np.linalg.norm(toward, axis=1, keepdims=True), 1e-12)
-    for direction in [None, *_test_directions()]:
-        idx = np.flatnonzero(dexterous)
-        if idx.size == 0:
-            break
-        dirs = toward[idx] if direction is None else np.broadcast_to(direction, (idx.size, 3))
-        _, ok = _solve_with_seeds(
-            chain,
-            positions[idx],
-            directions=np.ascontiguousarray(dirs),
-            limits=False,
-            settings=s,
-            rng=rng,
-        )
-        dexterous[idx[~ok]] = False
-
+    dexterous = _dexterous(chain, positions, shoulders, reachable, s, rng)
     collision_free = np.ones(n, dtype=bool)
     if self_collision:
         idx = np.flatnonzero(dexterous & reachable)
         collision_free[idx] = ~_self_collision(load_arm_mujoco(robot), q[idx], collision_margin)
-    clear = np.ones(n, dtype=bool)
-    if tool_arm is not None:
-        origins, _, end, end_rot = chain.joint_origins(np.nan_to_num(q))
-        far = end + end_rot[:, :, 0] * (StereoCamera().depth - StereoCamera().optical_centre)
-        pts = np.concatenate([origins, end[:, None], far[:, None]], axis=1)
-        gap = np.linalg.norm(pts - np.asarray(tool_arm.centre), axis=2)
-        clear = np.all(gap > tool_arm.radius, axis=1)
+    clear = np.ones(n, dtype=bool) if tool_arm is None else _clear_of_tool(chain, q, tool_arm)
     grid = NumericalNodeGrid(
         robot=robot,
         resolution=float(resolution),
@@ -659,16 +346,83 @@ def build_numerical_nodes(
         q=q,
     )
     if grid.nodes_realistic == 0:
-        counts = grid.to_dict()
-        raise UnreachableError(
-            f"robot.model {robot!r} has no realistic node for the marker at L_M = {cone.L_M} m: "
-            f"{counts['candidates']} candidates in the view cone, "
-            f"{counts['reachable_looking_down']} reachable looking down, "
-            f"{counts['dexterous']} of them dexterous, "
-            f"{counts['self_collision']} in self-collision, {counts['tool_interference']} "
-            "interfering with the tool arm"
-        )
+        raise _no_realistic_node(grid, cone)
     return grid
+
+
+def _candidates(
+    chain: SerialChain, cone: ViewCone, resolution: float, rng: np.random.Generator
+) -> tuple[NDArray[np.int64], FloatArray, FloatArray]:
+    """Step 1: the lattice points in the view cone within the shoulder's reach.
+
+    Returns:
+        ``(lattice, positions, shoulders)``: integer indices, shape (n, 3); positions, shape
+        (n, 3), in [m]; the nearest point of the shoulder's circle to each, shape (n, 3), in [m].
+    """
+    reach, reach_last = _shoulder_reach(chain, rng)
+    origins, _, _, _ = chain.joint_origins(np.zeros((1, chain.nq)))
+    sh = origins[0, 1]
+    lattice = _lattice(cone, reach, (float(np.hypot(sh[0], sh[1])), float(sh[2])), resolution)
+    positions = (lattice * resolution).astype(np.float64)
+    keep = cone.contains(positions)
+    shoulders = _shoulder_points(chain, positions)
+    keep &= np.linalg.norm(positions - shoulders, axis=1) <= reach
+    # Looking down, the last joint's origin sits at a fixed offset from C: it must be in reach too.
+    last = positions + CAMERA_DOWN_ROTATION @ _last_joint_offset(chain)
+    keep &= np.linalg.norm(last - _shoulder_points(chain, last), axis=1) <= reach_last
+    return lattice[keep], positions[keep], shoulders[keep]
+
+
+def _dexterous(
+    chain: SerialChain,
+    positions: FloatArray,
+    shoulders: FloatArray,
+    reachable: BoolArray,
+    s: IKSettings,
+    rng: np.random.Generator,
+) -> BoolArray:
+    """Step 2: which reachable candidates take the optical axis along every test direction."""
+    dexterous = reachable.copy()
+    toward = shoulders - positions
+    toward /= np.maximum(np.linalg.norm(toward, axis=1, keepdims=True), 1e-12)
+    for direction in [None, *_test_directions()]:
+        idx = np.flatnonzero(dexterous)
+        if idx.size == 0:
+            break
+        dirs = toward[idx] if direction is None else np.broadcast_to(direction, (idx.size, 3))
+        _, ok = solve_with_seeds(
+            chain,
+            positions[idx],
+            directions=np.ascontiguousarray(dirs),
+            limits=False,
+            settings=s,
+            rng=rng,
+        )
+        dexterous[idx[~ok]] = False
+    return dexterous
+
+
+def _clear_of_tool(chain: SerialChain, q: FloatArray, tool_arm: ToolArmEnvelope) -> BoolArray:
+    """Whether every joint origin and the camera's far end stay out of the tool arm's sphere."""
+    origins, _, end, end_rot = chain.joint_origins(np.nan_to_num(q))
+    far = end + end_rot[:, :, 0] * (StereoCamera().depth - StereoCamera().optical_centre)
+    pts = np.concatenate([origins, end[:, None], far[:, None]], axis=1)
+    gap = np.linalg.norm(pts - np.asarray(tool_arm.centre), axis=2)
+    clear: BoolArray = np.all(gap > tool_arm.radius, axis=1)
+    return clear
+
+
+def _no_realistic_node(grid: NumericalNodeGrid, cone: ViewCone) -> UnreachableError:
+    """The error for a set with no realistic node, naming the check that emptied it."""
+    counts = grid.to_dict()
+    return UnreachableError(
+        f"robot.model {grid.robot!r} has no realistic node for the marker at L_M = {cone.L_M} m: "
+        f"{counts['candidates']} candidates in the view cone, "
+        f"{counts['reachable_looking_down']} reachable looking down, "
+        f"{counts['dexterous']} of them dexterous, "
+        f"{counts['self_collision']} in self-collision, {counts['tool_interference']} "
+        "interfering with the tool arm"
+    )
 
 
 def agreement(a: ArrayLike, b: ArrayLike) -> float:
