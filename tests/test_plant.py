@@ -14,8 +14,8 @@ from scipy.integrate import quad, solve_ivp
 
 from etsearch import ScenarioError, load_pinocchio_arm, load_scenario, scenario_path
 from etsearch.config.scenario import MismatchConfig
+from etsearch.dynamics.arm_dynamics import altered_arm
 from etsearch.dynamics.energy import EnergyModel
-from etsearch.dynamics.inverse_dynamics import altered_arm
 from etsearch.errors import ArgumentError
 from etsearch.experiments.plant_validation import validate_plant
 from etsearch.robot.motors import irb4600

@@ -30,7 +30,7 @@ requested one that keeps every joint within its limit).
 
 :class:`EnergyModel` puts together the parts, each in its own module: the settings
 (:mod:`~etsearch.dynamics.energy_settings`), the inverse dynamics
-(:mod:`~etsearch.dynamics.inverse_dynamics`), the motor models and the power integral
+(:mod:`~etsearch.dynamics.arm_dynamics`), the motor models and the power integral
 (:mod:`~etsearch.dynamics.motor_power`), the unit responses
 (:mod:`~etsearch.dynamics.move_profiles`), the speed-limit policy
 (:mod:`~etsearch.dynamics.scaled_moves`) and the result objects
@@ -48,6 +48,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from etsearch.choices import Reference
+from etsearch.dynamics.arm_dynamics import (
+    EXTRA_PAYLOAD_POS_M,
+    EXTRA_PAYLOAD_RADIUS_M,
+    InverseDynamics,
+    load_arm_dynamics,
+)
 from etsearch.dynamics.energy_results import EnergyBatch, MoveEnergy, MoveProfile
 from etsearch.dynamics.energy_settings import (
     SMOOTH_MAX_DURATION,
@@ -55,12 +61,6 @@ from etsearch.dynamics.energy_settings import (
     TIME_SCALE_LADDER,
     EnergySettings,
     smooth_duration,
-)
-from etsearch.dynamics.inverse_dynamics import (
-    EXTRA_PAYLOAD_POS_M,
-    EXTRA_PAYLOAD_RADIUS_M,
-    InverseDynamics,
-    load_arm_dynamics,
 )
 from etsearch.dynamics.motor_power import (
     COULOMB_SMOOTHING_RAD_S,
