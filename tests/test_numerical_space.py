@@ -155,7 +155,22 @@ def test_the_tool_arm_envelope_removes_nodes() -> None:
     near = ToolArmEnvelope(centre=(1.6, 0.0, 0.5), radius=0.75)
     blocked = build_numerical_nodes("ur10", cone, 0.15, tool_arm=near)
     assert 0 < blocked.nodes_realistic < free.nodes_realistic
-    assert blocked.to_dict()["tool_interference"] > 0
+    counts = blocked.counts
+    assert counts.tool_interference > 0
+    assert counts.nodes_realistic == blocked.nodes_realistic
+    assert counts.candidates == blocked.positions.shape[0]
+    ideal = blocked.dexterous & blocked.reachable
+    assert counts.tool_interference == np.count_nonzero(ideal & ~blocked.clear_of_tool)
+    assert blocked.to_dict() == {
+        "robot": "ur10",
+        "grid_resolution": 0.15,
+        "candidates": counts.candidates,
+        "dexterous": counts.dexterous,
+        "reachable_looking_down": counts.reachable_looking_down,
+        "self_collision": counts.self_collision,
+        "tool_interference": counts.tool_interference,
+        "nodes_realistic": counts.nodes_realistic,
+    }
 
 
 def test_agreement() -> None:

@@ -53,6 +53,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "IKSettings",
+    "NodeCounts",
     "NumericalNodeGrid",
     "SerialChain",
     "ToolArmEnvelope",
@@ -180,22 +181,53 @@ class NumericalNodeGrid:
         """Number of realistic nodes."""
         return int(np.count_nonzero(self.realistic))
 
+    @property
+    def counts(self) -> NodeCounts:
+        """How many candidates pass (or fail) each check."""
+        ideal = self.dexterous & self.reachable
+        return NodeCounts(
+            candidates=int(self.positions.shape[0]),
+            dexterous=int(np.count_nonzero(self.dexterous)),
+            reachable_looking_down=int(np.count_nonzero(self.reachable)),
+            self_collision=int(np.count_nonzero(ideal & ~self.collision_free)),
+            tool_interference=int(np.count_nonzero(ideal & ~self.clear_of_tool)),
+            nodes_realistic=self.nodes_realistic,
+        )
+
     def to_dict(self) -> dict[str, Any]:
         """The counts of every check, as JSON."""
+        c = self.counts
         return {
             "robot": self.robot,
             "grid_resolution": self.resolution,
-            "candidates": int(self.positions.shape[0]),
-            "dexterous": int(np.count_nonzero(self.dexterous)),
-            "reachable_looking_down": int(np.count_nonzero(self.reachable)),
-            "self_collision": int(
-                np.count_nonzero(self.dexterous & self.reachable & ~self.collision_free)
-            ),
-            "tool_interference": int(
-                np.count_nonzero(self.dexterous & self.reachable & ~self.clear_of_tool)
-            ),
-            "nodes_realistic": self.nodes_realistic,
+            "candidates": c.candidates,
+            "dexterous": c.dexterous,
+            "reachable_looking_down": c.reachable_looking_down,
+            "self_collision": c.self_collision,
+            "tool_interference": c.tool_interference,
+            "nodes_realistic": c.nodes_realistic,
         }
+
+
+@dataclass(frozen=True)
+class NodeCounts:
+    """The outcome of each check of a :class:`NumericalNodeGrid`, as counts of candidates.
+
+    Attributes:
+        candidates: Lattice points in the view cone and within the shoulder's reach.
+        dexterous: Candidates dexterous (tested only on those reachable looking down).
+        reachable_looking_down: Candidates reached looking down inside the joint limits.
+        self_collision: Ideal candidates (dexterous and reachable) in self-collision.
+        tool_interference: Ideal candidates where the arm enters the tool arm's envelope.
+        nodes_realistic: Candidates that pass every check.
+    """
+
+    candidates: int
+    dexterous: int
+    reachable_looking_down: int
+    self_collision: int
+    tool_interference: int
+    nodes_realistic: int
 
 
 def _test_directions() -> FloatArray:
@@ -414,13 +446,13 @@ def _clear_of_tool(chain: SerialChain, q: FloatArray, tool_arm: ToolArmEnvelope)
 
 def _no_realistic_node(grid: NumericalNodeGrid, cone: ViewCone) -> UnreachableError:
     """The error for a set with no realistic node, naming the check that emptied it."""
-    counts = grid.to_dict()
+    c = grid.counts
     return UnreachableError(
         f"robot.model {grid.robot!r} has no realistic node for the marker at L_M = {cone.L_M} m: "
-        f"{counts['candidates']} candidates in the view cone, "
-        f"{counts['reachable_looking_down']} reachable looking down, "
-        f"{counts['dexterous']} of them dexterous, "
-        f"{counts['self_collision']} in self-collision, {counts['tool_interference']} "
+        f"{c.candidates} candidates in the view cone, "
+        f"{c.reachable_looking_down} reachable looking down, "
+        f"{c.dexterous} of them dexterous, "
+        f"{c.self_collision} in self-collision, {c.tool_interference} "
         "interfering with the tool arm"
     )
 
