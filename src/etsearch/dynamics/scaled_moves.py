@@ -139,64 +139,80 @@ def smooth_energies(
     moving = np.flatnonzero(np.any(dq != 0.0, axis=1))
     if moving.size == 0:
         return out
-    steps = kinematic_step(dq[moving], speed_limit, accel_limit, profile)
-    first = np.ones(moving.size, dtype=bool)
+    ladder = _SmoothLadder(out, qa, dq, moving, settings, profile, price)
+    ladder.steps = kinematic_step(dq[moving], speed_limit, accel_limit, profile)
     pending = np.arange(moving.size)
     while pending.size:
         again: list[int] = []
-        for step in np.unique(steps[pending]):
-            local = pending[steps[pending] == step]
-            again += _climb(
-                out, qa, dq, moving, local, int(step), steps, first, settings, profile, price
-            )
+        for step in np.unique(ladder.steps[pending]):
+            again += ladder.climb(pending[ladder.steps[pending] == step], int(step))
         pending = np.asarray(again, dtype=int)
     return out
 
 
-def _climb(
-    out: EnergyBatch,
-    qa: FloatArray,
-    dq: FloatArray,
-    moving: NDArray[np.int64],
-    local: NDArray[np.int64],
-    step: int,
-    steps: NDArray[np.int64],
-    first: NDArray[np.bool_],
-    settings: EnergySettings,
-    profile: ProfileOf,
-    price: PriceBatch,
-) -> list[int]:
-    """Price the moves ``moving[local]`` at rung ``step``; record those done into ``out``.
+class _SmoothLadder:
+    """The moves of :func:`smooth_energies` on their way up the ladder of durations.
 
-    Returns:
-        The moves (indices into ``moving``) still over a limit, moved up the ladder in ``steps``.
+    Args:
+        out: Where each move's result goes once it is done.
+        qa: Start configurations, shape (m, nq), in [rad].
+        dq: Joint steps, shape (m, nq), in [rad].
+        moving: The moves of non-zero length, indices into ``out``.
+        settings: The energy settings (the speed-limit policy).
+        profile: The unit response of a duration T.
+        price: Prices the moves that share one profile.
     """
-    idx = moving[local]
-    prof = profile(smooth_duration(step))
-    e, r, c = price(qa[idx], dq[idx], prof)
-    over = r > 1.0 + 1e-9
-    out.exceeds_speed_limit[idx] |= over & first[local]
-    first[local] = False
-    again: list[int] = []
-    policy = settings.speed_limit
-    if policy == "time_scale" and step < MAX_SMOOTH_STEP:
-        # The inertial part of torque and current falls as 1/T²: jump that far.
-        jump = np.ceil(0.5 * np.log(np.maximum(r, 1.0)) / math.log(TIME_SCALE_LADDER))
-        steps[local[over]] = np.minimum(
-            MAX_SMOOTH_STEP, step + np.maximum(1, jump[over]).astype(np.int64)
-        )
-        again = local[over].tolist()
-        done = ~over
-    else:
-        done = np.ones(local.size, dtype=bool)
-        if policy != "ignore":
-            out.feasible[idx[over]] = False
-    sel = idx[done]
-    out.energy_J[sel] = np.where(out.feasible[sel], e[done], np.inf)
-    out.scale_s[sel] = prof.scale_s
-    out.settling_s[sel] = prof.settling_s
-    out.duration_s[sel] = prof.end_s
-    out.peak_speed[sel] = np.abs(dq[sel]) * prof.peak_speed
-    out.limit_ratio[sel] = r[done]
-    out.current_ratio[sel] = c[done]
-    return again
+
+    def __init__(
+        self,
+        out: EnergyBatch,
+        qa: FloatArray,
+        dq: FloatArray,
+        moving: NDArray[np.int64],
+        settings: EnergySettings,
+        profile: ProfileOf,
+        price: PriceBatch,
+    ) -> None:
+        self.out, self.qa, self.dq, self.moving = out, qa, dq, moving
+        self.policy = settings.speed_limit
+        self.profile, self.price = profile, price
+        #: The rung each moving move is at.
+        self.steps = np.zeros(moving.size, dtype=np.int64)
+        #: Whether a move has not been priced yet (its first rung decides ``exceeds``).
+        self.first = np.ones(moving.size, dtype=bool)
+
+    def climb(self, local: NDArray[np.int64], step: int) -> list[int]:
+        """Price the moves ``moving[local]`` at rung ``step``; record those done.
+
+        Returns:
+            The moves (indices into ``moving``) still over a limit, moved up the ladder.
+        """
+        out, dq = self.out, self.dq
+        idx = self.moving[local]
+        prof = self.profile(smooth_duration(step))
+        e, r, c = self.price(self.qa[idx], dq[idx], prof)
+        over = r > 1.0 + 1e-9
+        out.exceeds_speed_limit[idx] |= over & self.first[local]
+        self.first[local] = False
+        again: list[int] = []
+        if self.policy == "time_scale" and step < MAX_SMOOTH_STEP:
+            # The inertial part of torque and current falls as 1/T²: jump that far.
+            jump = np.ceil(0.5 * np.log(np.maximum(r, 1.0)) / math.log(TIME_SCALE_LADDER))
+            self.steps[local[over]] = np.minimum(
+                MAX_SMOOTH_STEP, step + np.maximum(1, jump[over]).astype(np.int64)
+            )
+            again = local[over].tolist()
+            done = ~over
+        else:
+            done = np.ones(local.size, dtype=bool)
+            if self.policy != "ignore":
+                out.feasible[idx[over]] = False
+        sel = idx[done]
+        out.energy_J[sel] = np.where(out.feasible[sel], e[done], np.inf)
+        out.scale_s[sel] = prof.scale_s
+        out.settling_s[sel] = prof.settling_s
+        out.duration_s[sel] = prof.end_s
+        out.peak_speed[sel] = np.abs(dq[sel]) * prof.peak_speed
+        out.limit_ratio[sel] = r[done]
+        out.current_ratio[sel] = c[done]
+        return again
