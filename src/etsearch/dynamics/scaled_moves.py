@@ -67,17 +67,10 @@ def delayed_energies(
     limit = np.zeros(m)
     current = np.zeros(m)
     feasible = np.ones(m, dtype=bool)
-    policy = settings.speed_limit
-    start = settings.tau_delay if settings.tau_delay > 0.0 else settings.tau_in
-    groups: dict[float, list[int]] = {prof.scale_s: list(np.flatnonzero(~exceeds))}
-    if policy == "ignore":
-        groups[prof.scale_s] = list(range(m))
-    elif policy == "infeasible":
+    groups = _delayed_groups(settings, prof.scale_s, ratio, exceeds, profile)
+    if settings.speed_limit == "infeasible":
         energy[exceeds] = np.inf
         feasible[exceeds] = False
-    else:
-        for i in np.flatnonzero(exceeds):
-            groups.setdefault(scaled_tau(float(ratio[i]), start, profile), []).append(int(i))
     still = ~np.any(dq != 0.0, axis=1)  # no move at all: no energy, no time
     for tau_g, idx_list in groups.items():
         idx = np.asarray(idx_list, dtype=int)
@@ -100,6 +93,33 @@ def delayed_energies(
         limit_ratio=limit,
         current_ratio=current,
     )
+
+
+def _delayed_groups(
+    settings: EnergySettings,
+    tau: float,
+    ratio: FloatArray,
+    exceeds: NDArray[np.bool_],
+    profile: ProfileOf,
+) -> dict[float, list[int]]:
+    """The moves to price at each τ_delay, in [s], as the speed-limit policy says.
+
+    Args:
+        settings: The energy settings (τ_delay, τ_in, the policy).
+        tau: The requested τ_delay, in [s].
+        ratio: Each move's largest |Δq| / speed limit over the joints, shape (m,), in [s].
+        exceeds: Whether each move exceeds a joint speed limit at ``tau``, shape (m,).
+        profile: The unit response of a τ_delay.
+    """
+    policy = settings.speed_limit
+    start = settings.tau_delay if settings.tau_delay > 0.0 else settings.tau_in
+    groups: dict[float, list[int]] = {tau: list(np.flatnonzero(~exceeds))}
+    if policy == "ignore":
+        groups[tau] = list(range(exceeds.size))
+    elif policy != "infeasible":
+        for i in np.flatnonzero(exceeds):
+            groups.setdefault(scaled_tau(float(ratio[i]), start, profile), []).append(int(i))
+    return groups
 
 
 def smooth_energies(
