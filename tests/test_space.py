@@ -18,6 +18,7 @@ from etsearch import (
     compute_geometry,
     ik,
 )
+from etsearch.robot.camera import StereoCamera
 
 
 @pytest.fixture(scope="module")
@@ -210,3 +211,12 @@ def test_arms_too_close_are_refused() -> None:
 def test_farther_tool_arm_moves_the_lower_bound() -> None:
     g = compute_geometry(SpaceParameters(L_VT=4.25, L_M=2.9))
     assert g.L_M_min == pytest.approx(2.829 + 0.068, abs=1.5e-3)
+
+
+def test_the_camera_angles_of_view_are_section_5_3s() -> None:
+    # section 5.3 prints tan(α/2) = 0.934 and tan(β/2) = 0.524 (β = 55.35°: 0.5245); the
+    # sensor's width and height over twice the focal length give 0.934 and 0.525
+    camera = StereoCamera()
+    assert camera.tan_half_fov_width == pytest.approx(0.934, abs=1e-3)
+    assert camera.tan_half_fov_height == pytest.approx(0.524, abs=1.5e-3)
+    assert camera.tan_half_fov_height == pytest.approx(math.tan(math.radians(55.35 / 2)), abs=1e-3)

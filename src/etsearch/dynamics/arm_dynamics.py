@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from etsearch.assets import load_pinocchio_arm
+from etsearch.choices import RobotModel
 from etsearch.errors import ArgumentError
 from etsearch.robot.arms import load_arm_pinocchio
 
@@ -84,7 +85,7 @@ def load_arm_dynamics(
         ArgumentError: A payload other than the camera, or a mismatch, on an arm other than the
             ``irb4600``, or a mismatch out of range (:func:`altered_arm`).
     """
-    if arm == "irb4600":
+    if arm == RobotModel.IRB4600:
         return altered_arm(payload, extra_payload_kg, link_mass_scale)
     if payload != "camera":
         raise ArgumentError(f"payload = {payload!r}: arm {arm!r} carries the camera")

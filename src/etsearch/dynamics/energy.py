@@ -47,7 +47,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from etsearch.choices import Reference
+from etsearch.choices import Gravity, MotorModel, Reference
 from etsearch.dynamics.arm_dynamics import (
     EXTRA_PAYLOAD_POS_M,
     EXTRA_PAYLOAD_RADIUS_M,
@@ -150,7 +150,7 @@ class EnergyModel:
                 f"robot: speed and acceleration limits for {len(self.robot.max_speed)} joints, "
                 f"but arm {self.arm!r} has {self._nq} joints"
             )
-        if self.settings.gravity == "balanced":
+        if self.settings.gravity == Gravity.BALANCED:
             model.gravity.linear = np.zeros(3)
         self._dynamics = InverseDynamics(model, max(1, self.threads or os.cpu_count() or 1))
         self._profiles: dict[tuple[float, int], MoveProfile] = {}
@@ -466,6 +466,6 @@ class EnergyModel:
         d: DriveQuantities,
     ) -> dict[str, float]:
         """The terms of :meth:`move`'s breakdown but ``braking``, in [J] (summed over joints)."""
-        if self.settings.motor_model != "physical":
+        if self.settings.motor_model != MotorModel.PHYSICAL:
             return paper_breakdown(self.motors, t, qd, d)
         return physical_breakdown(self.motors, t, qd, qdd, u, self.gravity_torques(q), d)

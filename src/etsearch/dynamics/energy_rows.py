@@ -24,6 +24,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from etsearch.cachefile import cache_path, read_cache
+from etsearch.choices import RobotModel
 from etsearch.dynamics.energy import EnergyBatch, EnergyModel
 from etsearch.dynamics.row_store import RowStore
 from etsearch.errors import ArgumentError, CacheError, CacheWarning
@@ -236,7 +237,7 @@ class EnergyRows:
         h.update(repr((self.model.robot, self.model.payload)).encode())
         if self.model.extra_payload_kg != 0.0 or self.model.link_mass_scale != 1.0:
             h.update(repr((self.model.extra_payload_kg, self.model.link_mass_scale)).encode())
-        if self.model.arm != "irb4600":  # (the IRB 4600's keys stay as they were)
+        if self.model.arm != RobotModel.IRB4600:  # (the IRB 4600's keys stay as they were)
             h.update(f"arm={self.model.arm}".encode())
         h.update(np.ascontiguousarray(self.configurations).tobytes())
         return h.hexdigest()[:20]
@@ -292,14 +293,6 @@ class EnergyRows:
             return False
         self.matrix = matrix
         return True
-
-    def missing_rows(self) -> NDArray[np.int64]:
-        """Rows not yet in the attached cache folder (every row without one), ascending."""
-        if self.matrix is not None:
-            return np.zeros(0, dtype=np.int64)
-        if self.store is None:
-            return np.arange(self.size, dtype=np.int64)
-        return self.store.missing("r")
 
     def precompute(
         self,

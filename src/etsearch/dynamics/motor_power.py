@@ -121,7 +121,7 @@ def drive_quantities(
         qdd: Joint accelerations, shape (n, ..., nq), in [rad/s²].
         u: Joint torques, shape (n, ..., nq), in [N·m].
     """
-    if motor_model == "physical":
+    if motor_model == MotorModel.PHYSICAL:
         return _physical_drive(motors, t, qd, qdd, u)
     return _paper_drive(motors, t, qd, u)
 

@@ -16,6 +16,7 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import NDArray
 
+from etsearch.choices import SpeedLimit
 from etsearch.dynamics.energy_results import EnergyBatch, MoveProfile
 from etsearch.dynamics.energy_settings import (
     MAX_SMOOTH_STEP,
@@ -68,7 +69,7 @@ def delayed_energies(
     current = np.zeros(m)
     feasible = np.ones(m, dtype=bool)
     groups = _delayed_groups(settings, prof.scale_s, ratio, exceeds, profile)
-    if settings.speed_limit == "infeasible":
+    if settings.speed_limit == SpeedLimit.INFEASIBLE:
         energy[exceeds] = np.inf
         feasible[exceeds] = False
     still = ~np.any(dq != 0.0, axis=1)  # no move at all: no energy, no time
@@ -114,9 +115,9 @@ def _delayed_groups(
     policy = settings.speed_limit
     start = settings.tau_delay if settings.tau_delay > 0.0 else settings.tau_in
     groups: dict[float, list[int]] = {tau: list(np.flatnonzero(~exceeds))}
-    if policy == "ignore":
+    if policy == SpeedLimit.IGNORE:
         groups[tau] = list(range(exceeds.size))
-    elif policy != "infeasible":
+    elif policy != SpeedLimit.INFEASIBLE:
         for i in np.flatnonzero(exceeds):
             groups.setdefault(scaled_tau(float(ratio[i]), start, profile), []).append(int(i))
     return groups
@@ -215,7 +216,7 @@ class _SmoothLadder:
         out.exceeds_speed_limit[idx] |= over & self.first[local]
         self.first[local] = False
         again: list[int] = []
-        if self.policy == "time_scale" and step < MAX_SMOOTH_STEP:
+        if self.policy == SpeedLimit.TIME_SCALE and step < MAX_SMOOTH_STEP:
             # The inertial part of torque and current falls as 1/T²: jump that far.
             jump = np.ceil(0.5 * np.log(np.maximum(r, 1.0)) / math.log(TIME_SCALE_LADDER))
             self.steps[local[over]] = np.minimum(
@@ -225,7 +226,7 @@ class _SmoothLadder:
             done = ~over
         else:
             done = np.ones(local.size, dtype=bool)
-            if self.policy != "ignore":
+            if self.policy != SpeedLimit.IGNORE:
                 out.feasible[idx[over]] = False
         sel = idx[done]
         out.energy_J[sel] = np.where(out.feasible[sel], e[done], np.inf)

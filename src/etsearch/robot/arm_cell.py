@@ -44,6 +44,7 @@ from etsearch.choices import RobotModel
 from etsearch.errors import ScenarioError
 from etsearch.robot.arms import arm_spec, check_can_carry, load_arm_pinocchio
 from etsearch.robot.camera import StereoCamera
+from etsearch.robot.dls_ik import solve_with_seeds
 from etsearch.robot.kinematics import IRB4600
 from etsearch.robot.numerical_space import (
     IKSettings,
@@ -51,7 +52,6 @@ from etsearch.robot.numerical_space import (
     SerialChain,
     ToolArmEnvelope,
     ViewCone,
-    _solve_with_seeds,
     build_numerical_nodes,
     solve_ik,
 )
@@ -327,7 +327,7 @@ def looking_down_configurations(
     chain = SerialChain.from_pinocchio(load_arm_pinocchio(robot))
     p = np.atleast_2d(np.asarray(positions, dtype=float))
     rot = np.broadcast_to(CAMERA_DOWN_ROTATION, (p.shape[0], 3, 3)).copy()
-    q, ok = _solve_with_seeds(
+    q, ok = solve_with_seeds(
         chain, p, rotations=rot, limits=True, settings=s, rng=np.random.default_rng(s.seed)
     )
     if ok.any():

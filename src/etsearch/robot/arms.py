@@ -34,7 +34,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from numpy.typing import NDArray
 
 from etsearch.assets import load_mujoco_arm, load_pinocchio_arm, model_path
 from etsearch.choices import RobotModel
@@ -303,30 +302,6 @@ def load_arm_pinocchio(name: str) -> pinocchio.Model:
         return pinocchio.buildModelFromXML(arm_urdf(name))
     except (RuntimeError, ValueError) as exc:
         raise ModelError(f"Pinocchio could not load robot.model {name!r}: {exc}") from exc
-
-
-def _rpy_quat(rpy: tuple[float, float, float]) -> NDArray[np.float64]:
-    import mujoco
-
-    roll, pitch, yaw = rpy
-    cr, sr, cp, sp, cy, sy = (
-        math.cos(roll),
-        math.sin(roll),
-        math.cos(pitch),
-        math.sin(pitch),
-        math.cos(yaw),
-        math.sin(yaw),
-    )
-    mat = np.array(
-        [
-            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-            [-sp, cp * sr, cp * cr],
-        ]
-    )
-    quat = np.zeros(4)
-    mujoco.mju_mat2Quat(quat, mat.ravel())
-    return quat
 
 
 def arm_mjspec(name: str, *, tool_length: float | None = None) -> mujoco.MjSpec:

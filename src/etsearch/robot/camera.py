@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 __all__ = ["ZED2_RESOLUTIONS", "StereoCamera"]
@@ -58,8 +57,3 @@ class StereoCamera:
     def tan_half_fov_height(self) -> float:
         """tan(β/2) from the sensor height and focal length (0.524 in section 5.3)."""
         return self.sensor_height / (2.0 * self.focal_length)
-
-    @property
-    def fovy_deg(self) -> float:
-        """Vertical angle of view from the sensor, in [deg], as MuJoCo's ``fovy`` wants it."""
-        return math.degrees(2.0 * math.atan(self.tan_half_fov_height))

@@ -67,9 +67,6 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
-#: The old private name of :func:`~etsearch.robot.dls_ik.solve_with_seeds` (``arm_cell`` uses it).
-_solve_with_seeds = solve_with_seeds
-
 
 @dataclass(frozen=True)
 class ViewCone:

@@ -51,6 +51,7 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
 
 #: Flange rotation that points the camera straight down (flange x = −Z̄_V) with its baseline
 #: (flange y) along +X̄_V; columns are the flange axes in the visual-system frame.
@@ -198,7 +199,8 @@ class SpaceGeometry:
             <= depth**2 + tol
         )
         in_z = (z >= self.Z_min_op - 1e-12) & (z <= self.Z_max_op + 1e-12) & (z <= self.Z_max)
-        return in_sphere & in_cone & in_z
+        inside: BoolArray = in_sphere & in_cone & in_z
+        return inside
 
     def boundary_intersection_y(self, z: ArrayLike) -> FloatArray:
         """Largest Ȳ_V where the circle (82) and the ellipse (83) meet at height z, in [m].
@@ -558,7 +560,8 @@ def camera_configurations(
             times = np.abs(q_all[node] - target) / speed
         cost = times.max(axis=-1) + 1e-3 * times.sum(axis=-1)
         cost = np.where(sols.valid[node], cost, np.inf)
-        return sols.q[node, int(np.argmin(cost))]
+        best: FloatArray = sols.q[node, int(np.argmin(cost))]
+        return best
 
     idx = np.flatnonzero(reachable)
     centre = c[idx].mean(axis=0)
