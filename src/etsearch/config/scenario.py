@@ -28,7 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 from pydantic import BaseModel, Field, ValidationError
 
-from etsearch.choices import Backend, FieldKind
+from etsearch.choices import Backend
 from etsearch.config.noise_fields import (
     FIELDS,
     GaussiansField,
@@ -342,7 +342,7 @@ def parse_scenario(data: Any, source: str = "<scenario>") -> Scenario:
     try:
         scenario.cell().check()
         scenario.motors()
-        if scenario.noise.field.kind == FieldKind.GRID:
+        if isinstance(scenario.noise.field, GridFieldConfig):
             scenario.noise.field.build(np.random.default_rng(0))
     except ScenarioError as exc:
         raise ScenarioError(f"{source}: {exc}", field=exc.field) from exc

@@ -48,15 +48,16 @@ class _StrictLoader(yaml.SafeLoader):
     ``yaml.composer.ComposerError`` before anything is constructed.
     """
 
-    def __init__(self, stream: Any) -> None:
+    def __init__(self, stream: str) -> None:
         super().__init__(stream)
         self._depth = 0
 
-    def compose_node(self, parent: Any, index: Any) -> Any:
+    def compose_node(self, parent: yaml.Node | None, index: int) -> yaml.Node | None:
         self._depth += 1
         try:
             if self._depth > MAX_YAML_DEPTH:
-                event = self.peek_event()
+                # types-PyYAML leaves Parser.peek_event untyped
+                event = self.peek_event()  # type: ignore[no-untyped-call]
                 raise yaml.composer.ComposerError(
                     None, None, f"nesting deeper than {MAX_YAML_DEPTH} levels", event.start_mark
                 )
@@ -64,7 +65,7 @@ class _StrictLoader(yaml.SafeLoader):
         finally:
             self._depth -= 1
 
-    def get_single_node(self) -> Any:
+    def get_single_node(self) -> yaml.Node | None:
         node = super().get_single_node()
         if node is not None and _expanded_nodes(node, {}, set()) > MAX_YAML_NODES:
             raise yaml.composer.ComposerError(

@@ -178,7 +178,8 @@ class BruteForcePolicy(BasePolicy):
 def matern52(r: FloatArray, length: float) -> FloatArray:
     """Matérn ν = 5/2 correlation (1 + √5 r/ℓ + 5r²/(3ℓ²)) exp(−√5 r/ℓ); r in [m], same shape."""
     a = np.sqrt(5.0) * np.asarray(r, dtype=float) / length
-    return (1.0 + a + a * a / 3.0) * np.exp(-a)
+    out: FloatArray = (1.0 + a + a * a / 3.0) * np.exp(-a)
+    return out
 
 
 @dataclass(kw_only=True)

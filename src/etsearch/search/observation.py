@@ -14,7 +14,10 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any, TypeVar
+
+if TYPE_CHECKING:
+    from _typeshed import DataclassInstance
 
 __all__ = ["FinalObservation", "FrameSummary"]
 
@@ -35,7 +38,10 @@ class _JsonView(Mapping[str, Any]):
         return len(self.to_dict())
 
 
-def _from_fields(cls: type[Any], data: Mapping[str, Any], optional: frozenset[str]) -> Any:
+_D = TypeVar("_D", bound="DataclassInstance")
+
+
+def _from_fields(cls: type[_D], data: Mapping[str, Any], optional: frozenset[str]) -> _D:
     """``cls(**data)`` with the keys of its fields; raises KeyError naming a missing one."""
     names = [f.name for f in dataclasses.fields(cls)]
     missing = [n for n in names if n not in data and n not in optional]

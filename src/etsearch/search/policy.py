@@ -110,7 +110,7 @@ def expected_capped(mu: ArrayLike, sigma: ArrayLike, cap: float) -> FloatArray:
     """
     mu = np.asarray(mu, dtype=float)
     sigma = np.asarray(sigma, dtype=float)
-    out = np.minimum(mu, cap)
+    out: FloatArray = np.minimum(mu, cap)
     pos = sigma > 0.0
     if np.any(pos):
         s = sigma[pos]
@@ -392,7 +392,7 @@ class PaperPolicy(BasePolicy):
         nearest = logd2.min(axis=1)
         with np.errstate(invalid="ignore"):  # rows of explored nodes: fixed below
             w = np.exp(-0.5 * self.k_est * (logd2 - nearest[:, None]))
-            out = (w @ vals) / w.sum(axis=1)
+            out: FloatArray = (w @ vals) / w.sum(axis=1)
         zero = np.isneginf(nearest)  # an explored node takes its own value (erratum 10)
         out[zero] = vals[logd2[zero].argmin(axis=1)]
         return out

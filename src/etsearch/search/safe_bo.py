@@ -100,7 +100,8 @@ def one_blas_thread() -> Iterator[None]:
 def _matern32(r: FloatArray, length: float) -> FloatArray:
     """Matérn ν = 3/2 correlation (1 + √3 r/ℓ) exp(−√3 r/ℓ) of distances r [m], same shape."""
     a = np.sqrt(3.0) * r / length
-    return (1.0 + a) * np.exp(-a)
+    out: FloatArray = (1.0 + a) * np.exp(-a)
+    return out
 
 
 def lognormal_ei(mu: FloatArray, var: FloatArray, best: float) -> FloatArray:
