@@ -18,7 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 from rich.markup import escape
 from rich.table import Table
 
-from etsearch.choices import StopReason
+from etsearch.choices import Backend, StopReason
 from etsearch.search.report import EnergyRatio, RunReport
 
 if TYPE_CHECKING:
@@ -83,7 +83,7 @@ def run_report(
     world = run_world.world
     return RunReport(
         result=result,
-        backend=run_world.backend,
+        backend=Backend(run_world.backend),
         noise_source=scenario.noise.source,
         truth=None if run_world.truth is None else run_world.truth.summary(),
         frames=tuple(m.summary for m in world.measurements if m.summary is not None),

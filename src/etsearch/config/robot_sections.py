@@ -65,7 +65,7 @@ JointValues = (
 
 
 def check_arm_drives(
-    robot: str, motors: MotorParameters, payload_kg: float | None = None
+    robot: RobotModel, motors: MotorParameters, payload_kg: float | None = None
 ) -> DriveTrainCheck:
     """Checks (a)–(d) of :mod:`etsearch.dynamics.drive_train` on the camera arm ``robot``.
 
@@ -78,12 +78,13 @@ def check_arm_drives(
         motors: Its drive train.
         payload_kg: Point payload at the flange, in [kg]; the arm's rated payload by default.
     """
-    payload = arm_spec(robot).payload_kg if payload_kg is None else float(payload_kg)
-    if arm_spec(robot).urdf is None:
+    name = str(robot)  # the plain name the robot and dynamics packages take
+    payload = arm_spec(name).payload_kg if payload_kg is None else float(payload_kg)
+    if arm_spec(name).urdf is None:
         return check_drive_train(motors, payload_kg=payload)
     from etsearch.dynamics.arm_drive_train import check_arm_drive_train
 
-    return check_arm_drive_train(robot, motors, payload_kg=payload)
+    return check_arm_drive_train(name, motors, payload_kg=payload)
 
 
 class MotorsConfig(Section):
@@ -125,7 +126,7 @@ class MotorsConfig(Section):
     n_max: JointValues | None = None
     V_bus: JointValues | None = None
 
-    def parameters(self, robot: str = "irb4600") -> MotorParameters:
+    def parameters(self, robot: RobotModel = RobotModel.IRB4600) -> MotorParameters:
         """The resolved per-joint parameters of the camera arm ``robot``.
 
         Raises:
@@ -134,14 +135,15 @@ class MotorsConfig(Section):
                 current that cannot hold the camera arm up (``energy.motors.T_peak``,
                 ``energy.motors.I_peak``).
         """
-        spec = arm_spec(robot)
+        name = str(robot)  # the plain name the robot and dynamics packages take
+        spec = arm_spec(name)
         allowed = [str(spec.motor_preset)] if spec.motor_preset else []
         if spec.urdf is None:
             allowed.append(str(MotorPreset.TABLE_A4))
         if str(self.preset) not in allowed:
             raise ScenarioError(
                 f"energy.motors.preset = {str(self.preset)!r} is not a drive train of "
-                f"robot.model {robot!r}; choose {' or '.join(allowed) or 'none (no preset yet)'}",
+                f"robot.model {name!r}; choose {' or '.join(allowed) or 'none (no preset yet)'}",
                 field="energy.motors.preset",
             )
         base = MOTOR_PRESETS[self.preset]()
@@ -153,7 +155,7 @@ class MotorsConfig(Section):
             else:
                 from etsearch.dynamics.arm_drive_train import check_arm_holding
 
-                check_arm_holding(robot, motors)
+                check_arm_holding(name, motors)
         except ScenarioError as exc:
             raise in_section("energy.motors", exc) from exc
         return motors

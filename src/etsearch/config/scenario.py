@@ -114,6 +114,10 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 
+#: The key of ``noise``'s discriminated union of fields: pydantic puts the union's tag after it
+#: in an error's path (``noise.field.two_minimum.jitter``). A field name, not a noise source.
+_UNION_KEY = "field"
+
 #: Fewest realistic nodes a scenario's grid may have (a search needs somewhere to go).
 MIN_NODES = 2
 
@@ -250,7 +254,7 @@ class Scenario(Section):
 
     def motors(self) -> MotorParameters:
         """The camera arm's drive train (``energy.motors`` for ``robot.model``)."""
-        return self.energy.motors.parameters(str(self.robot.model))
+        return self.energy.motors.parameters(self.robot.model)
 
     def energy_model(self, threads: int | None = None) -> EnergyModel:
         """The motor-energy model of the camera arm, as the ``energy`` section sets it."""
@@ -270,7 +274,7 @@ class Scenario(Section):
         Args:
             payload_kg: Point payload at the flange, in [kg]; the arm's rated payload by default.
         """
-        return check_arm_drives(str(self.robot.model), self.motors(), payload_kg)
+        return check_arm_drives(self.robot.model, self.motors(), payload_kg)
 
 
 # --- loading ----------------------------------------------------------------------------------
@@ -301,7 +305,7 @@ def _format_error(source: str, exc: ValidationError) -> str:
     first = errors[0]
     raw = [p for p in first["loc"] if not (isinstance(p, str) and p.startswith("function-"))]
     # A discriminated union puts the tag in the path (noise.field.two_minimum.jitter): drop it.
-    loc = [p for i, p in enumerate(raw) if not (i > 0 and raw[i - 1] == "field" and p in FIELDS)]
+    loc = [p for i, p in enumerate(raw) if not (i > 0 and raw[i - 1] == _UNION_KEY and p in FIELDS)]
     where = ".".join(str(p) for p in loc) or "(top level)"
     if first["type"] == "extra_forbidden":
         owner = _section_model(loc)

@@ -331,22 +331,23 @@ def make_policy(
     rng: np.random.Generator,
     k_est: float = 5.0,
     k_sd: float = 50.0,
-    evaluation: Evaluation | str = Evaluation.EXPECTED,
-    return_reserve: ReturnReserve | str = ReturnReserve.ALWAYS,
+    evaluation: Evaluation = Evaluation.EXPECTED,
+    return_reserve: ReturnReserve = ReturnReserve.ALWAYS,
     estimator_noise: float = 0.0,
 ) -> BasePolicy:
     """The policy called ``name`` (a key of :data:`POLICIES`).
 
     Args:
-        name: The policy's name.
+        name: The policy's name (a plain string is checked here, the one place a caller's
+            name is turned into a :class:`~etsearch.choices.PolicyName`).
         positions: Node positions, shape (n, 3), in [m].
         rows: Energy rows over the same nodes, in [J].
         e_threshold: E_T, in [J].
         rng: Generator of the policy's random draws.
         k_est: K_est of eq. (4) (``paper`` and ``greedy``).
         k_sd: K_sd of eq. (16), in [1/m] (``paper``; ``greedy`` uses 0).
-        evaluation: ``"expected"`` or ``"sampled"`` (``paper``).
-        return_reserve: ``"always"`` (default) or ``"below_threshold"`` (the paper's rule).
+        evaluation: ``expected`` or ``sampled`` (``paper``).
+        return_reserve: ``always`` (default) or ``below_threshold`` (the paper's rule).
         estimator_noise: Relative standard deviation of one σ̂ (``safe_bo``'s noise model).
 
     Raises:
@@ -357,7 +358,7 @@ def make_policy(
         "rows": rows,
         "e_threshold": e_threshold,
         "rng": rng,
-        "return_reserve": ReturnReserve(return_reserve),
+        "return_reserve": return_reserve,
         "estimator_noise": float(estimator_noise),
     }
     try:
@@ -366,4 +367,4 @@ def make_policy(
         raise ArgumentError(
             f"unknown policy {name!r}; choose one of {', '.join(POLICY_NAMES)}"
         ) from None
-    return POLICIES[key](common, k_est, k_sd, Evaluation(evaluation))
+    return POLICIES[key](common, k_est, k_sd, evaluation)

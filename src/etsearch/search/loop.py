@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING, Any, Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from etsearch.choices import StopReason
+from etsearch.choices import NoiseSource, StopReason
 from etsearch.config.scenario import Scenario
 from etsearch.dynamics.energy_rows import CorrectedRows, EnergyCorrection, EnergyRows
 from etsearch.errors import ScenarioError
@@ -149,7 +149,7 @@ def check_field(scenario: Scenario, positions: FloatArray) -> None:
     Raises:
         ScenarioError: Naming ``noise.field``, how many nodes are affected and the σ range.
     """
-    if scenario.noise.source != "field":
+    if scenario.noise.source != NoiseSource.FIELD:
         return
     with np.errstate(over="ignore", invalid="ignore", under="ignore"):
         sigma = np.asarray(scenario_field(scenario).sigma(positions), dtype=float)

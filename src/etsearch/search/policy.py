@@ -407,7 +407,7 @@ class PaperPolicy(BasePolicy):
         est, nearest = idw_estimate(self.positions, idx, vals, self.k_est, targets=cand)
         sigma = self.k_sd * nearest
         cap = self.explored[exp_min]
-        if self.evaluation == "expected":
+        if self.evaluation == Evaluation.EXPECTED:
             value = expected_capped(est, sigma, cap)
         else:
             value = np.minimum(est + sigma * self.rng.standard_normal(est.shape), cap)

@@ -16,10 +16,11 @@ import json
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, fields
+from enum import StrEnum
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
-from etsearch.choices import StopReason
+from etsearch.choices import Backend, NoiseSource, StopReason
 from etsearch.errors import PlotInputError
 from etsearch.search.observation import FinalObservation, FrameSummary
 from etsearch.search.result import PathRecord, SearchResult
@@ -80,8 +81,8 @@ class RunReport:
 
     Attributes:
         result: The search's result.
-        backend: ``analytic`` or ``mujoco`` (None in a file written without it).
-        noise_source: The scenario's ``noise.source``.
+        backend: The world it ran in (None in a file written without it).
+        noise_source: The scenario's ``noise.source`` (None in a file written without it).
         truth: The rendered truth map's summary (rendered truth only), else None.
         frames: The summaries of the rendered measurements, in order (rendered worlds only).
         scenario_file: The scenario file given on the command line, resolved.
@@ -91,8 +92,8 @@ class RunReport:
     """
 
     result: SearchResult
-    backend: str | None = None
-    noise_source: str | None = None
+    backend: Backend | None = None
+    noise_source: NoiseSource | None = None
     truth: Mapping[str, Any] | None = None
     frames: tuple[FrameSummary, ...] = ()
     scenario_file: str | None = None
@@ -208,12 +209,24 @@ def _path_record(rec: dict[str, Any]) -> PathRecord:
     return PathRecord(**values)
 
 
-def _stop_reason(value: Any, source: str) -> StopReason:
+_Choice = TypeVar("_Choice", bound=StrEnum)
+
+
+def _member(choice: type[_Choice], key: str, value: Any, source: str) -> _Choice:
+    """``value`` as a member of ``choice``; a PlotInputError names ``key`` and the valid ones."""
     try:
-        return StopReason(value)
+        return choice(value)
     except ValueError:
-        valid = ", ".join(repr(r.value) for r in StopReason)
-        raise PlotInputError(f"{source}: stop_reason = {value!r} is not one of {valid}") from None
+        valid = ", ".join(repr(r.value) for r in choice)
+        raise PlotInputError(f"{source}: {key} = {value!r} is not one of {valid}") from None
+
+
+def _optional_member(
+    choice: type[_Choice], data: Mapping[str, Any], key: str, source: str
+) -> _Choice | None:
+    """``data[key]`` as a member of ``choice``, or None when the key is missing or null."""
+    value = data.get(key)
+    return None if value is None else _member(choice, key, value, source)
 
 
 def _check_top(data: Any, source: str) -> dict[str, Any]:
@@ -260,7 +273,7 @@ def _search_result(data: dict[str, Any], source: str) -> SearchResult:
     values = {key: value for key, value in data.items() if key in names}
     values["path"] = tuple(_path_record(rec) for rec in data["path"])
     values["final_position"] = tuple(data["final_position"])
-    values["stop_reason"] = _stop_reason(data["stop_reason"], source)
+    values["stop_reason"] = _member(StopReason, "stop_reason", data["stop_reason"], source)
     values["unfit_nodes"] = tuple(data.get("unfit_nodes", ()))
     values["final_observation"] = _optional(
         data, "final_observation", FinalObservation.from_dict, source
@@ -276,8 +289,8 @@ def _parse_report(data: Any, source: str) -> RunReport:
     data = _check_top(data, source)
     return RunReport(
         result=_search_result(data, source),
-        backend=data.get("backend"),
-        noise_source=data.get("noise_source"),
+        backend=_optional_member(Backend, data, "backend", source),
+        noise_source=_optional_member(NoiseSource, data, "noise_source", source),
         truth=_optional(data, "truth", dict, source),
         frames=_optional(data, "frames", _frames, source) or (),
         scenario_file=data.get("scenario_file"),
