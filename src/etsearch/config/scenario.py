@@ -318,7 +318,7 @@ def _format_error(source: str, exc: ValidationError) -> str:
     return f"{source}: {msg}{more}"
 
 
-def parse_scenario(data: Any, source: str = "<scenario>") -> Scenario:
+def parse_scenario(data: object, source: str = "<scenario>") -> Scenario:
     """Validate already-parsed scenario data.
 
     Args:

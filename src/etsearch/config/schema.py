@@ -12,7 +12,7 @@ in JSON Schema: ``etsearch validate`` still has the last word.
 
 from __future__ import annotations
 
-from typing import Any
+from pydantic import JsonValue
 
 from etsearch.config.scenario import Scenario
 
@@ -22,11 +22,11 @@ __all__ = ["JSON_SCHEMA_DIALECT", "scenario_json_schema"]
 JSON_SCHEMA_DIALECT = "https://json-schema.org/draft/2020-12/schema"
 
 
-def scenario_json_schema() -> dict[str, Any]:
+def scenario_json_schema() -> dict[str, JsonValue]:
     """The JSON Schema of a scenario file, from the pydantic models.
 
     Returns:
-        A JSON-ready dict (draft 2020-12): ``$schema``, ``title``, ``description``, then the
+        A JSON object (draft 2020-12): ``$schema``, ``title``, ``description``, then the
         models' ``properties`` and ``$defs``. Unknown keys are refused
         (``additionalProperties: false``), as ``load_scenario`` refuses them.
     """

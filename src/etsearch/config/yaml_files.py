@@ -132,7 +132,7 @@ _StrictLoader.add_implicit_resolver(
 )
 
 
-def _set_path(data: dict[str, Any], dotted: str, value: Any) -> None:
+def _set_path(data: dict[str, object], dotted: str, value: object) -> None:
     parts = dotted.split(".")
     if not all(parts):
         raise ScenarioError(f"--set {dotted!r}: a key looks like section.field, e.g. policy.k_est")
@@ -148,22 +148,26 @@ def _set_path(data: dict[str, Any], dotted: str, value: Any) -> None:
     node[parts[-1]] = value
 
 
-def apply_overrides(data: Mapping[str, Any], overrides: Sequence[str]) -> dict[str, Any]:
+def apply_overrides(data: Mapping[str, Any], overrides: Sequence[str]) -> dict[str, object]:
     """Apply ``section.field=value`` overrides to raw scenario data.
 
     Values are parsed as YAML scalars or lists (``3``, ``0.5``, ``true``, ``[1920, 1080]``).
 
+    Returns:
+        A copy of ``data`` (through JSON) with the overrides set: raw data, not yet validated
+        (:func:`etsearch.config.scenario.parse_scenario` does that), hence ``object`` values.
+
     Raises:
         ScenarioError: An override is not of the form ``key=value``.
     """
-    out: dict[str, Any] = json.loads(json.dumps(data, default=str))
+    out: dict[str, object] = json.loads(json.dumps(data, default=str))
     for item in overrides:
         key, value = parse_override(item)
         _set_path(out, key, value)
     return out
 
 
-def parse_override(item: str) -> tuple[str, Any]:
+def parse_override(item: str) -> tuple[str, object]:
     """Split one ``section.field=value`` override into its key and its parsed value.
 
     Values are parsed as YAML scalars or lists (``3``, ``0.5``, ``true``, ``[1920, 1080]``).
