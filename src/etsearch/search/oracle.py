@@ -19,7 +19,11 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from etsearch.errors import ArgumentError
-from etsearch.search.returnability import RTOL, path_from_predecessors, shortest_energies
+from etsearch.search.returnability import (
+    energy_slack,
+    path_from_predecessors,
+    shortest_energies,
+)
 
 if TYPE_CHECKING:
     from etsearch.config.scenario import Scenario
@@ -94,7 +98,8 @@ def oracle(matrix: ArrayLike, true_n: ArrayLike, start: int, budget: float) -> O
     if not budget >= 0.0:
         raise ArgumentError(f"budget = {budget} J; it must be >= 0")
     dist, pred = shortest_energies(m, start)
-    reachable = dist <= budget + RTOL * max(1.0, budget)
+    # the reserve checks' slack; budget >= 0 (checked above), so its |budget| is budget
+    reachable = dist <= budget + energy_slack(budget)
     idx = np.flatnonzero(reachable)
     order = np.lexsort((idx, dist[idx], n_true[idx]))
     node = int(idx[order[0]])
