@@ -12,6 +12,7 @@ This is a base module: it imports nothing from etsearch but :mod:`etsearch.error
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from enum import Enum
 from typing import Any, Self
 
@@ -83,7 +84,7 @@ class Settings(BaseModel):
         """
         return type(self)(**{**dict(self), **changes})
 
-    def __repr_args__(self) -> Any:
+    def __repr_args__(self) -> Iterator[tuple[str | None, Any]]:
         # Choices as their plain values: the repr is part of cache keys.
         for name, value in super().__repr_args__():
             yield name, value.value if isinstance(value, Enum) else value

@@ -31,6 +31,7 @@ from scipy.spatial.distance import cdist
 from scipy.special import ndtr
 
 from etsearch.choices import Evaluation, PolicyName, ReturnReserve
+from etsearch.dynamics.energy_rows import EnergyRows
 from etsearch.errors import ArgumentError
 from etsearch.search.gp_factor import GrowingPosterior
 from etsearch.search.policy import BasePolicy, Decision, PaperPolicy
@@ -326,7 +327,7 @@ def make_policy(
     name: PolicyName | str,
     *,
     positions: FloatArray,
-    rows: Any,
+    rows: EnergyRows,
     e_threshold: float,
     rng: np.random.Generator,
     k_est: float = 5.0,

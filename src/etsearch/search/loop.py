@@ -22,7 +22,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -33,7 +33,7 @@ from etsearch.dynamics.energy_rows import CorrectedRows, EnergyCorrection, Energ
 from etsearch.errors import ScenarioError
 from etsearch.robot.space import NodeGrid
 from etsearch.search.baselines import make_policy
-from etsearch.search.policy import boundary_nodes, initial_nodes
+from etsearch.search.policy import BasePolicy, boundary_nodes, initial_nodes
 from etsearch.search.result import PathRecord, SearchResult
 from etsearch.search.world import AnalyticWorld, MoveOutcome, World
 from etsearch.vision.fields import SIGMA_FLOOR, NoiseField
@@ -209,8 +209,8 @@ def _nearest_distance(positions: FloatArray, explored: list[int], node: int) -> 
 
 
 def scenario_policy(
-    scenario: Scenario, positions: FloatArray, rows: Any, rng: np.random.Generator
-) -> Any:
+    scenario: Scenario, positions: FloatArray, rows: EnergyRows, rng: np.random.Generator
+) -> BasePolicy:
     """The scenario's policy (``policy.name`` with its settings) over ``positions`` [m], (n, 3).
 
     ``rows`` are the planner's energy rows (:class:`~etsearch.dynamics.energy_rows.EnergyRows`

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, fields
 from enum import StrEnum
 from pathlib import Path
@@ -210,6 +210,7 @@ def _path_record(rec: dict[str, Any]) -> PathRecord:
 
 
 _Choice = TypeVar("_Choice", bound=StrEnum)
+_Read = TypeVar("_Read")
 
 
 def _member(choice: type[_Choice], key: str, value: Any, source: str) -> _Choice:
@@ -257,7 +258,9 @@ def _check_top(data: Any, source: str) -> dict[str, Any]:
     return data
 
 
-def _optional(data: Mapping[str, Any], key: str, read: Any, source: str) -> Any:
+def _optional(
+    data: Mapping[str, Any], key: str, read: Callable[[Any], _Read], source: str
+) -> _Read | None:
     """``read(data[key])`` when the key is there and not null, else None."""
     value = data.get(key)
     if value is None:
