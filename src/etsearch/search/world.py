@@ -217,11 +217,6 @@ class AnalyticWorld:
         return int(np.argmin(self.true_n))
 
     @property
-    def global_min_n(self) -> float:
-        """The smallest true N over the nodes."""
-        return float(self.true_n.min())
-
-    @property
     def moves(self) -> Sequence[MeasuredMove]:
         """Always empty: the analytic world simulates no move."""
         return ()
