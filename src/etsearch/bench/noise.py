@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from etsearch.choices import EstimatorName
+from etsearch.choices import Channel, EstimatorName
 from etsearch.config.scenario import Scenario
 from etsearch.errors import ImageError
 from etsearch.vision.noise import DEFAULT_ESTIMATOR, ESTIMATOR_NAMES, ESTIMATORS, to_channel
@@ -91,7 +91,7 @@ def skimage_images(names: Sequence[str] | None = None) -> dict[str, NDArray[np.f
         raise ImageError(
             f"skimage image {unknown[0]!r} is unknown; choose from {', '.join(SKIMAGE_GROUPS)}"
         )
-    return {name: to_channel(getattr(skimage.data, name)(), "grey") for name in chosen}
+    return {name: to_channel(getattr(skimage.data, name)(), Channel.GREY) for name in chosen}
 
 
 def spread_nodes(positions: NDArray[np.float64], count: int) -> NDArray[np.int64]:
@@ -323,7 +323,7 @@ def _estimate_all(
         for seed in range(n_seeds):
             rng = np.random.default_rng((_BASE_SEED, i, seed))
             z = rng.standard_normal(clean.shape)
-            z2 = rng.standard_normal(clean.shape) if "two_frame" in names else None
+            z2 = rng.standard_normal(clean.shape) if EstimatorName.TWO_FRAME in names else None
             for sigma in sigma_values:
                 for mode in MODES:
                     noisy = _noisy(clean, z, sigma, mode)
@@ -464,7 +464,7 @@ def bench_noise(
     started = time.perf_counter()
     frames = testbed_renders(scenario, nodes=1 if quick else 4)
     images: list[_Image] = [
-        (f"render{k}", "renders", to_channel(frame, "grey")) for k, frame in enumerate(frames)
+        (f"render{k}", "renders", to_channel(frame, Channel.GREY)) for k, frame in enumerate(frames)
     ]
     for name, img in skimage_images(QUICK_SKIMAGE if quick else None).items():
         images.append((name, SKIMAGE_GROUPS[name], img))
@@ -514,7 +514,7 @@ def _targets(groups: dict[str, Any], summary: dict[str, Any], names: tuple[str, 
             "pass_by_mode": by_mode,
             "pass": all(by_mode.values()),
         }
-    if "textured" in groups and "wavelet_mad" in names:
+    if "textured" in groups and EstimatorName.WAVELET_MAD in names:
         ours = groups["textured"][default]["by_sigma"]
         theirs = groups["textured"]["wavelet_mad"]["by_sigma"]
         cells = {

@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from etsearch.choices import Backend
 from etsearch.errors import RecordingError
 from etsearch.viz.recording import RerunRecorder
 
@@ -38,7 +39,7 @@ class _TimedRuns:
     def __init__(
         self,
         scenario: Scenario,
-        backend: str,
+        backend: Backend,
         cache_dir: str | Path | None,
         out: Path,
         progress: Callable[[int, int], None] | None,
@@ -118,7 +119,7 @@ def bench_record(
     scenario: Scenario,
     *,
     repeats: int = 3,
-    backend: str = "analytic",
+    backend: Backend = Backend.ANALYTIC,
     cache_dir: str | Path | None = None,
     folder: str | Path | None = None,
     progress: Callable[[int, int], None] | None = None,
@@ -160,7 +161,7 @@ def bench_record(
 
     if repeats < 1:
         raise RecordingError(f"repeats = {repeats}; need >= 1")
-    if backend not in ("analytic", "mujoco"):
+    if backend not in tuple(Backend):
         raise RecordingError(f"backend {backend!r}; choose analytic or mujoco")
     import_s = _import_rerun_s()
     with tempfile.TemporaryDirectory() as tmp:

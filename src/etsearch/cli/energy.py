@@ -253,7 +253,7 @@ def energy_matrix(
     from etsearch.experiments.energy_matrix import compute_matrix
     from etsearch.search.loop import setup_search
 
-    if address is not None and executor != "ray":
+    if address is not None and executor != Executor.RAY:
         raise typer.BadParameter("only used with --executor ray", param_hint="--address")
     sc = load(scenario or str(default_scenario()), list(set_ or []))
     cache_dir = default_cache_dir()

@@ -18,7 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 from rich.markup import escape
 from rich.table import Table
 
-from etsearch.choices import StopReason
+from etsearch.choices import Gravity, MotorModel, MotorPreset, StopReason
 from etsearch.search.report import EnergyRatio, RunReport
 
 if TYPE_CHECKING:
@@ -209,9 +209,9 @@ class MoveReport:
 
     start: tuple[float, ...]
     end: tuple[float, ...]
-    model: str
-    gravity: str
-    preset: str
+    model: MotorModel
+    gravity: Gravity
+    preset: MotorPreset
     move: MoveEnergy
 
     def to_dict(self) -> dict[str, Any]:
@@ -232,8 +232,9 @@ def move_report(
         move: The move's energy.
     """
     energy = scenario.energy
-    preset = str(energy.motors.preset)
-    return MoveReport(tuple(start), tuple(end), energy.motor_model, energy.gravity, preset, move)
+    return MoveReport(
+        tuple(start), tuple(end), energy.motor_model, energy.gravity, energy.motors.preset, move
+    )
 
 
 def _per_joint(values: NDArray[np.float64], limits: NDArray[np.float64], unit: str) -> str:

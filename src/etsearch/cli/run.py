@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from etsearch.choices import Backend
+from etsearch.choices import Backend, NoiseSource
 from etsearch.cli import _common as ui
 from etsearch.cli._common import (
     ScenarioArgument,
@@ -163,7 +163,7 @@ def _print_summary(
 
     title = f"search: {scenario.name} (seed {scenario.seed})"
     truth_n = run_world.true_n
-    if truth_n is None and scenario.noise.source == "field":
+    if truth_n is None and scenario.noise.source == NoiseSource.FIELD:
         truth_n = analytic_world(scenario, setup).true_n  # the field at the nodes: cheap
     summary = quantity_table(title, run_summary_rows(report, truth_n))
     (ui.err_console if to_err else ui.console).print(summary)

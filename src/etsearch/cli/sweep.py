@@ -57,7 +57,7 @@ def sweep(
     """
     from etsearch.experiments.sweep import load_sweep, run_sweep, sweep_table, sweep_table_markdown
 
-    if address is not None and executor != "ray":
+    if address is not None and executor != Executor.RAY:
         raise typer.BadParameter("only used with --executor ray", param_hint="--address")
     folder = out or Path("runs") / "sweeps" / load_sweep(file)[0].name
     check_output_dir(folder, "--out")

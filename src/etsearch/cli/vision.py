@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 import typer
 from rich.table import Table
 
-from etsearch.choices import Channel, EstimatorName, Eye
+from etsearch.choices import Channel, EstimatorName, Eye, NoiseSource
 from etsearch.cli import _common as ui
 from etsearch.cli._common import (
     JsonOption,
@@ -100,7 +100,7 @@ def truth(
     with status("building the node grid"):
         positions = scenario.nodes().realistic_positions
         q = camera_configurations(positions, camera=scenario.camera())
-    field = scenario_field(scenario) if scenario.noise.source == "field" else None
+    field = scenario_field(scenario) if scenario.noise.source == NoiseSource.FIELD else None
     with stage_progress() as update:
         tm = compute_truth(
             scenario,

@@ -21,6 +21,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from etsearch.choices import Channel, EstimatorName, Eye, NoiseSource
 from etsearch.config.scenario import Scenario
 from etsearch.errors import ArgumentError
 from etsearch.robot.space import camera_configurations
@@ -60,7 +61,7 @@ def node_view(scenario: Scenario, node: int) -> NodeView:
         )
     q = camera_configurations(positions[node : node + 1], camera=scenario.camera())[0]
     field = None
-    if scenario.noise.source == "field":
+    if scenario.noise.source == NoiseSource.FIELD:
         from etsearch.search.loop import scenario_field
 
         field = scenario_field(scenario)
@@ -108,9 +109,9 @@ class AveragingResult:
 
     node: int
     position: tuple[float, float, float]
-    eye: str
-    channel: str
-    estimator: str
+    eye: Eye
+    channel: Channel
+    estimator: EstimatorName
     sigma_true: float
     sigma_estimate: float
     sigma_target: float
@@ -130,7 +131,7 @@ def average_at_node(
     node: int = 0,
     ns: Sequence[int] = (1, 4, 16, 64),
     *,
-    eye: str = "left",
+    eye: Eye = Eye.LEFT,
     progress: Callable[[int, int], None] | None = None,
 ) -> AveragingResult:
     """Average N frames at a node for each N in ``ns`` and measure the achieved σ.
@@ -147,7 +148,7 @@ def average_at_node(
     """
     from etsearch.vision.noise import estimate_sigma
 
-    if eye not in ("left", "right"):
+    if eye not in tuple(Eye):
         raise ArgumentError(f"eye is {eye!r}; choose 'left' or 'right'")
     ns = [int(n) for n in ns]
     if not ns or min(ns) < 1:
@@ -162,7 +163,7 @@ def average_at_node(
         roi = taker.metering_roi(data, eye)
         single, _, sigma_true, _ = taker.corrupt(clean, position, rng, roi)
         second = None
-        if scenario.noise.estimator == "two_frame":
+        if scenario.noise.estimator == EstimatorName.TWO_FRAME:
             second = taker.corrupt(clean, position, rng, roi)[0]
         est = estimate_sigma(single, scenario.noise.estimator, second=second, channel=channel)
         total = 2 * sum(ns)

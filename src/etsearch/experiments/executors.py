@@ -57,6 +57,12 @@ EXECUTORS: tuple[str, ...] = tuple(e.value for e in Executor)
 
 _log = logging.getLogger(__name__)
 
+#: Ray addresses that name no host (``ray.init`` finds or starts the cluster itself); Ray's
+#: spelling, not :class:`~etsearch.choices.Executor` (that ``"local"`` is a coincidence).
+_RAY_HOSTLESS_ADDRESSES = frozenset({"auto", "local"})
+#: The URL scheme of a Ray client address (``ray://host:port``), not the ``ray`` executor.
+_RAY_CLIENT_SCHEME = "ray"
+
 _RAY_MISSING = 'the "ray" executor needs Ray, which is not installed: pip install "etsearch[ray]"'
 
 
@@ -108,12 +114,12 @@ def run_tasks(
         raise ExecutorError(f"workers = {workers}: must be at least 1")
     if retries < 0:
         raise ExecutorError(f"retries = {retries}: must be 0 or more")
-    if address is not None and executor != "ray":
+    if address is not None and executor != Executor.RAY:
         raise ExecutorError(f"address {address!r} is only used by the 'ray' executor")
     jobs = list(jobs)
     if not jobs:
         return []
-    if executor == "ray":
+    if executor == Executor.RAY:
         return _run_ray(fn, jobs, workers, address, retries, progress, on_result)
     workers = min(workers or os.cpu_count() or 1, len(jobs))
     if workers == 1:
@@ -327,12 +333,12 @@ def _check_reachable(address: str, timeout_s: float = 5.0) -> None:
     Raises:
         ExecutorError: The host cannot be resolved or refuses or ignores the connection.
     """
-    if address in ("auto", "local"):
+    if address in _RAY_HOSTLESS_ADDRESSES:
         return
     rest, default_port = address, 6379
     if "://" in rest:
         scheme, rest = rest.split("://", 1)
-        if scheme != "ray":
+        if scheme != _RAY_CLIENT_SCHEME:
             return  # some other transport: let Ray decide
         default_port = 10001
     host, sep, port = rest.rstrip("/").rpartition(":")

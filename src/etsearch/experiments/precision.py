@@ -29,6 +29,7 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from etsearch.choices import NoiseSource
 from etsearch.config.scenario import Scenario
 from etsearch.errors import ArgumentError
 from etsearch.experiments.averaging import node_view
@@ -286,7 +287,7 @@ def premise_over_nodes(
     positions = scenario.nodes().realistic_positions
     q = camera_configurations(positions, camera=scenario.camera())
     field_ = None
-    if scenario.noise.source == "field":
+    if scenario.noise.source == NoiseSource.FIELD:
         from etsearch.search.loop import scenario_field
 
         field_ = scenario_field(scenario)

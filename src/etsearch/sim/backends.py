@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from etsearch.choices import Backend
+from etsearch.choices import Backend, NoiseSource
 from etsearch.config.scenario import Scenario
 from etsearch.errors import ScenarioError
 from etsearch.search.loop import SearchSetup, analytic_world, scenario_field
@@ -53,7 +53,7 @@ class RunWorld:
     world: World
     true_n: NDArray[np.float64] | None
     truth: TruthMap | None
-    backend: str
+    backend: Backend
 
     def close(self) -> None:
         """Free what the world holds (the renderer of the MuJoCo world)."""
@@ -94,7 +94,7 @@ class _TimedMoves:
 def make_world(
     scenario: Scenario,
     setup: SearchSetup,
-    backend: str = "analytic",
+    backend: Backend = Backend.ANALYTIC,
     *,
     cache_dir: str | Path | None = None,
     progress: Callable[[int, int], None] | None = None,
@@ -118,7 +118,7 @@ def make_world(
         )
     truth = None
     true_n = None
-    if scenario.noise.source == "sensor":
+    if scenario.noise.source == NoiseSource.SENSOR:
         with stage("truth"):
             truth = compute_truth(
                 scenario,
@@ -129,7 +129,7 @@ def make_world(
             )
         true_n = truth.N
     world: World
-    if backend == "mujoco":
+    if backend == Backend.MUJOCO:
         from etsearch.sim.world import MujocoWorld
 
         field = scenario_field(scenario)

@@ -113,7 +113,7 @@ def build_cell(
     motors: MotorParameters,
     *,
     resolution: tuple[int, int] = (1920, 1080),
-    light_rig: str = "workshop",
+    light_rig: LightRig = LightRig.WORKSHOP,
     light_scale: float = 1.0,
     headlight: float = 0.1,
     motor_torque_limit: float = 20000.0,
@@ -258,7 +258,7 @@ def _add_payload(spec: mujoco.MjSpec, payload_kg: float) -> None:
 def _set_lights(
     spec: mujoco.MjSpec,
     geometry: SpaceGeometry | ArmCell,
-    light_rig: str,
+    light_rig: LightRig,
     light_scale: float,
     headlight: float,
 ) -> None:

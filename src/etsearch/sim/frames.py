@@ -23,6 +23,7 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from etsearch.choices import EstimatorName, MeasuredEye, Metering, NoiseSource
 from etsearch.config.scenario import Scenario
 from etsearch.sim.cell import Cell
 from etsearch.sim.render import make_renderer, render_camera
@@ -180,16 +181,18 @@ class FrameTaker:
 
     def __init__(self, scenario: Scenario, model: mujoco.MjModel, field: NoiseField | None = None):
         noise = scenario.noise
-        if noise.source == "field" and field is None:
+        if noise.source == NoiseSource.FIELD and field is None:
             raise ValueError("noise.source is 'field' but no field was given")
         self.model = model
         self.source = noise.source
         self.field = field
-        self.sensor: Sensor | None = noise.sensor_model() if noise.source == "sensor" else None
+        self.sensor: Sensor | None = (
+            noise.sensor_model() if noise.source == NoiseSource.SENSOR else None
+        )
         self.estimator = noise.estimator
         self.channel = noise.channel
         self.sigma_target = noise.sigma_target
-        self.eyes: tuple[str, ...] = ("left", "right") if noise.eye == "both" else (noise.eye,)
+        self.eyes: tuple[str, ...] = tuple(EYES) if noise.eye == MeasuredEye.BOTH else (noise.eye,)
         #: The eyes :meth:`measure` renders: the measured ones, or both when a recording shows
         #: them (each eye's noise has its own random stream, so this never changes a result).
         self.rendered_eyes: tuple[str, ...] = self.eyes
@@ -243,7 +246,7 @@ class FrameTaker:
         clipped to the frame; None (the sensor then meters the centre) when the metering mode is
         not ``marker`` or the marker is not in view.
         """
-        if self.metering != "marker":
+        if self.metering != Metering.MARKER:
             return None
         px = self.marker_pixel(data, eye)
         if px is None:
@@ -326,7 +329,7 @@ class FrameTaker:
         r0, r1, c0, c1 = (int(v) for v in search)
         boxes = [(r0, r1, c0, c1)]
         if self.sensor is not None:
-            if self.metering != "marker":
+            if self.metering != Metering.MARKER:
                 return None
             roi = self.metering_roi(data, eye)
             if roi is None:
@@ -519,7 +522,7 @@ class FrameTaker:
         if eye not in self.eyes:
             return
         second = None
-        if self.estimator == "two_frame":
+        if self.estimator == EstimatorName.TWO_FRAME:
             second = self.corrupt(img, position, eye_rng, roi)[0]
         with stage("estimate"):
             est = estimate_sigma(frame, self.estimator, second=second, channel=self.channel)

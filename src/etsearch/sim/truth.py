@@ -30,6 +30,7 @@ from numpy.typing import NDArray
 
 from etsearch.assets import models_dir
 from etsearch.cachefile import cache_path, read_cache, write_cache
+from etsearch.choices import NoiseSource
 from etsearch.config.scenario import Scenario
 from etsearch.errors import CacheError, CacheWarning
 from etsearch.files import atomic_write_bytes
@@ -81,7 +82,7 @@ class TruthMap:
     metered_left: FloatArray
     metered_right: FloatArray
     interference: FloatArray
-    source: str
+    source: NoiseSource
     key: str
 
     _ARRAYS = (
@@ -119,7 +120,7 @@ class TruthMap:
         try:
             with np.load(path, allow_pickle=False) as z:
                 arrays = {name: np.asarray(z[name], dtype=float) for name in cls._ARRAYS}
-                out = cls(**arrays, source=str(z["source"]), key=str(z["key"]))
+                out = cls(**arrays, source=NoiseSource(str(z["source"])), key=str(z["key"]))
         except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as exc:
             raise CacheError(
                 f"truth map {str(path)!r} cannot be read ({exc}); delete it to render again"
@@ -154,7 +155,7 @@ class TruthMap:
             raise CacheError(f"cache file {str(path)!r} lacks the arrays {', '.join(missing)}")
         out = cls(
             **{name: arrays[name] for name in cls._ARRAYS},
-            source=str(header.meta.get("source", "sensor")),
+            source=NoiseSource(str(header.meta.get("source", NoiseSource.SENSOR))),
             key=header.key,
         )
         out._check_shapes(str(path))
@@ -262,7 +263,7 @@ def compute_truth(
     """
     n = positions.shape[0]
     key = truth_key(scenario)
-    if scenario.noise.source == "field":
+    if scenario.noise.source == NoiseSource.FIELD:
         if field is None:
             raise ValueError("noise.source is 'field': pass the field")
         sigma = np.asarray(field.sigma(positions), dtype=float)
@@ -278,7 +279,7 @@ def compute_truth(
             metered_left=zeros,
             metered_right=zeros,
             interference=zeros,
-            source="field",
+            source=NoiseSource.FIELD,
             key=key,
         )
     cache = None if cache_dir is None else cache_path(cache_dir, "truth", key)
@@ -322,7 +323,7 @@ def compute_truth(
         metered_left=a["ml"],
         metered_right=a["mr"],
         interference=a["i"],
-        source="sensor",
+        source=NoiseSource.SENSOR,
         key=key,
     )
     if cache is not None:

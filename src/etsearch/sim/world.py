@@ -35,6 +35,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from etsearch.choices import Gravity, NoiseSource, Objective
 from etsearch.config.scenario import MismatchConfig, Scenario
 from etsearch.dynamics.energy_rows import EnergyRows
 from etsearch.robot.arms import load_arm_pinocchio
@@ -86,7 +87,7 @@ def build_simulator(
         K_m_scale=mismatch.K_m_scale,
         R_scale=mismatch.R_scale,
     )
-    balanced = energy.gravity == "balanced"
+    balanced = energy.gravity == Gravity.BALANCED
     cell = build_cell(
         scenario.cell_layout(),
         plant,
@@ -163,14 +164,14 @@ class MujocoWorld:
             scenario, scenario.simulation.mismatch, resolution=scenario.robot.resolution
         )
         self.frames = FrameTaker(
-            scenario, self.cell.model, field if scenario.noise.source == "field" else None
+            scenario, self.cell.model, field if scenario.noise.source == NoiseSource.FIELD else None
         )
         # the marker is triangulated from both eyes: an eye that is not measured is rendered
         # only around the marker (each eye has its own noise stream, so this changes no σ̂)
         self.frames.window_eyes = tuple(e for e in EYES if e not in self.frames.eyes)
         self.observer = MarkerObserver(self.cell.model, scenario.camera())
         noise = scenario.noise
-        self.objective = str(noise.objective)
+        self.objective = Objective(noise.objective)
         self.precision_target_m = float(noise.precision_target_m)
         self.precision_repeats = int(noise.precision_repeats)
         self.unobservable_N = float(noise.unobservable_N)
@@ -218,7 +219,7 @@ class MujocoWorld:
             if math.isfinite(precision) and precision > 0.0
             else self.unobservable_N
         )
-        if self.objective == "precision":
+        if self.objective == Objective.PRECISION:
             n = n_precision
         elif not seen.observable and self.reject_unobservable:
             n = self.unobservable_N  # the marker cannot be found here: not a valid final node

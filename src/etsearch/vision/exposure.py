@@ -21,6 +21,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import ArrayLike
 
+from etsearch.choices import Metering
 from etsearch.errors import ImageError, SensorError
 from etsearch.vision.sensor import Exposure, Sensor
 
@@ -105,10 +106,10 @@ class HighlightProtectingSensor(Sensor):
         p = self.parameters
         img = np.asarray(clean)
         h, w = img.shape[:2]
-        if p.metering == "marker" and roi is not None:
+        if p.metering == Metering.MARKER and roi is not None:
             r0, r1, c0, c1 = (int(v) for v in roi)
             region = img[max(r0, 0) : min(r1, h), max(c0, 0) : min(c1, w)]
-        elif p.metering in ("centre", "marker"):
+        elif p.metering in (Metering.CENTRE, Metering.MARKER):
             region = img[h // 4 : h - h // 4, w // 4 : w - w // 4]
         else:
             region = img

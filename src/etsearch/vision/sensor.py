@@ -195,7 +195,7 @@ class SensorFrame:
     dn: NDArray[np.integer]
     exposure: Exposure
     sigma_true: float
-    channel: str
+    channel: Channel
     bits: int
 
     @property
@@ -328,7 +328,12 @@ class Sensor:
         return var_dn * (scale * scale)
 
     def variance_map(
-        self, clean: ArrayLike, exposure: Exposure, channel: str = "grey", *, stride: int = 1
+        self,
+        clean: ArrayLike,
+        exposure: Exposure,
+        channel: Channel = Channel.GREY,
+        *,
+        stride: int = 1,
     ) -> FloatArray:
         """Per-pixel noise variance of one channel, on the 0–255 scale, clipping included.
 
@@ -358,7 +363,12 @@ class Sensor:
         return self._variance_dn255(np.arange(256, dtype=np.float64) / 255.0, exposure)
 
     def sigma_true(
-        self, clean: ArrayLike, exposure: Exposure, channel: str = "grey", *, stride: int = 1
+        self,
+        clean: ArrayLike,
+        exposure: Exposure,
+        channel: Channel = Channel.GREY,
+        *,
+        stride: int = 1,
     ) -> float:
         """Expected σ of a frame: the RMS of the per-pixel σ, in [DN] on the 0–255 scale.
 
@@ -382,7 +392,7 @@ class Sensor:
         position: ArrayLike,
         rng: np.random.Generator,
         *,
-        channel: str = "grey",
+        channel: Channel = Channel.GREY,
         exposure: Exposure | None = None,
         roi: tuple[int, int, int, int] | None = None,
         truth: bool = True,
@@ -425,7 +435,7 @@ class Sensor:
         rng: np.random.Generator,
         n: int,
         *,
-        channel: str = "grey",
+        channel: Channel = Channel.GREY,
         roi: tuple[int, int, int, int] | None = None,
     ) -> tuple[FloatArray, Exposure]:
         """The mean of ``n`` frames taken at one exposure, on the 0–255 scale, shape (H, W, 3).

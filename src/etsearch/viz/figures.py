@@ -28,6 +28,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from etsearch.choices import NoiseSource
 from etsearch.errors import PlotInputError
 from etsearch.search.report import RunReport, load_run_report, read_json
 from etsearch.viz.canvas import DEFAULT_DPI
@@ -137,7 +138,7 @@ def _scenario_truth(
         if n.shape != (positions.shape[0],):
             raise PlotInputError(f"true_n has shape {n.shape}, expected ({positions.shape[0]},)")
         return n
-    if getattr(scenario.noise, "source", "field") == "field":
+    if getattr(scenario.noise, "source", NoiseSource.FIELD) == NoiseSource.FIELD:
         from etsearch.search.loop import scenario_field
 
         sigma = scenario_field(scenario).sigma(positions)

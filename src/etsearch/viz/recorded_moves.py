@@ -14,6 +14,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from etsearch.choices import SpeedLimit
+
 if TYPE_CHECKING:
     from etsearch.search.loop import SearchSetup
 
@@ -82,7 +84,7 @@ def move_timing(rows: Any, source: int, target: int) -> tuple[float, float]:
     prof = model.profile()
     ratio = float((dq / np.asarray(model.robot.max_speed, dtype=float)).max())
     tau = prof.tau_delay
-    if s.speed_limit == "time_scale" and ratio * prof.peak_speed > 1.0 + 1e-12:
+    if s.speed_limit == SpeedLimit.TIME_SCALE and ratio * prof.peak_speed > 1.0 + 1e-12:
         start = s.tau_delay if s.tau_delay > 0.0 else s.tau_in
 
         def ok(k: int) -> bool:

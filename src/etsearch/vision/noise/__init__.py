@@ -19,7 +19,7 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import NDArray
 
-from etsearch.choices import EstimatorName
+from etsearch.choices import Channel, EstimatorName
 from etsearch.errors import ImageError
 from etsearch.vision.noise._types import NoiseEstimate
 from etsearch.vision.noise.channels import CHANNELS, GREY_WEIGHTS, to_channel
@@ -73,7 +73,7 @@ def estimate_sigma(
     estimator: EstimatorName | str = DEFAULT_ESTIMATOR,
     *,
     second: NDArray[np.generic] | None = None,
-    channel: str = "grey",
+    channel: Channel = Channel.GREY,
 ) -> NoiseEstimate:
     """Estimate the noise σ of an image with a named estimator.
 

@@ -5,6 +5,8 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 from typing import Any
 
+from etsearch.choices import Channel, EstimatorName
+
 __all__ = ["NoiseEstimate"]
 
 
@@ -21,8 +23,8 @@ class NoiseEstimate:
     """
 
     sigma: float
-    estimator: str
-    channel: str
+    estimator: EstimatorName
+    channel: Channel
     patches: int | None = None
 
     def to_dict(self) -> dict[str, Any]:

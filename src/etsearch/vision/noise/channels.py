@@ -50,7 +50,7 @@ def as_image(image: object, name: str = "image") -> NDArray[np.generic]:
     return arr
 
 
-def to_channel(image: object, channel: str = "grey") -> NDArray[np.float64]:
+def to_channel(image: object, channel: Channel = Channel.GREY) -> NDArray[np.float64]:
     """One channel of an image, as float64 on the image's own 0–255 scale.
 
     Args:
@@ -69,12 +69,12 @@ def to_channel(image: object, channel: str = "grey") -> NDArray[np.float64]:
         raise ImageError(f"channel {channel!r} is unknown; choose one of {', '.join(CHANNELS)}")
     arr = as_image(image)
     if arr.ndim == 2:
-        if channel != "grey":
+        if channel != Channel.GREY:
             raise ImageError(
                 f"channel {channel!r} needs an (H, W, 3) RGB image; a grey image has only 'grey'"
             )
         return arr.astype(np.float64)  # a copy, always
-    if channel == "grey":
+    if channel == Channel.GREY:
         w = np.asarray(GREY_WEIGHTS)
         if arr.dtype == np.uint8:
             # the same products and sums, looked up per level: a third less time at 1080p

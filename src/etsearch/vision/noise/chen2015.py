@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from etsearch.choices import Channel, EstimatorName
 from etsearch.vision.noise._patches import check_size, covariance, grid_stride, patch_matrix
 from etsearch.vision.noise._types import NoiseEstimate
 from etsearch.vision.noise.channels import to_channel
@@ -50,7 +51,7 @@ def chen2015(
     image: NDArray[np.generic],
     second: NDArray[np.generic] | None = None,
     *,
-    channel: str = "grey",
+    channel: Channel = Channel.GREY,
 ) -> NoiseEstimate:
     """Noise σ from the eigenvalues of the patch covariance (Chen, Zhu and Heng 2015).
 
@@ -78,4 +79,6 @@ def chen2015(
     stride = grid_stride(img.shape, d, MAX_PATCHES)
     patches = patch_matrix(img, d, stride)
     sigma2 = noise_eigenvalue_mean(np.linalg.eigvalsh(covariance(patches)))
-    return NoiseEstimate(float(np.sqrt(sigma2)), "chen2015", channel, int(patches.shape[0]))
+    return NoiseEstimate(
+        float(np.sqrt(sigma2)), EstimatorName.CHEN2015, channel, int(patches.shape[0])
+    )

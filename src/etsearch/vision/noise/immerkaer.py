@@ -11,6 +11,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from etsearch.choices import Channel, EstimatorName
 from etsearch.vision.noise._patches import check_size
 from etsearch.vision.noise._types import NoiseEstimate
 from etsearch.vision.noise.channels import to_channel
@@ -26,7 +27,7 @@ def immerkaer(
     image: NDArray[np.generic],
     second: NDArray[np.generic] | None = None,
     *,
-    channel: str = "grey",
+    channel: Channel = Channel.GREY,
 ) -> NoiseEstimate:
     """Noise σ from the mean absolute response to Immerkær's difference-of-Laplacians mask.
 
@@ -56,4 +57,4 @@ def immerkaer(
     response = rows[:, :-2] - 2.0 * rows[:, 1:-1] + rows[:, 2:]
     h, w = img.shape
     sigma = math.sqrt(math.pi / 2.0) * float(np.abs(response).sum()) / (6.0 * (w - 2) * (h - 2))
-    return NoiseEstimate(sigma, "immerkaer", channel, None)
+    return NoiseEstimate(sigma, EstimatorName.IMMERKAER, channel, None)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from etsearch.choices import Channel, EstimatorName
 from etsearch.vision.noise._patches import check_size, grid_stride, patch_matrix, window_sums
 from etsearch.vision.noise._types import NoiseEstimate
 from etsearch.vision.noise.channels import as_image, to_channel
@@ -116,7 +117,7 @@ def liu2013(
     image: NDArray[np.generic],
     second: NDArray[np.generic] | None = None,
     *,
-    channel: str = "grey",
+    channel: Channel = Channel.GREY,
 ) -> NoiseEstimate:
     """Noise σ from the weak-texture patches of one image (Liu, Tanaka and Okutomi 2013).
 
@@ -187,4 +188,4 @@ def liu2013(
         sigma2 = new
         if done:
             break
-    return NoiseEstimate(float(np.sqrt(sigma2)), "liu2013", channel, used)
+    return NoiseEstimate(float(np.sqrt(sigma2)), EstimatorName.LIU2013, channel, used)

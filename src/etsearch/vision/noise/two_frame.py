@@ -7,6 +7,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from etsearch.choices import Channel, EstimatorName
 from etsearch.errors import ImageError
 from etsearch.vision.noise._types import NoiseEstimate
 from etsearch.vision.noise.channels import to_channel
@@ -18,7 +19,7 @@ def two_frame(
     image: NDArray[np.generic],
     second: NDArray[np.generic] | None = None,
     *,
-    channel: str = "grey",
+    channel: Channel = Channel.GREY,
 ) -> NoiseEstimate:
     """Noise σ = std(I₁ - I₂) / √2 from two frames taken from the same pose.
 
@@ -48,4 +49,4 @@ def two_frame(
     if a.size < 2:
         raise ImageError(f"image of shape {a.shape} is too small for two_frame")
     sigma = float(np.std(a - b, ddof=1)) / math.sqrt(2.0)
-    return NoiseEstimate(sigma, "two_frame", channel, None)
+    return NoiseEstimate(sigma, EstimatorName.TWO_FRAME, channel, None)

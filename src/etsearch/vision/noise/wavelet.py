@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from etsearch.choices import Channel, EstimatorName
 from etsearch.vision.noise._patches import check_size
 from etsearch.vision.noise._types import NoiseEstimate
 from etsearch.vision.noise.channels import to_channel
@@ -21,7 +22,7 @@ def wavelet_mad(
     image: NDArray[np.generic],
     second: NDArray[np.generic] | None = None,
     *,
-    channel: str = "grey",
+    channel: Channel = Channel.GREY,
 ) -> NoiseEstimate:
     """Noise σ from the MAD of the finest diagonal wavelet band (``skimage``'s estimator).
 
@@ -43,4 +44,4 @@ def wavelet_mad(
     img = to_channel(image, channel)
     check_size(img, 7, "wavelet_mad")
     sigma = float(estimate_sigma(img, channel_axis=None))
-    return NoiseEstimate(sigma, "wavelet_mad", channel, None)
+    return NoiseEstimate(sigma, EstimatorName.WAVELET_MAD, channel, None)
