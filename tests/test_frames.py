@@ -92,7 +92,7 @@ def test_taker_renders_both_eyes_and_finds_the_marker(cell_scenario, nodes) -> N
         assert m.sigma_estimate == pytest.approx(m.sigma_true, rel=0.25)
         assert frames_needed(m.sigma_estimate, cell_scenario.noise.sigma_target) == m.N
         assert m.exposures["left"].gain >= 1.0
-        assert m.summary()["exposure"]["left"]["gain_db"] >= 0.0
+        assert m.to_dict()["exposure"]["left"]["gain_db"] >= 0.0
     finally:
         taker.close()
 
@@ -107,7 +107,9 @@ def test_truth_map_has_structure_and_shade_matters(truth, nodes, cell_scenario) 
     assert truth.N.max() >= 2 * truth.N.min()
     assert len(local_minima(pos, truth.sigma, cell_scenario.space.grid_resolution)) >= 2
     summary = truth.summary(cell_scenario.space.grid_resolution)
-    assert summary["nodes"] == pos.shape[0] and summary["N_min"] == truth.N.min()
+    assert summary.nodes == pos.shape[0] and summary.N_min == truth.N.min()
+    assert summary.local_minima is not None and "local_minima" in summary.to_dict()
+    assert "local_minima" not in truth.summary().to_dict()
 
 
 def test_truth_is_cached_and_keyed(truth, nodes, cell_scenario, cache) -> None:
@@ -357,7 +359,7 @@ def test_truth_renders_only_the_measured_eye(truth, cell_scenario) -> None:
     for name in ("sigma_right", "gain_db_right", "metered_right"):
         assert np.isnan(getattr(truth, name)).all(), name
     assert np.isfinite(truth.gain_db_left).all() and np.isfinite(truth.interference).all()
-    summary = truth.summary(cell_scenario.space.grid_resolution)
+    summary = truth.summary(cell_scenario.space.grid_resolution).to_dict()
     json.dumps(summary, allow_nan=False)  # no NaN reaches the JSON
     assert summary["gain_db_range"] == [truth.gain_db_left.min(), truth.gain_db_left.max()]
 

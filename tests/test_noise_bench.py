@@ -27,11 +27,12 @@ SUMMARY_KEYS = {"mae", "median_rel_error", "n_error", "clean_floor", "ms_1080p"}
 
 def test_noise_metrics_against_hand_values() -> None:
     m = noise_metrics(np.array([11.0, 9.0, 10.0]), np.array([10.0, 10.0, 10.0]))
-    assert m["mae"] == pytest.approx(2.0 / 3.0)
-    assert m["median_rel_error"] == pytest.approx(0.1)
-    assert m["n_error"] == pytest.approx(0.19)  # |0.81 - 1|, |1.21 - 1|, 0 -> median 0.19
-    assert m["median_bias"] == pytest.approx(0.0)
-    assert m["n"] == 3
+    assert m.mae == pytest.approx(2.0 / 3.0)
+    assert m.median_rel_error == pytest.approx(0.1)
+    assert m.n_error == pytest.approx(0.19)  # |0.81 - 1|, |1.21 - 1|, 0 -> median 0.19
+    assert m.median_bias == pytest.approx(0.0)
+    assert m.n == 3
+    assert list(m.to_dict()) == ["mae", "median_rel_error", "n_error", "median_bias", "n"]
 
 
 def test_spread_nodes_are_distinct_and_far_apart() -> None:

@@ -60,7 +60,7 @@ def test_the_marker_is_found_and_triangulated_near_the_truth(scenario, placed) -
     }
     seen = observer.observe(data, noisy)
     assert seen.observable and seen.error_m < 0.03
-    summary = seen.summary()
+    summary = seen.to_dict()
     assert summary["marker_detected"] is True and summary["marker_error_m"] == seen.error_m
 
 
@@ -78,7 +78,7 @@ def test_a_marker_out_of_view_is_not_observable(scenario, placed) -> None:
     finally:
         cell.model.body("marker").pos[:] = [scenario.geometry().L_M, 0.0, 0.0]
     assert not out.observable and out.position is None and "outside" in out.reason
-    assert out.summary()["marker_error_m"] is None
+    assert out.to_dict()["marker_error_m"] is None
     # frames without a marker in them: detected nowhere, never a position
     blank = {e: np.full_like(f, 128) for e, f in frames.items()}
     none = observer.observe(data, blank)

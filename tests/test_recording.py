@@ -623,7 +623,7 @@ def test_bench_record_reports_the_ratio(tmp_path: Path, capsys: pytest.CaptureFi
     ticks: list[tuple[int, int]] = []
     result = bench_record(
         _scenario(), repeats=1, folder=tmp_path, progress=lambda d, n: ticks.append((d, n))
-    )
+    ).to_dict()
     assert ticks == [(k, 5) for k in range(1, 6)]  # 2 cold runs, 1 warm-up, 2 warm runs
     keys = ("run_s", "record_s", "ratio", "recorder_s", "ratio_recorder", "search_ratio")
     for key in (*keys, "per_visit_ms", "rrd_bytes"):

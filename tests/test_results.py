@@ -92,7 +92,7 @@ def test_mujoco_world_returns_typed_results() -> None:
         assert isinstance(m, Measurement) and m.frames is not None and m.node == 0
         assert m.N == m.frames.N and m.sigma_estimate == m.frames.sigma_estimate  # type: ignore[attr-defined]
         assert m.summary is not None
-        assert dict(m.summary).items() >= m.frames.summary().items()  # type: ignore[attr-defined]
+        assert dict(m.summary).items() >= m.frames.to_dict().items()  # type: ignore[attr-defined]
         assert {"marker_detected", "marker_error_m", "precision_m"} <= set(m.summary)
         assert list(world.measurements) == [m]
         outcome = world.move(0, 5)

@@ -15,7 +15,7 @@ import os
 import platform
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
@@ -32,6 +32,7 @@ __all__ = [
     "SIGMAS",
     "SKIMAGE_GROUPS",
     "NoiseBenchReport",
+    "NoiseMetrics",
     "bench_noise",
     "noise_metrics",
     "noise_table_markdown",
@@ -178,28 +179,46 @@ def _default_scenario() -> Scenario:
     return load_scenario(str(scenario_path("paper")))
 
 
-def noise_metrics(estimates: NDArray[np.float64], truth: NDArray[np.float64]) -> dict[str, Any]:
+@dataclass(frozen=True)
+class NoiseMetrics:
+    """Errors of σ estimates against the injected σ (:func:`noise_metrics`).
+
+    Attributes:
+        mae: Mean |σ̂ - σ|, on the 0–255 scale.
+        median_rel_error: Median |σ̂/σ - 1|.
+        n_error: Median |(σ̂/σ)² - 1|, the error of the paper's N = (σ/σ_target)².
+        median_bias: Median σ̂/σ - 1, signed.
+        n: How many estimates.
+    """
+
+    mae: float
+    median_rel_error: float
+    n_error: float
+    median_bias: float
+    n: int
+
+    def to_dict(self) -> dict[str, Any]:
+        """The metrics as plain JSON, in the order above."""
+        return asdict(self)
+
+
+def noise_metrics(estimates: NDArray[np.float64], truth: NDArray[np.float64]) -> NoiseMetrics:
     """Errors of σ estimates against the injected σ.
 
     Args:
         estimates: σ̂, shape (k,), 0–255 scale.
         truth: σ, shape (k,), > 0.
-
-    Returns:
-        ``mae`` (mean |σ̂ - σ|), ``median_rel_error`` (median |σ̂/σ - 1|), ``n_error`` (median
-        |(σ̂/σ)² - 1|, the error of the paper's N = (σ/σ_target)²), ``median_bias`` (median
-        σ̂/σ - 1, signed) and ``n`` (count).
     """
     est = np.asarray(estimates, dtype=np.float64)
     sig = np.asarray(truth, dtype=np.float64)
     ratio = est / sig
-    return {
-        "mae": float(np.mean(np.abs(est - sig))),
-        "median_rel_error": float(np.median(np.abs(ratio - 1.0))),
-        "n_error": float(np.median(np.abs(ratio**2 - 1.0))),
-        "median_bias": float(np.median(ratio - 1.0)),
-        "n": int(est.size),
-    }
+    return NoiseMetrics(
+        mae=float(np.mean(np.abs(est - sig))),
+        median_rel_error=float(np.median(np.abs(ratio - 1.0))),
+        n_error=float(np.median(np.abs(ratio**2 - 1.0))),
+        median_bias=float(np.median(ratio - 1.0)),
+        n=int(est.size),
+    )
 
 
 def _noisy(clean: NDArray[np.float64], z: NDArray[np.float64], sigma: float, mode: str) -> Any:
@@ -291,7 +310,7 @@ class _Scores:
                 continue
             est.extend(values)
             truth.extend([s] * len(values))
-        return noise_metrics(np.array(est), np.array(truth)) if est else None
+        return noise_metrics(np.array(est), np.array(truth)).to_dict() if est else None
 
     def floor_of(self, name: str, group: str | None) -> float:
         """Median clean-image σ̂ of an estimator over a group (None: every image)."""

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -22,7 +23,39 @@ from etsearch.experiments.policy_benchmark import (
     run_suite,
 )
 
-__all__ = ["bench_policies"]
+__all__ = ["PoliciesBench", "bench_policies"]
+
+
+@dataclass(frozen=True)
+class PoliciesBench:
+    """The policy benchmark of a suite, timed (``policies.json`` is its :meth:`to_dict`).
+
+    Attributes:
+        suite: The suite's name.
+        seeds: Seeds per scenario and policy.
+        policies: The policies, in the suite's order.
+        scenarios: The scenarios' names, in the suite's order.
+        rows: One per scenario and policy: ``scenario``, ``policy``, ``runs`` and per metric
+            ``{"mean", "low", "high"}`` (:func:`~etsearch.experiments.policy_benchmark.run_suite`).
+        summary: Per policy, over the scenarios
+            (:func:`~etsearch.experiments.policy_benchmark.policies_summary`).
+        wall_s: Wall time of the benchmark, in [s].
+        cpu_s: CPU time of this process and its finished workers, in [s] (a Ray cluster's CPU
+            is not counted).
+    """
+
+    suite: str
+    seeds: int
+    policies: list[str]
+    scenarios: list[str]
+    rows: list[dict[str, Any]]
+    summary: list[dict[str, Any]]
+    wall_s: float
+    cpu_s: float
+
+    def to_dict(self) -> dict[str, Any]:
+        """The benchmark as plain JSON, in the order above."""
+        return asdict(self)
 
 
 def bench_policies(
@@ -33,7 +66,7 @@ def bench_policies(
     executor: Executor | str = Executor.LOCAL,
     address: str | None = None,
     progress: Callable[[str, int, int], None] | None = None,
-) -> dict[str, Any]:
+) -> PoliciesBench:
     """Run every policy of a suite on every scenario over the seeds.
 
     Args:
@@ -45,10 +78,7 @@ def bench_policies(
         progress: Called as ``progress(stage, done, total)``; stages ``energy`` and ``runs``.
 
     Returns:
-        ``{"suite", "seeds", "policies", "scenarios", "rows": [{"scenario", "policy", "runs",
-        <metric>: {"mean", "low", "high"}, ...}], "summary": [...]}`` (``summary``:
-        :func:`~etsearch.experiments.policy_benchmark.policies_summary`), ``wall_s`` and
-        ``cpu_s`` (this process and its finished workers; a Ray cluster's CPU is not counted).
+        The benchmark and its wall and CPU time.
 
     Raises:
         ArgumentError: ``seeds`` outside 1 to 10000.
@@ -67,17 +97,19 @@ def bench_policies(
     }
     cache_suite_matrices(entries, cache_dir, **options)
     rows = run_suite(cfg, entries, n_seeds, cache_dir, **options)
-    out: dict[str, Any] = {
-        "suite": cfg.name,
-        "seeds": n_seeds,
-        "policies": list(cfg.policies),
-        "scenarios": [e[0] for e in entries],
-        "rows": rows,
-    }
-    out["summary"] = policies_summary(out)
-    out["wall_s"] = time.perf_counter() - wall0
-    out["cpu_s"] = _cpu_s() - cpu0
-    return out
+    policies = [str(p) for p in cfg.policies]
+    scenarios = [e[0] for e in entries]
+    summary = policies_summary({"policies": policies, "rows": rows})
+    return PoliciesBench(
+        suite=cfg.name,
+        seeds=n_seeds,
+        policies=policies,
+        scenarios=scenarios,
+        rows=rows,
+        summary=summary,
+        wall_s=time.perf_counter() - wall0,
+        cpu_s=_cpu_s() - cpu0,
+    )
 
 
 def _cpu_s() -> float:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -21,7 +22,36 @@ if TYPE_CHECKING:
     from etsearch.config.scenario import Scenario
     from etsearch.search.loop import SearchSetup
 
-__all__ = ["bench_record"]
+__all__ = ["RecordBench", "bench_record"]
+
+
+@dataclass(frozen=True)
+class RecordBench:
+    """The figures of ``etsearch bench record`` (:func:`bench_record` describes each).
+
+    Times in [s] (``per_visit_ms`` in [ms]), the recording's size in [bytes].
+    """
+
+    scenario: str
+    backend: Backend
+    repeats: int
+    visits: int
+    run_s: float
+    record_s: float
+    ratio: float
+    overhead_s: float
+    recorder_s: float
+    ratio_recorder: float
+    per_visit_ms: float
+    rrd_bytes: int
+    import_s: float
+    search_run_s: float
+    search_record_s: float
+    search_ratio: float
+
+    def to_dict(self) -> dict[str, Any]:
+        """The figures as plain JSON, in the order above."""
+        return asdict(self)
 
 
 class _TimedRuns:
@@ -123,7 +153,7 @@ def bench_record(
     cache_dir: str | Path | None = None,
     folder: str | Path | None = None,
     progress: Callable[[int, int], None] | None = None,
-) -> dict[str, Any]:
+) -> RecordBench:
     """Time the same run with and without a recording, in one process.
 
     Each timed run is what ``etsearch run`` does: build the setup (node grid, configurations,
@@ -142,7 +172,8 @@ def bench_record(
             runs, outside the timed part.
 
     Returns:
-        ``run_s``, ``record_s`` (medians, in [s]), ``ratio`` (record_s / run_s), ``overhead_s``,
+        The figures (``to_dict()`` is the JSON): ``run_s``, ``record_s`` (medians, in [s]),
+        ``ratio`` (record_s / run_s), ``overhead_s``,
         ``recorder_s`` (time spent inside the recorder's callbacks, median, less the energy
         rows it priced first for the explorable set, which the policy then reads from the
         cache) and
@@ -175,21 +206,21 @@ def bench_record(
         rrd_bytes = int(np.median([f.stat().st_size for f in runs.files]))
     run_s, record_s = float(np.median(plain)), float(np.median(recorded))
     search_run_s, search_record_s = float(np.median(warm_plain)), float(np.median(warm_recorded))
-    return {
-        "scenario": scenario.name,
-        "backend": backend,
-        "repeats": repeats,
-        "visits": visits,
-        "run_s": run_s,
-        "record_s": record_s,
-        "ratio": record_s / run_s,
-        "overhead_s": record_s - run_s,
-        "recorder_s": recorder_s,
-        "ratio_recorder": (run_s + recorder_s) / run_s,
-        "per_visit_ms": 1e3 * (search_record_s - search_run_s) / max(visits, 1),
-        "rrd_bytes": rrd_bytes,
-        "import_s": import_s,
-        "search_run_s": search_run_s,
-        "search_record_s": search_record_s,
-        "search_ratio": search_record_s / search_run_s,
-    }
+    return RecordBench(
+        scenario=scenario.name,
+        backend=backend,
+        repeats=repeats,
+        visits=visits,
+        run_s=run_s,
+        record_s=record_s,
+        ratio=record_s / run_s,
+        overhead_s=record_s - run_s,
+        recorder_s=recorder_s,
+        ratio_recorder=(run_s + recorder_s) / run_s,
+        per_visit_ms=1e3 * (search_record_s - search_run_s) / max(visits, 1),
+        rrd_bytes=rrd_bytes,
+        import_s=import_s,
+        search_run_s=search_run_s,
+        search_record_s=search_record_s,
+        search_ratio=search_record_s / search_run_s,
+    )

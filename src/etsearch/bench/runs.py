@@ -6,17 +6,96 @@ import itertools
 import statistics
 import time
 from collections.abc import Callable
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
 
+from etsearch.choices import Gravity, MotorModel, MotorPreset, PolicyName, Reference, StopReason
 from etsearch.config.scenario import Scenario
 from etsearch.dynamics.energy import EnergyBatch, EnergyModel
 from etsearch.dynamics.energy_rows import EnergyRows
 from etsearch.errors import ArgumentError
 from etsearch.robot.space import camera_configurations
 
-__all__ = ["bench_energy", "bench_search", "bench_sim"]
+__all__ = ["EnergyBench", "SearchBench", "SimBench", "bench_energy", "bench_search", "bench_sim"]
+
+
+@dataclass(frozen=True)
+class EnergyBench:
+    """The figures of ``etsearch bench energy`` (:func:`bench_energy` describes each).
+
+    Times in [s], energies in [J]; ``ratio`` is ``row_s / floor_s``.
+    """
+
+    row_s: float
+    floor_s: float
+    ratio: float
+    max_rel_error: float
+    targets: int
+    samples_per_move: int
+    inverse_dynamics_samples: int
+    time_scaled_moves: int
+    median_move_J: float
+    max_peak_current_ratio: float
+    reference: Reference
+    preset: MotorPreset
+    threads: int
+    reference_rate_hz: float
+    reference_moves: int
+    motor_model: MotorModel
+    gravity: Gravity
+
+    def to_dict(self) -> dict[str, Any]:
+        """The figures as plain JSON, in the order above."""
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class SearchBench:
+    """The figures of ``etsearch bench search`` (:func:`bench_search` describes each).
+
+    ``decision_ms`` in [ms], ``run_s`` in [s].
+    """
+
+    decision_ms: float
+    run_s: float
+    nodes: int
+    explored: int
+    run_iterations: int
+    run_stop_reason: StopReason
+    scenario: str
+    policy: PolicyName
+
+    def to_dict(self) -> dict[str, Any]:
+        """The figures as plain JSON, in the order above."""
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class SimBench:
+    """The figures of ``etsearch bench sim`` (:func:`bench_sim` describes each).
+
+    Times in [s] (``*_us`` in [µs]); the energy ratios are measured / model energy.
+    """
+
+    sim_move_s: float
+    realtime_factor: float
+    cpu_s: float
+    wall_s: float
+    moves: int
+    timestep_s: float
+    mj_step_us: float
+    python_step_us: float
+    python_step_ratio: float
+    energy_ratio_median: float
+    energy_ratio_min: float
+    energy_ratio_max: float
+    scenario: str
+
+    def to_dict(self) -> dict[str, Any]:
+        """The figures as plain JSON, in the order above."""
+        return asdict(self)
 
 
 def _median_time(fn: Any, repeats: int) -> float:
@@ -37,7 +116,7 @@ def bench_energy(
     reference_rate_hz: float = 10_000.0,
     threads: int | None = None,
     progress: Callable[[int, int], None] | None = None,
-) -> dict[str, Any]:
+) -> EnergyBench:
     """Time one energy row on the scenario's grid and check its accuracy.
 
     ``progress(done, total)`` is called after each timed step: the warm-up row, each repeat of
@@ -55,7 +134,7 @@ def bench_energy(
       row's moves and joints (0 for a preset with no current rating, such as Table A4).
 
     Returns:
-        The figures and the settings they were measured with.
+        The figures and the settings they were measured with (``to_dict()`` is the JSON).
 
     Raises:
         ArgumentError: ``targets`` exceeds the number of realistic nodes of the grid.
@@ -112,25 +191,25 @@ def bench_energy(
         step()
     if progress is not None:
         progress(steps, steps)
-    return {
-        "row_s": row_s,
-        "floor_s": floor_s,
-        "ratio": row_s / floor_s,
-        "max_rel_error": float(max(errors)),
-        "targets": int(rows.size),
-        "samples_per_move": model.settings.samples,
-        "inverse_dynamics_samples": samples,
-        "time_scaled_moves": _time_scaled(model, first),
-        "median_move_J": float(np.median(first.energy_J[moving])),
-        "max_peak_current_ratio": float(first.current_ratio[moving].max()),
-        "reference": str(model.settings.reference),
-        "preset": str(scenario.energy.motors.preset),
-        "threads": model.threads_used,
-        "reference_rate_hz": reference_rate_hz,
-        "reference_moves": len(errors),
-        "motor_model": model.settings.motor_model,
-        "gravity": model.settings.gravity,
-    }
+    return EnergyBench(
+        row_s=row_s,
+        floor_s=floor_s,
+        ratio=row_s / floor_s,
+        max_rel_error=float(max(errors)),
+        targets=int(rows.size),
+        samples_per_move=model.settings.samples,
+        inverse_dynamics_samples=samples,
+        time_scaled_moves=_time_scaled(model, first),
+        median_move_J=float(np.median(first.energy_J[moving])),
+        max_peak_current_ratio=float(first.current_ratio[moving].max()),
+        reference=model.settings.reference,
+        preset=scenario.energy.motors.preset,
+        threads=model.threads_used,
+        reference_rate_hz=reference_rate_hz,
+        reference_moves=len(errors),
+        motor_model=model.settings.motor_model,
+        gravity=model.settings.gravity,
+    )
 
 
 def _time_scaled(model: EnergyModel, batch: EnergyBatch) -> int:
@@ -149,7 +228,7 @@ def bench_search(
     explored: int = 50,
     decisions: int = 50,
     progress: Callable[[str, int, int], None] | None = None,
-) -> dict[str, Any]:
+) -> SearchBench:
     """Time the policy and one whole run.
 
     ``progress(stage, done, total)`` reports the run (stage ``"run"``: the energy spent out of
@@ -196,16 +275,16 @@ def bench_search(
         policy.decide(current, budget)
         times.append(time.perf_counter() - t0)
         report("decisions", done, decisions)
-    return {
-        "decision_ms": 1000.0 * statistics.median(times),
-        "run_s": run_s,
-        "nodes": int(n),
-        "explored": len(nodes),
-        "run_iterations": result.iterations,
-        "run_stop_reason": result.stop_reason,
-        "scenario": scenario.name,
-        "policy": str(pol.name),
-    }
+    return SearchBench(
+        decision_ms=1000.0 * statistics.median(times),
+        run_s=run_s,
+        nodes=int(n),
+        explored=len(nodes),
+        run_iterations=result.iterations,
+        run_stop_reason=result.stop_reason,
+        scenario=scenario.name,
+        policy=pol.name,
+    )
 
 
 def bench_sim(
@@ -213,7 +292,7 @@ def bench_sim(
     *,
     moves: int = 20,
     progress: Callable[[int, int], None] | None = None,
-) -> dict[str, Any]:
+) -> SimBench:
     """Time simulated moves of the camera arm in the MuJoCo cell.
 
     Moves go between nodes drawn from the scenario's seed (each starting where the last ended).
@@ -263,18 +342,18 @@ def bench_sim(
         world.close()
     ratios = np.array([m.energy_ratio for m in world.moves])
     steps = max(1, timing.steps)
-    return {
-        "sim_move_s": statistics.median(walls),
-        "realtime_factor": float(sum(sims) / sum(walls)),
-        "cpu_s": cpu_s,
-        "wall_s": wall_s,
-        "moves": len(walls),
-        "timestep_s": scenario.simulation.timestep,
-        "mj_step_us": 1e6 * timing.mj_step_s / steps,
-        "python_step_us": 1e6 * timing.python_step_s / steps,
-        "python_step_ratio": timing.python_step_s / max(timing.mj_step_s, 1e-12),
-        "energy_ratio_median": float(np.median(ratios)),
-        "energy_ratio_min": float(ratios.min()),
-        "energy_ratio_max": float(ratios.max()),
-        "scenario": scenario.name,
-    }
+    return SimBench(
+        sim_move_s=statistics.median(walls),
+        realtime_factor=float(sum(sims) / sum(walls)),
+        cpu_s=cpu_s,
+        wall_s=wall_s,
+        moves=len(walls),
+        timestep_s=scenario.simulation.timestep,
+        mj_step_us=1e6 * timing.mj_step_s / steps,
+        python_step_us=1e6 * timing.python_step_s / steps,
+        python_step_ratio=timing.python_step_s / max(timing.mj_step_s, 1e-12),
+        energy_ratio_median=float(np.median(ratios)),
+        energy_ratio_min=float(ratios.min()),
+        energy_ratio_max=float(ratios.max()),
+        scenario=scenario.name,
+    )

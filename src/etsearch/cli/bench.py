@@ -48,7 +48,7 @@ def bench_energy_cmd(
             repeats=repeats,
             progress=lambda done, total: update("energy row: timed steps", done, total),
         )
-    print_figures(result, as_json)
+    print_figures(result.to_dict(), as_json)
 
 
 @bench_app.command("sim")
@@ -72,7 +72,7 @@ def bench_sim_cmd(
         result = bench_sim(
             scenario, moves=moves, progress=lambda done, total: update("moves", done, total)
         )
-    print_figures(result, as_json)
+    print_figures(result.to_dict(), as_json)
 
 
 @bench_app.command("plant")
@@ -164,7 +164,7 @@ def bench_record_cmd(
             cache_dir=default_cache_dir() if cache else None,
             progress=lambda done, total: update("timed runs", done, total),
         )
-    print_figures(result, as_json)
+    print_figures(result.to_dict(), as_json)
 
 
 @bench_app.command("policies")
@@ -198,7 +198,7 @@ def bench_policies_cmd(
             executor=executor,
             address=address,
             progress=progress,
-        )
+        ).to_dict()
     write_json_atomic(folder / "policies.json", result)
     table = policies_table_markdown(result)
     atomic_write_text(folder / "policies.md", table)
@@ -267,7 +267,7 @@ def bench_search_cmd(
             decisions=decisions,
             progress=lambda stage, done, total: update(labels[stage], done, total),
         )
-    print_figures(result, as_json)
+    print_figures(result.to_dict(), as_json)
 
 
 @bench_app.command("noise")

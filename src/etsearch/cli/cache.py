@@ -36,7 +36,7 @@ def _age(seconds: float) -> str:
     return f"{seconds / 86400:.1f} d"
 
 
-def cache_report() -> dict[str, Any]:
+def _cache_report() -> dict[str, Any]:
     """``{"cache_dir", "files", "total_bytes", "entries": [...]}`` of the default cache folder."""
     from etsearch.cachefile import list_cache
     from etsearch.dynamics.energy_rows import default_cache_dir
@@ -57,7 +57,7 @@ def cache_info(as_json: JsonOption = False) -> None:
 
     Example: etsearch cache info --json
     """
-    report = cache_report()
+    report = _cache_report()
     if as_json:
         typer.echo(json.dumps(report, indent=2))
         return

@@ -85,7 +85,7 @@ def run_report(
         result=result,
         backend=run_world.backend,
         noise_source=scenario.noise.source,
-        truth=None if run_world.truth is None else run_world.truth.summary(),
+        truth=None if run_world.truth is None else run_world.truth.summary().to_dict(),
         frames=tuple(m.summary for m in world.measurements if m.summary is not None),
         scenario_file=str(Path(file).resolve()),
         scenario_config=scenario.model_dump(mode="json"),

@@ -15,7 +15,7 @@ if TYPE_CHECKING:
     from etsearch.config.scenario import Scenario
 
 
-def space_report(scenario: Scenario) -> dict[str, Any]:
+def _space_report(scenario: Scenario) -> dict[str, Any]:
     """The operational space of a scenario as a JSON-ready dict.
 
     The keys of :data:`etsearch.robot.cell.SPACE_KEYS` come first; the rest of section 5's
@@ -98,7 +98,7 @@ def validate(
     ui.console.print(f"{file}: ok (scenario {scenario.name!r}, seed {scenario.seed}, {summary})")
 
 
-def numerical_report(scenario: Scenario) -> dict[str, Any]:
+def _numerical_report(scenario: Scenario) -> dict[str, Any]:
     """The numerical operational space of the scenario's arm beside the closed form's.
 
     The view cone and the tool arm come from the scenario's geometry; ``agreement`` is the
@@ -157,9 +157,9 @@ def space(
     Example: etsearch space scenarios/paper.yaml --set space.grid_resolution=0.03 --json
     """
     scenario = load(file, set_)
-    report = space_report(scenario)
+    report = _space_report(scenario)
     if numerical:
-        report["numerical"] = numerical_report(scenario)
+        report["numerical"] = _numerical_report(scenario)
     if as_json:
         typer.echo(json.dumps(report, indent=2))
     else:

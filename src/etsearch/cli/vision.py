@@ -110,7 +110,7 @@ def truth(
             cache_dir=default_cache_dir(),
             progress=lambda done, total: update("rendering the nodes", done, total),
         )
-    report = tm.summary(scenario.space.grid_resolution)
+    report = tm.summary(scenario.space.grid_resolution).to_dict()
     report["scenario"] = scenario.name
     if out is not None:
         tm.save(out / "truth.npz")

@@ -105,7 +105,7 @@ class NodeFrames:
         """(row, column) in [px] of ``noisy[eye]``'s top-left pixel in the frame."""
         return self.offsets.get(eye, (0, 0))
 
-    def summary(self) -> dict[str, Any]:
+    def to_dict(self) -> dict[str, Any]:
         """Plain-JSON numbers (no images)."""
         out: dict[str, Any] = {
             "node": self.node,

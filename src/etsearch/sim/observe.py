@@ -80,7 +80,7 @@ class MarkerObservation:
     windows: dict[str, Window | None] = field(default_factory=dict)
     camera_point: FloatArray | None = None
 
-    def summary(self) -> dict[str, Any]:
+    def to_dict(self) -> dict[str, Any]:
         """Plain-JSON view: ``marker_detected``, ``marker_error_m``, the position and the eyes."""
         return {
             "marker_detected": self.observable,

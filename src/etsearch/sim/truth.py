@@ -20,7 +20,7 @@ import math
 import warnings
 import zipfile
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -40,6 +40,7 @@ from etsearch.vision.fields import NoiseField
 __all__ = [
     "TRUTH_VERSION",
     "TruthMap",
+    "TruthSummary",
     "compute_truth",
     "load_cached_truth",
     "local_minima",
@@ -51,6 +52,48 @@ FloatArray = NDArray[np.float64]
 #: Bumped whenever the sensor model or the rendering of the truth changes (2: only the measured
 #: eye(s) rendered, σ_true exact over every pixel instead of every second one).
 TRUTH_VERSION = 2
+
+
+@dataclass(frozen=True)
+class TruthSummary:
+    """The figures of a :class:`TruthMap` (``etsearch truth``'s ``truth.json``, a run's ``truth``).
+
+    Attributes:
+        source: Where the noise came from (``noise.source``).
+        nodes: Realistic nodes of the map.
+        sigma_min: Smallest true σ, in [DN] on the 0–255 scale; ``sigma_median``, ``sigma_max``
+            likewise.
+        N_min: Fewest frames needed; ``N_median``, ``N_max`` likewise.
+        global_min_node: The node of the least N (ties: the least σ).
+        global_min_position: Its position (X, Y, Z), in [m].
+        gain_db_range: [min, max] sensor gain over the rendered eyes, in [dB] (NaN: none).
+        interference_range: [min, max] interference σ, in [DN].
+        key: The cache key of the map.
+        local_minima: The nodes that are local minima of σ on the lattice, when a lattice step
+            was given (otherwise left out of the JSON).
+    """
+
+    source: NoiseSource
+    nodes: int
+    sigma_min: float
+    sigma_median: float
+    sigma_max: float
+    N_min: float
+    N_median: float
+    N_max: float
+    global_min_node: int
+    global_min_position: list[float]
+    gain_db_range: list[float]
+    interference_range: list[float]
+    key: str
+    local_minima: list[int] | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """The figures as plain JSON, in the order above (``local_minima`` only when known)."""
+        out = asdict(self)
+        if self.local_minima is None:
+            del out["local_minima"]
+        return out
 
 
 @dataclass(frozen=True)
@@ -161,28 +204,28 @@ class TruthMap:
         out._check_shapes(str(path))
         return out
 
-    def summary(self, lattice_step: float | None = None) -> dict[str, Any]:
-        """Plain-JSON figures of the map (with the local minima when ``lattice_step`` is given)."""
+    def summary(self, lattice_step: float | None = None) -> TruthSummary:
+        """The figures of the map (the local minima too when ``lattice_step``, in [m], is given)."""
         i = int(np.argmin(self.N + 1e-9 * self.sigma))
-        out: dict[str, Any] = {
-            "source": self.source,
-            "nodes": int(self.sigma.size),
-            "sigma_min": float(self.sigma.min()),
-            "sigma_median": float(np.median(self.sigma)),
-            "sigma_max": float(self.sigma.max()),
-            "N_min": float(self.N.min()),
-            "N_median": float(np.median(self.N)),
-            "N_max": float(self.N.max()),
-            "global_min_node": i,
-            "global_min_position": self.positions[i].tolist(),
-            "gain_db_range": _measured_range(self.gain_db_left, self.gain_db_right),
-            "interference_range": [float(self.interference.min()), float(self.interference.max())],
-            "key": self.key,
-        }
+        minima = None
         if lattice_step is not None:
-            minima = local_minima(self.positions, self.sigma, lattice_step)
-            out["local_minima"] = [int(m) for m in minima]
-        return out
+            minima = [int(m) for m in local_minima(self.positions, self.sigma, lattice_step)]
+        return TruthSummary(
+            source=self.source,
+            nodes=int(self.sigma.size),
+            sigma_min=float(self.sigma.min()),
+            sigma_median=float(np.median(self.sigma)),
+            sigma_max=float(self.sigma.max()),
+            N_min=float(self.N.min()),
+            N_median=float(np.median(self.N)),
+            N_max=float(self.N.max()),
+            global_min_node=i,
+            global_min_position=self.positions[i].tolist(),
+            gain_db_range=_measured_range(self.gain_db_left, self.gain_db_right),
+            interference_range=[float(self.interference.min()), float(self.interference.max())],
+            key=self.key,
+            local_minima=minima,
+        )
 
 
 def _measured_range(*columns: FloatArray) -> list[float]:

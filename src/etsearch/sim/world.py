@@ -225,7 +225,7 @@ class MujocoWorld:
             n = self.unobservable_N  # the marker cannot be found here: not a valid final node
         else:
             n = frames.N
-        summary = frames.summary() | seen.summary()
+        summary = frames.to_dict() | seen.to_dict()
         summary["saturated_fraction"] = {
             eye: {
                 "frame": _region(img, frames.regions.get(eye), frames.offset(eye)),
@@ -277,7 +277,7 @@ class MujocoWorld:
             averaged = meter.capture(n, rng)
             point, _ = meter.measure(n, self.precision_repeats, rng)
         precision = point.precision_m if averaged.observable else math.nan
-        summary = averaged.summary()
+        summary = averaged.to_dict()
         return FinalObservation(
             node=int(node),
             frames_averaged=n,

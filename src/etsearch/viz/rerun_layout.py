@@ -13,6 +13,7 @@ from numpy.typing import NDArray
 
 if TYPE_CHECKING:
     import rerun.blueprint as rrb
+    from rerun import AsComponents
 
 __all__ = [
     "CAMERA_ENTITIES",
@@ -166,8 +167,12 @@ ROW_ENTITIES: tuple[tuple[str, str, str], ...] = (
 )
 
 
-def static_styles() -> dict[str, Any]:
-    """The static style of every node set and plot, by entity path (radii in [m], RGBA colours)."""
+def static_styles() -> dict[str, AsComponents]:
+    """The static style of every node set and plot, by entity path (radii in [m], RGBA colours).
+
+    Returns:
+        Entity path -> the rerun archetype logged there once, static.
+    """
     import rerun as rr
 
     return {
