@@ -38,6 +38,7 @@ from etsearch.dynamics.energy_rows import EnergyRows, default_cache_dir
 from etsearch.errors import ArgumentError
 from etsearch.search.baselines import POLICY_NAMES
 from etsearch.search.loop import SearchResult, SearchSetup, check_field, run_search, setup_search
+from etsearch.search.returnability import energy_slack
 
 __all__ = [
     "GRIDS",
@@ -51,9 +52,6 @@ __all__ = [
 
 #: The grid resolutions the configurations are drawn on, in [m] (36 and 96 realistic nodes).
 GRIDS: tuple[float, ...] = (0.07, 0.05)
-
-#: Relative slack of the energy comparisons (floating-point sums of move energies).
-_RTOL = 1e-9
 
 
 @dataclass(frozen=True)
@@ -156,9 +154,13 @@ def random_cases(runs: int, seed: int = 0, grids: Sequence[float] = GRIDS) -> li
 
 
 def budget_violated(result: SearchResult) -> bool:
-    """Whether a run spent more than its budget, in total or at any point of its path."""
+    """Whether a run spent more than its budget, in total or at any point of its path.
+
+    Within the slack of every reserve check (:func:`~etsearch.search.returnability.energy_slack`
+    of the budget): sums of move energies in floating point.
+    """
     budget = result.energy_budget_J
-    slack = _RTOL * max(1.0, budget)
+    slack = energy_slack(budget)
     if result.energy_used_J > budget + slack:
         return True
     return any(rec.energy_left_J < -slack for rec in result.path)

@@ -10,11 +10,13 @@ Positions are in [m] in the visual-system frame, times in [s], angles in [rad].
 from __future__ import annotations
 
 from collections.abc import Sequence
+from functools import singledispatch
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 
+from etsearch.robot.cell import CameraCell, ClosedFormCell, NumericalCell
 from etsearch.viz.canvas import DEFAULT_DPI, new_figure, save_png
 
 if TYPE_CHECKING:
@@ -41,12 +43,26 @@ def plot_space(scenario: Scenario, path: str | Path, *, dpi: int = DEFAULT_DPI) 
     Returns:
         The written path.
 
-    An arm other than the IRB 4600 has no closed form: its figure shows the numerical cell's
-    candidates (:func:`_plot_numerical_space`).
+    The figure is drawn from the scenario's cell (:meth:`~etsearch.config.scenario.Scenario.cell`),
+    each kind of cell its own way: section 5's figures for the IRB 4600's closed form
+    (:func:`_plot_closed_form_space`); the numerical cell's candidates for any other arm
+    (:func:`_plot_numerical_space`).
     """
-    if not scenario.closed_form:
-        return _plot_numerical_space(scenario, path, dpi=dpi)
-    geometry = scenario.geometry()
+    return _plot_cell_space(scenario.cell(), scenario, path, dpi)
+
+
+@singledispatch
+def _plot_cell_space(cell: CameraCell, scenario: Scenario, path: str | Path, dpi: int) -> Path:
+    """The operational-space figure of one kind of cell (one drawer registered per kind)."""
+    raise TypeError(f"no operational-space figure for a {type(cell).__name__}")
+
+
+@_plot_cell_space.register(ClosedFormCell)
+def _plot_closed_form_space(
+    cell: ClosedFormCell, scenario: Scenario, path: str | Path, dpi: int
+) -> Path:
+    """Section 5's figures: the cross-sections with eqs. (75)–(76), (82)–(83), the node cloud."""
+    geometry = cell.geometry()
     nodes = scenario.nodes()
     pos = nodes.positions
     real = nodes.realistic
@@ -99,7 +115,10 @@ def plot_space(scenario: Scenario, path: str | Path, *, dpi: int = DEFAULT_DPI) 
     return save_png(fig, path, dpi)
 
 
-def _plot_numerical_space(scenario: Scenario, path: str | Path, *, dpi: int) -> Path:
+@_plot_cell_space.register(NumericalCell)
+def _plot_numerical_space(
+    cell: NumericalCell, scenario: Scenario, path: str | Path, dpi: int
+) -> Path:
     """The numerical cell of a URDF arm: its candidates, which check dropped each, the arms.
 
     Left: the X-Z slice at Y = 0; middle: the X-Y layer at the middle height; right: the node
@@ -107,8 +126,8 @@ def _plot_numerical_space(scenario: Scenario, path: str | Path, *, dpi: int) -> 
     realistic, or dropped by the first check it fails (reach looking down, dexterity,
     self-collision, the tool arm's envelope).
     """
-    arm = scenario.arm_nodes()
-    grid, cell = arm.grid, arm.cell
+    arm = cell.arm_nodes()
+    grid, layout = arm.grid, arm.cell
     pos, h = grid.positions, grid.resolution
     groups = (
         (~grid.reachable, "0.75", "not reached looking down"),
@@ -132,8 +151,8 @@ def _plot_numerical_space(scenario: Scenario, path: str | Path, *, dpi: int) -> 
         ax_xz.scatter(pos[mid & keep, 0], pos[mid & keep, 2], s=8, c=color, label=label)
         ax_xy.scatter(pos[layer & keep, 0], pos[layer & keep, 1], s=8, c=color, label=label)
     for ax in (ax_xz, ax_xy):
-        ax.plot([cell.L_M], [0.0], "k*", ms=9, label="marker")
-    ax_xz.axvline(cell.tool_base_x, color="0.4", ls="--", lw=1, label="tool arm, axis 1")
+        ax.plot([layout.L_M], [0.0], "k*", ms=9, label="marker")
+    ax_xz.axvline(layout.tool_base_x, color="0.4", ls="--", lw=1, label="tool arm, axis 1")
     ax_xz.set(xlabel="X_V [m]", ylabel="Z_V [m]", title="X-Z slice at Y_V = 0")
     ax_xy.set(xlabel="X_V [m]", ylabel="Y_V [m]", title=f"X-Y layer at Z_V = {z_mid:.3f} m")
     ax_xz.legend(fontsize=7)
@@ -141,8 +160,8 @@ def _plot_numerical_space(scenario: Scenario, path: str | Path, *, dpi: int) -> 
     ax3.set(xlabel="X_V [m]", ylabel="Y_V [m]", zlabel="Z_V [m]")
     ax3.set_title(f"nodes: {pos.shape[0]} candidates, {grid.nodes_realistic} realistic", fontsize=9)
     fig.suptitle(
-        f"numerical operational space ({scenario.name}, {cell.robot}, L_M = {cell.L_M} m, "
-        f"L_VT = {cell.L_VT} m, grid {h * 1000:.0f} mm)",
+        f"numerical operational space ({scenario.name}, {layout.robot}, L_M = {layout.L_M} m, "
+        f"L_VT = {layout.L_VT} m, grid {h * 1000:.0f} mm)",
         fontsize=9,
     )
     fig.tight_layout()
