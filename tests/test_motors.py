@@ -91,7 +91,7 @@ def test_table_a4_energies_are_unchanged() -> None:
     qa = np.array([0.0, -0.5, 0.3, 0.0, 0.8, 0.0])
     qb = np.array([0.4, -0.3, 0.1, 0.2, 0.6, 0.1])
     assert model.move(qa, qb).energy_J == pytest.approx(3511718.8629146707, rel=1e-9)
-    rows = [row["energy_J"] for row in table1(TABLE1_SETTINGS)["rows"]]
+    rows = [row.energy_J for row in table1(TABLE1_SETTINGS).rows]
     main = [
         2287675372.2643814,
         11138122.11355675,

@@ -159,17 +159,16 @@ def energy_table1(
         regeneration=regeneration,
     )
     result = table1(settings, motors=motors)
-    result["preset"] = preset_name
     if as_json:
-        typer.echo(json.dumps(result, indent=2))
+        typer.echo(json.dumps(result.to_dict() | {"preset": preset_name}, indent=2))
         return
     title = f"Table 1 ({preset_name}, {model} model, gravity {gravity}, τ_in = {tau_in} s)"
     table = table1_table(result, title)
     ui.console.print(table)
-    if "optimal_tau_delay" in result:
+    if result.optimal_tau_delay is not None:
         ui.console.print(
-            f"energy-optimal τ_delay = {result['optimal_tau_delay']:.3f} s "
-            f"(E = {result['optimal_energy_J']:.4g} J)"
+            f"energy-optimal τ_delay = {result.optimal_tau_delay:.3f} s "
+            f"(E = {result.optimal_energy_J:.4g} J)"
         )
 
 

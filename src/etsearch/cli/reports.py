@@ -25,6 +25,7 @@ if TYPE_CHECKING:
     from etsearch.config.scenario import Scenario
     from etsearch.dynamics.drive_train import DriveTrainCheck
     from etsearch.dynamics.energy import MoveEnergy
+    from etsearch.experiments.table1 import Table1Result
     from etsearch.search.loop import SearchResult
     from etsearch.search.world import MeasuredMove
     from etsearch.sim.backends import RunWorld
@@ -268,18 +269,18 @@ def move_rows(move: MoveEnergy) -> list[Row]:
     return rows
 
 
-def table1_table(result: dict[str, Any], title: str) -> Table:
+def table1_table(result: Table1Result, title: str) -> Table:
     """The table ``etsearch energy table1`` prints from a Table 1 result (``table1()``)."""
     table = Table(title=title)
     for col in ("τ_delay [s]", "E [J]", "paper E [ws]", "t_s [s]", "paper t_s [s]"):
         table.add_column(col, justify="right")
-    for r in result["rows"]:
+    for r in result.rows:
         table.add_row(
-            f"{r['tau_delay']:.1f}",
-            f"{r['energy_J']:.4g}",
-            f"{r['paper_energy_ws']:.3f}",
-            f"{r['settling_s']:.3f}",
-            f"{r['paper_settling_s']:.2f}",
+            f"{r.tau_delay:.1f}",
+            f"{r.energy_J:.4g}",
+            f"{r.paper_energy_ws:.3f}",
+            f"{r.settling_s:.3f}",
+            f"{r.paper_settling_s:.2f}",
         )
     return table
 
