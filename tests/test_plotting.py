@@ -177,8 +177,9 @@ def test_plot_sweep_folder_summary_and_runs(sweep_dir: Path, tmp_path: Path) -> 
     partial.mkdir()
     (partial / "runs.jsonl").write_bytes((sweep_dir / "runs.jsonl").read_bytes())
     summary = plotting.load_sweep_result(partial)
-    assert summary["vary"] == {"policy.k_est": [1.0, 5.0, 10.0]}
-    assert sorted(r["runs"] for r in summary["rows"]) == [2, 2, 2]
+    assert summary.vary == {"policy.k_est": [1.0, 5.0, 10.0]}
+    assert sorted(r["runs"] for r in summary.rows) == [2, 2, 2]
+    assert summary.source == str(partial / "runs.jsonl") and len(summary.runs) == 6
     (path,) = plotting.plot_sweep(summary, partial)
     assert path.name == "sweep_partial.png" and path.read_bytes()[:8] == PNG
 

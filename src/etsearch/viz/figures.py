@@ -41,7 +41,7 @@ from etsearch.viz.run_figures import (
     truth_projections_figure,
 )
 from etsearch.viz.scenario_figures import FIG10_TAU_DELAYS, plot_joint_responses, plot_space
-from etsearch.viz.sweep_figures import load_sweep_result, plot_sweep, sweep_figure
+from etsearch.viz.sweep_figures import SweepSummary, load_sweep_result, plot_sweep, sweep_figure
 
 if TYPE_CHECKING:
     from etsearch.config.scenario import Scenario
@@ -52,6 +52,7 @@ __all__ = [
     "FIG10_TAU_DELAYS",
     "RESULT_FIGURES",
     "PlotInputError",
+    "SweepSummary",
     "load_result",
     "load_sweep_result",
     "plot_energy_model_error",

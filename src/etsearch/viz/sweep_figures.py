@@ -9,7 +9,8 @@ from __future__ import annotations
 import json
 import statistics
 from collections import Counter
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -24,7 +25,7 @@ if TYPE_CHECKING:
 
     from etsearch.experiments.intervals import Interval
 
-__all__ = ["load_sweep_result", "plot_sweep", "sweep_figure"]
+__all__ = ["SweepSummary", "load_sweep_result", "plot_sweep", "sweep_figure"]
 
 #: Sweep metrics drawn by :func:`plot_sweep`: row key -> axis label.
 _SWEEP_METRICS: dict[str, str] = {
@@ -33,6 +34,54 @@ _SWEEP_METRICS: dict[str, str] = {
     "avg_dis_new_m": "Avg_Dis_new, eq. (87) [m]",
     "energy_used_J": "energy used [J, mean]",
 }
+
+
+@dataclass(frozen=True)
+class SweepSummary:
+    """What a sweep's figure reads: its rows and runs (``sweep.json``, or rebuilt from its runs).
+
+    Attributes:
+        name: The sweep's name; None when the summary names none.
+        vary: Varied field -> its values.
+        rows: One per combination of the varied values: the varied values, ``runs`` and the
+            metrics (:class:`~etsearch.experiments.sweep.SweepRow`'s ``to_dict``).
+        runs: One per run: the run's figures with its row's varied values (empty: no intervals).
+        source: The ``runs.jsonl`` the rows were rebuilt from (a stopped sweep); None when read
+            from ``sweep.json``.
+    """
+
+    name: str | None
+    vary: Mapping[str, Sequence[Any]]
+    rows: Sequence[Mapping[str, Any]]
+    runs: Sequence[Mapping[str, Any]] = field(default_factory=list)
+    source: str | None = None
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> SweepSummary:
+        """A summary of ``sweep.json``'s object, or of any mapping with some of its keys."""
+        return cls(
+            name=data.get("name"),
+            vary=dict(data.get("vary") or {}),
+            rows=list(data.get("rows") or []),
+            runs=list(data.get("runs") or []),
+            source=data.get("source"),
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        """``name``, ``vary``, ``rows``, ``runs`` and, when rebuilt from runs, ``source``."""
+        out: dict[str, Any] = {
+            "name": self.name,
+            "vary": {k: list(v) for k, v in self.vary.items()},
+            "rows": [dict(r) for r in self.rows],
+            "runs": [dict(r) for r in self.runs],
+        }
+        if self.source is not None:
+            out["source"] = self.source
+        return out
+
+
+def _summary(sweep: SweepSummary | Mapping[str, Any]) -> SweepSummary:
+    return sweep if isinstance(sweep, SweepSummary) else SweepSummary.from_dict(sweep)
 
 
 def _rows_from_runs(
@@ -76,7 +125,7 @@ def _rows_from_runs(
     )
 
 
-def load_sweep_result(path: str | Path) -> dict[str, Any]:
+def load_sweep_result(path: str | Path) -> SweepSummary:
     """Read a sweep's output: ``sweep.json``, or the folder of ``etsearch sweep``.
 
     A folder with ``sweep.json`` is read from it; a folder with only ``runs.jsonl`` (a sweep
@@ -86,8 +135,7 @@ def load_sweep_result(path: str | Path) -> dict[str, Any]:
         path: ``sweep.json``, ``runs.jsonl`` or the sweep's output folder.
 
     Returns:
-        ``{"name", "vary", "rows", ...}`` as :func:`etsearch.experiments.sweep.run_sweep`
-        returns it.
+        The rows and runs as :func:`etsearch.experiments.sweep.run_sweep` wrote them.
 
     Raises:
         PlotInputError: Nothing readable there, or the JSON is not a sweep summary.
@@ -107,17 +155,11 @@ def load_sweep_result(path: str | Path) -> dict[str, Any]:
                 "(give the output folder of etsearch sweep, or its sweep.json)"
             )
         vary, rows, per_run = _rows_from_runs(entries)
-        return {
-            "name": folder.name,
-            "vary": vary,
-            "rows": rows,
-            "runs": per_run,
-            "source": str(runs),
-        }
+        return SweepSummary(folder.name, vary, rows, per_run, source=str(runs))
     data = read_json(path)
     if not (isinstance(data, dict) and isinstance(data.get("rows"), list) and "vary" in data):
         raise PlotInputError(f"{path}: not a sweep summary (sweep.json of etsearch sweep)")
-    return data
+    return SweepSummary.from_dict(data)
 
 
 def _axis_values(values: Iterable[Any]) -> list[Any]:
@@ -141,16 +183,14 @@ _RUN_KEYS: dict[str, str] = {
 }
 
 
-def _row_runs(sweep: dict[str, Any], row: dict[str, Any], varied: Sequence[str]) -> list[Any]:
-    """The runs of one sweep row: the entries of ``sweep["runs"]`` with the row's values."""
-    return [
-        run
-        for run in sweep.get("runs") or []
-        if all(run.get(name) == row.get(name) for name in varied)
-    ]
+def _row_runs(
+    sweep: SweepSummary, row: Mapping[str, Any], varied: Sequence[str]
+) -> list[Mapping[str, Any]]:
+    """The runs of one sweep row: the entries of ``sweep.runs`` with the row's values."""
+    return [run for run in sweep.runs if all(run.get(name) == row.get(name) for name in varied)]
 
 
-def _row_interval(metric: str, runs: Sequence[dict[str, Any]]) -> Interval | None:
+def _row_interval(metric: str, runs: Sequence[Mapping[str, Any]]) -> Interval | None:
     """The 95 % interval of a row's metric over its runs (Wilson for the fraction of seeds)."""
     from etsearch.experiments.intervals import mean_interval, wilson_interval
 
@@ -163,11 +203,14 @@ def _row_interval(metric: str, runs: Sequence[dict[str, Any]]) -> Interval | Non
     return mean_interval([float(v) for v in values])
 
 
-def plot_sweep(sweep: dict[str, Any], out_dir: str | Path, *, dpi: int = DEFAULT_DPI) -> list[Path]:
+def plot_sweep(
+    sweep: SweepSummary | Mapping[str, Any], out_dir: str | Path, *, dpi: int = DEFAULT_DPI
+) -> list[Path]:
     """Draw a sweep's table into ``OUT/sweep_<name>.png`` (see :func:`sweep_figure`).
 
     Args:
-        sweep: A sweep summary (:func:`etsearch.experiments.sweep.run_sweep`, ``sweep.json``).
+        sweep: A sweep summary (:func:`load_sweep_result`), or the object of ``sweep.json``
+            (:meth:`etsearch.experiments.sweep.SweepReport.to_dict`).
         out_dir: Output folder; the file is ``sweep_<name>.png``.
         dpi: Resolution, in [dots per inch].
 
@@ -177,11 +220,12 @@ def plot_sweep(sweep: dict[str, Any], out_dir: str | Path, *, dpi: int = DEFAULT
     Raises:
         PlotInputError: The sweep has no rows.
     """
-    name = str(sweep.get("name") or "sweep").replace("/", "_")
-    return [save_png(sweep_figure(sweep), Path(out_dir) / f"sweep_{name}.png", dpi)]
+    summary = _summary(sweep)
+    name = str(summary.name or "sweep").replace("/", "_")
+    return [save_png(sweep_figure(summary), Path(out_dir) / f"sweep_{name}.png", dpi)]
 
 
-def sweep_figure(sweep: dict[str, Any]) -> Figure:
+def sweep_figure(sweep: SweepSummary | Mapping[str, Any]) -> Figure:
     """A sweep's table as a figure: lines for one varied field, heat maps for two.
 
     Each panel is one metric of the rows: the fraction of seeds that reached the global
@@ -191,7 +235,8 @@ def sweep_figure(sweep: dict[str, Any]) -> Figure:
     fraction, Student t for the means), and every axis but the fraction's starts at zero.
 
     Args:
-        sweep: A sweep summary (:func:`etsearch.experiments.sweep.run_sweep`, ``sweep.json``).
+        sweep: A sweep summary (:func:`load_sweep_result`), or the object of ``sweep.json``
+            (:meth:`etsearch.experiments.sweep.SweepReport.to_dict`).
 
     Returns:
         The figure (10 x 7 in), one panel a metric.
@@ -199,10 +244,12 @@ def sweep_figure(sweep: dict[str, Any]) -> Figure:
     Raises:
         PlotInputError: The sweep has no rows.
     """
-    rows = sweep.get("rows") or []
+    summary = _summary(sweep)
+    rows = summary.rows
     if not rows:
-        raise PlotInputError(f"sweep {sweep.get('name', '?')!r} has no rows to plot")
-    varied = list(sweep.get("vary") or {})
+        name = "?" if summary.name is None else summary.name
+        raise PlotInputError(f"sweep {name!r} has no rows to plot")
+    varied = list(summary.vary)
     metrics = [m for m in _SWEEP_METRICS if all(m in r for r in rows)]
     fig = new_figure(10, 7)
     axes = fig.subplots(2, 2).ravel()
@@ -236,7 +283,7 @@ def sweep_figure(sweep: dict[str, Any]) -> Figure:
         else:
             x = np.arange(len(order), dtype=float)
         ticks = [", ".join(_label(rows[i].get(k)) for k in varied) or "all" for i in order]
-        runs = [_row_runs(sweep, rows[i], varied) for i in order]
+        runs = [_row_runs(summary, rows[i], varied) for i in order]
         for ax, metric in zip(axes, metrics, strict=False):
             y = np.array([float(rows[i][metric]) for i in order])
             ax.plot(x, y, "-o", ms=4)
@@ -260,6 +307,6 @@ def sweep_figure(sweep: dict[str, Any]) -> Figure:
     per_row = (
         f"{counts[0]} runs a row" if len(counts) == 1 else f"{counts[0]}-{counts[-1]} runs a row"
     )
-    fig.suptitle(f"sweep {sweep.get('name', '')}: {per_row}", fontsize=10)
+    fig.suptitle(f"sweep {'' if summary.name is None else summary.name}: {per_row}", fontsize=10)
     fig.tight_layout()
     return fig
