@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from etsearch.choices import PolicyName
 from etsearch.config.scenario import Scenario, load_scenario
 from etsearch.errors import ArgumentError
 
@@ -68,7 +69,7 @@ class PolicyRow:
         energy_used_J: Mean energy used, in [J].
     """
 
-    policy: str
+    policy: PolicyName
     runs: int
     final_regret: float
     reached_global_min: float
@@ -212,7 +213,7 @@ def compare_arms(
     robots: Sequence[str] = tuple(ARM_CELLS),
     *,
     seeds: int = 5,
-    policies: Sequence[str] = ("paper", "safe_bo"),
+    policies: Sequence[PolicyName] = (PolicyName.PAPER, PolicyName.SAFE_BO),
     overrides: Sequence[str] = (),
     moves: int = TYPICAL_MOVES,
     grid_scale: float = 1.0,
