@@ -8,6 +8,7 @@ import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 from numpy.typing import NDArray
 
+from etsearch.choices import EstimatorName
 from etsearch.errors import ImageError
 
 __all__ = ["check_size", "covariance", "grid_stride", "patch_matrix", "window_sums"]
@@ -15,7 +16,7 @@ __all__ = ["check_size", "covariance", "grid_stride", "patch_matrix", "window_su
 FloatArray = NDArray[np.float64]
 
 
-def check_size(img: FloatArray, size: int, estimator: str) -> None:
+def check_size(img: FloatArray, size: int, estimator: EstimatorName) -> None:
     """Raise :class:`ImageError` when ``img`` has no room for one ``size`` × ``size`` patch."""
     if img.shape[0] < size + 1 or img.shape[1] < size + 1:
         raise ImageError(

@@ -75,7 +75,7 @@ def chen2015(
     del second
     img = to_channel(image, channel)
     d = PATCH_SIZE
-    check_size(img, d, "chen2015")
+    check_size(img, d, EstimatorName.CHEN2015)
     stride = grid_stride(img.shape, d, MAX_PATCHES)
     patches = patch_matrix(img, d, stride)
     sigma2 = noise_eigenvalue_mean(np.linalg.eigvalsh(covariance(patches)))

@@ -51,7 +51,7 @@ def immerkaer(
     del second
     img = to_channel(image, channel)
     # At least 6 × 6 px, as the patch estimators: a 3 × 3 image has one response, no estimate.
-    check_size(img, MIN_SIDE - 1, "immerkaer")
+    check_size(img, MIN_SIDE - 1, EstimatorName.IMMERKAER)
     # M is separable: [1, -2, 1]ᵀ [1, -2, 1].
     rows = img[:-2, :] - 2.0 * img[1:-1, :] + img[2:, :]
     response = rows[:, :-2] - 2.0 * rows[:, 1:-1] + rows[:, 2:]

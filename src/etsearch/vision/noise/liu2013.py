@@ -155,7 +155,7 @@ def liu2013(
     img = to_channel(image, channel)
     d = PATCH_SIZE
     n = d * d
-    check_size(img, d, "liu2013")
+    check_size(img, d, EstimatorName.LIU2013)
     stride = grid_stride(img.shape, d, MAX_PATCHES)
     patches = patch_matrix(img, d, stride)
     xi = _texture_strength(img, d, stride)

@@ -42,6 +42,6 @@ def wavelet_mad(
 
     del second
     img = to_channel(image, channel)
-    check_size(img, 7, "wavelet_mad")
+    check_size(img, 7, EstimatorName.WAVELET_MAD)
     sigma = float(estimate_sigma(img, channel_axis=None))
     return NoiseEstimate(sigma, EstimatorName.WAVELET_MAD, channel, None)
