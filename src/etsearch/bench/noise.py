@@ -21,7 +21,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from etsearch.choices import EstimatorName
+from etsearch.bench.noise_metrics import NoiseMetrics, noise_metrics
+from etsearch.choices import Channel, EstimatorName
 from etsearch.config.scenario import Scenario
 from etsearch.errors import ImageError
 from etsearch.vision.noise import DEFAULT_ESTIMATOR, ESTIMATOR_NAMES, ESTIMATORS, to_channel
@@ -32,6 +33,7 @@ __all__ = [
     "SIGMAS",
     "SKIMAGE_GROUPS",
     "NoiseBenchReport",
+    "NoiseMetrics",
     "bench_noise",
     "noise_metrics",
     "noise_table_markdown",
@@ -91,7 +93,7 @@ def skimage_images(names: Sequence[str] | None = None) -> dict[str, NDArray[np.f
         raise ImageError(
             f"skimage image {unknown[0]!r} is unknown; choose from {', '.join(SKIMAGE_GROUPS)}"
         )
-    return {name: to_channel(getattr(skimage.data, name)(), "grey") for name in chosen}
+    return {name: to_channel(getattr(skimage.data, name)(), Channel.GREY) for name in chosen}
 
 
 def spread_nodes(positions: NDArray[np.float64], count: int) -> NDArray[np.int64]:
@@ -176,30 +178,6 @@ def _default_scenario() -> Scenario:
     from etsearch.config.scenario import load_scenario
 
     return load_scenario(str(scenario_path("paper")))
-
-
-def noise_metrics(estimates: NDArray[np.float64], truth: NDArray[np.float64]) -> dict[str, Any]:
-    """Errors of σ estimates against the injected σ.
-
-    Args:
-        estimates: σ̂, shape (k,), 0–255 scale.
-        truth: σ, shape (k,), > 0.
-
-    Returns:
-        ``mae`` (mean |σ̂ - σ|), ``median_rel_error`` (median |σ̂/σ - 1|), ``n_error`` (median
-        |(σ̂/σ)² - 1|, the error of the paper's N = (σ/σ_target)²), ``median_bias`` (median
-        σ̂/σ - 1, signed) and ``n`` (count).
-    """
-    est = np.asarray(estimates, dtype=np.float64)
-    sig = np.asarray(truth, dtype=np.float64)
-    ratio = est / sig
-    return {
-        "mae": float(np.mean(np.abs(est - sig))),
-        "median_rel_error": float(np.median(np.abs(ratio - 1.0))),
-        "n_error": float(np.median(np.abs(ratio**2 - 1.0))),
-        "median_bias": float(np.median(ratio - 1.0)),
-        "n": int(est.size),
-    }
 
 
 def _noisy(clean: NDArray[np.float64], z: NDArray[np.float64], sigma: float, mode: str) -> Any:
@@ -291,7 +269,7 @@ class _Scores:
                 continue
             est.extend(values)
             truth.extend([s] * len(values))
-        return noise_metrics(np.array(est), np.array(truth)) if est else None
+        return noise_metrics(np.array(est), np.array(truth)).to_dict() if est else None
 
     def floor_of(self, name: str, group: str | None) -> float:
         """Median clean-image σ̂ of an estimator over a group (None: every image)."""
@@ -323,7 +301,7 @@ def _estimate_all(
         for seed in range(n_seeds):
             rng = np.random.default_rng((_BASE_SEED, i, seed))
             z = rng.standard_normal(clean.shape)
-            z2 = rng.standard_normal(clean.shape) if "two_frame" in names else None
+            z2 = rng.standard_normal(clean.shape) if EstimatorName.TWO_FRAME in names else None
             for sigma in sigma_values:
                 for mode in MODES:
                     noisy = _noisy(clean, z, sigma, mode)
@@ -464,7 +442,7 @@ def bench_noise(
     started = time.perf_counter()
     frames = testbed_renders(scenario, nodes=1 if quick else 4)
     images: list[_Image] = [
-        (f"render{k}", "renders", to_channel(frame, "grey")) for k, frame in enumerate(frames)
+        (f"render{k}", "renders", to_channel(frame, Channel.GREY)) for k, frame in enumerate(frames)
     ]
     for name, img in skimage_images(QUICK_SKIMAGE if quick else None).items():
         images.append((name, SKIMAGE_GROUPS[name], img))
@@ -514,7 +492,7 @@ def _targets(groups: dict[str, Any], summary: dict[str, Any], names: tuple[str, 
             "pass_by_mode": by_mode,
             "pass": all(by_mode.values()),
         }
-    if "textured" in groups and "wavelet_mad" in names:
+    if "textured" in groups and EstimatorName.WAVELET_MAD in names:
         ours = groups["textured"][default]["by_sigma"]
         theirs = groups["textured"]["wavelet_mad"]["by_sigma"]
         cells = {

@@ -18,13 +18,14 @@ from numpy.typing import ArrayLike, NDArray
 from rich.markup import escape
 from rich.table import Table
 
-from etsearch.choices import Backend, StopReason
+from etsearch.choices import Backend, Gravity, MotorModel, MotorPreset, StopReason
 from etsearch.search.report import EnergyRatio, RunReport
 
 if TYPE_CHECKING:
     from etsearch.config.scenario import Scenario
     from etsearch.dynamics.drive_train import DriveTrainCheck
     from etsearch.dynamics.energy import MoveEnergy
+    from etsearch.experiments.table1 import Table1Result
     from etsearch.search.loop import SearchResult
     from etsearch.search.world import MeasuredMove
     from etsearch.sim.backends import RunWorld
@@ -85,7 +86,7 @@ def run_report(
         result=result,
         backend=Backend(run_world.backend),
         noise_source=scenario.noise.source,
-        truth=None if run_world.truth is None else run_world.truth.summary(),
+        truth=None if run_world.truth is None else run_world.truth.summary().to_dict(),
         frames=tuple(m.summary for m in world.measurements if m.summary is not None),
         scenario_file=str(Path(file).resolve()),
         scenario_config=scenario.model_dump(mode="json"),
@@ -209,9 +210,9 @@ class MoveReport:
 
     start: tuple[float, ...]
     end: tuple[float, ...]
-    model: str
-    gravity: str
-    preset: str
+    model: MotorModel
+    gravity: Gravity
+    preset: MotorPreset
     move: MoveEnergy
 
     def to_dict(self) -> dict[str, Any]:
@@ -232,8 +233,9 @@ def move_report(
         move: The move's energy.
     """
     energy = scenario.energy
-    preset = str(energy.motors.preset)
-    return MoveReport(tuple(start), tuple(end), energy.motor_model, energy.gravity, preset, move)
+    return MoveReport(
+        tuple(start), tuple(end), energy.motor_model, energy.gravity, energy.motors.preset, move
+    )
 
 
 def _per_joint(values: NDArray[np.float64], limits: NDArray[np.float64], unit: str) -> str:
@@ -267,18 +269,18 @@ def move_rows(move: MoveEnergy) -> list[Row]:
     return rows
 
 
-def table1_table(result: dict[str, Any], title: str) -> Table:
+def table1_table(result: Table1Result, title: str) -> Table:
     """The table ``etsearch energy table1`` prints from a Table 1 result (``table1()``)."""
     table = Table(title=title)
     for col in ("τ_delay [s]", "E [J]", "paper E [ws]", "t_s [s]", "paper t_s [s]"):
         table.add_column(col, justify="right")
-    for r in result["rows"]:
+    for r in result.rows:
         table.add_row(
-            f"{r['tau_delay']:.1f}",
-            f"{r['energy_J']:.4g}",
-            f"{r['paper_energy_ws']:.3f}",
-            f"{r['settling_s']:.3f}",
-            f"{r['paper_settling_s']:.2f}",
+            f"{r.tau_delay:.1f}",
+            f"{r.energy_J:.4g}",
+            f"{r.paper_energy_ws:.3f}",
+            f"{r.settling_s:.3f}",
+            f"{r.paper_settling_s:.2f}",
         )
     return table
 

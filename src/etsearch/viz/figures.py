@@ -28,6 +28,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from etsearch.choices import NoiseSource
 from etsearch.errors import PlotInputError
 from etsearch.search.report import RunReport, load_run_report, read_json
 from etsearch.viz.canvas import DEFAULT_DPI
@@ -40,7 +41,7 @@ from etsearch.viz.run_figures import (
     truth_projections_figure,
 )
 from etsearch.viz.scenario_figures import FIG10_TAU_DELAYS, plot_joint_responses, plot_space
-from etsearch.viz.sweep_figures import load_sweep_result, plot_sweep, sweep_figure
+from etsearch.viz.sweep_figures import SweepSummary, load_sweep_result, plot_sweep, sweep_figure
 
 if TYPE_CHECKING:
     from etsearch.config.scenario import Scenario
@@ -51,6 +52,7 @@ __all__ = [
     "FIG10_TAU_DELAYS",
     "RESULT_FIGURES",
     "PlotInputError",
+    "SweepSummary",
     "load_result",
     "load_sweep_result",
     "plot_energy_model_error",
@@ -137,7 +139,7 @@ def _scenario_truth(
         if n.shape != (positions.shape[0],):
             raise PlotInputError(f"true_n has shape {n.shape}, expected ({positions.shape[0]},)")
         return n
-    if getattr(scenario.noise, "source", "field") == "field":
+    if getattr(scenario.noise, "source", NoiseSource.FIELD) == NoiseSource.FIELD:
         from etsearch.search.loop import scenario_field
 
         sigma = scenario_field(scenario).sigma(positions)

@@ -11,6 +11,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from etsearch.choices import Channel, EstimatorName
 from etsearch.vision.noise._patches import check_size
 from etsearch.vision.noise._types import NoiseEstimate
 from etsearch.vision.noise.channels import to_channel
@@ -26,7 +27,7 @@ def immerkaer(
     image: NDArray[np.generic],
     second: NDArray[np.generic] | None = None,
     *,
-    channel: str = "grey",
+    channel: Channel = Channel.GREY,
 ) -> NoiseEstimate:
     """Noise σ from the mean absolute response to Immerkær's difference-of-Laplacians mask.
 
@@ -50,10 +51,10 @@ def immerkaer(
     del second
     img = to_channel(image, channel)
     # At least 6 × 6 px, as the patch estimators: a 3 × 3 image has one response, no estimate.
-    check_size(img, MIN_SIDE - 1, "immerkaer")
+    check_size(img, MIN_SIDE - 1, EstimatorName.IMMERKAER)
     # M is separable: [1, -2, 1]ᵀ [1, -2, 1].
     rows = img[:-2, :] - 2.0 * img[1:-1, :] + img[2:, :]
     response = rows[:, :-2] - 2.0 * rows[:, 1:-1] + rows[:, 2:]
     h, w = img.shape
     sigma = math.sqrt(math.pi / 2.0) * float(np.abs(response).sum()) / (6.0 * (w - 2) * (h - 2))
-    return NoiseEstimate(sigma, "immerkaer", channel, None)
+    return NoiseEstimate(sigma, EstimatorName.IMMERKAER, channel, None)
