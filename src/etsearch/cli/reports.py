@@ -104,10 +104,6 @@ STOP_REASONS: dict[str, str] = {
 }
 
 
-def _plural(n: int, word: str) -> str:
-    return f"{n} {word}" if n == 1 else f"{n} {word}s"
-
-
 def outcome(result: SearchResult, true_n: ArrayLike | None = None) -> str:
     """Where the camera ended, relative to the best node, and why it stopped, in one sentence.
 

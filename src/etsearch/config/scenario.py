@@ -197,10 +197,6 @@ class Scenario(Section):
         """
         return self.cell().layout()
 
-    def check_arm(self) -> None:
-        """Refuse a camera arm that cannot carry the camera (``robot.model``, one line)."""
-        NumericalCell(str(self.robot.model), self.space, self.camera()).check()
-
     def arm_nodes(self) -> ArmNodes:
         """The numerical cell, nodes and configurations of a camera arm other than the IRB 4600.
 
