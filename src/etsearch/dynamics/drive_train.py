@@ -95,7 +95,7 @@ def arm_with_payload(payload_kg: float) -> pin.Model:
 
 
 def _gravity(model: pin.Model, q: FloatArray) -> FloatArray:
-    """Static gravity torques g(q) for a batch, shape (N, 6), in [N·m]."""
+    """Static gravity torques g(q) for a batch, shape (N, n_joints), in [N·m]."""
     qT = np.asfortranarray(q.T)
     zeros = np.zeros_like(qT, order="F")
     tau = np.empty_like(qT, order="F")

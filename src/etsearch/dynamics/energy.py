@@ -234,17 +234,17 @@ class EnergyModel:
         """Inverse dynamics u = rnea(q, q̇, q̈) for a batch.
 
         Args:
-            q: Joint angles, shape (N, 6), in [rad].
-            qd: Joint speeds, shape (N, 6), in [rad/s].
-            qdd: Joint accelerations, shape (N, 6), in [rad/s²].
+            q: Joint angles, shape (N, n_joints), in [rad].
+            qd: Joint speeds, shape (N, n_joints), in [rad/s].
+            qdd: Joint accelerations, shape (N, n_joints), in [rad/s²].
 
         Returns:
-            Joint torques, shape (N, 6), in [N·m].
+            Joint torques, shape (N, n_joints), in [N·m].
         """
         return self._dynamics.torques(q, qd, qdd)
 
     def gravity_torques(self, q: FloatArray) -> FloatArray:
-        """Static gravity torques g(q), shape (N, 6), in [N·m]; zero when balanced."""
+        """Static gravity torques g(q), shape (N, n_joints), in [N·m]; zero when balanced."""
         return self._dynamics.gravity_torques(q)
 
     # --- electrical side ----------------------------------------------------------------------
@@ -302,8 +302,8 @@ class EnergyModel:
         """Energies of many moves at once.
 
         Args:
-            q_a: Start configurations, shape (m, 6) or (6,) (broadcast), in [rad].
-            q_b: End configurations, shape (m, 6), in [rad].
+            q_a: Start configurations, shape (m, n_joints) or (n_joints,) (broadcast), in [rad].
+            q_b: End configurations, shape (m, n_joints), in [rad].
 
         Returns:
             One entry per move.
@@ -336,8 +336,8 @@ class EnergyModel:
         executed at ``scale_s`` (for example with another model's chosen duration).
 
         Args:
-            q_a: Start configurations, shape (m, 6) or (6,) (broadcast), in [rad].
-            q_b: End configurations, shape (m, 6), in [rad].
+            q_a: Start configurations, shape (m, n_joints) or (n_joints,) (broadcast), in [rad].
+            q_b: End configurations, shape (m, n_joints), in [rad].
             scale_s: τ_delay (delayed step) or the duration T (smooth reference), in [s], > 0.
 
         Returns:

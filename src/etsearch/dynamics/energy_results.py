@@ -69,7 +69,7 @@ class EnergyBatch:
         settling_s: Settling time of each move, shape (m,), in [s] (0 for a move of no length).
         duration_s: How long each move takes, the span of its energy integral, shape (m,), in
             [s] (0 for a move of no length).
-        peak_speed: Peak joint speed of the requested reference, shape (m, 6), in [rad/s].
+        peak_speed: Peak joint speed of the requested reference, shape (m, n_joints), in [rad/s].
         exceeds_speed_limit: Whether the requested move exceeds a limit, shape (m,): a joint
             speed (delayed step) or a drive limit at the shortest duration (smooth).
         feasible: Whether the move is allowed, shape (m,).

@@ -68,7 +68,7 @@ def energy_rows_block(
 
     Args:
         model: The energy model.
-        configurations: Joint configuration per node, shape (n, 6), in [rad].
+        configurations: Joint configuration per node, shape (n, n_joints), in [rad].
         start: First row, >= 0.
         stop: One past the last row, <= n.
     """

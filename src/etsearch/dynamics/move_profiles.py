@@ -95,7 +95,7 @@ def kinematic_step(
     """Shortest ladder rung within the joint speed and acceleration limits, per move.
 
     Args:
-        dq: Joint steps, shape (m, 6), in [rad].
+        dq: Joint steps, shape (m, n_joints), in [rad].
         speed_limit: Joint speed limits, shape (6,), in [rad/s].
         accel_limit: Joint acceleration limits, shape (6,), in [rad/s²].
         profile: The smooth reference's unit response of a duration T.

@@ -77,7 +77,7 @@ class ChunkJob:
 
     Attributes:
         model: The energy model (sent pickled as its fields).
-        configurations: Joint configuration per node, shape (n, 6), in [rad].
+        configurations: Joint configuration per node, shape (n, n_joints), in [rad].
         start: First row.
         stop: One past the last row.
     """

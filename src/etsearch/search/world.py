@@ -99,7 +99,7 @@ class MeasuredMove:
         dwell_energy_J: Energy drawn during that dwell, in [J] (not debited).
         sim_time_s: Simulated time of the move, dwell included, in [s].
         trajectory_t: Times of the decimated joint log, shape (k,), in [s] since the move began.
-        trajectory_q: Camera-arm joint angles at those times, shape (k, 6), in [rad].
+        trajectory_q: Camera-arm joint angles at those times, shape (k, n_joints), in [rad].
         peak_current_A: Largest |i| of each joint's winding over the move, shape (6,), in [A].
         saturated_s: Time with a drive at its current or voltage limit, in [s].
         per_joint_J: Measured energy of each joint's drive, shape (6,), in [J].

@@ -43,9 +43,9 @@ class StepLog:
     Attributes:
         q: Joint angles after each step (row 0: the start), shape (n + 1, 6), in [rad].
         current: Winding currents after each step (row 0: the start), shape (n + 1, 6), [A].
-        power: Mean electrical power of each step, shape (n, 6), in [W].
-        voltage: Voltage of each step, shape (n, 6), in [V].
-        ref: Current reference of each step (after its clip), shape (n, 6), in [A].
+        power: Mean electrical power of each step, shape (n, n_joints), in [W].
+        voltage: Voltage of each step, shape (n, n_joints), in [V].
+        ref: Current reference of each step (after its clip), shape (n, n_joints), in [A].
     """
 
     def __init__(self, n: int, q0: FloatArray, i0: FloatArray) -> None:

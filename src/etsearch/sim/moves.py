@@ -92,7 +92,7 @@ class SimMove:
         trajectory_t: Times of a decimated log of the move, dwell included, shape (k,), in [s]
             since the move began (about ``trajectory_hz`` samples a second, first and last step
             included; empty when the simulator's ``trajectory_hz`` is 0).
-        trajectory_q: Camera-arm joint angles at those times, shape (k, 6), in [rad].
+        trajectory_q: Camera-arm joint angles at those times, shape (k, n_joints), in [rad].
         per_joint_J: Measured energy of each joint's drive over the move, shape (6,), in [J].
         peak_current_A: Largest |i| of each winding over the move, shape (6,), in [A].
         peak_voltage_V: Largest |v| over the move and the joints, in [V].
@@ -235,7 +235,7 @@ class CellSimulator:
     def _reference(
         self, q_a: FloatArray, dq: FloatArray, tau_delay: float, smooth: SmoothResponse | None
     ) -> FloatArray:
-        """The reference at every step until it is (numerically) at q_b, shape (k, 6), [rad].
+        """The reference at every step until it is (numerically) at q_b, shape (k, n_joints), [rad].
 
         Row k is the reference at t = k dt; after the last row the reference is q_b.
         """
@@ -409,7 +409,7 @@ class CellSimulator:
     def _trajectory(
         self, tt: FloatArray, q_arr: FloatArray, dt: float
     ) -> tuple[FloatArray, FloatArray]:
-        """The decimated joint log: times, shape (k,), in [s]; angles, shape (k, 6), in [rad]."""
+        """The decimated joint log: times, shape (k,), in [s]; angles, shape (k, n_joints), in [rad]."""
         if self.trajectory_hz <= 0.0:
             return np.zeros(0), np.zeros((0, q_arr.shape[1]))
         step = max(1, round(1.0 / (self.trajectory_hz * dt)))

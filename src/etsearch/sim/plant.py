@@ -211,8 +211,8 @@ class DriveLoop:
         """Which logged steps a limit clipped: |i*| or |v| at its limit, shape (k,).
 
         Args:
-            ref: Clipped current references of k steps, shape (k, 6), in [A].
-            voltage: Voltages of the same steps, shape (k, 6), in [V].
+            ref: Clipped current references of k steps, shape (k, n_joints), in [A].
+            voltage: Voltages of the same steps, shape (k, n_joints), in [V].
         """
         at_i = np.abs(ref) >= self.current_limit * (1.0 - 1e-12)
         at_v = np.abs(voltage) >= self.voltage_limit * (1.0 - 1e-12)

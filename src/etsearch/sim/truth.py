@@ -292,7 +292,7 @@ def compute_truth(
     Args:
         scenario: The scenario.
         positions: Realistic node positions, shape (n, 3), in [m].
-        configurations: Their joint configurations, shape (n, 6), in [rad].
+        configurations: Their joint configurations, shape (n, n_joints), in [rad].
         field: The analytic field (``noise.source: field``; the truth is then the field).
         cache_dir: Where cached maps live (``truth-<key>.cache``); None disables the cache. A
             cached map that fails its checks (corrupt, truncated, another key, other nodes) is

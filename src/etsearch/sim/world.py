@@ -138,7 +138,7 @@ class MujocoWorld:
     Args:
         scenario: The scenario (scene, simulation, energy and noise sections).
         positions: Node positions, shape (n, 3), in [m].
-        configurations: Node configurations, shape (n, 6), in [rad].
+        configurations: Node configurations, shape (n, n_joints), in [rad].
         rows: The energy model's rows (the planned cost of each move).
         field: The noise field σ(p) (used when ``noise.source`` is ``field``).
 

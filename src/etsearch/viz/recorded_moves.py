@@ -40,7 +40,7 @@ def designed_move(
 
     Returns:
         ``(times, q, settle)``: times from the move's start, shape (k,), in [s]; the camera
-        arm's joint positions, shape (k, 6), in [rad]; the move's duration, in [s].
+        arm's joint positions, shape (k, n_joints), in [rad]; the move's duration, in [s].
     """
     from etsearch.dynamics.trajectory import joint_response
 
