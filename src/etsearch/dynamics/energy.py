@@ -252,13 +252,13 @@ class EnergyModel:
     def _drive(
         self, t: FloatArray, qd: FloatArray, qdd: FloatArray, u: FloatArray
     ) -> DriveQuantities:
-        """Motor speed, torque, current and voltage on the grid; arrays of shape (n, ..., 6)."""
+        """Motor speed, torque, current and voltage on the grid; arrays of shape (n, ..., n_joints)."""
         return drive_quantities(self.motors, self.settings.motor_model, t, qd, qdd, u)
 
     def _electrical(
         self, t: FloatArray, qd: FloatArray, qdd: FloatArray, u: FloatArray
     ) -> tuple[FloatArray, FloatArray]:
-        """Current and voltage on the grid; arrays of shape (n, ..., 6)."""
+        """Current and voltage on the grid; arrays of shape (n, ..., n_joints)."""
         d = self._drive(t, qd, qdd, u)
         return d.current, d.voltage
 

@@ -41,8 +41,8 @@ class StepLog:
     """Preallocated per-step logs of one move (rows past the last step are never read).
 
     Attributes:
-        q: Joint angles after each step (row 0: the start), shape (n + 1, 6), in [rad].
-        current: Winding currents after each step (row 0: the start), shape (n + 1, 6), [A].
+        q: Joint angles after each step (row 0: the start), shape (n + 1, n_joints), in [rad].
+        current: Winding currents after each step (row 0: the start), shape (n + 1, n_joints), [A].
         power: Mean electrical power of each step, shape (n, n_joints), in [W].
         voltage: Voltage of each step, shape (n, n_joints), in [V].
         ref: Current reference of each step (after its clip), shape (n, n_joints), in [A].
@@ -194,7 +194,7 @@ class SettleDetector:
         """Take the joint angles after steps ``first``, ``first + 1``, ... (in order).
 
         Args:
-            q: Joint angles, shape (k + 1, 6), in [rad]; row i is at t = (first − 1 + i) dt
+            q: Joint angles, shape (k + 1, n_joints), in [rad]; row i is at t = (first − 1 + i) dt
                 (row 0 only gives the first speed).
             first: The step count at row 1.
             dt: The step, in [s].

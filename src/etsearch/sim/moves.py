@@ -409,7 +409,7 @@ class CellSimulator:
     def _trajectory(
         self, tt: FloatArray, q_arr: FloatArray, dt: float
     ) -> tuple[FloatArray, FloatArray]:
-        """The decimated joint log: times, shape (k,), in [s]; angles, shape (k, n_joints), in [rad]."""
+        """The decimated joint log: times, shape (k,), [s]; angles, shape (k, n_joints), [rad]."""
         if self.trajectory_hz <= 0.0:
             return np.zeros(0), np.zeros((0, q_arr.shape[1]))
         step = max(1, round(1.0 / (self.trajectory_hz * dt)))
