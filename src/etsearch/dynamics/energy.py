@@ -252,7 +252,7 @@ class EnergyModel:
     def _drive(
         self, t: FloatArray, qd: FloatArray, qdd: FloatArray, u: FloatArray
     ) -> DriveQuantities:
-        """Motor speed, torque, current and voltage on the grid; arrays of shape (n, ..., n_joints)."""
+        """Motor speed, torque, current and voltage on the grid, shape (n, ..., n_joints)."""
         return drive_quantities(self.motors, self.settings.motor_model, t, qd, qdd, u)
 
     def _electrical(

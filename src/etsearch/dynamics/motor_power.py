@@ -49,7 +49,7 @@ COULOMB_SMOOTHING_RAD_S = 1.0
 
 @dataclass(frozen=True)
 class DriveQuantities:
-    """The drive quantities of a batch of moves on a time grid, arrays of shape (n, ..., n_joints)."""
+    """The drive quantities of a batch of moves on a time grid, shape (n, ..., n_joints)."""
 
     omega: FloatArray  # motor speed, [rad/s]
     torque: FloatArray  # motor torque τ_m, [N·m]
