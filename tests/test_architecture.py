@@ -28,6 +28,7 @@ BASE: dict[str, frozenset[str]] = {
     "glenv": frozenset(),
     "cachefile": frozenset({"errors", "files"}),
     "stages": frozenset(),
+    "threads": frozenset({"errors"}),
 }
 _BASE = frozenset(BASE)
 

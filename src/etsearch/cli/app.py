@@ -6,7 +6,10 @@ Every way a command can fail ends in one line on standard error:
   option, a bad choice): ``etsearch: error: ...``, exit code 2;
 * Ctrl-C (SIGINT): ``etsearch: interrupted ...`` (with a ``--resume`` hint where the command has
   one), exit code 130 within a second, even while worker processes are still busy;
-* a bad ``MUJOCO_GL`` value: exit code 2 before any command runs.
+* a bad ``MUJOCO_GL`` or ``ETSEARCH_THREADS`` value: exit code 2 before any command runs.
+
+Before a command runs, :func:`etsearch.threads.apply_thread_limit` limits BLAS and OpenMP to
+``ETSEARCH_THREADS`` threads (one by default) for the whole process and its workers.
 
 Warnings of etsearch (:class:`~etsearch.errors.EtsearchWarning`, e.g. a refused cache file) are
 printed as one ``etsearch: warning: ...`` line. The commands live one group a module
@@ -31,6 +34,7 @@ from etsearch import glenv
 from etsearch.cli._common import STATE, app
 from etsearch.errors import EtsearchError, EtsearchWarning, Interrupted
 from etsearch.stages import STAGES_FILE_ENV, clock_from_environment
+from etsearch.threads import apply_thread_limit
 
 __all__ = ["COMMAND_MODULES", "INTERRUPT_GRACE_S", "app", "main"]
 
@@ -131,6 +135,11 @@ def main(argv: list[str] | None = None) -> None:
     """
     if glenv.MUJOCO_GL_ERROR is not None:
         _say(f"error: {glenv.MUJOCO_GL_ERROR}")
+        _exit(2)
+    try:
+        apply_thread_limit()  # one BLAS/OpenMP thread unless ETSEARCH_THREADS says otherwise
+    except EtsearchError as exc:
+        _say(f"error: {exc}")
         _exit(2)
     STATE["resume_hint"] = None
     previous = signal.getsignal(signal.SIGINT)

@@ -18,6 +18,7 @@ from etsearch.assets import load_pinocchio_arm
 from etsearch.choices import RobotModel
 from etsearch.errors import ArgumentError
 from etsearch.robot.arms import load_arm_pinocchio
+from etsearch.threads import library_threads
 
 if TYPE_CHECKING:
     import pinocchio as pin
@@ -101,14 +102,15 @@ class InverseDynamics:
 
     Args:
         model: The arm's Pinocchio model (its gravity already set).
-        threads: Threads for ``rneaInParallel``, >= 1.
+        threads: Threads for ``rneaInParallel``, >= 1; ``ETSEARCH_THREADS`` (one) by default
+            (:func:`etsearch.threads.library_threads`).
     """
 
-    def __init__(self, model: pin.Model, threads: int) -> None:
+    def __init__(self, model: pin.Model, threads: int | None = None) -> None:
         import pinocchio as pin  # imported on first use: it costs 0.12 s of CPU
 
         self.model = model
-        self.threads = threads
+        self.threads = library_threads() if threads is None else max(1, threads)
         self._pool = pin.ModelPool(model, threads)
 
     def torques(self, q: FloatArray, qd: FloatArray, qdd: FloatArray) -> FloatArray:

@@ -40,7 +40,6 @@ requested one that keeps every joint within its limit).
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -83,6 +82,7 @@ from etsearch.dynamics.trajectory import joint_response, settling_time
 from etsearch.errors import ArgumentError
 from etsearch.robot.kinematics import IRB4600
 from etsearch.robot.motors import MotorParameters, irb4600
+from etsearch.threads import limited_threads
 
 __all__ = [
     "COULOMB_SMOOTHING_RAD_S",
@@ -113,7 +113,8 @@ class EnergyModel:
         motors: Per-joint motor and gear parameters; the ``irb4600`` preset by default.
         robot: Joint speed and acceleration limits (and dimensions) of the arm.
         payload: What the arm carries (its mass enters the dynamics).
-        threads: Threads for ``rneaInParallel``; all cores by default.
+        threads: Threads for ``rneaInParallel``; ``ETSEARCH_THREADS`` (one) by default
+            (:func:`etsearch.threads.library_threads`).
         extra_payload_kg: A point mass added where the simulated cell adds
             ``simulation.mismatch.payload_kg`` (a 20 mm sphere 17 mm along the camera body's x
             axis), in [kg], >= 0. 0 for the planner; used to price moves for the arm as a
@@ -152,7 +153,7 @@ class EnergyModel:
             )
         if self.settings.gravity == Gravity.BALANCED:
             model.gravity.linear = np.zeros(3)
-        self._dynamics = InverseDynamics(model, max(1, self.threads or os.cpu_count() or 1))
+        self._dynamics = InverseDynamics(model, self.threads)
         self._profiles: dict[tuple[float, int], MoveProfile] = {}
         self._speed_limit = np.asarray(self.robot.max_speed, dtype=float)
         self._accel_limit = np.asarray(self.robot.max_accel, dtype=float)
@@ -310,6 +311,10 @@ class EnergyModel:
         """
         qb = np.atleast_2d(np.asarray(q_b, dtype=float))
         qa = np.broadcast_to(np.asarray(q_a, dtype=float), qb.shape)
+        with limited_threads():  # BLAS and OpenMP on ETSEARCH_THREADS threads, one by default
+            return self._energies(qa, qb)
+
+    def _energies(self, qa: FloatArray, qb: FloatArray) -> EnergyBatch:
         if self.smooth:
             return smooth_energies(
                 qa,

@@ -20,6 +20,10 @@ Both executors behave the same way:
   local worker processes finish the job they are in; whatever finishes successfully meanwhile
   is still handed to ``on_result``.
 
+Every job runs with BLAS, OpenMP and Pinocchio on ``ETSEARCH_THREADS`` threads (one by
+default, :mod:`etsearch.threads`), resolved in the calling process: the parallelism is the
+jobs', and a second thread per job only oversubscribes the cores.
+
 The ``"local"`` executor runs the jobs in a :class:`~concurrent.futures.ProcessPoolExecutor`
 with the *spawn* start method (a forked child inherits Pinocchio's OpenMP thread pool and can
 deadlock in it), or in the calling process with ``workers=1``. The ``"ray"`` executor needs the
@@ -46,6 +50,12 @@ from typing import Any, Generic, TypeVar
 
 from etsearch.choices import Executor
 from etsearch.errors import ExecutorError
+from etsearch.threads import (
+    THREADS_VARIABLE,
+    apply_thread_limit,
+    library_threads,
+    limited_threads,
+)
 
 __all__ = ["EXECUTORS", "run_tasks"]
 
@@ -104,6 +114,7 @@ def run_tasks(
         ``[fn(job) for job in jobs]``, in job order.
 
     Raises:
+        ArgumentError: ``ETSEARCH_THREADS`` is set to a bad value.
         ExecutorError: A job still failed after ``retries`` retries (the message names the job
             index, the job, the attempts and the cause); an argument is out of range; or Ray is
             asked for but not installed, or cannot be started or reached.
@@ -119,15 +130,22 @@ def run_tasks(
     jobs = list(jobs)
     if not jobs:
         return []
+    threads = library_threads()  # resolved here: a bad ETSEARCH_THREADS fails before any job
     if executor == Executor.RAY:
-        return _run_ray(fn, jobs, workers, address, retries, progress, on_result)
+        return _run_ray(fn, jobs, workers, address, retries, progress, on_result, threads)
     workers = min(workers or os.cpu_count() or 1, len(jobs))
     if workers == 1:
-        return _drive(_Inline(fn), jobs, 1, retries, progress, on_result)
+        with limited_threads(threads):
+            return _drive(_Inline(fn), jobs, 1, retries, progress, on_result)
     # "spawn", not fork: a forked child inherits Pinocchio's OpenMP thread pool and can deadlock
     # in it.
     context = multiprocessing.get_context("spawn")
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_ignore_sigint)
+    pool = ProcessPoolExecutor(
+        max_workers=workers,
+        mp_context=context,
+        initializer=_start_worker,
+        initargs=(threads,),
+    )
     try:
         result = _drive(_Pool(fn, pool), jobs, len(jobs), retries, progress, on_result)
     except BaseException:
@@ -138,9 +156,14 @@ def run_tasks(
     return result
 
 
-def _ignore_sigint() -> None:
-    """Worker initializer: Ctrl-C is the parent's to handle (it stops the workers)."""
+def _start_worker(threads: int) -> None:
+    """Worker initializer: ignore Ctrl-C, and run on the parent's thread count.
+
+    Ctrl-C is the parent's to handle (it stops the workers); BLAS, OpenMP and Pinocchio run on
+    the parent's ``ETSEARCH_THREADS`` threads (one by default).
+    """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    apply_thread_limit(threads)
 
 
 def _stop_pool(pool: ProcessPoolExecutor) -> None:
@@ -354,21 +377,28 @@ def _check_reachable(address: str, timeout_s: float = 5.0) -> None:
         ) from exc
 
 
-def _call(fn: Callable[[Any], Any], job: Any) -> Any:
-    """The body of every Ray task (module level, so that workers import it by name)."""
-    return fn(job)
+def _call(fn: Callable[[Any], Any], job: Any, threads: int) -> Any:
+    """The body of every Ray task (module level, so that workers import it by name).
+
+    The job runs with BLAS and OpenMP on the driver's ``ETSEARCH_THREADS`` threads (one by
+    default); a Ray worker process is shared by many tasks, so the limit holds for the call only.
+    """
+    os.environ[THREADS_VARIABLE] = str(threads)  # Pinocchio's count, read where it is used
+    with limited_threads(threads):
+        return fn(job)
 
 
 class _Ray(_Backend[Any]):
     """Runs each job as one Ray task; retries are done by the driver loop, not by Ray."""
 
-    def __init__(self, ray: Any, fn: Callable[[Any], Any]) -> None:
+    def __init__(self, ray: Any, fn: Callable[[Any], Any], threads: int) -> None:
         self.ray = ray
         self.fn_ref = ray.put(fn)
+        self.threads = threads
         self.task = ray.remote(max_retries=0, retry_exceptions=False)(_call)
 
     def submit(self, job: Any) -> Any:
-        return self.task.remote(self.fn_ref, job)
+        return self.task.remote(self.fn_ref, job, self.threads)
 
     def wait(self, handles: list[Any]) -> list[Any]:
         ready, _ = self.ray.wait(handles, num_returns=1)
@@ -396,6 +426,7 @@ def _run_ray(
     retries: int,
     progress: Callable[[int, int], None] | None,
     on_result: Callable[[int, Any], None] | None,
+    threads: int,
 ) -> list[Any]:
     ray = _import_ray()
     started = False
@@ -422,7 +453,7 @@ def _run_ray(
         started = True
     try:
         in_flight = len(jobs) if address is None or workers is None else workers
-        return _drive(_Ray(ray, fn), jobs, in_flight, retries, progress, on_result)
+        return _drive(_Ray(ray, fn, threads), jobs, in_flight, retries, progress, on_result)
     finally:
         if started:
             ray.shutdown()

@@ -54,11 +54,8 @@ when the marginal likelihood changes s² or the share; the likelihood reads at m
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-from contextlib import contextmanager
 from dataclasses import dataclass, field
-from functools import cache
-from typing import Any, ClassVar
+from typing import ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -69,6 +66,7 @@ from scipy.special import log_ndtr, ndtr
 from etsearch.search.gp_factor import GrowingPosterior
 from etsearch.search.policy import BasePolicy, Decision
 from etsearch.search.returnability import returnable_mask
+from etsearch.threads import limited_threads
 
 __all__ = ["SafeBoPolicy", "budget_gain", "lognormal_ei", "one_blas_thread"]
 
@@ -79,22 +77,11 @@ _S2_GRID = tuple(float(v) for v in np.logspace(np.log10(0.02), 1.0, 8))
 _SHARE_GRID = (0.1, 0.3, 0.6)
 
 
-@cache
-def _blas_controller() -> Any:
-    from threadpoolctl import ThreadpoolController
-
-    return ThreadpoolController()
-
-
-@contextmanager
-def one_blas_thread() -> Iterator[None]:
-    """Run BLAS on one thread while the block runs.
-
-    The k × n solves are small, and on a loaded two-core machine OpenBLAS's threads made one
-    decision 30 times slower (600 ms instead of 20 ms at k = 150, n = 2 185).
-    """
-    with _blas_controller().limit(limits=1, user_api="blas"):
-        yield
+#: The BLAS limit around the k × n solves (:func:`etsearch.threads.limited_threads`, one thread
+#: unless ``ETSEARCH_THREADS`` says otherwise): they are small, and on a loaded two-core machine
+#: OpenBLAS's threads made one decision 30 times slower (600 ms instead of 20 ms at k = 150,
+#: n = 2 185). Kept under this name for the callers that import it from here.
+one_blas_thread = limited_threads
 
 
 def _matern32(r: FloatArray, length: float) -> FloatArray:
