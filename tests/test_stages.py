@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 
 from etsearch.stages import STAGES, StageClock, active_clock, stage
+from etsearch.threads import library_threads
 
 
 def test_stages_cost_nothing_and_record_nothing_without_a_clock() -> None:
@@ -82,6 +83,11 @@ def test_bench_run_times_a_small_mujoco_run_cold_and_warm(tmp_path: Path) -> Non
     # the marker is found and triangulated at every measurement and at the final observation
     assert cold["observe"]["calls"] == cold["estimate"]["calls"] + 1
     assert r["help_cpu_s"] > 0 and isinstance(r["targets"]["help_met"], bool)
+    # The library's thread setting, and the warm run again on one forced thread.
+    assert r["threads"] == library_threads()  # 1 unless ETSEARCH_THREADS is set
+    assert r["warm_one_thread_cpu_s"] > 0 and r["warm_one_thread_s"] > 0
+    assert r["thread_ratio"] == pytest.approx(r["warm_cpu_s"] / r["warm_one_thread_cpu_s"])
+    assert isinstance(r["targets"]["thread_ratio_met"], bool)
     assert list(tmp_path.iterdir()) == []  # nothing written where it ran
     # The bar counts the three timed commands, with an ETA (--progress: stderr is a pipe).
     assert "timed commands (cold run, warm run, --help)" in out.stderr

@@ -8,6 +8,12 @@ goes to a temporary folder, so nothing is written into the checkout.
 
 Wall time and CPU time are both reported: the machines are shared, and CPU time (the child's
 user + system time, all threads) is the steadier figure.
+
+The warm command runs once more with ``OPENBLAS_NUM_THREADS``, ``OMP_NUM_THREADS``,
+``MKL_NUM_THREADS`` and ``ETSEARCH_THREADS`` forced to 1: ``thread_ratio``, the default warm
+run's CPU time over that one's, says what the library's thread setting (``threads``,
+:mod:`etsearch.threads`) costs; a second BLAS thread that spins on a busy machine shows as a
+ratio well above 1.
 """
 
 from __future__ import annotations
@@ -26,14 +32,24 @@ from typing import Any
 
 from etsearch.errors import ExecutorError
 from etsearch.stages import STAGES_FILE_ENV
+from etsearch.threads import BLAS_THREAD_VARIABLES, THREADS_VARIABLE, library_threads
 
-__all__ = ["COLD_TARGET_S", "HELP_TARGET_CPU_S", "WARM_TARGET_S", "RunBench", "bench_run"]
+__all__ = [
+    "COLD_TARGET_S",
+    "HELP_TARGET_CPU_S",
+    "THREAD_RATIO_TARGET",
+    "WARM_TARGET_S",
+    "RunBench",
+    "bench_run",
+]
 
 #: The issue's targets for README command 1 on a 2-core CPU machine, in [s].
 COLD_TARGET_S = 120.0
 WARM_TARGET_S = 45.0
 #: ``etsearch --help`` CPU time target, in [s].
 HELP_TARGET_CPU_S = 0.5
+#: The most the warm run's CPU time may exceed that of the same run on one forced thread.
+THREAD_RATIO_TARGET = 1.1
 
 
 @dataclass(frozen=True)
@@ -60,6 +76,8 @@ class RunBench:
         command: The command line timed (without the output and cache folders).
         cold, warm: The two runs.
         help: ``etsearch --help``.
+        threads: The library's thread count as the runs resolve it (``ETSEARCH_THREADS``).
+        warm_one_thread: The warm run again, every thread variable forced to 1.
     """
 
     scenario: str
@@ -67,12 +85,23 @@ class RunBench:
     cold: ChildRun
     warm: ChildRun
     help: ChildRun
+    threads: int
+    warm_one_thread: ChildRun
+
+    @property
+    def thread_ratio(self) -> float | None:
+        """CPU time of the default warm run over that of the forced one-thread run."""
+        forced = self.warm_one_thread.cpu_s
+        return self.warm.cpu_s / forced if forced else None
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON contract: ``cold_s``, ``warm_s``, ``cpu_s``, ``stages`` (the cold run's).
 
-        Then the warm run's CPU time and stages, ``--help``'s CPU time and the targets.
+        Then the warm run's CPU time and stages, ``--help``'s CPU time and the targets, and
+        last the thread figures: ``threads``, the forced one-thread warm run's wall and CPU time
+        and ``thread_ratio``.
         """
+        ratio = self.thread_ratio
         return {
             "cold_s": self.cold.wall_s,
             "warm_s": self.warm.wall_s,
@@ -89,9 +118,15 @@ class RunBench:
                 "cold_met": self.cold.wall_s <= COLD_TARGET_S,
                 "warm_met": self.warm.wall_s <= WARM_TARGET_S,
                 "help_met": self.help.cpu_s <= HELP_TARGET_CPU_S,
+                "thread_ratio": THREAD_RATIO_TARGET,
+                "thread_ratio_met": ratio is not None and ratio <= THREAD_RATIO_TARGET,
             },
             "scenario": self.scenario,
             "command": self.command,
+            "threads": self.threads,
+            "warm_one_thread_s": self.warm_one_thread.wall_s,
+            "warm_one_thread_cpu_s": self.warm_one_thread.cpu_s,
+            "thread_ratio": ratio,
         }
 
 
@@ -121,7 +156,11 @@ def bench_run(
     *,
     progress: Callable[[str], None] | None = None,
 ) -> RunBench:
-    """Time ``etsearch run SCENARIO`` cold and warm, and ``etsearch --help``.
+    """Time ``etsearch run SCENARIO`` cold and warm (and warm on one forced thread), and ``--help``.
+
+    The runs get this process's environment without the BLAS and OpenMP thread variables (the
+    library's own setting decides, as for a user who sets none); the forced run sets them and
+    ``ETSEARCH_THREADS`` to 1.
 
     Args:
         scenario: A scenario path or bundled name (default: README command 1's ``paper``).
@@ -133,19 +172,26 @@ def bench_run(
 
     Raises:
         ExecutorError: A timed command failed; the message has its last line of stderr.
+        ArgumentError: ``ETSEARCH_THREADS`` is set to a bad value.
     """
+    threads = library_threads()
     base = [sys.executable, "-m", "etsearch"]
     sets = [arg for item in overrides for arg in ("--set", item)]
     with tempfile.TemporaryDirectory(prefix="etsearch-bench-run-") as tmp:
         root = Path(tmp)
         env = {**os.environ, "ETSEARCH_CACHE": str(root / "cache")}
-        env.pop(STAGES_FILE_ENV, None)
+        for name in (STAGES_FILE_ENV, *BLAS_THREAD_VARIABLES):
+            env.pop(name, None)
+        one_thread = {**env, THREADS_VARIABLE: "1"} | dict.fromkeys(BLAS_THREAD_VARIABLES, "1")
         runs: list[ChildRun] = []
         for label in ("cold", "warm"):
             if progress is not None:
                 progress(f"{label} run of etsearch run {scenario}")
             cmd = [*base, "run", scenario, *sets, "--out", str(root / label)]
             runs.append(_timed(cmd, env, root / f"stages-{label}.json"))
+        # The same warm run on one forced thread: part of the warm step for the caller's bar.
+        cmd = [*base, "run", scenario, *sets, "--out", str(root / "warm-one-thread")]
+        forced = _timed(cmd, one_thread, None)
         if progress is not None:
             progress("etsearch --help")
         help_run = _timed([*base, "--help"], env, None)
@@ -155,4 +201,6 @@ def bench_run(
         cold=runs[0],
         warm=runs[1],
         help=help_run,
+        threads=threads,
+        warm_one_thread=forced,
     )

@@ -111,7 +111,7 @@ class InverseDynamics:
 
         self.model = model
         self.threads = library_threads() if threads is None else max(1, threads)
-        self._pool = pin.ModelPool(model, threads)
+        self._pool = pin.ModelPool(model, self.threads)
 
     def torques(self, q: FloatArray, qd: FloatArray, qdd: FloatArray) -> FloatArray:
         """Inverse dynamics u = rnea(q, q̇, q̈) for a batch.
