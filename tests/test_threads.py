@@ -155,6 +155,13 @@ def test_a_local_worker_gets_the_callers_setting(monkeypatch: pytest.MonkeyPatch
     assert all(set(r) == {2} for r in results), results
 
 
+@pytest.mark.slow
+def test_a_ray_task_runs_blas_on_the_callers_setting(no_thread_setting: None) -> None:
+    pytest.importorskip("ray")
+    results = run_tasks(blas_threads, [0, 1], executor="ray", workers=1)
+    assert all(r and set(r) == {1} for r in results), results
+
+
 def test_inline_jobs_run_under_the_limit(no_thread_setting: None) -> None:
     assert set(run_tasks(blas_threads, [0], executor="local", workers=1)[0]) == {1}
 
