@@ -36,6 +36,21 @@ def blas_threads(job: int) -> list[int]:
     return [int(p["num_threads"]) for p in threadpool_info() if p["user_api"] == "blas"]
 
 
+_MOVES = np.array([[0.0] * 6, [0.3, 0, 0, 0, 0, 0], [0, -0.2, 0, 0, 0, 0.4]])
+
+
+def energy_bytes(threads: int) -> bytes:
+    """The energies of three moves on ``threads`` threads (BLAS, OpenMP and Pinocchio), as bytes."""
+    os.environ[THREADS_VARIABLE] = str(threads)
+    model = energy_module.EnergyModel()
+    if model.threads_used != threads:
+        raise AssertionError(f"Pinocchio on {model.threads_used} threads, not {threads}")
+    with limited_threads() as n:
+        if n != threads:
+            raise AssertionError(f"limit {n}, not {threads}")
+    return model.energies(_MOVES[0], _MOVES).energy_J.tobytes()
+
+
 def _clean_env(**extra: str) -> dict[str, str]:
     """This environment without any thread variable, plus ``extra``."""
     env = {
@@ -187,12 +202,9 @@ def test_pinocchio_gets_the_thread_count(
     assert energy_module.EnergyModel(threads=1).threads_used == 1
 
 
-def test_energies_run_under_the_limit_and_give_the_same_bits(
+def test_energies_run_under_the_limit(
     monkeypatch: pytest.MonkeyPatch, no_thread_setting: None
 ) -> None:
-    model = energy_module.EnergyModel(threads=1)
-    q = np.zeros((3, 6))
-    q[1, 0], q[2, 1] = 0.3, -0.2
     entered: list[int] = []
     real = energy_module.limited_threads
 
@@ -203,12 +215,16 @@ def test_energies_run_under_the_limit_and_give_the_same_bits(
             yield n
 
     monkeypatch.setattr(energy_module, "limited_threads", spy)
-    one = model.energies(q[0], q).energy_J
+    energy_module.EnergyModel().energies(_MOVES[0], _MOVES)
     assert entered == [1]
-    monkeypatch.setenv(THREADS_VARIABLE, "2")
-    two = energy_module.EnergyModel(threads=2).energies(q[0], q).energy_J
-    assert entered == [1, 2]
-    assert one.tobytes() == two.tobytes()
+
+
+@pytest.mark.skipif((os.cpu_count() or 1) < 2, reason="needs two cores")
+def test_energies_are_the_same_bits_on_one_thread_and_on_two() -> None:
+    # Each count in its own worker process: threads left spinning after a two-thread call would
+    # bill their CPU time to the tests that run after it in this one.
+    one, two = run_tasks(energy_bytes, [1, 2], executor="local", workers=2)
+    assert one == two
 
 
 # --- bench run's figures ------------------------------------------------------------------------
