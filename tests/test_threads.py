@@ -250,3 +250,23 @@ def test_bench_run_adds_threads_and_the_thread_ratio_after_the_contract_keys() -
     assert d["thread_ratio"] == pytest.approx(4.0 / 3.9)
     assert d["targets"]["thread_ratio"] == THREAD_RATIO_TARGET
     assert d["targets"]["thread_ratio_met"] is True
+
+
+def test_noise_estimates_run_under_the_limit(
+    monkeypatch: pytest.MonkeyPatch, no_thread_setting: None
+) -> None:
+    import etsearch.vision.noise as noise_module
+
+    entered: list[int] = []
+    real = noise_module.limited_threads
+
+    @contextmanager
+    def spy(threads: int | None = None) -> Iterator[int]:
+        with real(threads) as n:
+            entered.append(n)
+            yield n
+
+    monkeypatch.setattr(noise_module, "limited_threads", spy)
+    image = np.random.default_rng(0).normal(128.0, 5.0, (64, 64)).clip(0, 255).astype(np.uint8)
+    noise_module.estimate_sigma(image, "liu2013")
+    assert entered == [1]

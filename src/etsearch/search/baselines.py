@@ -35,7 +35,8 @@ from etsearch.dynamics.energy_rows import EnergyRows
 from etsearch.errors import ArgumentError
 from etsearch.search.gp_factor import GrowingPosterior
 from etsearch.search.policy import BasePolicy, Decision, PaperPolicy
-from etsearch.search.safe_bo import SafeBoPolicy, one_blas_thread
+from etsearch.search.safe_bo import SafeBoPolicy
+from etsearch.threads import limited_threads
 
 __all__ = [
     "POLICIES",
@@ -278,7 +279,7 @@ class GpEiPolicy(BasePolicy):
         """
         if self._kernel is None or not self.explored:
             return None
-        with one_blas_thread():
+        with limited_threads():
             return self._predict(*self._data())[0]
 
     def decide(self, current: int, energy_left: float) -> Decision:
@@ -287,7 +288,7 @@ class GpEiPolicy(BasePolicy):
         cand = _unexplored(self, mask)
         if cand.size == 0:
             return self.finish(current, energy_left)
-        with one_blas_thread():
+        with limited_threads():
             mean, sd_all = self._fit()
         mu, sd = mean[cand], np.maximum(sd_all[cand], 1e-12)
         best = min(self.final_candidates().values())

@@ -68,20 +68,13 @@ from etsearch.search.policy import BasePolicy, Decision
 from etsearch.search.returnability import returnable_mask
 from etsearch.threads import limited_threads
 
-__all__ = ["SafeBoPolicy", "budget_gain", "lognormal_ei", "one_blas_thread"]
+__all__ = ["SafeBoPolicy", "budget_gain", "lognormal_ei"]
 
 FloatArray = NDArray[np.float64]
 
 #: The marginal-likelihood grid: prior variance of ln N, and its share in the well term.
 _S2_GRID = tuple(float(v) for v in np.logspace(np.log10(0.02), 1.0, 8))
 _SHARE_GRID = (0.1, 0.3, 0.6)
-
-
-#: The BLAS limit around the k × n solves (:func:`etsearch.threads.limited_threads`, one thread
-#: unless ``ETSEARCH_THREADS`` says otherwise): they are small, and on a loaded two-core machine
-#: OpenBLAS's threads made one decision 30 times slower (600 ms instead of 20 ms at k = 150,
-#: n = 2 185). Kept under this name for the callers that import it from here.
-one_blas_thread = limited_threads
 
 
 def _matern32(r: FloatArray, length: float) -> FloatArray:
@@ -278,7 +271,9 @@ class SafeBoPolicy(BasePolicy):
 
     def decide(self, current: int, energy_left: float) -> Decision:
         """The candidate of largest EI_N − λ ΔE in the returnable set, or the way home."""
-        with one_blas_thread():
+        # the k × n solves are small: on a loaded two-core machine OpenBLAS's second thread made
+        # one decision 30 times slower (600 ms instead of 20 ms at k = 150, n = 2 185)
+        with limited_threads():
             return self._decide(current, energy_left)
 
     def _decide(self, current: int, energy_left: float) -> Decision:
@@ -359,7 +354,7 @@ class SafeBoPolicy(BasePolicy):
         base = super().finish(current, energy_left)
         if not self.explored:
             return base
-        with one_blas_thread():
+        with limited_threads():
             mean, _ = self.posterior()
         target = self._incumbent(mean)
         home = self.home()

@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 
 from etsearch.choices import Channel, EstimatorName
 from etsearch.errors import ImageError
+from etsearch.threads import limited_threads
 from etsearch.vision.noise._types import NoiseEstimate
 from etsearch.vision.noise.channels import CHANNELS, GREY_WEIGHTS, to_channel
 from etsearch.vision.noise.chen2015 import chen2015
@@ -95,4 +96,7 @@ def estimate_sigma(
         raise ImageError(
             f"estimator {estimator!r} is unknown; choose one of {', '.join(ESTIMATOR_NAMES)}"
         )
-    return ESTIMATORS[EstimatorName(estimator)](image, second, channel=channel)
+    # on the library's thread count (etsearch.threads): liu2013's PCA is BLAS work, and a second
+    # OpenBLAS thread spins on a busy machine (0.22–9.7 s a 1080p frame instead of 55–65 ms)
+    with limited_threads():
+        return ESTIMATORS[EstimatorName(estimator)](image, second, channel=channel)
