@@ -5,18 +5,9 @@ controller to the delayed reference (45) (:mod:`etsearch.dynamics.trajectory`). 
 joint torque is inverse dynamics, u = M(q) v + H(q, q̇) = ``pinocchio.rnea(q, q̇, q̈)`` (eq. 31,
 erratum 6), evaluated in batches with ``pinocchio.rneaInParallel`` on the same MJCF model as MuJoCo.
 
-Two motor models turn u into electrical power V·I (see ``docs/energy.md``):
-
-``physical`` (default, used for budgets)
-    A current-controlled drive. The motor shaft turns at ω = r q̇ and must deliver
-    τ_m = J_m r q̈ + B_m r q̇ + u / r (its own inertia and damping on the motor side, the load
-    through an ideal gear), so I = τ_m / K_m and V = R I + L dI/dt + K_b ω (erratum 7). The
-    inductive term's energy telescopes to ½ L I² on any grid, so no ODE is stepped.
-``paper``
-    Eqs. (27)–(30) exactly as printed: V = (r R / K_m) u and (L s + R) I = V − (K_b / r) s q.
-    The current ODE is solved exactly for a piecewise-linear input on the sample grid
-    (exponential integrator), starting from the steady state, not by explicit Euler across
-    L/R = 3.3 ms. Its magnitudes are not physical (erratum 7); it is kept for comparison.
+Two motor models turn u into electrical power V·I, ``physical`` (the default, used for budgets)
+and ``paper`` (eqs. (27)–(30) as printed): :mod:`etsearch.dynamics.motor_power` describes both
+(and ``docs/energy.md``).
 
 By default only drawn power counts (P > 0, joint by joint); ``regeneration=True`` integrates the
 signed power. ``gravity="balanced"`` removes the static gravity load from u (a balancer carries
