@@ -88,6 +88,8 @@ def test_bench_run_times_a_small_mujoco_run_cold_and_warm(tmp_path: Path) -> Non
     assert r["warm_one_thread_cpu_s"] > 0 and r["warm_one_thread_s"] > 0
     assert r["thread_ratio"] == pytest.approx(r["warm_cpu_s"] / r["warm_one_thread_cpu_s"])
     assert isinstance(r["targets"]["thread_ratio_met"], bool)
+    # the largest child's peak resident set, in MB: a MuJoCo run holds well over 100 MB
+    assert list(r)[-1] == "peak_rss_mb" and 100.0 < r["peak_rss_mb"] < 64 * 1024
     assert list(tmp_path.iterdir()) == []  # nothing written where it ran
     # The bar counts the three timed commands, with an ETA (--progress: stderr is a pipe).
     assert "timed commands (cold run, warm run, --help)" in out.stderr

@@ -8,6 +8,7 @@ import subprocess
 import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -250,6 +251,17 @@ def test_bench_run_adds_threads_and_the_thread_ratio_after_the_contract_keys() -
     assert d["thread_ratio"] == pytest.approx(4.0 / 3.9)
     assert d["targets"]["thread_ratio"] == THREAD_RATIO_TARGET
     assert d["targets"]["thread_ratio_met"] is True
+    assert d["peak_rss_mb"] == 0.0 and list(d)[-1] == "peak_rss_mb"  # added after the others
+    assert replace(bench, peak_rss_mb=512.5).to_dict()["peak_rss_mb"] == 512.5
+
+
+def test_child_peak_rss_is_the_largest_waited_for_child_in_mb() -> None:
+    from etsearch.bench.run_job import _child_peak_rss_mb
+
+    # a child that touches 150 MiB: the children's peak is at least that (in MB of 2**20 bytes)
+    code = "b = bytearray(150 * 2**20); b[::4096] = b'x' * len(b[::4096])"
+    subprocess.run([sys.executable, "-c", code], check=True)
+    assert 150.0 <= _child_peak_rss_mb() < 64 * 1024
 
 
 def test_noise_estimates_run_under_the_limit(

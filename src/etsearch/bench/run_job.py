@@ -7,7 +7,9 @@ stages (:mod:`etsearch.stages`) and writes them to a file the benchmark reads ba
 goes to a temporary folder, so nothing is written into the checkout.
 
 Wall time and CPU time are both reported: the machines are shared, and CPU time (the child's
-user + system time, all threads) is the steadier figure.
+user + system time, all threads) is the steadier figure. ``peak_rss_mb`` is the largest child's
+maximum resident set (``getrusage(RUSAGE_CHILDREN).ru_maxrss``, the maximum over the waited-for
+children), in [MB] of 2**20 bytes.
 
 The warm command runs once more with ``OPENBLAS_NUM_THREADS``, ``OMP_NUM_THREADS``,
 ``MKL_NUM_THREADS`` and ``ETSEARCH_THREADS`` forced to 1: ``thread_ratio``, the default warm
@@ -78,6 +80,7 @@ class RunBench:
         help: ``etsearch --help``.
         threads: The library's thread count as the runs resolve it (``ETSEARCH_THREADS``).
         warm_one_thread: The warm run again, every thread variable forced to 1.
+        peak_rss_mb: The largest maximum resident set of a timed child, in [MB] (2**20 bytes).
     """
 
     scenario: str
@@ -87,6 +90,7 @@ class RunBench:
     help: ChildRun
     threads: int
     warm_one_thread: ChildRun
+    peak_rss_mb: float = 0.0
 
     @property
     def thread_ratio(self) -> float | None:
@@ -98,8 +102,8 @@ class RunBench:
         """The JSON contract: ``cold_s``, ``warm_s``, ``cpu_s``, ``stages`` (the cold run's).
 
         Then the warm run's CPU time and stages, ``--help``'s CPU time and the targets, and
-        last the thread figures: ``threads``, the forced one-thread warm run's wall and CPU time
-        and ``thread_ratio``.
+        the thread figures: ``threads``, the forced one-thread warm run's wall and CPU time
+        and ``thread_ratio``; last ``peak_rss_mb``.
         """
         ratio = self.thread_ratio
         return {
@@ -127,7 +131,13 @@ class RunBench:
             "warm_one_thread_s": self.warm_one_thread.wall_s,
             "warm_one_thread_cpu_s": self.warm_one_thread.cpu_s,
             "thread_ratio": ratio,
+            "peak_rss_mb": self.peak_rss_mb,
         }
+
+
+def _child_peak_rss_mb() -> float:
+    """The largest maximum resident set of the children waited for so far, in [MB]."""
+    return resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0  # KiB on Linux
 
 
 def _child_cpu_s() -> float:
@@ -203,4 +213,5 @@ def bench_run(
         help=help_run,
         threads=threads,
         warm_one_thread=forced,
+        peak_rss_mb=_child_peak_rss_mb(),
     )

@@ -313,8 +313,9 @@ def bench_run_cmd(
     """Time `etsearch run FILE` from an empty cache and again warm, stage by stage.
 
     Prints cold_s, warm_s, cpu_s and stages (setup, energy, moves, render, sensor, estimate,
-    observe, truth, plots; wall and CPU seconds each), and the CPU time of `etsearch --help`.
-    The runs write into a temporary folder and a temporary cache, never into the checkout.
+    observe, truth, plots; wall and CPU seconds each), the CPU time of `etsearch --help`, and
+    peak_rss_mb, the largest child's maximum resident set in MB. The runs write into a
+    temporary folder and a temporary cache, never into the checkout.
 
     Example: etsearch bench run paper --json
     """

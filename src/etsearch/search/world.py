@@ -65,7 +65,9 @@ class Measurement:
         sigma_estimate: The estimator's σ̂ of the frame(s), in [DN] on the 0–255 scale
             (rendered worlds); None where no frame is rendered.
         sigma_true: The noise model's expected σ of those frames, same units; None likewise.
-        frames: The frames themselves (rendered worlds), else None.
+        frames: The frames themselves, where a consumer asked the rendering world to keep
+            them (:meth:`etsearch.sim.world.MujocoWorld.keep_frames`), else None: the pixel
+            arrays are dropped once the summary is computed.
         summary: The numbers of the frames (the ``frames`` entries of ``result.json``), else
             None.
         fit: Whether the node may be the final node (False where the marker is not

@@ -24,12 +24,18 @@ is rendered only around the marker (:attr:`FrameTaker.window_eyes`).
 streams of their own (seeded by the scenario's seed and the node), so they never change the
 measurement stream: with ``objective: sigma`` a run at nodes where the marker is observable
 decides as before.
+
+The pixel arrays are not kept: once a measurement's summary is computed, :attr:`Measurement.frames`
+is None in what :meth:`MujocoWorld.measure` returns and in :attr:`MujocoWorld.measurements` (a
+1080p stereo pair is about 12 MB a node). A consumer that reads them (the Rerun recording) asks
+with :meth:`MujocoWorld.keep_frames`: the newest measurements then keep theirs.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import replace
 
 import mujoco
 import numpy as np
@@ -38,6 +44,7 @@ from numpy.typing import NDArray
 from etsearch.choices import Gravity, NoiseSource, Objective
 from etsearch.config.scenario import MismatchConfig, Scenario
 from etsearch.dynamics.energy_rows import EnergyRows
+from etsearch.errors import ArgumentError
 from etsearch.robot.arms import load_arm_pinocchio
 from etsearch.robot.motors import MotorParameters
 from etsearch.search.observation import FinalObservation, FrameSummary
@@ -180,6 +187,7 @@ class MujocoWorld:
         self.seed = int(scenario.seed)
         self._moves: list[MeasuredMove] = []
         self._measurements: list[Measurement] = []
+        self._frames_kept = 0
 
     @property
     def moves(self) -> Sequence[MeasuredMove]:
@@ -188,8 +196,44 @@ class MujocoWorld:
 
     @property
     def measurements(self) -> Sequence[Measurement]:
-        """Every measurement so far, in order (with its frames and their summary)."""
+        """Every measurement so far, in order, with its summary.
+
+        Only the newest :attr:`frames_kept` of them keep their frames; the others have
+        ``frames`` None.
+        """
         return self._measurements
+
+    @property
+    def frames_kept(self) -> int:
+        """How many of the newest measurements keep their frames (0 by default)."""
+        return self._frames_kept
+
+    def keep_frames(self, count: int = 1) -> None:
+        """Keep the frames of the newest ``count`` measurements from now on.
+
+        A consumer that reads the frames after :meth:`measure` returns asks for them here (the
+        Rerun recorder asks for 1: it logs the newest frames at every visit). Asking never
+        lowers what another consumer asked for.
+
+        Args:
+            count: Measurements whose frames stay, >= 0.
+
+        Raises:
+            ArgumentError: ``count`` is negative.
+        """
+        if count < 0:
+            raise ArgumentError(f"keep_frames count must be >= 0, got {count}")
+        self._frames_kept = max(self._frames_kept, int(count))
+
+    def _remember(self, measurement: Measurement) -> Measurement:
+        """Add ``measurement`` to the history; drop frames beyond the newest kept ones."""
+        if self._frames_kept == 0:
+            measurement = replace(measurement, frames=None)
+        self._measurements.append(measurement)
+        old = len(self._measurements) - 1 - self._frames_kept
+        if old >= 0 and self._measurements[old].frames is not None:
+            self._measurements[old] = replace(self._measurements[old], frames=None)
+        return measurement
 
     def close(self) -> None:
         """Free the renderer."""
@@ -250,8 +294,7 @@ class MujocoWorld:
             summary=FrameSummary.from_dict(summary),
             fit=bool(seen.observable) or not self.final_needs_marker,
         )
-        self._measurements.append(measurement)
-        return measurement
+        return self._remember(measurement)
 
     def observe_final(self, node: int, n_frames: float) -> FinalObservation:
         """The marker at the final node after averaging its N frames (``final_observation``).
