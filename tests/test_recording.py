@@ -515,6 +515,41 @@ def test_mujoco_backend_two_moves_then_interrupted(tmp_path: Path) -> None:
         assert sum(c["batch"].num_rows for c in points) == sum(seen)
 
 
+def test_mujoco_recording_keeps_the_newest_frames_only(tmp_path: Path) -> None:
+    from etsearch.sim.world import MujocoWorld
+    from etsearch.viz.rerun_images import encode_frame
+
+    path = tmp_path / "kept.rrd"
+    scenario = _scenario()
+    setup = _setup()
+    field_ = analytic_world(scenario, setup).field
+    world = MujocoWorld(scenario, setup.positions, setup.configurations, setup.rows, field_)
+    assert world.frames_kept == 0  # a run without a recording keeps no frames
+    recorder = RerunRecorder(path)
+    with pytest.raises(KeyboardInterrupt):
+        run_search(scenario, setup=setup, world=world, observer=_Tee(recorder, 1))
+    assert world.frames_kept == 1  # the recorder asked for the newest measurement's frames
+    *older, newest = world.measurements
+    assert older and all(m.frames is None and m.summary is not None for m in older)
+    frames = newest.frames
+    assert frames is not None
+    ent = _read(path)
+    for side in ("left", "right"):
+        noisy = ent[f"/world/camera/{side}/noisy"]
+        np.testing.assert_array_equal(_times(noisy, "iteration"), [0, 1])
+        blobs = [
+            bytes(b)
+            for c in noisy
+            if "EncodedImage:blob" in c["columns"]
+            for row in c["batch"].column("EncodedImage:blob").to_pylist()
+            for b in row
+        ]
+        jpeg, _ = encode_frame(
+            np.asarray(frames.noisy[side]), recorder.image_width, recorder.jpeg_quality
+        )
+        assert blobs[-1] == bytes(jpeg)  # the last image logged is the kept frame
+
+
 # --- the scene logger on every geom type --------------------------------------------------------
 
 _MJCF = """

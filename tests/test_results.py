@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from collections.abc import Mapping
 from functools import cache
 
 import numpy as np
@@ -87,6 +88,7 @@ def test_mujoco_world_returns_typed_results() -> None:
     field = analytic_world(scenario, setup).field  # type: ignore[arg-type]
     world = MujocoWorld(scenario, setup.positions, setup.configurations, setup.rows, field)  # type: ignore[arg-type]
     try:
+        world.keep_frames()  # the frames are dropped unless a consumer asks for them
         world.begin(0)
         m = world.measure(0, np.random.default_rng(1))
         assert isinstance(m, Measurement) and m.frames is not None and m.node == 0
@@ -103,6 +105,57 @@ def test_mujoco_world_returns_typed_results() -> None:
         assert sim.energy_ratio == pytest.approx(sim.energy_measured_J / sim.energy_model_J)
         assert sim.trajectory_q.shape[1] == 6 and sim.trajectory_t.size == sim.trajectory_q.shape[0]
         assert sim.sim_time_s == pytest.approx(sim.settling_s + sim.dwell_s)
+    finally:
+        world.close()
+
+
+def _pixels(value: object) -> list[str]:
+    """Where ``value`` (a measurement and what it holds) keeps an image array (ndim >= 2)."""
+    found: list[str] = []
+    stack: list[tuple[str, object]] = [("measurement", value)]
+    while stack:
+        name, item = stack.pop()
+        if isinstance(item, np.ndarray):
+            if item.ndim >= 2:
+                found.append(name)
+        elif isinstance(item, Mapping):
+            stack += [(f"{name}[{k!r}]", v) for k, v in item.items()]
+        elif isinstance(item, (list, tuple)):
+            stack += [(f"{name}[{i}]", v) for i, v in enumerate(item)]
+        elif dataclasses.is_dataclass(item) and not isinstance(item, type):
+            stack += [(f"{name}.{f.name}", getattr(item, f.name)) for f in dataclasses.fields(item)]
+    return found
+
+
+def test_mujoco_run_keeps_no_frames_unless_asked() -> None:
+    from etsearch.sim.world import MujocoWorld
+
+    scenario = load_scenario(
+        scenario_path("paper_fig22"),
+        ["space.grid_resolution=0.06", "energy.e_bound=6e6", "policy.max_iterations=2"],
+    )
+    setup = setup_search(scenario)
+    field = analytic_world(scenario, setup).field
+    world = MujocoWorld(scenario, setup.positions, setup.configurations, setup.rows, field)  # type: ignore[arg-type]
+    try:
+        result = run_search(scenario, setup=setup, world=world)
+        assert len(world.measurements) >= 2 and world.frames_kept == 0
+        for m in world.measurements:  # the typed summaries stay, the pixel arrays do not
+            assert m.frames is None and m.summary is not None and m.sigma_estimate is not None
+            assert "marker_detected" in m.summary and _pixels(m) == []
+        assert result.final_observation is not None
+        # asked for, the newest measurement keeps its frames; older ones drop theirs
+        world.keep_frames(1)
+        first = world.measure(result.final_node, np.random.default_rng(1))
+        assert first.frames is not None and _pixels(world.measurements[-1])
+        second = world.measure(result.final_node, np.random.default_rng(2))
+        assert world.measurements[-1] is second and second.frames is not None
+        assert world.measurements[-2].frames is None and _pixels(world.measurements[-2]) == []
+        assert world.measurements[-2].summary == first.summary
+        world.keep_frames(0)  # asking never lowers what another consumer asked for
+        assert world.frames_kept == 1
+        with pytest.raises(EtsearchError, match="keep_frames count must be >= 0"):
+            world.keep_frames(-1)
     finally:
         world.close()
 
