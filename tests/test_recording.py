@@ -293,6 +293,9 @@ class _FramedWorld:
     def close(self) -> None:
         pass
 
+    def keep_frames(self, count: int = 1) -> None:
+        del count
+
     def observe_final(self, node: int, n_frames: float) -> None:
         del node, n_frames
 

@@ -170,6 +170,14 @@ class World(Protocol):
         """Move the camera from ``source`` to ``target``; what it cost (energy in [J])."""
         ...
 
+    def keep_frames(self, count: int = 1) -> None:
+        """Keep the pixels of the newest ``count`` measurements (a recording reads them).
+
+        A rendering world drops a measurement's frames once its summary is computed
+        (:meth:`etsearch.sim.world.MujocoWorld.keep_frames`); a world without frames ignores it.
+        """
+        ...
+
     def observe_final(self, node: int, n_frames: float) -> FinalObservation | None:
         """The marker at the final ``node`` after averaging its ``n_frames`` frames.
 
@@ -245,6 +253,10 @@ class AnalyticWorld:
     def move(self, source: int, target: int) -> MoveOutcome:
         """The move at the model's price: energy debited = model energy, in [J]."""
         return MoveOutcome(energy_J=float(self.rows.row(source)[target]))
+
+    def keep_frames(self, count: int = 1) -> None:
+        """Nothing to keep: the analytic world renders no frame."""
+        del count
 
     def observe_final(self, node: int, n_frames: float) -> None:
         """None: the analytic world renders no frame to observe the marker in."""

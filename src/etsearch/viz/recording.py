@@ -204,9 +204,7 @@ class RerunRecorder:
         if frames is not None and hasattr(frames, "rendered_eyes"):
             # show both eyes; each eye has its own noise stream, so the run does not change
             frames.rendered_eyes = ("left", "right")
-        keep_frames = getattr(world, "keep_frames", None)
-        if callable(keep_frames):  # a world that drops its frames: keep the newest (per visit)
-            keep_frames(1)
+        world.keep_frames(1)  # a world that drops its frames keeps the newest (read per visit)
         rec.send_recording_name(f"{scenario.name} seed {scenario.seed} ({self._backend})")
         return rec
 
