@@ -138,9 +138,11 @@ def test_the_mujoco_world_observes_the_marker_and_can_aim_at_a_precision() -> No
     sets = [*SMALL, "space.grid_resolution=0.16", "noise.precision_repeats=8"]
     results = {}
     cases = {
-        "sigma": ["noise.objective=sigma"],  # the paper's N, the default
+        # the paper's N, the default; the node's precision measured too, when asked
+        "sigma": ["noise.objective=sigma", "noise.node_precision=true"],
         "precision": ["noise.objective=precision"],
         "reject": ["noise.objective=sigma", "noise.reject_unobservable=true"],
+        "bare": ["noise.objective=sigma"],  # by default no precision captures at the node
     }
     for objective, extra in cases.items():
         scenario = load_scenario(CELL, [*sets, *extra])
@@ -176,10 +178,17 @@ def test_the_mujoco_world_observes_the_marker_and_can_aim_at_a_precision() -> No
         assert h["marker_position"] is None and "min_area_px" in h["marker_reason"]
         # the paper's N from σ̂ alone under sigma (the default); never a valid final node under
         # precision, or under sigma with reject_unobservable
-        assert (h["N_sigma"] if objective == "sigma" else 1.0e4) == hidden.N
+        assert (h["N_sigma"] if objective in ("sigma", "bare") else 1.0e4) == hidden.N
         assert h["N_sigma"] < 1.0e4
     # four averaged frames: about half the single-frame spread
     assert final["precision_m"] < s["precision_m"]
+    # not asked: the same σ̂, N and sighting, and no precision captures at the node
+    bare, bare_final, _ = results["bare"]
+    b = dict(bare.summary or {})
+    assert b["precision_m"] is None and b["precision_detected"] is None
+    assert b["N_precision"] is None and bare.N == sigma.N
+    assert b["marker_error_m"] == s["marker_error_m"] and b["sigma_estimate"] == s["sigma_estimate"]
+    assert bare_final == final  # the final observation always measures its precision
 
 
 def frames_needed_m(precision_m: float, target_m: float) -> float:

@@ -89,6 +89,10 @@ class NoiseConfig(Section):
         precision_target_m: The 3D precision the averaged frames must reach, in [m], > 0
             (``objective: precision``).
         precision_repeats: Independent captures per measured node for its precision, >= 2.
+        node_precision: Also measure ``precision_m`` at every measured node under
+            ``objective: sigma``, where no decision reads it (it is always measured under
+            ``objective: precision`` and at the final node). Off by default: the captures
+            cost about a sixth of a measurement's CPU; a node's ``precision_m`` is then null.
         unobservable_N: N given to a node where the marker is not observable (MuJoCo backend):
             no precision reaches a target there, and it is not a valid final node, >= 1.
         reject_unobservable: Under ``objective: sigma``, also give an unobservable node
@@ -116,6 +120,7 @@ class NoiseConfig(Section):
     objective: Objective = Objective.SIGMA
     precision_target_m: Annotated[float, Field(gt=0.0, le=1.0)] = 0.002
     precision_repeats: Annotated[int, Field(ge=2, le=1000)] = 16
+    node_precision: bool = False
     unobservable_N: Annotated[float, Field(ge=1.0)] = 1.0e4
     reject_unobservable: bool = False
     final_needs_marker: bool = True

@@ -67,9 +67,12 @@ class FrameSummary(_JsonView):
         marker_reason, marker_eyes: The marker, as the sighting's summary gives it
             (:mod:`etsearch.sim.observe`).
         saturated_fraction: Per eye: the saturated fractions of the frame and marker region.
-        precision_m: The marker's precision there, in [m] (None when not observable).
-        precision_detected: Captures of the precision measurement that found the marker.
-        N_sigma, N_precision: N from σ̂ and from the precision target.
+        precision_m: The marker's precision there, in [m] (None when not observable, or not
+            measured: under ``objective: sigma`` only with ``noise.node_precision``).
+        precision_detected: Captures of the precision measurement that found the marker
+            (None when not measured).
+        N_sigma, N_precision: N from σ̂ and from the precision target (None when the
+            precision was not measured).
         objective: The objective N is measured for (``noise.objective``).
     """
 
@@ -93,7 +96,7 @@ class FrameSummary(_JsonView):
     precision_m: float | None
     precision_detected: Any
     N_sigma: float
-    N_precision: float
+    N_precision: float | None
     objective: str
     exposure: Mapping[str, Mapping[str, Any]] | None = None
 

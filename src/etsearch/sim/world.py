@@ -181,6 +181,9 @@ class MujocoWorld:
         self.objective = Objective(noise.objective)
         self.precision_target_m = float(noise.precision_target_m)
         self.precision_repeats = int(noise.precision_repeats)
+        #: Whether every measurement takes the precision captures (a decision reads them only
+        #: under ``objective: precision``; ``noise.node_precision`` asks for them anyway).
+        self.node_precision = self.objective == Objective.PRECISION or bool(noise.node_precision)
         self.unobservable_N = float(noise.unobservable_N)
         self.reject_unobservable = bool(noise.reject_unobservable)
         self.final_needs_marker = bool(noise.final_needs_marker)
@@ -255,16 +258,20 @@ class MujocoWorld:
         offsets = {eye: frames.offset(eye) for eye in frames.noisy}
         with stage("observe"):
             seen = self.observer.observe(data, frames.noisy, windows, offsets)
-            meter = MarkerPrecision(self.frames, self.observer, data, frames.clean, offsets)
-            point, _ = meter.measure(1, self.precision_repeats, self._stream(node, 22))
-        precision = point.precision_m if seen.observable else math.nan
-        n_precision = (
-            float(frames_needed(precision, self.precision_target_m))
-            if math.isfinite(precision) and precision > 0.0
-            else self.unobservable_N
-        )
+            detected: float | None = None
+            precision = math.nan
+            if self.node_precision:
+                meter = MarkerPrecision(self.frames, self.observer, data, frames.clean, offsets)
+                point, _ = meter.measure(1, self.precision_repeats, self._stream(node, 22))
+                detected = point.detected
+                precision = point.precision_m if seen.observable else math.nan
+        n_precision: float | None = None
+        if math.isfinite(precision) and precision > 0.0:
+            n_precision = float(frames_needed(precision, self.precision_target_m))
+        elif self.node_precision:
+            n_precision = self.unobservable_N
         if self.objective == Objective.PRECISION:
-            n = n_precision
+            n = self.unobservable_N if n_precision is None else n_precision
         elif not seen.observable and self.reject_unobservable:
             n = self.unobservable_N  # the marker cannot be found here: not a valid final node
         else:
@@ -280,7 +287,7 @@ class MujocoWorld:
         }
         summary |= {
             "precision_m": None if math.isnan(precision) else precision,
-            "precision_detected": point.detected,
+            "precision_detected": detected,
             "N_sigma": frames.N,
             "N_precision": n_precision,
             "objective": self.objective,
