@@ -334,3 +334,42 @@ def bench_run_cmd(
         result = bench_run(file, set_ or (), progress=next_command)
         update("timed commands (cold run, warm run, --help)", 3, 3)
     print_figures(result.to_dict(), as_json)
+
+
+@bench_app.command("render")
+def bench_render_cmd(
+    file: Annotated[
+        str, typer.Argument(help="Scenario path or bundled name (default: cell_lighting).")
+    ] = "cell_lighting",
+    every: Annotated[
+        int, typer.Option("--every", help="Measure every K-th realistic node (default 1: all).")
+    ] = 1,
+    variant: Annotated[
+        list[str] | None,
+        typer.Option("--variant", help="Only this variant (repeatable); default is always run."),
+    ] = None,
+    set_: SetOption = None,
+    as_json: JsonOption = False,
+) -> None:
+    """Rendering choices measured: each variant's cost and its effect on the σ_true ranking.
+
+    Variants: floor reflection off, shadow maps of 512², 256² and 2048², the estimator's frame at
+    full, half and quarter resolution. Each takes the loop's measurement at the same nodes with
+    the same noise and is compared with the scenario as it is: render and measurement CPU per
+    node, Spearman ρ of σ_true and σ̂ against the default's σ_true, the nodes whose true N
+    changed, and whether the least-σ node is the same (adoptable: ρ ≥ 0.99 and the same node).
+
+    Example: etsearch bench render cell_lighting --every 4 --json
+    """
+    from etsearch.bench.render import bench_render
+
+    load(file, set_)
+    with stage_progress() as update:
+        result = bench_render(
+            file,
+            set_ or (),
+            every=every,
+            variants=variant,
+            progress=lambda name, done, total: update(f"render variants ({name})", done, total),
+        )
+    print_figures(result.to_dict(), as_json)

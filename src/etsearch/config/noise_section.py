@@ -4,14 +4,18 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from pydantic import Field
+from pydantic import Field, field_validator
 
 from etsearch.choices import Channel, EstimatorName, MeasuredEye, NoiseSource, Objective
 from etsearch.config.noise_fields import FieldConfig, GaussiansField
 from etsearch.config.section import Section
 from etsearch.vision.sensor import Interferer, Sensor, SensorParameters
 
-__all__ = ["InterfererConfig", "NoiseConfig", "SensorConfig"]
+__all__ = ["ESTIMATOR_SCALES", "InterfererConfig", "NoiseConfig", "SensorConfig"]
+
+#: The fractions of the resolution the estimator's frame may be rendered at
+#: (``noise.estimator_scale``).
+ESTIMATOR_SCALES: tuple[float, ...] = (1.0, 0.5, 0.25)
 
 
 class SensorConfig(SensorParameters):
@@ -76,6 +80,10 @@ class NoiseConfig(Section):
             node is within this relative margin of the smallest true N, >= 0.
         estimator: The estimator the MuJoCo backend runs on every frame
             (:mod:`etsearch.vision.noise`).
+        estimator_scale: The measured eye's frame that the estimator reads is rendered at this
+            fraction of ``robot.resolution`` (MuJoCo backend): 1 (the whole frame), 0.5 or
+            0.25. The marker is still observed at full resolution, in a window around it
+            (docs/frames.md measures the cost and the effect on the truth ranking).
         eye: Which eye's frame is measured: ``"left"``, ``"right"`` or ``"both"`` (the RMS of the
             two estimates).
         channel: The colour channel σ is measured on: ``"grey"``, ``"red"``, ``"green"``,
@@ -113,6 +121,9 @@ class NoiseConfig(Section):
     estimator_noise: Annotated[float, Field(ge=0.0, le=1.0)] = 0.0
     global_min_tolerance: Annotated[float, Field(ge=0.0)] = 0.05
     estimator: EstimatorName = EstimatorName.LIU2013
+    estimator_scale: Annotated[
+        float, Field(gt=0.0, le=1.0, json_schema_extra={"enum": list(ESTIMATOR_SCALES)})
+    ] = 1.0
     eye: MeasuredEye = MeasuredEye.LEFT
     channel: Channel = Channel.GREY
     sensor: SensorConfig = SensorConfig()
@@ -124,6 +135,14 @@ class NoiseConfig(Section):
     unobservable_N: Annotated[float, Field(ge=1.0)] = 1.0e4
     reject_unobservable: bool = False
     final_needs_marker: bool = True
+
+    @field_validator("estimator_scale")
+    @classmethod
+    def _known_scale(cls, value: float) -> float:
+        if value not in ESTIMATOR_SCALES:
+            choices = ", ".join(f"{v:g}" for v in ESTIMATOR_SCALES)
+            raise ValueError(f"{value:g} is not a rendered scale; choose one of {choices}")
+        return float(value)
 
     def sensor_model(self) -> Sensor:
         """The sensor with the scenario's interference sources and highlight limit."""

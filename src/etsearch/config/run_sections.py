@@ -110,6 +110,8 @@ class SceneConfig(Section):
             the rendered truth map ranks the nodes as before (docs/frames.md).
         msaa_samples: Multisample anti-aliasing samples of the offscreen buffer (0: off, the
             default; MSAA only softens edges, which the sensor's noise swamps).
+        floor_reflectance: The floor's mirror reflectance in MuJoCo's renderer, in [0, 1]
+            (MuJoCo draws the scene once more, mirrored, when it is above 0).
     """
 
     light_rig: LightRig = LightRig.WORKSHOP
@@ -117,3 +119,4 @@ class SceneConfig(Section):
     headlight: Annotated[float, Field(ge=0.0, le=1.0)] = 0.1
     shadow_size: Literal[256, 512, 1024, 2048, 4096, 8192] = 1024
     msaa_samples: Literal[0, 2, 4, 8] = 0
+    floor_reflectance: Annotated[float, Field(ge=0.0, le=1.0)] = 0.05

@@ -14,6 +14,7 @@ right eye or both, and returns N = ⌈(σ̂ / σ_target)²⌉, the frames a came
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
@@ -102,22 +103,36 @@ class FrameTaker:
         self.channel = noise.channel
         self.sigma_target = noise.sigma_target
         self.eyes: tuple[str, ...] = tuple(EYES) if noise.eye == MeasuredEye.BOTH else (noise.eye,)
-        #: The eyes :meth:`measure` renders: the measured ones, or both when a recording shows
-        #: them (each eye's noise has its own random stream, so this never changes a result).
-        self.rendered_eyes: tuple[str, ...] = self.eyes
-        #: Eyes that are not measured but whose marker is observed: :meth:`measure` renders
-        #: them only in a window around the marker's image (a MuJoCo frustum cut to that
+        width, height = scenario.robot.resolution
+        self.width, self.height = int(width), int(height)
+        #: The estimator reads the measured eye(s) rendered at this fraction of the resolution
+        #: (``noise.estimator_scale``; 1: the whole frame at full resolution).
+        self.estimator_scale = float(noise.estimator_scale)
+        #: (width, height) of that frame, in [px].
+        self.estimator_size = (
+            max(round(self.width * self.estimator_scale), 1),
+            max(round(self.height * self.estimator_scale), 1),
+        )
+        self._estimator_renderer: mujoco.Renderer | None = None
+        #: The eyes :meth:`measure` renders whole at full resolution: the measured ones (unless
+        #: the estimator reads them at a lower resolution), or both when a recording shows them
+        #: (each eye's noise has its own random stream, so this never changes a result).
+        self.rendered_eyes: tuple[str, ...] = self.eyes if self.estimator_scale == 1.0 else ()
+        #: Eyes whose marker is observed but whose whole frame no estimator reads at full
+        #: resolution (not measured, or measured at ``estimator_scale`` < 1): :meth:`measure`
+        #: renders them only in a window around the marker's image (a MuJoCo frustum cut to that
         #: window: the same pixels as the whole frame's, to 1 DN), when ``windows`` are given
         #: and the noise needs nothing outside the window (``source: field``, or ``marker``
         #: metering). A recording that wants such an eye's whole frame gets it as well, with
         #: the measured window pasted in, so recording never changes a result.
         self.window_eyes: tuple[str, ...] = ()
         self._window_renderers: dict[tuple[int, int], mujoco.Renderer] = {}
-        width, height = scenario.robot.resolution
-        self.width, self.height = int(width), int(height)
         # Shadow-map size and MSAA are read when the GL context is made (scene section).
         model.vis.quality.shadowsize = int(scenario.scene.shadow_size)
         model.vis.quality.offsamples = int(scenario.scene.msaa_samples)
+        floor = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_MATERIAL, "floor_mat")
+        if floor >= 0:  # read at every render
+            model.mat_reflectance[floor] = float(scenario.scene.floor_reflectance)
         self.renderer = make_renderer(model, width, height)
         self._site = model.site("cam_optical_center").id
         self._marker = model.site("marker").id
@@ -127,6 +142,9 @@ class FrameTaker:
     def close(self) -> None:
         """Free the renderers' GL contexts."""
         self.renderer.close()
+        if self._estimator_renderer is not None:
+            self._estimator_renderer.close()
+            self._estimator_renderer = None
         for renderer in self._window_renderers.values():
             renderer.close()
         self._window_renderers.clear()
@@ -263,8 +281,11 @@ class FrameTaker:
         position: ArrayLike,
         rng: np.random.Generator,
         roi: tuple[int, int, int, int] | None = None,
+        exposure: Exposure | None = None,
     ) -> tuple[NDArray[np.generic], Image, float, Exposure | None]:
         """One noisy frame of a clean view (``roi``: the sensor's metering region).
+
+        ``exposure``: a fixed exposure (``source: sensor``); None: auto-exposure from ``clean``.
 
         Returns:
             The frame for the estimator, shape (H, W, 3) on the 0–255 scale (uint8 for 8-bit
@@ -272,7 +293,7 @@ class FrameTaker:
             in [DN] (0–255 scale), and the sensor's exposure (None for ``field``).
         """
         with stage("sensor"):
-            return self._corrupt(clean, np.asarray(position, dtype=float), rng, roi)
+            return self._corrupt(clean, np.asarray(position, dtype=float), rng, roi, exposure)
 
     def _corrupt(
         self,
@@ -280,9 +301,12 @@ class FrameTaker:
         position: FloatArray,
         rng: np.random.Generator,
         roi: tuple[int, int, int, int] | None,
+        exposure: Exposure | None = None,
     ) -> tuple[NDArray[np.generic], Image, float, Exposure | None]:
         if self.sensor is not None:
-            frame = self.sensor.capture(clean, position, rng, channel=self.channel, roi=roi)
+            frame = self.sensor.capture(
+                clean, position, rng, channel=self.channel, roi=roi, exposure=exposure
+            )
             # 8-bit frames go to the estimator as integers, so it can tell clipped pixels
             image = frame.dn if frame.bits == 8 else frame.image_255
             return image, frame.display, frame.sigma_true, frame.exposure
@@ -351,7 +375,11 @@ class FrameTaker:
         taken = _Taken()
         full = self.render(data, tuple(whole)) if whole else {}
         for eye in EYES:
-            if eye in cut:
+            if eye in cut and eye in self.eyes:  # the estimator's frame at a lower resolution
+                self._take_scaled(data, eye, position, streams[eye], taken)
+                exposure = taken.exposures.get(eye)
+                self._take_window(data, eye, cut[eye], position, streams[eye], taken, exposure)
+            elif eye in cut:
                 self._take_window(data, eye, cut[eye], position, streams[eye], taken)
             elif eye in full:
                 self._take_whole(data, eye, full[eye], position, streams[eye], taken)
@@ -363,8 +391,9 @@ class FrameTaker:
         """Which eyes :meth:`measure` renders whole, and the windows of those it renders cut."""
         whole: list[str] = []
         cut: dict[str, Window] = {}
+        scaled = self.estimator_scale < 1.0
         for eye in EYES:
-            if eye in self.eyes:
+            if eye in self.eyes and not (scaled and eye in self.window_eyes):
                 whole.append(eye)
             elif eye in self.window_eyes:
                 win = self.window_around(data, eye, (windows or {}).get(eye))
@@ -384,21 +413,27 @@ class FrameTaker:
         position: FloatArray,
         eye_rng: np.random.Generator,
         taken: _Taken,
+        exposure: Exposure | None = None,
     ) -> None:
-        """Render ``eye`` around ``window`` and corrupt it (the whole frame too for a recording)."""
+        """Render ``eye`` around ``window`` and corrupt it (the whole frame too for a recording).
+
+        ``exposure``: the measured frame's (:meth:`_take_scaled`), kept as that eye's exposure
+        and σ_true; None: metered on the window, and recorded.
+        """
         crop, region = self.render_window(data, eye, window)
         roi = self.metering_roi(data, eye)
         if roi is not None:
             roi = to_local(roi, (region[0], region[2]))
-        _, view, truth, exposure = self.corrupt(crop, position, eye_rng, roi)
-        taken.truths[eye] = truth
-        if exposure is not None:
-            taken.exposures[eye] = exposure
+        _, view, truth, metered = self.corrupt(crop, position, eye_rng, roi, exposure)
+        if exposure is None:
+            taken.truths[eye] = truth
+            if metered is not None:
+                taken.exposures[eye] = metered
         taken.regions[eye] = region
         if eye in self.rendered_eyes:  # a recording wants the whole frame: paste
             whole_clean = self.render(data, (eye,))[eye]
             whole_noisy = self.corrupt(
-                whole_clean, position, eye_rng, self.metering_roi(data, eye)
+                whole_clean, position, eye_rng, self.metering_roi(data, eye), exposure
             )[1].copy()
             rows, cols = slice(region[0], region[1]), slice(region[2], region[3])
             whole_clean[rows, cols] = crop
@@ -418,8 +453,6 @@ class FrameTaker:
         taken: _Taken,
     ) -> None:
         """Corrupt the whole frame ``img`` of ``eye``; estimate σ on it when ``eye`` is measured."""
-        from etsearch.vision.noise import estimate_sigma
-
         taken.clean[eye] = img
         taken.regions[eye] = (0, self.height, 0, self.width)
         roi = self.metering_roi(data, eye)
@@ -428,8 +461,55 @@ class FrameTaker:
         taken.truths[eye] = truth
         if exposure is not None:
             taken.exposures[eye] = exposure
-        if eye not in self.eyes:
-            return
+        if eye in self.eyes:
+            self._estimate(eye, frame, img, position, eye_rng, roi, taken)
+
+    def _take_scaled(
+        self,
+        data: mujoco.MjData,
+        eye: str,
+        position: FloatArray,
+        eye_rng: np.random.Generator,
+        taken: _Taken,
+    ) -> None:
+        """Render the measured ``eye`` at :attr:`estimator_size`, corrupt it, estimate σ on it.
+
+        Its σ_true and exposure are the eye's (the marker's window is then corrupted at that
+        exposure); its pixels are not kept (the marker's full-resolution window is).
+        """
+        if self._estimator_renderer is None:
+            self._estimator_renderer = make_renderer(self.model, *self.estimator_size)
+        with stage("render"):
+            img = render_camera(self._estimator_renderer, data, EYES[eye])
+        roi = self.metering_roi(data, eye)
+        if roi is not None:
+            k = self.estimator_scale
+            r0, r1, c0, c1 = roi
+            roi = (
+                int(r0 * k),
+                max(math.ceil(r1 * k), int(r0 * k) + 1),
+                int(c0 * k),
+                max(math.ceil(c1 * k), int(c0 * k) + 1),
+            )
+        frame, _, truth, exposure = self.corrupt(img, position, eye_rng, roi)
+        taken.truths[eye] = truth
+        if exposure is not None:
+            taken.exposures[eye] = exposure
+        self._estimate(eye, frame, img, position, eye_rng, roi, taken)
+
+    def _estimate(
+        self,
+        eye: str,
+        frame: NDArray[np.generic],
+        img: Image,
+        position: FloatArray,
+        eye_rng: np.random.Generator,
+        roi: tuple[int, int, int, int] | None,
+        taken: _Taken,
+    ) -> None:
+        """σ̂ of one noisy ``frame`` of the clean ``img`` (a second frame for ``two_frame``)."""
+        from etsearch.vision.noise import estimate_sigma
+
         second = None
         if self.estimator == EstimatorName.TWO_FRAME:
             second = self.corrupt(img, position, eye_rng, roi)[0]

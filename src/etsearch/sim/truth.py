@@ -260,6 +260,11 @@ def local_minima(positions: FloatArray, values: FloatArray, step: float) -> NDAr
     return np.array(sorted(minima, key=lambda i: values[i]), dtype=np.int64)
 
 
+#: Noise fields the rendered truth does not depend on (the truth is the full-resolution
+#: frame's, whatever the estimator reads; the per-node precision is not part of it).
+_NOT_IN_TRUTH = frozenset({"estimator_noise", "estimator_scale", "node_precision"})
+
+
 def truth_key(scenario: Scenario) -> str:
     """A key of everything the rendered truth depends on."""
     dump = scenario.model_dump(mode="json")
@@ -268,7 +273,7 @@ def truth_key(scenario: Scenario) -> str:
         "robot": dump["robot"],
         "space": dump["space"],
         "scene": dump["scene"],
-        "noise": {k: v for k, v in dump["noise"].items() if k not in ("estimator_noise",)},
+        "noise": {k: v for k, v in dump["noise"].items() if k not in _NOT_IN_TRUTH},
         "mismatch": dump["simulation"]["mismatch"],  # the camera's extra payload is rendered
     }
     h = hashlib.sha256(json.dumps(relevant, sort_keys=True).encode())

@@ -175,7 +175,10 @@ class MujocoWorld:
         )
         # the marker is triangulated from both eyes: an eye that is not measured is rendered
         # only around the marker (each eye has its own noise stream, so this changes no σ̂)
-        self.frames.window_eyes = tuple(e for e in EYES if e not in self.frames.eyes)
+        # (and so is a measured eye whose estimator reads it at a lower resolution)
+        self.frames.window_eyes = tuple(
+            e for e in EYES if e not in self.frames.eyes or self.frames.estimator_scale < 1.0
+        )
         self.observer = MarkerObserver(self.cell.model, scenario.camera())
         noise = scenario.noise
         self.objective = Objective(noise.objective)

@@ -1,0 +1,252 @@
+"""Rendering choices measured: ``etsearch bench render``.
+
+Every variant of :data:`VARIANTS` (a few scenario overrides: the floor's reflection, the
+shadow-map size, the estimator's frame at a lower resolution) takes the measurement the MuJoCo
+loop takes (:meth:`etsearch.sim.frames.FrameTaker.measure`: the measured eye for the estimator,
+both eyes' marker windows) at the same nodes, with the same noise seeds, and is compared with the
+scenario as it is (``default``):
+
+* its cost: render wall and CPU time per measurement (CPU of the whole process, so Mesa's
+  rasteriser threads count), and the CPU of the measurement's render, noise and estimate;
+* its effect: Spearman's ρ of its σ_true and of its σ̂ against the default's σ_true over the
+  nodes, the nodes whose true N = ⌈(σ_true / σ_target)²⌉ changed, and whether the node of the
+  least σ_true is the same.
+
+A variant is ``adoptable`` when ρ(σ_true) ≥ :data:`RHO_MIN` and the least-σ node is the same: the
+rule docs/frames.md applies before a rendering choice becomes a default.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from etsearch.errors import ArgumentError
+
+__all__ = ["RHO_MIN", "VARIANTS", "RenderBenchReport", "RenderVariant", "bench_render"]
+
+FloatArray = NDArray[np.float64]
+
+#: The smallest Spearman ρ of σ_true against the default's for a variant to be adoptable.
+RHO_MIN = 0.99
+
+#: Variant name → the scenario overrides it applies (``section.field=value``).
+VARIANTS: dict[str, tuple[str, ...]] = {
+    "default": (),
+    "floor_reflection_off": ("scene.floor_reflectance=0",),
+    "shadow_512": ("scene.shadow_size=512",),
+    "shadow_256": ("scene.shadow_size=256",),
+    "shadow_2048": ("scene.shadow_size=2048",),
+    "estimator_full": ("noise.estimator_scale=1",),
+    "estimator_half": ("noise.estimator_scale=0.5",),
+    "estimator_quarter": ("noise.estimator_scale=0.25",),
+}
+
+
+@dataclass(frozen=True)
+class RenderVariant:
+    """One variant's cost and effect.
+
+    Attributes:
+        name: Its key in :data:`VARIANTS`.
+        overrides: The scenario overrides it applies.
+        render_ms, render_cpu_ms: Render wall and CPU time per measurement, in [ms].
+        measure_cpu_ms: CPU of a measurement's render, noise and estimate, in [ms].
+        cpu_ratio: ``measure_cpu_ms`` over the default's.
+        rho_sigma_true: Spearman's ρ of its σ_true against the default's σ_true.
+        rho_sigma_estimate: Spearman's ρ of its σ̂ against the default's σ_true.
+        max_sigma_change: Largest |σ_true / σ_true,default − 1| over the nodes.
+        n_changed: Nodes whose true N differs from the default's.
+        least_sigma_node: The node of the least σ_true.
+        same_least_node: Whether that is the default's.
+        adoptable: ρ(σ_true) ≥ :data:`RHO_MIN` and the same least-σ node.
+    """
+
+    name: str
+    overrides: tuple[str, ...]
+    render_ms: float
+    render_cpu_ms: float
+    measure_cpu_ms: float
+    cpu_ratio: float
+    rho_sigma_true: float
+    rho_sigma_estimate: float
+    max_sigma_change: float
+    n_changed: int
+    least_sigma_node: int
+    same_least_node: bool
+    adoptable: bool
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON."""
+        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.__dict__.items()}
+
+
+@dataclass(frozen=True)
+class RenderBenchReport:
+    """What ``etsearch bench render`` prints.
+
+    Attributes:
+        scenario: The scenario's name.
+        resolution: (width, height) of the camera, in [px].
+        nodes: The nodes measured (indices into the realistic nodes).
+        variants: One entry per variant, ``default`` first.
+    """
+
+    scenario: str
+    resolution: tuple[int, int]
+    nodes: tuple[int, ...]
+    variants: tuple[RenderVariant, ...] = field(default_factory=tuple)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON: ``scenario``, ``resolution``, ``nodes``, ``variants``."""
+        return {
+            "scenario": self.scenario,
+            "resolution": list(self.resolution),
+            "nodes": list(self.nodes),
+            "variants": [v.to_dict() for v in self.variants],
+        }
+
+
+@dataclass(frozen=True)
+class _Measured:
+    sigma_true: FloatArray
+    sigma_estimate: FloatArray
+    render_s: float
+    render_cpu_s: float
+    measure_cpu_s: float
+
+
+def _measure_variant(scenario: Any, nodes: Sequence[int]) -> _Measured:
+    """Measure ``scenario`` (one variant) at ``nodes`` as the MuJoCo loop would."""
+    import mujoco
+
+    from etsearch.robot.space import camera_configurations
+    from etsearch.search.loop import scenario_field
+    from etsearch.sim.frames import EYES, FrameTaker, render_cell
+    from etsearch.sim.observe import MarkerObserver
+    from etsearch.stages import StageClock, StageTime
+
+    positions = scenario.nodes().realistic_positions[list(nodes)]
+    q = camera_configurations(positions, camera=scenario.camera())
+    cell = render_cell(scenario)
+    data = mujoco.MjData(cell.model)
+    taker = FrameTaker(scenario, cell.model, scenario_field(scenario))
+    taker.window_eyes = tuple(e for e in EYES if e not in taker.eyes or taker.estimator_scale < 1.0)
+    observer = MarkerObserver(cell.model, scenario.camera())
+    truths, estimates = [], []
+    clock = StageClock()
+    try:
+        # one measurement untimed first: the GL contexts' and the estimator's first-call costs
+        data.qpos[: q.shape[1]] = q[0]
+        mujoco.mj_forward(cell.model, data)
+        taker.measure(data, np.random.default_rng(0), -1, observer.windows(data))
+        with clock.activate():
+            for i, node in enumerate(nodes):
+                data.qpos[: q.shape[1]] = q[i]
+                mujoco.mj_forward(cell.model, data)
+                rng = np.random.default_rng([int(scenario.seed), int(node)])
+                frames = taker.measure(data, rng, int(node), observer.windows(data))
+                truths.append(frames.sigma_true)
+                estimates.append(frames.sigma_estimate)
+    finally:
+        taker.close()
+    times = clock.times
+    render = times.get("render", StageTime())
+    measure_cpu = sum(times[s].cpu_s for s in ("render", "sensor", "estimate") if s in times)
+    return _Measured(
+        sigma_true=np.asarray(truths),
+        sigma_estimate=np.asarray(estimates),
+        render_s=render.wall_s,
+        render_cpu_s=render.cpu_s,
+        measure_cpu_s=measure_cpu,
+    )
+
+
+def _spearman(a: FloatArray, b: FloatArray) -> float:
+    from scipy.stats import spearmanr
+
+    if a.size < 3:
+        return math.nan
+    return float(spearmanr(a, b).statistic)
+
+
+def bench_render(
+    scenario_file: str,
+    overrides: Sequence[str] = (),
+    *,
+    every: int = 1,
+    variants: Sequence[str] | None = None,
+    progress: Callable[[str, int, int], None] | None = None,
+) -> RenderBenchReport:
+    """Measure every rendering variant at every ``every``-th realistic node.
+
+    Args:
+        scenario_file: Scenario path or bundled name.
+        overrides: Overrides applied to every variant first (``section.field=value``).
+        every: Take every ``every``-th realistic node, >= 1.
+        variants: Names from :data:`VARIANTS` (``default`` is always measured first).
+        progress: Called as ``progress(variant, done, total)`` after each variant.
+
+    Raises:
+        ArgumentError: ``every`` below 1, or an unknown variant.
+    """
+    from etsearch.config.scenario import load_scenario
+    from etsearch.sim.frames import frames_needed
+
+    if every < 1:
+        raise ArgumentError(f"--every is {every}; it must be >= 1")
+    names = list(VARIANTS) if variants is None else ["default", *variants]
+    names = list(dict.fromkeys(names))
+    unknown = [n for n in names if n not in VARIANTS]
+    if unknown:
+        raise ArgumentError(
+            f"unknown render variant {unknown[0]!r}; choose from {', '.join(VARIANTS)}"
+        )
+    base = load_scenario(scenario_file, list(overrides))
+    count = base.nodes().realistic_positions.shape[0]
+    nodes = tuple(range(0, count, every))
+    target = float(base.noise.sigma_target)
+    measured: dict[str, _Measured] = {}
+    for done, name in enumerate(names):
+        scenario = load_scenario(scenario_file, [*overrides, *VARIANTS[name]])
+        measured[name] = _measure_variant(scenario, nodes)
+        if progress is not None:
+            progress(name, done + 1, len(names))
+    ref = measured["default"]
+    n_ref = np.array([frames_needed(s, target) for s in ref.sigma_true])
+    least_ref = int(nodes[int(np.argmin(ref.sigma_true))])
+    out = []
+    for name in names:
+        m = measured[name]
+        n_var = np.array([frames_needed(s, target) for s in m.sigma_true])
+        least = int(nodes[int(np.argmin(m.sigma_true))])
+        rho = _spearman(ref.sigma_true, m.sigma_true)
+        out.append(
+            RenderVariant(
+                name=name,
+                overrides=VARIANTS[name],
+                render_ms=1e3 * m.render_s / len(nodes),
+                render_cpu_ms=1e3 * m.render_cpu_s / len(nodes),
+                measure_cpu_ms=1e3 * m.measure_cpu_s / len(nodes),
+                cpu_ratio=m.measure_cpu_s / ref.measure_cpu_s,
+                rho_sigma_true=rho,
+                rho_sigma_estimate=_spearman(ref.sigma_true, m.sigma_estimate),
+                max_sigma_change=float(np.max(np.abs(m.sigma_true / ref.sigma_true - 1.0))),
+                n_changed=int(np.sum(n_var != n_ref)),
+                least_sigma_node=least,
+                same_least_node=least == least_ref,
+                adoptable=bool(rho >= RHO_MIN and least == least_ref),
+            )
+        )
+    width, height = base.robot.resolution
+    return RenderBenchReport(
+        scenario=base.name,
+        resolution=(int(width), int(height)),
+        nodes=nodes,
+        variants=tuple(out),
+    )
