@@ -89,11 +89,15 @@ def test_bench_run_times_a_small_mujoco_run_cold_and_warm(tmp_path: Path) -> Non
     assert r["thread_ratio"] == pytest.approx(r["warm_cpu_s"] / r["warm_one_thread_cpu_s"])
     assert isinstance(r["targets"]["thread_ratio_met"], bool)
     # the largest child's peak resident set, in MB: a MuJoCo run holds well over 100 MB
-    assert list(r)[-1] == "peak_rss_mb" and 100.0 < r["peak_rss_mb"] < 64 * 1024
+    assert 100.0 < r["peak_rss_mb"] < 64 * 1024
+    # the warm run again beside a 2-thread job: its own CPU, not the job's
+    assert r["warm_loaded_s"] > 0 and 0 < r["warm_loaded_cpu_s"] < 2 * r["warm_loaded_s"] + 5
+    assert r["loaded_over_idle"] == pytest.approx(r["warm_loaded_s"] / r["warm_s"])
+    assert r["load_job"] and isinstance(r["load_average_1m"], float)
     assert list(tmp_path.iterdir()) == []  # nothing written where it ran
-    # The bar counts the three timed commands, with an ETA (--progress: stderr is a pipe).
-    assert "timed commands (cold run, warm run, --help)" in out.stderr
-    assert "3/3" in out.stderr and "ETA" in out.stderr
+    # The bar counts the four timed commands, with an ETA (--progress: stderr is a pipe).
+    assert "timed commands (cold, warm, loaded, --help)" in out.stderr
+    assert "4/4" in out.stderr and "ETA" in out.stderr
 
 
 def test_bench_run_refuses_a_bad_scenario_at_once(tmp_path: Path) -> None:

@@ -251,8 +251,20 @@ def test_bench_run_adds_threads_and_the_thread_ratio_after_the_contract_keys() -
     assert d["thread_ratio"] == pytest.approx(4.0 / 3.9)
     assert d["targets"]["thread_ratio"] == THREAD_RATIO_TARGET
     assert d["targets"]["thread_ratio_met"] is True
-    assert d["peak_rss_mb"] == 0.0 and list(d)[-1] == "peak_rss_mb"  # added after the others
+    assert d["peak_rss_mb"] == 0.0  # added after the others
+    assert list(d)[list(d).index("peak_rss_mb") :] == [
+        "peak_rss_mb",
+        "warm_loaded_s",
+        "warm_loaded_cpu_s",
+        "loaded_over_idle",
+        "load_job",
+        "load_average_1m",
+    ]
+    assert d["warm_loaded_s"] is None and d["loaded_over_idle"] is None  # not asked
     assert replace(bench, peak_rss_mb=512.5).to_dict()["peak_rss_mb"] == 512.5
+    loaded = replace(bench, warm_loaded=ChildRun(wall_s=3.0, cpu_s=4.2)).to_dict()
+    assert loaded["warm_loaded_s"] == 3.0 and loaded["warm_loaded_cpu_s"] == 4.2
+    assert loaded["loaded_over_idle"] == pytest.approx(1.5)
 
 
 def test_child_peak_rss_is_the_largest_waited_for_child_in_mb() -> None:

@@ -16,6 +16,13 @@ The warm command runs once more with ``OPENBLAS_NUM_THREADS``, ``OMP_NUM_THREADS
 run's CPU time over that one's, says what the library's thread setting (``threads``,
 :mod:`etsearch.threads`) costs; a second BLAS thread that spins on a busy machine shows as a
 ratio well above 1.
+
+Unless asked not to (``load=False``), the warm command also runs once with another job beside it:
+:data:`LOAD_JOB`, a Python process multiplying matrices on two OpenBLAS threads (what a second
+user's numerical job on a shared 2-core machine looks like). ``warm_loaded_s`` and
+``warm_loaded_cpu_s`` are that run's wall and CPU time (the load's own CPU is not counted);
+``load_average_1m`` is the machine's load average when the benchmark started, for how idle the
+"idle" runs were.
 """
 
 from __future__ import annotations
@@ -52,6 +59,15 @@ WARM_TARGET_S = 45.0
 HELP_TARGET_CPU_S = 0.5
 #: The most the warm run's CPU time may exceed that of the same run on one forced thread.
 THREAD_RATIO_TARGET = 1.1
+#: The other job of the loaded warm run: matrix products on two OpenBLAS threads, for at most
+#: 15 minutes (it is stopped as soon as the timed run ends).
+LOAD_JOB = (
+    "import time, numpy as np\n"
+    "a = np.random.default_rng(0).random((600, 600))\n"
+    "end = time.monotonic() + 900.0\n"
+    "while time.monotonic() < end:\n"
+    "    a = (a @ a) / 600.0\n"
+)
 
 
 @dataclass(frozen=True)
@@ -81,6 +97,8 @@ class RunBench:
         threads: The library's thread count as the runs resolve it (``ETSEARCH_THREADS``).
         warm_one_thread: The warm run again, every thread variable forced to 1.
         peak_rss_mb: The largest maximum resident set of a timed child, in [MB] (2**20 bytes).
+        warm_loaded: The warm run again beside :data:`LOAD_JOB` (None when not asked).
+        load_average_1m: The machine's 1-minute load average when the benchmark started.
     """
 
     scenario: str
@@ -91,6 +109,8 @@ class RunBench:
     threads: int
     warm_one_thread: ChildRun
     peak_rss_mb: float = 0.0
+    warm_loaded: ChildRun | None = None
+    load_average_1m: float | None = None
 
     @property
     def thread_ratio(self) -> float | None:
@@ -103,10 +123,12 @@ class RunBench:
 
         Then the warm run's CPU time and stages, ``--help``'s CPU time and the targets, and
         the thread figures: ``threads``, the forced one-thread warm run's wall and CPU time
-        and ``thread_ratio``; last ``peak_rss_mb``.
+        and ``thread_ratio``; ``peak_rss_mb``; last the loaded warm run's wall and CPU time,
+        ``loaded_over_idle`` (its wall time over the warm run's) and ``load_average_1m``.
         """
         ratio = self.thread_ratio
-        return {
+        loaded = self.warm_loaded
+        out = {
             "cold_s": self.cold.wall_s,
             "warm_s": self.warm.wall_s,
             "cpu_s": self.cold.cpu_s,
@@ -133,6 +155,16 @@ class RunBench:
             "thread_ratio": ratio,
             "peak_rss_mb": self.peak_rss_mb,
         }
+        out |= {
+            "warm_loaded_s": None if loaded is None else loaded.wall_s,
+            "warm_loaded_cpu_s": None if loaded is None else loaded.cpu_s,
+            "loaded_over_idle": (
+                None if loaded is None or not self.warm.wall_s else loaded.wall_s / self.warm.wall_s
+            ),
+            "load_job": "matrix products on 2 OpenBLAS threads" if loaded is not None else None,
+            "load_average_1m": self.load_average_1m,
+        }
+        return out
 
 
 def _child_peak_rss_mb() -> float:
@@ -160,11 +192,33 @@ def _timed(cmd: Sequence[str], env: dict[str, str], stages_file: Path | None) ->
     return ChildRun(wall_s=wall, cpu_s=cpu, stages=stages)
 
 
+def _loaded(cmd: Sequence[str], env: dict[str, str]) -> ChildRun:
+    """Time ``cmd`` while :data:`LOAD_JOB` runs beside it (its CPU is not counted)."""
+    load_env = {**env} | dict.fromkeys(BLAS_THREAD_VARIABLES, "2")
+    job = subprocess.Popen(
+        [sys.executable, "-c", LOAD_JOB],
+        env=load_env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    try:
+        time.sleep(1.0)  # let it start its threads
+        return _timed(cmd, env, None)
+    finally:
+        job.terminate()
+        try:
+            job.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            job.kill()
+            job.wait()
+
+
 def bench_run(
     scenario: str = "paper",
     overrides: Sequence[str] = (),
     *,
     progress: Callable[[str], None] | None = None,
+    load: bool = True,
 ) -> RunBench:
     """Time ``etsearch run SCENARIO`` cold and warm (and warm on one forced thread), and ``--help``.
 
@@ -176,6 +230,7 @@ def bench_run(
         scenario: A scenario path or bundled name (default: README command 1's ``paper``).
         overrides: ``--set`` values passed on to both runs.
         progress: Called with a short label as each timed command starts.
+        load: Also time the warm run beside :data:`LOAD_JOB`.
 
     Returns:
         The figures.
@@ -185,6 +240,7 @@ def bench_run(
         ArgumentError: ``ETSEARCH_THREADS`` is set to a bad value.
     """
     threads = library_threads()
+    load_average = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
     base = [sys.executable, "-m", "etsearch"]
     sets = [arg for item in overrides for arg in ("--set", item)]
     with tempfile.TemporaryDirectory(prefix="etsearch-bench-run-") as tmp:
@@ -202,6 +258,12 @@ def bench_run(
         # The same warm run on one forced thread: part of the warm step for the caller's bar.
         cmd = [*base, "run", scenario, *sets, "--out", str(root / "warm-one-thread")]
         forced = _timed(cmd, one_thread, None)
+        loaded = None
+        if load:
+            if progress is not None:
+                progress(f"warm run of etsearch run {scenario} beside a 2-thread job")
+            cmd = [*base, "run", scenario, *sets, "--out", str(root / "warm-loaded")]
+            loaded = _loaded(cmd, env)
         if progress is not None:
             progress("etsearch --help")
         help_run = _timed([*base, "--help"], env, None)
@@ -214,4 +276,6 @@ def bench_run(
         threads=threads,
         warm_one_thread=forced,
         peak_rss_mb=_child_peak_rss_mb(),
+        warm_loaded=loaded,
+        load_average_1m=load_average,
     )

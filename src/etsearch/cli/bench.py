@@ -308,14 +308,22 @@ def bench_run_cmd(
         typer.Argument(help="Scenario path or bundled name (default: paper, README command 1)."),
     ] = "paper",
     set_: SetOption = None,
+    beside_load: Annotated[
+        bool,
+        typer.Option(
+            "--load/--no-load",
+            help="Also time the warm run beside a 2-thread job (warm_loaded_s; default on).",
+        ),
+    ] = True,
     as_json: JsonOption = False,
 ) -> None:
     """Time `etsearch run FILE` from an empty cache and again warm, stage by stage.
 
     Prints cold_s, warm_s, cpu_s and stages (setup, energy, moves, render, sensor, estimate,
     observe, truth, plots; wall and CPU seconds each), the CPU time of `etsearch --help`, and
-    peak_rss_mb, the largest child's maximum resident set in MB. The runs write into a
-    temporary folder and a temporary cache, never into the checkout.
+    peak_rss_mb, the largest child's maximum resident set in MB; then the warm run on one forced
+    thread (thread_ratio) and beside a 2-thread job (warm_loaded_s, warm_loaded_cpu_s). The runs
+    write into a temporary folder and a temporary cache, never into the checkout.
 
     Example: etsearch bench run paper --json
     """
@@ -326,13 +334,17 @@ def bench_run_cmd(
         started = [0]
 
         def next_command(label: str) -> None:
-            # Called as each of the three timed commands (cold run, warm run, --help) starts:
+            # Called as each timed command (cold run, warm run, loaded run, --help) starts:
             # the bar counts those finished; its ETA assumes the warm run costs the cold one's.
-            update("timed commands (cold run, warm run, --help)", started[0], 3)
+            update(label_all, started[0], total)
             started[0] += 1
 
-        result = bench_run(file, set_ or (), progress=next_command)
-        update("timed commands (cold run, warm run, --help)", 3, 3)
+        total = 4 if beside_load else 3
+        label_all = "timed commands (cold run, warm run, --help)"
+        if beside_load:
+            label_all = "timed commands (cold, warm, loaded, --help)"
+        result = bench_run(file, set_ or (), progress=next_command, load=beside_load)
+        update(label_all, total, total)
     print_figures(result.to_dict(), as_json)
 
 
