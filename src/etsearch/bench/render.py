@@ -7,7 +7,9 @@ both eyes' marker windows) at the same nodes, with the same noise seeds, and is 
 scenario as it is (``default``):
 
 * its cost: render wall and CPU time per measurement (CPU of the whole process, so Mesa's
-  rasteriser threads count), and the CPU of the measurement's render, noise and estimate;
+  rasteriser threads count), and the CPU of the measurement's render, noise and estimate. The
+  variants take turns on blocks of nodes (:data:`ROUNDS` rounds, the order rotated), so that
+  the load of a shared machine falls on all of them alike;
 * its effect: Spearman's ρ of its σ_true and of its σ̂ against the default's σ_true over the
   nodes, the nodes whose true N = ⌈(σ_true / σ_target)²⌉ changed, and whether the node of the
   least σ_true is the same.
@@ -34,6 +36,8 @@ FloatArray = NDArray[np.float64]
 
 #: The smallest Spearman ρ of σ_true against the default's for a variant to be adoptable.
 RHO_MIN = 0.99
+#: Rounds in which the variants take turns (each on every ROUNDS-th node).
+ROUNDS = 5
 
 #: Variant name → the scenario overrides it applies (``section.field=value``).
 VARIANTS: dict[str, tuple[str, ...]] = {
@@ -121,50 +125,74 @@ class _Measured:
     measure_cpu_s: float
 
 
-def _measure_variant(scenario: Any, nodes: Sequence[int]) -> _Measured:
-    """Measure ``scenario`` (one variant) at ``nodes`` as the MuJoCo loop would."""
-    import mujoco
+class _Rig:
+    """One variant's cell and camera, measuring nodes as the MuJoCo loop would.
 
-    from etsearch.robot.space import camera_configurations
-    from etsearch.search.loop import scenario_field
-    from etsearch.sim.frames import EYES, FrameTaker, render_cell
-    from etsearch.sim.observe import MarkerObserver
-    from etsearch.stages import StageClock, StageTime
+    Its stage times accumulate over the calls of :meth:`measure`, so that the variants can take
+    turns on blocks of nodes (a shared machine's load then falls on all of them alike).
+    """
 
-    positions = scenario.nodes().realistic_positions[list(nodes)]
-    q = camera_configurations(positions, camera=scenario.camera())
-    cell = render_cell(scenario)
-    data = mujoco.MjData(cell.model)
-    taker = FrameTaker(scenario, cell.model, scenario_field(scenario))
-    taker.window_eyes = tuple(e for e in EYES if e not in taker.eyes or taker.estimator_scale < 1.0)
-    observer = MarkerObserver(cell.model, scenario.camera())
-    truths, estimates = [], []
-    clock = StageClock()
-    try:
+    def __init__(self, scenario: Any, nodes: Sequence[int]) -> None:
+        import mujoco
+
+        from etsearch.robot.space import camera_configurations
+        from etsearch.search.loop import scenario_field
+        from etsearch.sim.frames import EYES, FrameTaker, render_cell
+        from etsearch.sim.observe import MarkerObserver
+        from etsearch.stages import StageClock
+
+        self.seed = int(scenario.seed)
+        positions = scenario.nodes().realistic_positions[list(nodes)]
+        self.q = dict(
+            zip(nodes, camera_configurations(positions, camera=scenario.camera()), strict=True)
+        )
+        self.cell = render_cell(scenario)
+        self.data = mujoco.MjData(self.cell.model)
+        self.taker = FrameTaker(scenario, self.cell.model, scenario_field(scenario))
+        self.taker.window_eyes = tuple(
+            e for e in EYES if e not in self.taker.eyes or self.taker.estimator_scale < 1.0
+        )
+        self.observer = MarkerObserver(self.cell.model, scenario.camera())
+        self.clock = StageClock()
+        self.truths: dict[int, float] = {}
+        self.estimates: dict[int, float] = {}
         # one measurement untimed first: the GL contexts' and the estimator's first-call costs
-        data.qpos[: q.shape[1]] = q[0]
-        mujoco.mj_forward(cell.model, data)
-        taker.measure(data, np.random.default_rng(0), -1, observer.windows(data))
-        with clock.activate():
-            for i, node in enumerate(nodes):
-                data.qpos[: q.shape[1]] = q[i]
-                mujoco.mj_forward(cell.model, data)
-                rng = np.random.default_rng([int(scenario.seed), int(node)])
-                frames = taker.measure(data, rng, int(node), observer.windows(data))
-                truths.append(frames.sigma_true)
-                estimates.append(frames.sigma_estimate)
-    finally:
-        taker.close()
-    times = clock.times
-    render = times.get("render", StageTime())
-    measure_cpu = sum(times[s].cpu_s for s in ("render", "sensor", "estimate") if s in times)
-    return _Measured(
-        sigma_true=np.asarray(truths),
-        sigma_estimate=np.asarray(estimates),
-        render_s=render.wall_s,
-        render_cpu_s=render.cpu_s,
-        measure_cpu_s=measure_cpu,
-    )
+        self._measure(nodes[0], np.random.default_rng(0))
+
+    def _measure(self, node: int, rng: np.random.Generator) -> Any:
+        import mujoco
+
+        self.data.qpos[: self.q[node].shape[0]] = self.q[node]
+        mujoco.mj_forward(self.cell.model, self.data)
+        windows = self.observer.windows(self.data)
+        return self.taker.measure(self.data, rng, int(node), windows)
+
+    def measure(self, nodes: Sequence[int]) -> None:
+        """Measure ``nodes`` (seeded by the scenario's seed and the node), timed."""
+        with self.clock.activate():
+            for node in nodes:
+                frames = self._measure(node, np.random.default_rng([self.seed, int(node)]))
+                self.truths[int(node)] = frames.sigma_true
+                self.estimates[int(node)] = frames.sigma_estimate
+
+    def result(self, nodes: Sequence[int]) -> _Measured:
+        """The figures over ``nodes`` (all measured)."""
+        from etsearch.stages import StageTime
+
+        times = self.clock.times
+        render = times.get("render", StageTime())
+        cpu = sum(times[s].cpu_s for s in ("render", "sensor", "estimate") if s in times)
+        return _Measured(
+            sigma_true=np.array([self.truths[n] for n in nodes]),
+            sigma_estimate=np.array([self.estimates[n] for n in nodes]),
+            render_s=render.wall_s,
+            render_cpu_s=render.cpu_s,
+            measure_cpu_s=cpu,
+        )
+
+    def close(self) -> None:
+        """Free the camera's GL contexts."""
+        self.taker.close()
 
 
 def _spearman(a: FloatArray, b: FloatArray) -> float:
@@ -190,7 +218,7 @@ def bench_render(
         overrides: Overrides applied to every variant first (``section.field=value``).
         every: Take every ``every``-th realistic node, >= 1.
         variants: Names from :data:`VARIANTS` (``default`` is always measured first).
-        progress: Called as ``progress(variant, done, total)`` after each variant.
+        progress: Called as ``progress(label, done, total)`` after each round.
 
     Raises:
         ArgumentError: ``every`` below 1, or an unknown variant.
@@ -211,12 +239,21 @@ def bench_render(
     count = base.nodes().realistic_positions.shape[0]
     nodes = tuple(range(0, count, every))
     target = float(base.noise.sigma_target)
-    measured: dict[str, _Measured] = {}
-    for done, name in enumerate(names):
-        scenario = load_scenario(scenario_file, [*overrides, *VARIANTS[name]])
-        measured[name] = _measure_variant(scenario, nodes)
-        if progress is not None:
-            progress(name, done + 1, len(names))
+    rigs: dict[str, _Rig] = {}
+    try:
+        for name in names:
+            rigs[name] = _Rig(load_scenario(scenario_file, [*overrides, *VARIANTS[name]]), nodes)
+        # the variants take turns on blocks of nodes, each round in a rotated order
+        blocks = [nodes[i::ROUNDS] for i in range(min(ROUNDS, len(nodes)))]
+        for done, block in enumerate(blocks):
+            for k in range(len(names)):
+                rigs[names[(k + done) % len(names)]].measure(block)
+            if progress is not None:
+                progress(f"round {done + 1} of {len(blocks)}", done + 1, len(blocks))
+        measured = {name: rig.result(nodes) for name, rig in rigs.items()}
+    finally:
+        for rig in rigs.values():
+            rig.close()
     ref = measured["default"]
     n_ref = np.array([frames_needed(s, target) for s in ref.sigma_true])
     least_ref = int(nodes[int(np.argmin(ref.sigma_true))])

@@ -382,6 +382,6 @@ def bench_render_cmd(
             set_ or (),
             every=every,
             variants=variant,
-            progress=lambda name, done, total: update(f"render variants ({name})", done, total),
+            progress=lambda _label, done, total: update("rounds of render variants", done, total),
         )
     print_figures(result.to_dict(), as_json)
