@@ -56,7 +56,7 @@ def _measure(scenario, cell, data, seed=3, record=False):
 
 @pytest.fixture(scope="module")
 def placed():
-    full = load_scenario(CELL, SMALL)
+    full = load_scenario(CELL, [*SMALL, "noise.estimator_scale=1"])
     cell, data = _marker_node(full)
     return full, cell, data
 
@@ -136,15 +136,15 @@ def test_bench_render_compares_each_variant_with_the_default():
         CELL,
         SMALL,
         every=4,
-        variants=["estimator_half", "shadow_256"],
+        variants=["estimator_full", "shadow_256"],
     )
     out = report.to_dict()
     names = [v["name"] for v in out["variants"]]
-    assert names == ["default", "estimator_half", "shadow_256"]
-    default, half, _ = report.variants
+    assert names == ["default", "estimator_full", "shadow_256"]
+    default, full, _ = report.variants
     assert default.rho_sigma_true == pytest.approx(1.0) and default.n_changed == 0
     assert default.cpu_ratio == 1.0 and default.adoptable
-    assert len(report.nodes) >= 3 and half.render_cpu_ms > 0.0
+    assert len(report.nodes) >= 3 and full.render_cpu_ms > 0.0
     for v in report.variants:
         assert v.adoptable == (v.rho_sigma_true >= RHO_MIN and v.same_least_node)
     with pytest.raises(ArgumentError, match="unknown render variant 'fog'"):

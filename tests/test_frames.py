@@ -23,8 +23,9 @@ from etsearch.search.loop import scenario_field
 from etsearch.sim.frames import FrameTaker, frames_needed, render_cell
 from etsearch.sim.truth import TruthMap, compute_truth, local_minima, truth_key
 
-# A coarse grid and the Zed 2's VGA mode keep rendering cheap.
-SMALL = ["space.grid_resolution=0.08", "robot.resolution=[672, 376]"]
+# A coarse grid and the Zed 2's VGA mode keep rendering cheap. The estimator reads the whole
+# frame here (tests/test_estimator_scale.py covers the default, a half-resolution frame).
+SMALL = ["space.grid_resolution=0.08", "robot.resolution=[672, 376]", "noise.estimator_scale=1"]
 CELL = str(scenario_path("cell_lighting"))
 FIG22 = str(scenario_path("paper_fig22"))
 
@@ -337,7 +338,7 @@ def test_only_the_measured_eye_is_rendered_and_both_eyes_change_nothing(
 
 
 def test_scene_sets_the_shadow_map_and_msaa(cell_scenario) -> None:
-    assert (cell_scenario.scene.shadow_size, cell_scenario.scene.msaa_samples) == (1024, 0)
+    assert (cell_scenario.scene.shadow_size, cell_scenario.scene.msaa_samples) == (512, 0)
     scenario = load_scenario(CELL, [*SMALL, "scene.shadow_size=2048", "scene.msaa_samples=4"])
     cell = render_cell(scenario)
     taker = FrameTaker(scenario, cell.model)

@@ -1,7 +1,8 @@
 """Rendering choices measured: ``etsearch bench render``.
 
 Every variant of :data:`VARIANTS` (a few scenario overrides: the floor's reflection, the
-shadow-map size, the estimator's frame at a lower resolution) takes the measurement the MuJoCo
+shadow-map size, the estimator's frame at another resolution, and the rendering before the
+measured choices were adopted, ``previous_default``) takes the measurement the MuJoCo
 loop takes (:meth:`etsearch.sim.frames.FrameTaker.measure`: the measured eye for the estimator,
 both eyes' marker windows) at the same nodes, with the same noise seeds, and is compared with the
 scenario as it is (``default``):
@@ -42,12 +43,12 @@ ROUNDS = 5
 #: Variant name → the scenario overrides it applies (``section.field=value``).
 VARIANTS: dict[str, tuple[str, ...]] = {
     "default": (),
+    "previous_default": ("noise.estimator_scale=1", "scene.shadow_size=1024"),
     "floor_reflection_off": ("scene.floor_reflectance=0",),
-    "shadow_512": ("scene.shadow_size=512",),
     "shadow_256": ("scene.shadow_size=256",),
+    "shadow_1024": ("scene.shadow_size=1024",),
     "shadow_2048": ("scene.shadow_size=2048",),
     "estimator_full": ("noise.estimator_scale=1",),
-    "estimator_half": ("noise.estimator_scale=0.5",),
     "estimator_quarter": ("noise.estimator_scale=0.25",),
 }
 
@@ -64,6 +65,7 @@ class RenderVariant:
         cpu_ratio: ``measure_cpu_ms`` over the default's.
         rho_sigma_true: Spearman's ρ of its σ_true against the default's σ_true.
         rho_sigma_estimate: Spearman's ρ of its σ̂ against the default's σ_true.
+        estimate_ratio: [min, median, max] of its σ̂ over the default's σ_true.
         max_sigma_change: Largest |σ_true / σ_true,default − 1| over the nodes.
         n_changed: Nodes whose true N differs from the default's.
         least_sigma_node: The node of the least σ_true.
@@ -79,6 +81,7 @@ class RenderVariant:
     cpu_ratio: float
     rho_sigma_true: float
     rho_sigma_estimate: float
+    estimate_ratio: tuple[float, float, float]
     max_sigma_change: float
     n_changed: int
     least_sigma_node: int
@@ -273,6 +276,11 @@ def bench_render(
                 cpu_ratio=m.measure_cpu_s / ref.measure_cpu_s,
                 rho_sigma_true=rho,
                 rho_sigma_estimate=_spearman(ref.sigma_true, m.sigma_estimate),
+                estimate_ratio=(
+                    float(np.min(m.sigma_estimate / ref.sigma_true)),
+                    float(np.median(m.sigma_estimate / ref.sigma_true)),
+                    float(np.max(m.sigma_estimate / ref.sigma_true)),
+                ),
                 max_sigma_change=float(np.max(np.abs(m.sigma_true / ref.sigma_true - 1.0))),
                 n_changed=int(np.sum(n_var != n_ref)),
                 least_sigma_node=least,

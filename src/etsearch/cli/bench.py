@@ -365,8 +365,9 @@ def bench_render_cmd(
 ) -> None:
     """Rendering choices measured: each variant's cost and its effect on the σ_true ranking.
 
-    Variants: floor reflection off, shadow maps of 512², 256² and 2048², the estimator's frame at
-    full, half and quarter resolution. Each takes the loop's measurement at the same nodes with
+    Variants: the previous default (the estimator's frame whole, 1024² shadow maps), floor
+    reflection off, shadow maps of 256², 1024² and 2048², the estimator's frame at full and
+    quarter resolution. Each takes the loop's measurement at the same nodes with
     the same noise and is compared with the scenario as it is: render and measurement CPU per
     node, Spearman ρ of σ_true and σ̂ against the default's σ_true, the nodes whose true N
     changed, and whether the least-σ node is the same (adoptable: ρ ≥ 0.99 and the same node).

@@ -81,9 +81,10 @@ class NoiseConfig(Section):
         estimator: The estimator the MuJoCo backend runs on every frame
             (:mod:`etsearch.vision.noise`).
         estimator_scale: The measured eye's frame that the estimator reads is rendered at this
-            fraction of ``robot.resolution`` (MuJoCo backend): 1 (the whole frame), 0.5 or
-            0.25. The marker is still observed at full resolution, in a window around it
-            (docs/frames.md measures the cost and the effect on the truth ranking).
+            fraction of ``robot.resolution`` (MuJoCo backend): 1 (the whole frame), 0.5 (the
+            default: a measurement's render, noise and estimate cost 0.64 of the whole frame's
+            CPU, the truth ranking kept, ρ 0.999) or 0.25. The marker is still observed at full
+            resolution, in a window around it (``etsearch bench render``, docs/frames.md).
         eye: Which eye's frame is measured: ``"left"``, ``"right"`` or ``"both"`` (the RMS of the
             two estimates).
         channel: The colour channel σ is measured on: ``"grey"``, ``"red"``, ``"green"``,
@@ -123,7 +124,7 @@ class NoiseConfig(Section):
     estimator: EstimatorName = EstimatorName.LIU2013
     estimator_scale: Annotated[
         float, Field(gt=0.0, le=1.0, json_schema_extra={"enum": list(ESTIMATOR_SCALES)})
-    ] = 1.0
+    ] = 0.5
     eye: MeasuredEye = MeasuredEye.LEFT
     channel: Channel = Channel.GREY
     sensor: SensorConfig = SensorConfig()

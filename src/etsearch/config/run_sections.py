@@ -105,9 +105,9 @@ class SceneConfig(Section):
         light_scale: Multiplier on every light's intensity, > 0.
         headlight: MuJoCo's headlight intensity, in [0, 1] (dimmed by default).
         shadow_size: Side of each light's shadow map, in [px] (a power of two, 256–8192).
-            1024 renders a 1080p frame in 0.32 s of CPU on Mesa's software rasteriser
-            (2048: 0.39 s, 4096: 0.70 s) and changes it by 0.25 DN on average against 2048;
-            the rendered truth map ranks the nodes as before (docs/frames.md).
+            512 (the default) costs 0.92 of 1024's measurement CPU and ranks the truth map's
+            nodes the same (ρ 1.0, σ_true within 0.1 %); 2048 costs 1.27 of it
+            (``etsearch bench render``, docs/frames.md).
         msaa_samples: Multisample anti-aliasing samples of the offscreen buffer (0: off, the
             default; MSAA only softens edges, which the sensor's noise swamps).
         floor_reflectance: The floor's mirror reflectance in MuJoCo's renderer, in [0, 1]
@@ -117,6 +117,6 @@ class SceneConfig(Section):
     light_rig: LightRig = LightRig.WORKSHOP
     light_scale: Annotated[float, Field(gt=0.0, le=10.0)] = 1.0
     headlight: Annotated[float, Field(ge=0.0, le=1.0)] = 0.1
-    shadow_size: Literal[256, 512, 1024, 2048, 4096, 8192] = 1024
+    shadow_size: Literal[256, 512, 1024, 2048, 4096, 8192] = 512
     msaa_samples: Literal[0, 2, 4, 8] = 0
     floor_reflectance: Annotated[float, Field(ge=0.0, le=1.0)] = 0.05
