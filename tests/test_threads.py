@@ -178,6 +178,31 @@ def test_a_ray_task_runs_blas_on_the_callers_setting(no_thread_setting: None) ->
     assert all(r and set(r) == {1} for r in results), results
 
 
+def rasteriser_threads(_: int) -> str | None:
+    """A job: the LP_NUM_THREADS its worker process sees."""
+    return os.environ.get("LP_NUM_THREADS")
+
+
+def test_a_local_worker_gives_the_rasteriser_one_thread_unless_told(
+    monkeypatch: pytest.MonkeyPatch, no_thread_setting: None
+) -> None:
+    monkeypatch.delenv("LP_NUM_THREADS", raising=False)
+    assert run_tasks(rasteriser_threads, [0, 1], executor="local", workers=2) == ["1", "1"]
+    monkeypatch.setenv("LP_NUM_THREADS", "3")  # the user's own setting is kept
+    assert run_tasks(rasteriser_threads, [0, 1], executor="local", workers=2) == ["3", "3"]
+
+
+def test_limit_rasteriser_threads_keeps_a_setting(monkeypatch: pytest.MonkeyPatch) -> None:
+    from etsearch.threads import limit_rasteriser_threads
+
+    monkeypatch.setenv("LP_NUM_THREADS", "9")  # recorded, so the test's own setting is undone
+    monkeypatch.delenv("LP_NUM_THREADS")
+    assert limit_rasteriser_threads(2) == 2 and os.environ["LP_NUM_THREADS"] == "2"
+    assert limit_rasteriser_threads(1) == 2  # set already: left alone
+    with pytest.raises(ArgumentError):
+        limit_rasteriser_threads(0)
+
+
 def test_inline_jobs_run_under_the_limit(no_thread_setting: None) -> None:
     assert set(run_tasks(blas_threads, [0], executor="local", workers=1)[0]) == {1}
 

@@ -19,6 +19,11 @@ took 403.8 s of CPU with OpenBLAS on two threads and 46.7 s on one, with the sam
   use it, so a caller of the API gets the limit without the CLI;
 * Pinocchio's batched calls (``rneaInParallel``) take their thread count from
   :func:`library_threads` too.
+* :func:`limit_rasteriser_threads` gives Mesa's software rasteriser (llvmpipe, which renders
+  the MuJoCo frames on a machine without a GPU) the same count in worker processes, unless
+  ``LP_NUM_THREADS`` is set: a sweep's workers already fill the cores, and two workers with one
+  rasteriser thread per core each would ask for twice the cores. A single run keeps Mesa's
+  default (a thread per core), which halves a frame's wall time for about 4 % more CPU.
 
 The results do not depend on the thread count: each energy is one sample's inverse dynamics,
 and the energy matrices and ``result.json`` are the same to the bit on one thread and on two.
@@ -43,8 +48,12 @@ __all__ = [
     "THREADS_VARIABLE",
     "apply_thread_limit",
     "library_threads",
+    "limit_rasteriser_threads",
     "limited_threads",
 ]
+
+#: The variable Mesa's llvmpipe reads for its rasteriser threads when a GL context is made.
+RASTERISER_THREADS_VARIABLE = "LP_NUM_THREADS"
 
 #: The environment variable that sets etsearch's thread count.
 THREADS_VARIABLE = "ETSEARCH_THREADS"
@@ -130,6 +139,22 @@ def apply_thread_limit(threads: int | None = None) -> int:
 
     threadpool_limits(limits=n)  # not as a context: it holds until the process ends
     return n
+
+
+def limit_rasteriser_threads(threads: int | None = None) -> int:
+    """Give llvmpipe ``threads`` threads in this process, unless ``LP_NUM_THREADS`` is set.
+
+    Call before the process makes its first GL context (Mesa reads the variable then).
+
+    Returns:
+        The count now in ``LP_NUM_THREADS``.
+    """
+    n = library_threads() if threads is None else _checked(threads)
+    value = os.environ.setdefault(RASTERISER_THREADS_VARIABLE, str(n))
+    try:
+        return int(value)
+    except ValueError:
+        return n
 
 
 @contextmanager

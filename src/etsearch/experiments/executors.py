@@ -54,6 +54,7 @@ from etsearch.threads import (
     THREADS_VARIABLE,
     apply_thread_limit,
     library_threads,
+    limit_rasteriser_threads,
     limited_threads,
 )
 
@@ -160,10 +161,12 @@ def _start_worker(threads: int) -> None:
     """Worker initializer: ignore Ctrl-C, and run on the parent's thread count.
 
     Ctrl-C is the parent's to handle (it stops the workers); BLAS, OpenMP and Pinocchio run on
-    the parent's ``ETSEARCH_THREADS`` threads (one by default).
+    the parent's ``ETSEARCH_THREADS`` threads (one by default), and so does Mesa's rasteriser
+    unless ``LP_NUM_THREADS`` is set.
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     apply_thread_limit(threads)
+    limit_rasteriser_threads(threads)
 
 
 def _stop_pool(pool: ProcessPoolExecutor) -> None:
@@ -384,6 +387,7 @@ def _call(fn: Callable[[Any], Any], job: Any, threads: int) -> Any:
     default); a Ray worker process is shared by many tasks, so the limit holds for the call only.
     """
     os.environ[THREADS_VARIABLE] = str(threads)  # Pinocchio's count, read where it is used
+    limit_rasteriser_threads(threads)  # before the worker's first GL context, if any
     with limited_threads(threads):
         return fn(job)
 
