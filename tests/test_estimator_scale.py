@@ -151,3 +151,22 @@ def test_bench_render_compares_each_variant_with_the_default():
         bench_render(CELL, SMALL, variants=["fog"])
     with pytest.raises(ArgumentError, match="--every"):
         bench_render(CELL, SMALL, every=0)
+
+
+def test_the_half_resolution_frame_is_the_same_view_subsampled(placed):
+    """The half-resolution frame is the whole frame's view sampled at every second pixel: closer
+    to the whole frame's odd pixels than those are to the even ones, or to a pixel to the side."""
+    from etsearch.sim.render import make_renderer, render_camera
+
+    full, cell, data = placed
+    taker = FrameTaker(full, cell.model)
+    renderer = make_renderer(cell.model, 336, 188)
+    try:
+        whole = taker.render(data, ("left",))["left"].astype(float)
+        half = render_camera(renderer, data, EYES["left"]).astype(float)
+    finally:
+        renderer.close()
+        taker.close()
+    odd = np.abs(half - whole[1::2, 1::2]).mean()
+    assert odd < 0.75 * np.abs(whole[::2, ::2] - whole[1::2, 1::2]).mean()
+    assert odd < 0.75 * np.abs(half[:, :-1] - whole[1::2, 3::2]).mean()  # one pixel off
