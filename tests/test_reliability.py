@@ -438,3 +438,25 @@ def test_ik_calls_nan_an_argument_error_not_unreachable() -> None:
     assert not isinstance(exc.value, UnreachableError)
     with pytest.raises(UnreachableError):
         ik([9.0, 9.0, 9.0], pose.rotation)
+
+
+def test_a_hard_exit_releases_the_semaphores_it_would_leak() -> None:
+    """The hard exit after Ctrl-C (``os._exit``) skips multiprocessing's finalizers: without
+    ``release_semaphores`` the resource tracker reports a leaked semaphore; with it, nothing."""
+    script = (
+        "import multiprocessing, os, sys\n"
+        "from etsearch.cli.app import release_semaphores\n"
+        "lock = multiprocessing.get_context('spawn').Lock()\n"
+        "n = release_semaphores() if sys.argv[1] == 'release' else 0\n"
+        "print(n, flush=True)\n"
+        "os._exit(0)\n"
+    )
+    runs = {
+        how: subprocess.run(
+            [sys.executable, "-c", script, how], capture_output=True, text=True, timeout=60
+        )
+        for how in ("release", "plain")
+    }
+    assert runs["plain"].stdout.strip() == "0" and "leaked semaphore" in runs["plain"].stderr
+    assert runs["release"].stdout.strip() == "1", runs["release"].stderr
+    assert "leaked semaphore" not in runs["release"].stderr

@@ -86,7 +86,9 @@ def test_bench_run_times_a_small_mujoco_run_cold_and_warm(tmp_path: Path) -> Non
     # The library's thread setting, and the warm run again on one forced thread.
     assert r["threads"] == library_threads()  # 1 unless ETSEARCH_THREADS is set
     assert r["warm_one_thread_cpu_s"] > 0 and r["warm_one_thread_s"] > 0
-    assert r["thread_ratio"] == pytest.approx(r["warm_cpu_s"] / r["warm_one_thread_cpu_s"])
+    assert r["warm_again_cpu_s"] > 0  # the default warm run once more, after the forced one
+    mean_default = (r["warm_cpu_s"] + r["warm_again_cpu_s"]) / 2
+    assert r["thread_ratio"] == pytest.approx(mean_default / r["warm_one_thread_cpu_s"])
     assert isinstance(r["targets"]["thread_ratio_met"], bool)
     # the largest child's peak resident set, in MB: a MuJoCo run holds well over 100 MB
     assert 100.0 < r["peak_rss_mb"] < 64 * 1024

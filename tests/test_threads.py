@@ -287,6 +287,10 @@ def test_bench_run_adds_threads_and_the_thread_ratio_after_the_contract_keys() -
     ]
     assert d["warm_loaded_s"] is None and d["loaded_over_idle"] is None  # not asked
     assert replace(bench, peak_rss_mb=512.5).to_dict()["peak_rss_mb"] == 512.5
+    again = replace(bench, warm_again=ChildRun(wall_s=2.1, cpu_s=3.8)).to_dict()
+    assert again["warm_again_cpu_s"] == 3.8 and again["warm_again_s"] == 2.1
+    assert again["thread_ratio"] == pytest.approx((4.0 + 3.8) / 2 / 3.9)  # both default runs
+    assert d["warm_again_cpu_s"] is None
     loaded = replace(bench, warm_loaded=ChildRun(wall_s=3.0, cpu_s=4.2)).to_dict()
     assert loaded["warm_loaded_s"] == 3.0 and loaded["warm_loaded_cpu_s"] == 4.2
     assert loaded["loaded_over_idle"] == pytest.approx(1.5)

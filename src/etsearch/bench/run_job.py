@@ -12,10 +12,12 @@ maximum resident set (``getrusage(RUSAGE_CHILDREN).ru_maxrss``, the maximum over
 children), in [MB] of 2**20 bytes.
 
 The warm command runs once more with ``OPENBLAS_NUM_THREADS``, ``OMP_NUM_THREADS``,
-``MKL_NUM_THREADS`` and ``ETSEARCH_THREADS`` forced to 1: ``thread_ratio``, the default warm
-run's CPU time over that one's, says what the library's thread setting (``threads``,
-:mod:`etsearch.threads`) costs; a second BLAS thread that spins on a busy machine shows as a
-ratio well above 1.
+``MKL_NUM_THREADS`` and ``ETSEARCH_THREADS`` forced to 1, and then once more as the default warm
+run (``warm_again``): ``thread_ratio``, the mean CPU time of the two default warm runs over the
+forced one's, says what the library's thread setting (``threads``, :mod:`etsearch.threads`)
+costs; a second BLAS thread that spins on a busy machine shows as a ratio well above 1. The
+forced run sits between the two default ones, so a drift of the machine's speed during the
+benchmark falls on both sides alike.
 
 Unless asked not to (``load=False``), the warm command also runs once with another job beside it:
 :data:`LOAD_JOB`, a Python process multiplying matrices on two OpenBLAS threads (what a second
@@ -96,6 +98,7 @@ class RunBench:
         help: ``etsearch --help``.
         threads: The library's thread count as the runs resolve it (``ETSEARCH_THREADS``).
         warm_one_thread: The warm run again, every thread variable forced to 1.
+        warm_again: The default warm run once more, after the forced one (None: not run).
         peak_rss_mb: The largest maximum resident set of a timed child, in [MB] (2**20 bytes).
         warm_loaded: The warm run again beside :data:`LOAD_JOB` (None when not asked).
         load_average_1m: The machine's 1-minute load average when the benchmark started.
@@ -110,13 +113,15 @@ class RunBench:
     warm_one_thread: ChildRun
     peak_rss_mb: float = 0.0
     warm_loaded: ChildRun | None = None
+    warm_again: ChildRun | None = None
     load_average_1m: float | None = None
 
     @property
     def thread_ratio(self) -> float | None:
-        """CPU time of the default warm run over that of the forced one-thread run."""
+        """Mean CPU time of the default warm runs over that of the forced one-thread run."""
         forced = self.warm_one_thread.cpu_s
-        return self.warm.cpu_s / forced if forced else None
+        runs = [self.warm.cpu_s] + ([] if self.warm_again is None else [self.warm_again.cpu_s])
+        return sum(runs) / len(runs) / forced if forced else None
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON contract: ``cold_s``, ``warm_s``, ``cpu_s``, ``stages`` (the cold run's).
@@ -152,6 +157,8 @@ class RunBench:
             "threads": self.threads,
             "warm_one_thread_s": self.warm_one_thread.wall_s,
             "warm_one_thread_cpu_s": self.warm_one_thread.cpu_s,
+            "warm_again_s": None if self.warm_again is None else self.warm_again.wall_s,
+            "warm_again_cpu_s": None if self.warm_again is None else self.warm_again.cpu_s,
             "thread_ratio": ratio,
             "peak_rss_mb": self.peak_rss_mb,
         }
@@ -258,6 +265,8 @@ def bench_run(
         # The same warm run on one forced thread: part of the warm step for the caller's bar.
         cmd = [*base, "run", scenario, *sets, "--out", str(root / "warm-one-thread")]
         forced = _timed(cmd, one_thread, None)
+        cmd = [*base, "run", scenario, *sets, "--out", str(root / "warm-again")]
+        again = _timed(cmd, env, None)
         loaded = None
         if load:
             if progress is not None:
@@ -277,5 +286,6 @@ def bench_run(
         warm_one_thread=forced,
         peak_rss_mb=_child_peak_rss_mb(),
         warm_loaded=loaded,
+        warm_again=again,
         load_average_1m=load_average,
     )

@@ -81,6 +81,42 @@ def _say_interrupted() -> None:
     _say(f"interrupted{f'; {hint}' if hint else ''}")
 
 
+def release_semaphores() -> int:
+    """Unlink this process's named multiprocessing semaphores and tell the resource tracker.
+
+    A hard exit (``os._exit``) skips the finalizers that would do this, and the tracker then
+    prints "There appear to be N leaked semaphore objects" after the interrupt line. A process
+    that never imported ``multiprocessing.synchronize`` has none, and nothing is imported here.
+
+    Returns:
+        How many semaphores were released.
+    """
+    synchronize = sys.modules.get("multiprocessing.synchronize")
+    if synchronize is None:
+        return 0
+    import gc
+    from multiprocessing import resource_tracker
+
+    try:
+        import _multiprocessing
+    except ImportError:  # a platform without named semaphores
+        return 0
+    released = 0
+    for obj in gc.get_objects():
+        if not isinstance(obj, synchronize.SemLock):
+            continue
+        name = getattr(getattr(obj, "_semlock", None), "name", None)
+        if not name:
+            continue
+        try:
+            _multiprocessing.sem_unlink(name)
+            resource_tracker.unregister(name, "semaphore")
+            released += 1
+        except Exception:  # gone already, or no tracker: nothing to release
+            continue
+    return released
+
+
 def _on_sigint(signum: int, frame: FrameType | None) -> None:
     """First Ctrl-C: unwind the command; if that takes too long, exit anyway."""
     del signum, frame
@@ -89,6 +125,7 @@ def _on_sigint(signum: int, frame: FrameType | None) -> None:
     def hard_exit() -> None:
         _say_interrupted()
         sys.stdout.flush()
+        release_semaphores()  # os._exit skips their finalizers
         os._exit(130)
 
     timer = threading.Timer(INTERRUPT_GRACE_S, hard_exit)

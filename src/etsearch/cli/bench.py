@@ -322,7 +322,8 @@ def bench_run_cmd(
     Prints cold_s, warm_s, cpu_s and stages (setup, energy, moves, render, sensor, estimate,
     observe, truth, plots; wall and CPU seconds each), the CPU time of `etsearch --help`, and
     peak_rss_mb, the largest child's maximum resident set in MB; then the warm run on one forced
-    thread (thread_ratio) and beside a 2-thread job (warm_loaded_s, warm_loaded_cpu_s). The runs
+    thread and once more as it is (thread_ratio), and beside a 2-thread job (warm_loaded_s,
+    warm_loaded_cpu_s). The runs
     write into a temporary folder and a temporary cache, never into the checkout.
 
     Example: etsearch bench run paper --json
