@@ -16,6 +16,7 @@ __all__ = [
     "Backend",
     "Chain",
     "Channel",
+    "ConfigurationRule",
     "EstimatorName",
     "Evaluation",
     "Executor",
@@ -128,6 +129,21 @@ class Chain(StrEnum):
 
     PAPER = "paper"
     TABLE_A1 = "table_a1"
+
+
+class ConfigurationRule(StrEnum):
+    """How each node's IK branch is chosen (``space.configuration``).
+
+    See :mod:`etsearch.robot.configurations`.
+
+    ``continuous``: every node that has a solution in the seed node's wrist family takes one, so
+    the wrist turns over only where a node has no other solution. ``paper``: each node takes the
+    solution nearest its nearest placed neighbour's, in time, whatever its family (the rule of
+    the project's earlier releases, under which a flipped region spreads past where it must).
+    """
+
+    CONTINUOUS = "continuous"
+    PAPER = "paper"
 
 
 class Backend(StrEnum):

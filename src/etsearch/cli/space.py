@@ -24,6 +24,9 @@ def _space_report(scenario: Scenario) -> dict[str, Any]:
     (:meth:`etsearch.robot.arm_cell.ArmCell.to_dict`: ``L_VT_disjoint`` = r_Vr + r_Tr from the
     model, ``d``, ``Z_max``) and the counts of every check
     (:meth:`etsearch.robot.numerical_space.NumericalNodeGrid.to_dict`), ``chain`` ``numerical``.
+    The IRB 4600's report ends with ``configuration`` (``space.configuration``) and
+    ``flipped_nodes``: realistic nodes whose chosen configuration has the wrist turned over
+    although an unturned solution exists (0 under ``continuous``).
     """
     figures = scenario.cell().space_figures()
     nodes = scenario.nodes()
@@ -34,6 +37,13 @@ def _space_report(scenario: Scenario) -> dict[str, Any]:
     report["scenario"] = scenario.name
     for key, value in figures.details.items():
         report.setdefault(key, value)
+    if scenario.closed_form:  # the IK branch rule and the nodes it leaves with a flipped wrist
+        from etsearch.robot.space import flipped_nodes
+
+        q = scenario.cell().configurations(nodes)
+        flipped = flipped_nodes(nodes.realistic_positions, q, camera=scenario.camera())
+        report["configuration"] = str(scenario.space.configuration)
+        report["flipped_nodes"] = int(flipped.sum())
     return report
 
 
@@ -74,6 +84,9 @@ def _space_table(report: dict[str, Any]) -> Table:
         beside = report["table_a1"].get(key)
         table.add_row(key, text, f"{beside:.4f} m" if beside is not None else "")
     table.add_row("grid_resolution", f"{report['grid_resolution']} m", "")
+    if "flipped_nodes" in report:
+        label = f"flipped_nodes ({report['configuration']})"
+        table.add_row(label, str(report["flipped_nodes"]), "")
     return table
 
 

@@ -197,7 +197,9 @@ class ClosedFormCell:
 
     def looking_down(self, points: ArrayLike) -> FloatArray:
         """:func:`~etsearch.robot.space.camera_configurations` of the points, shape (n, 6)."""
-        return camera_configurations(points, camera=self.parameters.camera)
+        return camera_configurations(
+            points, camera=self.parameters.camera, rule=self.parameters.configuration
+        )
 
     def joint_limits(self) -> IRB4600:
         """Table A2's limits of the IRB 4600."""

@@ -30,9 +30,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from pydantic import ConfigDict, Field, InstanceOf
 
-from etsearch.choices import Chain
+from etsearch.choices import Chain, ConfigurationRule
 from etsearch.errors import ScenarioError
 from etsearch.robot.camera import StereoCamera
+from etsearch.robot.configurations import choose_configurations, wrist_flipped
 from etsearch.robot.kinematics import IRB4600, ik_batch
 from etsearch.settings import Settings
 
@@ -47,6 +48,7 @@ __all__ = [
     "camera_configurations",
     "camera_flange_pose",
     "compute_geometry",
+    "flipped_nodes",
     "lattice_bounds",
 ]
 
@@ -81,6 +83,10 @@ class SpaceSettings(Settings):
         grid_resolution: Node spacing h of :func:`build_nodes`, in [m], in (0, 1].
         marker_diameter: Diameter D_H of the fiducial marker, in [m] (eq. 66: 12 mm).
         min_marker_pixels: Smallest imaged marker diameter N_H, in [px] (eq. 63: 5).
+        configuration: How each node's IK branch is chosen (closed-form IRB 4600 cell):
+            ``"continuous"`` (the default) keeps the wrist in one family wherever a node has a
+            solution in it; ``"paper"`` is the rule of the earlier releases, under which a
+            flipped wrist spreads to neighbours (:mod:`etsearch.robot.configurations`).
     """
 
     chain: Annotated[Chain, Field(strict=False)] = Chain.PAPER
@@ -89,6 +95,7 @@ class SpaceSettings(Settings):
     grid_resolution: Annotated[float, Field(gt=0.0, le=1.0)] = 0.018
     marker_diameter: Annotated[float, Field(gt=0.0)] = 0.012
     min_marker_pixels: Annotated[float, Field(gt=0.0)] = 5.0
+    configuration: Annotated[ConfigurationRule, Field(strict=False)] = ConfigurationRule.CONTINUOUS
 
 
 class SpaceParameters(SpaceSettings):
@@ -521,62 +528,50 @@ def camera_configurations(
     robot: IRB4600 | None = None,
     camera: StereoCamera | None = None,
     reference: ArrayLike | None = None,
+    rule: ConfigurationRule | str = ConfigurationRule.CONTINUOUS,
 ) -> FloatArray:
     """One joint configuration per node: the deterministic IK choice used for every move.
 
-    The choice follows the arm continuously through the node set. The first node is the one
-    nearest the centroid, with its first valid branch (or the valid solution nearest
-    ``reference``). The other nodes follow in order of distance from it; each takes, among all
-    its solutions inside the limits (the eight branches and the ±2π copies of q4 and q6), the
-    one nearest the configuration of its nearest already-placed node, in time at full joint
-    speed: max_j |Δq_j| / q̇_max,j (ties: the smaller sum over joints, then branch order).
-    Neighbouring nodes therefore get neighbouring configurations, and no move unwinds a wrist
-    joint by a full turn. Where Table A2's q5 ≤ 120° forbids the usual wrist pose, the nodes get
-    the flipped wrist (q4 ≈ ±180°), and moves between the two families pay for the wrist roll.
+    Every node's solutions inside the limits (the eight branches and the ±2π copies of q4 and
+    q6) go to :func:`etsearch.robot.configurations.choose_configurations`: the node nearest the
+    centroid first (its first valid branch, or the valid solution nearest ``reference``), then
+    the others in order of distance from it, each nearest, in time at full joint speed
+    (max_j |Δq_j| / q̇_max,j), to its nearest placed node's configuration. Under ``rule``
+    ``continuous`` (the default) a node keeps the first node's wrist family wherever it has a
+    solution in it, so the wrist turns over (q4 ≈ ±180°) only where Table A2's q5 ≤ 120° leaves
+    no other solution; ``paper`` lets the flipped family spread to neighbours.
 
     Args:
         optical_centres: Node positions, shape (n, 3), in [m], visual-system frame.
         robot: Arm limits; the IRB 4600 by default.
         camera: Camera (for PC); the Zed 2 by default.
         reference: Configuration the first node's choice is nearest to, shape (6,), in [rad].
+        rule: ``space.configuration`` (:class:`~etsearch.choices.ConfigurationRule`).
 
     Returns:
         Joint angles, shape (n, 6), in [rad]; NaN rows where a node is unreachable.
     """
     robot = robot or IRB4600()
     c = np.atleast_2d(np.asarray(optical_centres, dtype=float))
-    n = c.shape[0]
     p, rot = camera_flange_pose(c, camera)
     sols = ik_batch(p, rot, robot, all_turns=True)
-    reachable = sols.valid.any(axis=1)
-    out = np.full((n, 6), np.nan)
-    if not reachable.any():
-        return out
-    speed = np.asarray(robot.max_speed)
-    q_all = np.where(np.isfinite(sols.q), sols.q, np.inf)
+    return choose_configurations(
+        c, sols.q, sols.valid, np.asarray(robot.max_speed), rule=rule, reference=reference
+    )
 
-    def nearest_solution(node: int, target: FloatArray) -> FloatArray:
-        with np.errstate(invalid="ignore"):
-            times = np.abs(q_all[node] - target) / speed
-        cost = times.max(axis=-1) + 1e-3 * times.sum(axis=-1)
-        cost = np.where(sols.valid[node], cost, np.inf)
-        best: FloatArray = sols.q[node, int(np.argmin(cost))]
-        return best
 
-    idx = np.flatnonzero(reachable)
-    centre = c[idx].mean(axis=0)
-    first = int(idx[np.argmin(np.linalg.norm(c[idx] - centre, axis=1))])
-    if reference is None:
-        out[first] = sols.q[first, int(np.argmax(sols.valid[first]))]
-    else:
-        out[first] = nearest_solution(first, np.asarray(reference, dtype=float).reshape(6))
-    order = idx[np.argsort(np.linalg.norm(c[idx] - c[first], axis=1), kind="stable")]
-    placed = [first]
-    for node in order:
-        if node == first:
-            continue
-        d = np.linalg.norm(c[placed] - c[node], axis=1)
-        anchor = placed[int(np.argmin(d))]
-        out[node] = nearest_solution(int(node), out[anchor])
-        placed.append(int(node))
-    return out
+def flipped_nodes(
+    optical_centres: ArrayLike,
+    configurations: ArrayLike,
+    robot: IRB4600 | None = None,
+    camera: StereoCamera | None = None,
+) -> NDArray[np.bool_]:
+    """Nodes whose wrist is turned over although an unturned solution exists, shape (n,).
+
+    See :func:`etsearch.robot.configurations.wrist_flipped`.
+    """
+    robot = robot or IRB4600()
+    c = np.atleast_2d(np.asarray(optical_centres, dtype=float))
+    p, rot = camera_flange_pose(c, camera)
+    sols = ik_batch(p, rot, robot, all_turns=True)
+    return wrist_flipped(c, configurations, sols.q, sols.valid)

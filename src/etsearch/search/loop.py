@@ -31,6 +31,7 @@ from etsearch.choices import NoiseSource, StopReason
 from etsearch.config.scenario import Scenario
 from etsearch.dynamics.energy_rows import CorrectedRows, EnergyCorrection, EnergyRows
 from etsearch.errors import ScenarioError
+from etsearch.robot.configurations import wrist_flip_moves
 from etsearch.robot.space import NodeGrid
 from etsearch.search.baselines import make_policy
 from etsearch.search.policy import BasePolicy, boundary_nodes, initial_nodes
@@ -466,13 +467,19 @@ class _Run:
         p = self.setup.positions[node]
         sim = outcome.measured if outcome is not None else None
         model_cost = float(self.setup.rows.row(source)[node]) if source is not None else None
+        move_J = float(outcome.energy_J) if outcome is not None else 0.0
+        q = self.setup.configurations
+        flip = source is not None and bool(wrist_flip_moves(q[source], q[node]))
+        before = self.path[-1] if self.path else None
+        flips = (before.wrist_flip_moves if before else 0) + int(flip)
+        flip_J = (before.wrist_flip_energy_J if before else 0.0) + (move_J if flip else 0.0)
         self.path.append(
             PathRecord(
                 node,
                 (float(p[0]), float(p[1]), float(p[2])),
                 float(measured),
                 float(self.energy),
-                float(outcome.energy_J) if outcome is not None else 0.0,
+                move_J,
                 phase,
                 energy_model_J=model_cost,
                 energy_measured_J=sim.energy_measured_J if sim is not None else None,
@@ -483,6 +490,9 @@ class _Run:
                 peak_current_A=tuple(float(i) for i in sim.peak_current_A) if sim else None,
                 saturated_s=sim.saturated_s if sim is not None else None,
                 energy_model_error=model_error,
+                wrist_flip=flip,
+                wrist_flip_moves=flips,
+                wrist_flip_energy_J=flip_J,
             )
         )
         if self.observer is not None:
@@ -544,6 +554,7 @@ class _Run:
                 "motor_model": scenario.energy.motor_model,
                 "gravity": scenario.energy.gravity,
                 "reference": scenario.energy.reference,
+                "configuration": str(scenario.space.configuration),
                 "initial_nodes": [int(i) for i in self.setup.initial],
                 "online_correction": scenario.energy.online_correction,
                 "energy_correction_scale": (
@@ -555,4 +566,6 @@ class _Run:
             preset=str(scenario.energy.motors.preset),
             return_moves=self.return_moves,
             unfit_nodes=tuple(int(i) for i in policy.explored if i in policy.unfit),
+            wrist_flip_moves=self.path[-1].wrist_flip_moves if self.path else 0,
+            wrist_flip_energy_J=self.path[-1].wrist_flip_energy_J if self.path else 0.0,
         )

@@ -45,6 +45,10 @@ class PathRecord:
         energy_model_error: Relative error of the planner's price of the move against the
             measured energy, price / measured − 1 (MuJoCo), before the move updated the
             online correction (``energy.online_correction``); the nominal model's without it.
+        wrist_flip: The move that arrived here turned joint 4 or joint 6 by more than 90°
+            (:func:`etsearch.robot.configurations.wrist_flip_moves`).
+        wrist_flip_moves: Such moves of the path so far, this one included.
+        wrist_flip_energy_J: Their ``move_energy_J``, summed, in [J].
     """
 
     index: int
@@ -62,6 +66,9 @@ class PathRecord:
     peak_current_A: tuple[float, ...] | None = None
     saturated_s: float | None = None
     energy_model_error: float | None = None
+    wrist_flip: bool = False
+    wrist_flip_moves: int = 0
+    wrist_flip_energy_J: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -100,6 +107,8 @@ class SearchResult:
         preset: The drive-train preset the energy was priced with (``energy.motors.preset``).
         final_observation: The marker at the final node after averaging its N frames
             (rendering worlds, :meth:`etsearch.search.world.World.observe_final`), else None.
+        wrist_flip_moves: Moves of the path that turned joint 4 or joint 6 by more than 90°.
+        wrist_flip_energy_J: Their energy, summed, in [J].
     """
 
     scenario: str
@@ -131,6 +140,8 @@ class SearchResult:
     return_moves: int = 0
     final_observation: FinalObservation | None = None
     unfit_nodes: tuple[int, ...] = ()
+    wrist_flip_moves: int = 0
+    wrist_flip_energy_J: float = 0.0
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-JSON view (the ``result.json`` contract)."""
