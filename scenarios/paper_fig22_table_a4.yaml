@@ -26,6 +26,9 @@ space:
   chain: paper
   L_M: 2.83
   grid_resolution: 0.018
+  # the configuration rule these figures were measured with (the band's edge one layer lower,
+  # at Z = 1.80 m; the default `continuous` moves it to 1.836 m, docs/search.md)
+  configuration: paper
 energy:
   e_bound: 2.0e7
   e_threshold: 6.0e6
