@@ -77,9 +77,10 @@ def test_bench_run_times_a_small_mujoco_run_cold_and_warm(tmp_path: Path) -> Non
     for name in ("setup", "energy", "moves", "render", "sensor", "estimate", "plots"):
         assert cold[name]["calls"] > 0, name
     assert cold["truth"]["calls"] == 0  # a field scenario needs no rendered truth map
-    # two renders a measurement (the measured eye whole, the other only around the marker)
-    # and one for the final observation (both eyes whole)
-    assert cold["render"]["calls"] == 2 * cold["estimate"]["calls"] + 1
+    # three renders a measurement (the estimator's frame of the measured eye at half
+    # resolution, both eyes only around the marker) and one for the final observation (both
+    # eyes whole)
+    assert cold["render"]["calls"] == 3 * cold["estimate"]["calls"] + 1
     # the marker is found and triangulated at every measurement and at the final observation
     assert cold["observe"]["calls"] == cold["estimate"]["calls"] + 1
     assert r["help_cpu_s"] > 0 and isinstance(r["targets"]["help_met"], bool)
