@@ -1,16 +1,16 @@
 # Figure 22 of the paper: a field with two minima (one global), K_est = 5, K_sd = 50 1/m.
 #
 # Energy: the paper's E_bound = 12 ws and E_T = 0.5-3 ws are in the paper's own units
-# (erratum 15). Here the physical motor model with Table A4 prices every move (full gravity,
-# tau_delay = 0.2 s, time scaling at the speed limits). A move between neighbouring nodes costs
-# 3e3-4e4 J, a move across the space about 1e6 J, and a move into the top band (Z >= 1.80 m),
-# where Table A2's q5 <= 120 deg forces the flipped wrist, about 1.1e7 J: an energy barrier.
-# The global minimum sits behind that barrier, the local one in the middle of the space.
-# With E_bound = 2e7 J the three regimes of section 6 appear (20 seeds each, docs/search.md):
-#   E_T = 0 J:          explores, finds the global minimum (90 %), cannot get back (15 % end there)
-#   E_T = 0.4-15e6 J:   reaches the global minimum (90 %)
-#   E_T >= 1.7e7 J:     conservative from the start, misses it (5-10 %)
-# The default E_T = 6e6 J is mid-range.
+# (erratum 15). Here the irb4600 drive train prices every move (physical motor model, smooth
+# reference, full gravity): a move between neighbouring nodes costs 12-24 J, a median move about
+# 150 J. E_bound = 1e4 J is about 150 of the paper's 8 cm moves; E_T = 3e3 J keeps its 30 %.
+# The global minimum lies in the top band (Z >= 1.836 m), where Table A2's q5 <= 120 deg leaves
+# only the flipped wrist, so moves across the band's edge turn the wrist over (147-575 J each;
+# 31 of 73 moves and 67 % of the energy of seed 0). Over 20 seeds (docs/search.md):
+#   E_T = 0 J:           explores to the end of the budget, never ends at the global minimum
+#   E_T = 100-200 J:     5 % reach it
+#   E_T >= 500 J:        95 % reach it; no conservative regime (that one is Table A4's,
+#                        paper_fig22_table_a4.yaml)
 name: paper_fig22
 description: >-
   The paper's search experiment (Figure 22): the camera arm explores the operational space of

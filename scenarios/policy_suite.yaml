@@ -1,7 +1,7 @@
 # The policy benchmark suite (etsearch bench policies scenarios/policy_suite.yaml).
-# Every scenario starts from paper_fig22.yaml (the paper's grid, the physical energy model,
-# E_bound = 2e7 J, E_T = 6e6 J, 2 % estimator noise) and changes the noise field; each also
-# runs as a "_noisy" variant with 15 % estimator noise.
+# Every scenario starts from paper_fig22.yaml (the paper's grid, the irb4600 drive train,
+# E_bound = 1e4 J, E_T = 3e3 J, 2 % estimator noise) unless its set says otherwise, and changes
+# the noise field; each also runs as a "_noisy" variant with 15 % estimator noise.
 name: policy_suite
 seeds: 20
 policies: [paper, greedy, random, brute_force, gp_ei, safe_bo]

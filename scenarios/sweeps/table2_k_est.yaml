@@ -1,8 +1,6 @@
 # Table 2: sensitivity to K_est with K_sd = 50 1/m. The paper runs these with E_bound = 20 ws and
-# E_T = 2 ws: a threshold of a tenth of the budget. Here the budget is Figure 22's 2e7 J and E_T a
-# tenth of it. (A larger budget does not transfer: with 3.3e7 J the search can afford to leave
-# the wrist-flip band behind which the global minimum lies and rarely comes back; see
-# docs/search.md.)
+# E_T = 2 ws: a threshold of a tenth of the budget. Here the budget is Figure 22's 1e4 J (the
+# irb4600 drive train) and E_T a tenth of it; the Table A4 form is table2_k_est_table_a4.yaml.
 name: table2_k_est
 scenario: ../paper_fig22.yaml
 seeds: 20
