@@ -170,3 +170,14 @@ def test_the_half_resolution_frame_is_the_same_view_subsampled(placed):
     odd = np.abs(half - whole[1::2, 1::2]).mean()
     assert odd < 0.75 * np.abs(whole[::2, ::2] - whole[1::2, 1::2]).mean()
     assert odd < 0.75 * np.abs(half[:, :-1] - whole[1::2, 3::2]).mean()  # one pixel off
+
+
+def test_whole_frame_metering_keeps_the_estimator_at_full_resolution(placed):
+    """``metering: mean`` needs the whole frame, so the measured eye is rendered whole and the
+    estimator reads it at full resolution, whatever ``estimator_scale`` says."""
+    _, cell, data = placed
+    extra = [*SMALL, "noise.sensor.metering=mean"]
+    _, half = _measure(load_scenario(CELL, [*extra, "noise.estimator_scale=0.5"]), cell, data)
+    _, full = _measure(load_scenario(CELL, [*extra, "noise.estimator_scale=1"]), cell, data)
+    assert half.regions["left"] == (0, 376, 0, 672) == full.regions["left"]
+    assert (half.sigma_estimate, half.patches) == (full.sigma_estimate, full.patches)

@@ -85,6 +85,8 @@ class NoiseConfig(Section):
             default: a measurement's render, noise and estimate cost 0.64 of the whole frame's
             CPU, the truth ranking kept, ρ 0.999) or 0.25. The marker is still observed at full
             resolution, in a window around it (``etsearch bench render``, docs/frames.md).
+            Sensor noise metered on the whole frame (``metering: mean`` or ``centre``) needs
+            the whole frame, so there the estimator reads it at full resolution.
         eye: Which eye's frame is measured: ``"left"``, ``"right"`` or ``"both"`` (the RMS of the
             two estimates).
         channel: The colour channel σ is measured on: ``"grey"``, ``"red"``, ``"green"``,
