@@ -52,6 +52,13 @@ def wrist_family(q: ArrayLike) -> NDArray[np.int64]:
     return np.where(q5 < 0.0, 1, 0).astype(np.int64)
 
 
+def _in_family(solutions: ArrayLike, valid: BoolArray, family: int) -> BoolArray:
+    """Valid solutions in wrist ``family``, shape (n, b) (NaN solutions count as none)."""
+    sols = np.nan_to_num(np.asarray(solutions, dtype=float))
+    out: BoolArray = valid & (wrist_family(sols) == family)
+    return out
+
+
 def _nearest(
     q_all: FloatArray, allowed: BoolArray, target: FloatArray, speed: FloatArray
 ) -> FloatArray:
@@ -104,10 +111,8 @@ def choose_configurations(
     else:
         target = np.asarray(reference, dtype=float).reshape(nq)
         out[first] = _nearest(q_all[first], ok[first], target, rate)
-    # the seed's wrist family, and which nodes have a solution in it
-    family = int(wrist_family(out[first]))
-    with np.errstate(invalid="ignore"):
-        in_family = ok & (wrist_family(np.nan_to_num(sols)) == family)
+    # the seed's wrist family, and which solutions lie in it
+    in_family = _in_family(sols, ok, int(wrist_family(out[first])))
     order = idx[np.argsort(np.linalg.norm(c[idx] - c[first], axis=1), kind="stable")]
     placed = [first]
     for node in order:
@@ -159,8 +164,7 @@ def wrist_flipped(
     if seed < 0:
         return np.zeros(q.shape[0], dtype=bool)
     family = int(wrist_family(q[seed]))
-    sols = np.nan_to_num(np.asarray(solutions, dtype=float))
-    has_family = (ok & (wrist_family(sols) == family)).any(axis=1)
+    has_family = _in_family(solutions, ok, family).any(axis=1)
     finite = np.isfinite(q).all(axis=1)
     out: BoolArray = finite & has_family & (wrist_family(np.nan_to_num(q)) != family)
     return out
