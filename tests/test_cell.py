@@ -17,7 +17,7 @@ from etsearch.robot.space import camera_configurations
 from etsearch.search.loop import run_search, setup_search
 from etsearch.sim.cell import build_cell
 from etsearch.sim.moves import CellSimulator
-from etsearch.sim.render import make_renderer, render_camera
+from etsearch.sim.render import make_canvas, make_renderer, render_camera
 from helpers import full_mass_matrix
 
 
@@ -98,6 +98,35 @@ def test_both_eyes_see_the_marker(cell, nodes) -> None:
             red = (img[..., 0] > 150) & (img[..., 1] < 70) & (img[..., 2] < 70)
             assert red.sum() >= 5, f"marker not visible from {cam} at node {idx}"
     renderer.close()
+
+
+def test_a_canvas_draws_every_size_as_its_own_renderer_would(cell, nodes) -> None:
+    """One GL context draws a whole frame, a window and a smaller frame; each has the pixels of
+    a renderer made for its size, and a frame larger than the offscreen buffer is refused."""
+    m = cell.model
+    d = mujoco.MjData(m)
+    cell.reset(d, nodes[1][0])
+    canvas = make_canvas(m, samples=4)
+    try:
+        assert (canvas.width, canvas.height) == (m.vis.global_.offwidth, m.vis.global_.offheight)
+        for width, height in ((672, 376), (181, 181), (320, 180), (672, 376)):
+            own = make_renderer(m, width, height, samples=4)
+            try:
+                want = render_camera(own, d, "cam_zed2_left")
+            finally:
+                own.close()
+            got = render_camera(canvas.resize(width, height), d, "cam_zed2_left")
+            assert got.shape == (height, width, 3)
+            np.testing.assert_array_equal(got, want)
+        # the check can fail: the canvas left at another size gives another frame
+        other = render_camera(canvas.resize(320, 180), d, "cam_zed2_left")
+        assert other.shape != want.shape
+        with pytest.raises(ValueError, match="offscreen buffer"):
+            canvas.resize(m.vis.global_.offwidth + 1, 10)
+        with pytest.raises(ValueError, match="offscreen buffer"):
+            canvas.resize(0, 10)
+    finally:
+        canvas.close()
 
 
 def test_camera_arm_dynamics_match_pinocchio(cell, rng) -> None:

@@ -391,11 +391,8 @@ def test_scene_sets_the_shadow_map_and_msaa(cell_scenario) -> None:
         rng = np.random.default_rng(0)
         taker._take_scaled(data, "left", taker.optical_centre(data), rng, _Taken())
         assert taker.renderer._mjr_context.offSamples == 4
-        samples = {
-            key: r._mjr_context.offSamples for key, r in taker.eye_renderer.renderers.items()
-        }
-        assert samples and all(n == key[2] for key, n in samples.items())
-        assert set(samples.values()) == {0, 4}  # the window anti-aliased, the reduced frame not
+        samples = {key: r._mjr_context.offSamples for key, r in taker.eye_renderer.canvases.items()}
+        assert samples == {0: 0, 4: 4}  # the window anti-aliased, the reduced frame not
     finally:
         taker.close()
     with pytest.raises(EtsearchError, match=r"scene\.shadow_size"):

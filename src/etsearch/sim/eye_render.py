@@ -1,6 +1,7 @@
 """The stereo camera's eyes rendered offscreen: whole, in a window, reduced, through the lens.
 
-:class:`EyeRenderer` owns the GL renderers of one compiled cell. Every frame is a MuJoCo
+:class:`EyeRenderer` owns the GL canvases of one compiled cell (one per sample count,
+:class:`~etsearch.sim.render.Canvas`). Every frame is a MuJoCo
 pinhole render, with the site markers hidden (:func:`etsearch.sim.render.camera_option`):
 
 * a **whole frame** at ``robot.resolution``;
@@ -24,7 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from etsearch.sim.node_frames import EYES, Window
-from etsearch.sim.render import camera_option, make_renderer, render_camera
+from etsearch.sim.render import Canvas, camera_option, make_canvas, render_camera
 from etsearch.stages import stage
 from etsearch.vision.lens import Lens
 
@@ -77,25 +78,30 @@ class EyeRenderer:
         high = max([self.height, *(h for _, h in sizes)])
         model.vis.global_.offwidth = max(int(model.vis.global_.offwidth), wide)
         model.vis.global_.offheight = max(int(model.vis.global_.offheight), high)
-        #: The whole-frame renderer (pinhole frames).
-        self.renderer = make_renderer(model, self.width, self.height, samples=self.msaa_samples)
-        #: Renderers of other sizes, by (width, height, samples).
-        self.renderers: dict[tuple[int, int, int], mujoco.Renderer] = {}
+        #: One canvas (GL context) per sample count, drawing every size (:class:`Canvas`).
+        self.canvases: dict[int, Canvas] = {}
+        self._canvas(self.msaa_samples)  # fails here, with the message, when no GL works
+
+    @property
+    def renderer(self) -> Canvas:
+        """The canvas of the full-resolution frames, drawing whole frames."""
+        return self._renderer(self.width, self.height, self.msaa_samples)
 
     def close(self) -> None:
-        """Free the renderers' GL contexts."""
-        self.renderer.close()
-        for renderer in self.renderers.values():
-            renderer.close()
-        self.renderers.clear()
+        """Free the canvases' GL contexts."""
+        for canvas in self.canvases.values():
+            canvas.close()
+        self.canvases.clear()
 
-    def _renderer(self, width: int, height: int, samples: int) -> mujoco.Renderer:
-        key = (int(width), int(height), int(samples))
-        renderer = self.renderers.get(key)
-        if renderer is None:
-            renderer = make_renderer(self.model, key[0], key[1], samples=key[2])
-            self.renderers[key] = renderer
-        return renderer
+    def _canvas(self, samples: int) -> Canvas:
+        canvas = self.canvases.get(int(samples))
+        if canvas is None:
+            canvas = make_canvas(self.model, samples=int(samples))
+            self.canvases[int(samples)] = canvas
+        return canvas
+
+    def _renderer(self, width: int, height: int, samples: int) -> Canvas:
+        return self._canvas(samples).resize(width, height)
 
     def _region(
         self,
@@ -199,7 +205,7 @@ class EyeRenderer:
             return np.ascontiguousarray(crop), clipped
         top, _, left, _ = lens.maps().margin
         s0, s1, s2, s3 = lens.source_window(clipped)  # in the wide render's pixels
-        # rounded up to whole blocks, so that a few renderers (GL contexts) serve every window
+        # rounded up to whole blocks of pixels (a few sizes)
         s1 = s0 + -(-(s1 - s0) // _BLOCK_PX) * _BLOCK_PX
         s3 = s2 + -(-(s3 - s2) // _BLOCK_PX) * _BLOCK_PX
         source = (s0 - top, s1 - top, s2 - left, s3 - left)

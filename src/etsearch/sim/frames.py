@@ -37,6 +37,7 @@ from etsearch.sim.node_frames import (
     frames_needed,
     to_local,
 )
+from etsearch.sim.render import Canvas
 from etsearch.stages import stage
 from etsearch.vision.fields import NoiseField
 from etsearch.vision.fixed_pattern import PatternView
@@ -151,7 +152,6 @@ class FrameTaker:
             lenses=scenario.lenses(),
             reduced_lenses=scenario.lenses(self.estimator_scale),
         )
-        self.renderer = self.eye_renderer.renderer
         #: Each eye's lens (none: pinhole frames).
         self.lenses = self.eye_renderer.lenses
         self._site = model.site("cam_optical_center").id
@@ -167,6 +167,11 @@ class FrameTaker:
             roi_fraction=self.roi_fraction,
             sensor_noise=self.sensor is not None,
         )
+
+    @property
+    def renderer(self) -> Canvas:
+        """The canvas of the full-resolution frames (:attr:`EyeRenderer.renderer`)."""
+        return self.eye_renderer.renderer
 
     def close(self) -> None:
         """Free the renderers' GL contexts."""

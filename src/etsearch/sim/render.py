@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import importlib
 import os
+from typing import TypeVar
 
 import mujoco
 import numpy as np
@@ -16,7 +17,9 @@ from numpy.typing import NDArray
 from etsearch import glenv
 from etsearch.errors import RenderError
 
-__all__ = ["camera_option", "make_renderer", "render_camera"]
+__all__ = ["Canvas", "camera_option", "make_canvas", "make_renderer", "render_camera"]
+
+_R = TypeVar("_R", bound=mujoco.Renderer)
 
 
 def _use_offscreen_backend() -> None:
@@ -42,6 +45,36 @@ def _use_offscreen_backend() -> None:
         return  # the renderer's own error (below) then says what is missing
 
 
+class Canvas(mujoco.Renderer):
+    """A renderer that draws frames of any size up to the model's offscreen buffer.
+
+    MuJoCo's offscreen framebuffer is ``vis.global_.offwidth`` × ``offheight`` pixels whatever
+    size a :class:`mujoco.Renderer` is made for; the renderer draws into, and reads back, its
+    (0, 0, width, height) corner. A canvas moves that corner's size per frame (:meth:`resize`),
+    so one GL context, with one upload of the model's meshes and textures (about 0.2 s of CPU
+    each on Mesa's software rasteriser), serves frames, windows and reduced frames of every size;
+    a frame's pixels are those a renderer made for its size gives
+    (``tests/test_render.py`` checks that).
+    """
+
+    def resize(self, width: int, height: int) -> Canvas:
+        """Draw the next frames at ``width`` × ``height`` pixels; returns the canvas.
+
+        Raises:
+            ValueError: The size is not positive or exceeds the offscreen buffer.
+        """
+        w, h = int(width), int(height)
+        buffer = (int(self._model.vis.global_.offwidth), int(self._model.vis.global_.offheight))
+        if not (0 < w <= buffer[0] and 0 < h <= buffer[1]):
+            raise ValueError(
+                f"a {w}x{h} frame does not fit the {buffer[0]}x{buffer[1]} offscreen buffer"
+            )
+        if (w, h) != (self.width, self.height):
+            self._width, self._height = w, h
+            self._rect = mujoco.MjrRect(0, 0, w, h)
+        return self
+
+
 def make_renderer(
     model: mujoco.MjModel, width: int, height: int, *, samples: int | None = None
 ) -> mujoco.Renderer:
@@ -59,6 +92,25 @@ def make_renderer(
     Raises:
         RenderError: No OpenGL context could be made; the message says what to try.
     """
+    return _make(mujoco.Renderer, model, width, height, samples)
+
+
+def make_canvas(model: mujoco.MjModel, *, samples: int | None = None) -> Canvas:
+    """A :class:`Canvas` over the model's whole offscreen buffer (first drawn at its full size).
+
+    Args:
+        model: The compiled model; its ``vis.global_.offwidth`` × ``offheight`` bound every
+            frame the canvas draws.
+        samples: As for :func:`make_renderer`.
+
+    Raises:
+        RenderError: No OpenGL context could be made; the message says what to try.
+    """
+    width, height = int(model.vis.global_.offwidth), int(model.vis.global_.offheight)
+    return _make(Canvas, model, width, height, samples)
+
+
+def _make(cls: type[_R], model: mujoco.MjModel, width: int, height: int, samples: int | None) -> _R:
     if glenv.MUJOCO_GL_ERROR is not None:
         raise RenderError(glenv.MUJOCO_GL_ERROR)
     _use_offscreen_backend()
@@ -66,7 +118,7 @@ def make_renderer(
     if samples is not None:
         model.vis.quality.offsamples = int(samples)
     try:
-        return mujoco.Renderer(model, height=int(height), width=int(width))
+        return cls(model, height=int(height), width=int(width))
     except Exception as exc:  # MuJoCo raises several types depending on the GL backend
         backend = os.environ.get("MUJOCO_GL", "(unset)")
         raise RenderError(
