@@ -72,8 +72,9 @@ def test_random_depends_on_the_seed(setup) -> None:
 
 
 def test_brute_force_follows_one_tour_and_visits_more_nodes(setup) -> None:
-    rich = run_search(_scenario("brute_force", 0, e_bound=5e7, e_threshold=5e6), setup=setup)
-    paper = run_search(_scenario("paper", 0, e_bound=5e7, e_threshold=5e6), setup=setup)
+    # 8 kJ: brute force's cheap tour covers 59 of the 96 nodes, the paper's policy 34
+    rich = run_search(_scenario("brute_force", 0, e_bound=8e3, e_threshold=8e2), setup=setup)
+    paper = run_search(_scenario("paper", 0, e_bound=8e3, e_threshold=8e2), setup=setup)
     assert rich.explored_nodes > paper.explored_nodes
     assert rich.final_node == rich.best_explored_node
 
@@ -109,6 +110,20 @@ def test_the_suite_ships_and_validates() -> None:
     names = [e[0] for e in entries]
     for base in ("two_minimum", "narrow_far_well", "equal_minima", "smooth_bowl"):
         assert base in names and f"{base}_noisy" in names
+
+
+def test_the_tight_suite_ships_with_budgets_that_bind() -> None:
+    """Every scenario of the tight suite: the paper's 2 185-node grid and a budget of at most
+    800 J, about what the cheapest multi-hop path to the farthest node costs (the oracle's
+    binding was measured on the full matrix, docs/policies.md)."""
+    cfg, entries = load_suite(scenario_path("policy_suite_tight"))
+    assert set(cfg.policies) == set(POLICY_NAMES) and cfg.seeds == 20
+    names = [e[0] for e in entries]
+    assert len(names) == 10 and all(f"{n}_noisy" in names for n in names[::2])
+    for _, file, overrides in entries:
+        assert load_scenario(file).space.grid_resolution == 0.018
+        assert "space.grid_resolution" not in overrides
+        assert 500.0 <= overrides["energy.e_bound"] <= 800.0
 
 
 def test_bench_policies_cli_on_a_tiny_suite(tmp_path) -> None:
@@ -169,7 +184,25 @@ def test_bench_policies_cli_on_a_tiny_suite(tmp_path) -> None:
             "images_total",
         ):
             assert row[metric]["low"] <= row[metric]["mean"] <= row[metric]["high"]
+        assert len(row["final_regret_by_seed"]) == 2
+        assert np.mean(row["final_regret_by_seed"]) == pytest.approx(row["final_regret"]["mean"])
     assert (tmp_path / "o" / "policies.md").read_text().count("\n") == 6
+    summary = {s["policy"]: s for s in result["summary"]}
+    paper, other = summary["paper"], summary["random"]
+    assert paper["paired_vs_paper"]["mean_difference"] == 0.0
+    assert paper["paired_vs_paper"]["wilcoxon_p"] == 1.0
+    paired = other["paired_vs_paper"]
+    assert paired["pairs"] == 4 and set(paired) >= {"mean_difference", "ci95", "wilcoxon_p"}
+    mine = [v for r in result["rows"] if r["policy"] == "random" for v in r["final_regret_by_seed"]]
+    ref = [v for r in result["rows"] if r["policy"] == "paper" for v in r["final_regret_by_seed"]]
+    assert paired["mean_difference"] == pytest.approx(np.mean(np.subtract(mine, ref)))
+    for s in summary.values():
+        used, to_best, after = (
+            s["mean_energy_used_J"],
+            s["mean_energy_to_best_J"],
+            s["mean_energy_after_best_J"],
+        )
+        assert 0.0 <= to_best <= used and 0.0 <= after <= used
 
 
 def test_an_unknown_policy_names_the_choices() -> None:

@@ -45,6 +45,8 @@ def _result(path: list[tuple[int, float]], used: float, budget: float = 100.0) -
         global_min_N=1.0,
         reached_global_min=False,
         iterations=len(path) - 1,
+        energy_to_best_J=0.0,
+        energy_after_best_J=used,
     )
 
 

@@ -315,3 +315,25 @@ def test_outcome_says_where_the_camera_ended_and_why_it_stopped() -> None:
     )
     odd = dataclasses.replace(hit, final_true_N=9.2, stop_reason="a_new_reason")
     assert outcome(odd) == "at the global minimum (true N 9.2); stopped because a new reason"
+
+
+def test_the_energy_before_and_after_the_final_node_adds_up() -> None:
+    """energy_used_J = energy_to_best_J + energy_after_best_J + final_observation_J, with the
+    first visit of the final node read off the path by hand."""
+    scenario, setup = _small()
+    result = run_search(scenario, setup=setup)  # type: ignore[arg-type]
+    first = [rec.index for rec in result.path].index(result.final_node)
+    assert result.final_first_visit == first
+    spent = sum(rec.move_energy_J for rec in result.path[: first + 1])
+    assert result.energy_to_best_J == pytest.approx(spent, rel=1e-9, abs=1e-6)
+    assert result.energy_after_best_J == pytest.approx(
+        sum(rec.move_energy_J for rec in result.path[first + 1 :]), rel=1e-9, abs=1e-6
+    )
+    total = result.energy_to_best_J + result.energy_after_best_J + result.final_observation_J
+    assert total == pytest.approx(result.energy_used_J, rel=1e-12)
+    d = result.to_dict()
+    assert (d["final_first_visit"], d["energy_to_best_J"], d["energy_after_best_J"]) == (
+        first,
+        result.energy_to_best_J,
+        result.energy_after_best_J,
+    )

@@ -393,7 +393,7 @@ def test_defaults_and_the_paper_scenarios() -> None:
     for name in ("paper_fig22", "paper_fig22_table_a4"):
         assert load_scenario(scenario_path(name)).policy.return_reserve == "below_threshold"
     assert load_scenario(scenario_path("paper")).policy.return_reserve == "always"
-    for suite in ("policy_suite", "policy_suite_wide"):
+    for suite in ("policy_suite", "policy_suite_wide", "policy_suite_tight"):
         _, entries = load_suite(scenario_path(suite))
         assert all(o["policy.return_reserve"] == "always" for _, _, o in entries)
 
@@ -414,6 +414,8 @@ def _result(path, used, *, final_true, budget=10.0):
         energy_budget_J=budget,
         energy_used_J=used,
         iterations=len(path) - 1,
+        energy_to_best_J=0.0,
+        energy_after_best_J=used,
     )
 
 

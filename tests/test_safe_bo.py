@@ -369,3 +369,5 @@ def test_the_summary_sums_and_averages_over_scenarios() -> None:
     assert p["sum_final_regret"] == 4.0 and p["sum_oracle_regret"] == 2.0
     assert p["mean_oracle_regret"] == 1.0 and p["return_violations"] == 1
     assert p["max_decision_ms"] == 7.0 and q["mean_oracle_regret"] == 2.0
+    # rows without the energy metrics or the per-seed regrets (an older file): None, not a crash
+    assert p["mean_energy_after_best_J"] is None and p["paired_vs_paper"] is None

@@ -13,7 +13,7 @@ from etsearch import Scenario, ScenarioError, load_scenario, scenario_path, scen
 from etsearch.config.scenario import apply_overrides
 
 # benchmark suites live beside the scenarios they name
-SUITES = {"policy_suite.yaml", "policy_suite_wide.yaml"}
+SUITES = {"policy_suite.yaml", "policy_suite_wide.yaml", "policy_suite_tight.yaml"}
 SCENARIOS = sorted(p for p in scenarios_dir().glob("*.yaml") if p.name not in SUITES)
 
 
@@ -93,7 +93,7 @@ BAD = [
     ({"policy": {"k_est": 0}}, r"policy\.k_est = 0: Input should be greater than 0"),
     (
         {"policy": {"evaluation": "mean"}},
-        r"policy\.evaluation = 'mean': Input should be 'expected' or 'sampled'",
+        r"policy\.evaluation = 'mean': Input should be 'expected', 'expected_direct' or 'sampled'",
     ),
     ({"space": {"chain": "mine"}}, r"space\.chain = 'mine': Input should be 'paper' or 'table_a1'"),
     ({"energy": {"regeneration": 1}}, r"energy\.regeneration = 1: Input should be a valid boolean"),

@@ -229,9 +229,18 @@ class Objective(StrEnum):
 
 
 class Evaluation(StrEnum):
-    """How the paper's policy evaluates eq. (19) (``policy.evaluation``, erratum 9)."""
+    """How the paper's policy evaluates eq. (19) (``policy.evaluation``, erratum 9).
+
+    ``expected`` (the default): N̂ = E[min(Z, c)], ranked by the log of the expected improvement
+    below the cap (:func:`etsearch.search.improvement.log_improvement`), so an unexplored node
+    always ranks below the cap, as in exact arithmetic. ``expected_direct``: the same closed
+    form computed directly in double precision, where N̂ rounds to the cap once (μ − c)/σ
+    exceeds about 8 and the search stops early (the rule before the log form; kept to
+    reproduce those runs). ``sampled``: Z drawn once and capped (a Thompson-style variant).
+    """
 
     EXPECTED = "expected"
+    EXPECTED_DIRECT = "expected_direct"
     SAMPLED = "sampled"
 
 

@@ -33,7 +33,10 @@ class PolicyConfig(Section):
             (see :mod:`etsearch.search.baselines`).
         k_est: Exponent K_est of the inverse-distance weights, eq. (4); > 0.
         k_sd: Spread K_sd of the distance-driven uncertainty, eq. (16), in [1/m]; >= 0.
-        evaluation: ``"expected"`` (closed form of eq. 19, erratum 9) or ``"sampled"``.
+        evaluation: ``"expected"`` (closed form of eq. 19, erratum 9, ranked by its log
+            expected improvement, exact where N̂ rounds to the cap), ``"expected_direct"`` (the
+            same, ranked by N̂ in double precision: the rule before, which stops early) or
+            ``"sampled"``.
         perpendicular_tolerance: Largest |cos| between the two initial node pairs' lines.
         max_iterations: Safety cap on the number of search moves (the run then moves home).
         return_reserve: ``"always"`` (default): no move, at any energy level, from which the

@@ -36,6 +36,7 @@ from etsearch.config.bundled import FileKind, not_found_hint, resolve_file
 from etsearch.config.scenario import Scenario, load_scenario, read_yaml_file
 from etsearch.errors import ArgumentError, ScenarioError
 from etsearch.experiments.intervals import mean_interval, wilson_interval
+from etsearch.experiments.policy_tables import policies_summary, policies_table_markdown
 from etsearch.files import check_name
 from etsearch.search.baselines import POLICY_NAMES
 
@@ -60,6 +61,8 @@ METRICS = (
     "best_regret",
     "reached_global_min",
     "energy_used_J",
+    "energy_to_best_J",
+    "energy_after_best_J",
     "budget_violations",
     "return_violations",
     "stranded_runs",
@@ -156,6 +159,9 @@ class PolicyMetrics:
         reached_global_min: 1.0 if the final true N is within ``noise.global_min_tolerance``
             of the minimum, else 0.0.
         energy_used_J: Energy spent, in [J].
+        energy_to_best_J: Spent until the final node was first measured, in [J].
+        energy_after_best_J: Spent after that, the final node's frames left out, in [J]
+            (:attr:`etsearch.search.result.SearchResult.energy_after_best_J`).
         budget_violations: 1.0 if the energy used exceeds the budget, else 0.0.
         return_violations: 1.0 if the run ended unable to reach its best measured node (ties to
             the lower index; cheapest multi-hop energy against the energy left,
@@ -174,6 +180,8 @@ class PolicyMetrics:
     best_regret: float
     reached_global_min: float
     energy_used_J: float
+    energy_to_best_J: float
+    energy_after_best_J: float
     budget_violations: float
     return_violations: float
     stranded_runs: float
@@ -227,6 +235,8 @@ def run_metrics(
         best_regret=float(min(float(true_n[i]) for i in visited) - result.global_min_N),
         reached_global_min=float(result.reached_global_min),
         energy_used_J=result.energy_used_J,
+        energy_to_best_J=result.energy_to_best_J,
+        energy_after_best_J=result.energy_after_best_J,
         budget_violations=float(result.energy_used_J > result.energy_budget_J * (1 + 1e-9)),
         return_violations=float(check.violation),
         stranded_runs=float(not check.at_best),
@@ -471,86 +481,6 @@ def _suite_rows(
             row: dict[str, Any] = {"scenario": name, "policy": policy, "runs": len(runs)}
             for metric in METRICS:
                 row[metric] = _interval([r[metric] for r in runs], metric in _FRACTIONS)
+            row["final_regret_by_seed"] = [r["final_regret"] for r in runs]  # seed order
             rows.append(row)
     return rows
-
-
-def policies_table_markdown(result: dict[str, Any]) -> str:
-    """The benchmark as a Markdown table (mean [95 % interval]; violations as run counts)."""
-    head = [
-        "scenario",
-        "policy",
-        "final regret",
-        "oracle regret",
-        "best regret",
-        "reached",
-        "E used [kJ]",
-        "budget viol.",
-        "return viol.",
-        "stranded",
-        "iterations",
-        "images",
-        "decision [ms]",
-    ]
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-
-    def cell(x: dict[str, float], scale: float = 1.0, digits: int = 2) -> str:
-        return (
-            f"{x['mean'] / scale:.{digits}f} [{x['low'] / scale:.{digits}f}, "
-            f"{x['high'] / scale:.{digits}f}]"
-        )
-
-    for r in result["rows"]:
-        runs = r["runs"]
-        lines.append(
-            "| "
-            + " | ".join(
-                [
-                    r["scenario"],
-                    r["policy"],
-                    cell(r["final_regret"]),
-                    cell(r["oracle_regret"]),
-                    cell(r["best_regret"]),
-                    cell(r["reached_global_min"]),
-                    cell(r["energy_used_J"], 1e3, 1),
-                    f"{round(r['budget_violations']['mean'] * runs)}",
-                    f"{round(r['return_violations']['mean'] * runs)}",
-                    f"{r['stranded_runs']['mean']:.2f}",
-                    cell(r["iterations"], 1.0, 1),
-                    cell(r["images_total"], 1.0, 0),
-                    f"{r['decision_ms']['mean']:.1f}",
-                ]
-            )
-            + " |"
-        )
-    return "\n".join(lines) + "\n"
-
-
-def policies_summary(result: dict[str, Any]) -> list[dict[str, Any]]:
-    """Per policy, over the scenarios of a benchmark: the sums and maxima the targets name.
-
-    Returns:
-        One dict per policy, in the benchmark's order: ``policy``, ``sum_final_regret`` and
-        ``sum_oracle_regret`` (sums over scenarios of the mean), ``mean_oracle_regret`` (their
-        mean over scenarios), ``budget_violations`` and
-        ``return_violations`` (run counts), ``max_decision_ms`` (the largest per-scenario mean).
-    """
-    out = []
-    for policy in result["policies"]:
-        rows = [r for r in result["rows"] if r["policy"] == policy]
-        out.append(
-            {
-                "policy": policy,
-                "sum_final_regret": float(sum(r["final_regret"]["mean"] for r in rows)),
-                "sum_oracle_regret": float(sum(r["oracle_regret"]["mean"] for r in rows)),
-                "mean_oracle_regret": float(np.mean([r["oracle_regret"]["mean"] for r in rows])),
-                "budget_violations": int(
-                    sum(round(r["budget_violations"]["mean"] * r["runs"]) for r in rows)
-                ),
-                "return_violations": int(
-                    sum(round(r["return_violations"]["mean"] * r["runs"]) for r in rows)
-                ),
-                "max_decision_ms": float(max(r["decision_ms"]["mean"] for r in rows)),
-            }
-        )
-    return out

@@ -12,8 +12,11 @@ One decision, given the current node c and the energy left E:
    feasible set (9); otherwise, eqs. (10)–(13), it keeps the nodes j with
    E(P_c, P_j) + E(P_j, P_exp_min) ≤ E, where exp_min is the best explored feasible node.
 3. Evaluate each explorable node with Z ~ 𝒩(μ, σ), μ = Ñ (15), σ = K_sd · ED_min (16), capped at
-   c = N_exp_min (17): ``expected`` uses N̂ = E[min(Z, c)] in closed form (erratum 9),
-   ``sampled`` draws Z once and caps it (a Thompson-style variant).
+   c = N_exp_min (17): ``expected`` uses N̂ = E[min(Z, c)] in closed form (erratum 9) and
+   ranks the nodes by the log of the expected improvement c − N̂
+   (:mod:`etsearch.search.improvement`), since N̂ itself rounds to c in double precision far
+   above the cap; ``expected_direct`` ranks by the rounded N̂; ``sampled`` draws Z once and caps
+   it (a Thompson-style variant).
 4. Choose the smallest N̂, eq. (20). Ties go to the smaller uncapped estimate μ (the measured
    N at explored nodes), then to the cheaper move, then to the lower node index. Because the cap
    makes every explored node worth N_exp_min, this tie-break is what brings a finishing search
@@ -30,11 +33,11 @@ from typing import ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.special import ndtr
 
 from etsearch.choices import Evaluation, ReturnReserve
 from etsearch.dynamics.energy_rows import EnergyRows
 from etsearch.errors import ArgumentError
+from etsearch.search.improvement import expected_capped, log_improvement
 from etsearch.search.returnability import best_measured, energy_slack, returnable_mask
 
 __all__ = [
@@ -49,8 +52,6 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
-
-_INV_SQRT_2PI = 1.0 / np.sqrt(2.0 * np.pi)
 
 
 def idw_estimate(
@@ -92,35 +93,6 @@ def idw_estimate(
     # other entry of the row is -inf, so the row weights only the coincident node (erratum 10).
     w = np.where(np.isnan(w), 1.0, w)
     return (w @ vals) / w.sum(axis=1), nearest
-
-
-def expected_capped(mu: ArrayLike, sigma: ArrayLike, cap: float) -> FloatArray:
-    """E[min(Z, cap)] for Z ~ 𝒩(μ, σ²): eq. (19) in closed form (erratum 9).
-
-    N̂ = μ Φ(α) − σ φ(α) + cap (1 − Φ(α)), α = (cap − μ)/σ, which is cap − EI(cap), the expected
-    improvement below the cap. For σ = 0 it is min(μ, cap).
-
-    Args:
-        mu: Means, shape (n,).
-        sigma: Standard deviations >= 0, shape (n,).
-        cap: The cap N_exp_min.
-
-    Returns:
-        Shape (n,).
-    """
-    mu = np.asarray(mu, dtype=float)
-    sigma = np.asarray(sigma, dtype=float)
-    out: FloatArray = np.minimum(mu, cap)
-    pos = sigma > 0.0
-    if np.any(pos):
-        s = sigma[pos]
-        m = mu[pos]
-        with np.errstate(over="ignore"):  # a tiny σ makes α huge: φ(α) is then 0
-            alpha = (cap - m) / s
-            cdf = ndtr(alpha)
-            pdf = _INV_SQRT_2PI * np.exp(-0.5 * alpha * alpha)
-        out[pos] = m * cdf - s * pdf + cap * (1.0 - cdf)
-    return out
 
 
 def boundary_nodes(lattice: ArrayLike) -> IntArray:
@@ -407,19 +379,29 @@ class PaperPolicy(BasePolicy):
         est, nearest = idw_estimate(self.positions, idx, vals, self.k_est, targets=cand)
         sigma = self.k_sd * nearest
         cap = self.explored[exp_min]
-        if self.evaluation == Evaluation.EXPECTED:
-            value = expected_capped(est, sigma, cap)
-        else:
+        if self.evaluation == Evaluation.SAMPLED:
             value = np.minimum(est + sigma * self.rng.standard_normal(est.shape), cap)
+            rank = value
+        else:
+            value = expected_capped(est, sigma, cap)
+            # N̂ = c − EI: ranked by −log EI, which keeps the order exact arithmetic gives
+            # where c − EI rounds to c (``expected_direct`` ranks by the rounded N̂)
+            rank = (
+                value
+                if self.evaluation == Evaluation.EXPECTED_DIRECT
+                else -log_improvement(est, sigma, cap)
+            )
         if self.unfit:
             # a node where the marker cannot be found is no place to stop: were it worth its
             # low N, the search would settle there and then go home to a worse node
-            value[np.isin(cand, np.fromiter(self.unfit, dtype=np.int64))] = np.inf
+            unfit = np.isin(cand, np.fromiter(self.unfit, dtype=np.int64))
+            value[unfit] = np.inf
+            rank[unfit] = np.inf
         row = self.rows.row(current)
         # Ties in N̂ (every explored node is worth at most the cap, eq. 17) go to the smaller
         # uncapped estimate, so a search that stops ends at its best explored node; then to
         # the cheaper move, then to the lower index.
-        order = np.lexsort((cand, row[cand], est, value))
+        order = np.lexsort((cand, row[cand], est, rank))
         choice = int(order[0])
         return Decision(
             next_node=int(cand[choice]),

@@ -158,9 +158,36 @@ class SearchResult:
     final_observation_J: float = 0.0
     final_frames: int = 0
 
+    @property
+    def final_first_visit(self) -> int:
+        """Position in :attr:`path` of the first visit to the final node (0: the start)."""
+        return next(i for i, rec in enumerate(self.path) if rec.index == self.final_node)
+
+    @property
+    def energy_to_best_J(self) -> float:
+        """Energy spent until the final node was first measured (the moves there), in [J]."""
+        return float(self.energy_budget_J - self.path[self.final_first_visit].energy_left_J)
+
+    @property
+    def energy_after_best_J(self) -> float:
+        """Energy spent after the final node was first measured, in [J].
+
+        The moves that found nothing better and the way back; not the final node's ⌈N⌉ frames.
+
+        ``energy_used_J`` = ``energy_to_best_J`` + this + ``final_observation_J``.
+        """
+        return float(self.energy_used_J - self.energy_to_best_J - self.final_observation_J)
+
     def to_dict(self) -> dict[str, Any]:
-        """Plain-JSON view (the ``result.json`` contract)."""
+        """Plain-JSON view (the ``result.json`` contract).
+
+        Besides the fields: ``final_first_visit``, ``energy_to_best_J`` and
+        ``energy_after_best_J`` (the properties of the same names).
+        """
         out = asdict(self)
+        out["final_first_visit"] = self.final_first_visit
+        out["energy_to_best_J"] = self.energy_to_best_J
+        out["energy_after_best_J"] = self.energy_after_best_J
         out["path"] = [
             asdict(p)
             | {"position": list(p.position)}
