@@ -59,3 +59,6 @@ policy:
   # The paper's return rule (eqs. 10-13): the reserve only at or below E_T. Figure 22's E_T
   # regimes exist only under it; the default, always, keeps the way back at every level.
   return_reserve: below_threshold
+  # The paper's stop rule, also the default: spend until nothing is affordable
+  # (policy.frame_value_J stops once no move is expected to save frames worth its energy).
+  frame_value_J: null

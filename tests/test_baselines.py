@@ -106,7 +106,7 @@ def test_unknown_policy_is_a_scenario_error() -> None:
 
 def test_the_suite_ships_and_validates() -> None:
     cfg, entries = load_suite(scenario_path("policy_suite"))
-    assert set(cfg.policies) == set(POLICY_NAMES)
+    assert set(cfg.policies) == set(POLICY_NAMES) - {"paper_adaptive"}
     names = [e[0] for e in entries]
     for base in ("two_minimum", "narrow_far_well", "equal_minima", "smooth_bowl"):
         assert base in names and f"{base}_noisy" in names
@@ -117,7 +117,7 @@ def test_the_tight_suite_ships_with_budgets_that_bind() -> None:
     800 J, about what the cheapest multi-hop path to the farthest node costs (the oracle's
     binding was measured on the full matrix, docs/policies.md)."""
     cfg, entries = load_suite(scenario_path("policy_suite_tight"))
-    assert set(cfg.policies) == set(POLICY_NAMES) and cfg.seeds == 20
+    assert set(cfg.policies) == set(POLICY_NAMES) and cfg.seeds == 20  # paper_adaptive too
     names = [e[0] for e in entries]
     assert len(names) == 10 and all(f"{n}_noisy" in names for n in names[::2])
     for _, file, overrides in entries:

@@ -311,7 +311,12 @@ def test_outcome_says_where_the_camera_ended_and_why_it_stopped() -> None:
     )
     assert outcome(hit) == (
         "at the global minimum (true N 9.3, within the tolerance of the best 9.2); stopped "
-        "because no unexplored node was expected to need fewer frames than the best one seen"
+        "because only measured nodes were left to choose from"
+    )
+    early = dataclasses.replace(hit, stop_reason="not_worth_energy")
+    assert outcome(early).endswith(
+        "stopped because no move was expected to save frames worth its energy "
+        "(policy.frame_value_J)"
     )
     odd = dataclasses.replace(hit, final_true_N=9.2, stop_reason="a_new_reason")
     assert outcome(odd) == "at the global minimum (true N 9.2); stopped because a new reason"

@@ -53,6 +53,7 @@ class PolicyName(StrEnum):
     BRUTE_FORCE = "brute_force"
     GP_EI = "gp_ei"
     SAFE_BO = "safe_bo"
+    PAPER_ADAPTIVE = "paper_adaptive"
 
 
 class EstimatorName(StrEnum):
@@ -299,10 +300,14 @@ class StopReason(StrEnum):
     """Why a search run stopped (``stop_reason`` of ``result.json``)."""
 
     CONVERGED = "converged"
-    """No unexplored node was expected to need fewer frames than the best one seen."""
+    """The policy chose to stay although other nodes were affordable: only measured nodes
+    were left to choose from (the paper's policy ranks any unexplored node first)."""
     NO_AFFORDABLE_MOVE = "no_affordable_move"
     """The energy left could pay for no further move."""
     MAX_ITERATIONS = "max_iterations"
     """The run reached ``policy.max_iterations``."""
     BUDGET_OVERRUN = "budget_overrun"
     """A simulated move drew more energy than the budget had left."""
+    NOT_WORTH_ENERGY = "not_worth_energy"
+    """No affordable move was expected to save frames worth its energy (the stop rule,
+    ``policy.frame_value_J``)."""

@@ -96,11 +96,12 @@ def run_report(
 
 #: Why a run stopped, in words (:attr:`SearchResult.stop_reason` -> sentence).
 STOP_REASONS: dict[str, str] = {
-    StopReason.CONVERGED: "no unexplored node was expected to need fewer frames than the best "
-    "one seen",
+    StopReason.CONVERGED: "only measured nodes were left to choose from",
     StopReason.NO_AFFORDABLE_MOVE: "the energy left could pay for no further move",
     StopReason.MAX_ITERATIONS: "it reached policy.max_iterations",
     StopReason.BUDGET_OVERRUN: "a simulated move drew more energy than the budget had left",
+    StopReason.NOT_WORTH_ENERGY: "no move was expected to save frames worth its energy "
+    "(policy.frame_value_J)",
 }
 
 

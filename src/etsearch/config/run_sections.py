@@ -12,6 +12,10 @@ from etsearch.config.section import Point, Section
 __all__ = ["MismatchConfig", "PolicyConfig", "SceneConfig", "SimulationConfig", "StartConfig"]
 
 
+#: An energy per frame in [J]: > 0, ``.inf`` allowed (the stop rule off).
+FrameValue = Annotated[float, Field(gt=0.0, allow_inf_nan=True)]
+
+
 class StartConfig(Section):
     """Where the camera starts: a node drawn from the seed, anywhere or within a ball.
 
@@ -28,9 +32,11 @@ class PolicyConfig(Section):
     """The search policy (sections 4.1–4.3).
 
     Attributes:
-        name: ``"paper"`` (the paper's algorithm, default) or a baseline: ``"greedy"`` (the
-            paper's with K_sd = 0), ``"random"``, ``"brute_force"``, ``"gp_ei"``
-            (see :mod:`etsearch.search.baselines`).
+        name: ``"paper"`` (the paper's algorithm, default), ``"paper_adaptive"`` (K_est and
+            K_sd re-chosen from the measurements, :mod:`etsearch.search.adaptive`) or a
+            baseline: ``"greedy"`` (the paper's with K_sd = 0), ``"random"``,
+            ``"brute_force"``, ``"gp_ei"``, ``"safe_bo"`` (see
+            :mod:`etsearch.search.baselines`).
         k_est: Exponent K_est of the inverse-distance weights, eq. (4); > 0.
         k_sd: Spread K_sd of the distance-driven uncertainty, eq. (16), in [1/m]; >= 0.
         evaluation: ``"expected"`` (closed form of eq. 19, erratum 9, ranked by its log
@@ -43,6 +49,13 @@ class PolicyConfig(Section):
             best node measured so far is out of reach; ``"below_threshold"``: the paper's rule,
             the reserve only at or below E_T (eqs. 10–13), which the paper's experiments use.
         start: Where the camera starts (drawn from the seed).
+        frame_value_J: The energy a user would pay to save one frame of the final node's
+            average, in [J] (> 0), for the stop rule (:mod:`etsearch.search.stop_rule`): the
+            search stops once no explorable node is expected to save frames worth the energy
+            of its detour. ``null`` (default) or ``.inf``: off, the paper's "spend until
+            nothing is affordable"; ``"auto"``: the energy one frame costs at the best node
+            (holding still for a frame, about 6.4 J at 1080p and 30 fps on the IRB 4600), which
+            values frames for their energy alone.
     """
 
     name: PolicyName = PolicyName.PAPER
@@ -53,6 +66,9 @@ class PolicyConfig(Section):
     max_iterations: Annotated[int, Field(ge=1, le=1_000_000)] = 5000
     return_reserve: ReturnReserve = ReturnReserve.ALWAYS
     start: StartConfig = StartConfig()
+    frame_value_J: Annotated[float, Field(gt=0.0, allow_inf_nan=True)] | Literal["auto"] | None = (
+        None
+    )
 
 
 #: Largest factor of a plant parameter that ``simulation.mismatch`` may set.

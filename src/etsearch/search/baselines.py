@@ -33,6 +33,7 @@ from scipy.special import ndtr
 from etsearch.choices import Evaluation, PolicyName, ReturnReserve
 from etsearch.dynamics.energy_rows import EnergyRows
 from etsearch.errors import ArgumentError
+from etsearch.search.adaptive import AdaptivePaperPolicy
 from etsearch.search.gp_factor import GrowingPosterior
 from etsearch.search.policy import BasePolicy, Decision, PaperPolicy
 from etsearch.search.safe_bo import SafeBoPolicy
@@ -282,6 +283,21 @@ class GpEiPolicy(BasePolicy):
         with limited_threads():
             return self._predict(*self._data())[0]
 
+    def expected_reduction(self, candidates: IntArray) -> FloatArray:
+        """EI below the best measured N under the GP's last fit, in [frames].
+
+        Before the first fit, the paper's estimate (:meth:`BasePolicy.expected_reduction`).
+        """
+        if self._kernel is None or not self.explored:
+            return super().expected_reduction(candidates)
+        with limited_threads():
+            mean, sd_all = self._predict(*self._data())
+        mu, sd = mean[candidates], np.maximum(sd_all[candidates], 1e-12)
+        best = min(self.final_candidates().values())
+        z = (best - mu) / sd
+        ei = (best - mu) * ndtr(z) + sd * np.exp(-0.5 * z * z) / np.sqrt(2.0 * np.pi)
+        return np.asarray(np.maximum(ei, 0.0), dtype=float)
+
     def decide(self, current: int, energy_left: float) -> Decision:
         """The best EI per joule among explorable unexplored nodes, or the way home."""
         mask, home, _ = self.explorable(current, energy_left)
@@ -321,6 +337,9 @@ POLICIES: dict[PolicyName, PolicyFactory] = {
     PolicyName.BRUTE_FORCE: lambda common, *_: BruteForcePolicy(**common),
     PolicyName.GP_EI: lambda common, *_: GpEiPolicy(**common),
     PolicyName.SAFE_BO: lambda common, *_: SafeBoPolicy(**common),
+    PolicyName.PAPER_ADAPTIVE: lambda common, k_est, k_sd, evaluation: AdaptivePaperPolicy(
+        **common, k_est=k_est, k_sd=k_sd, evaluation=evaluation
+    ),
 }
 
 

@@ -34,17 +34,24 @@ from typing import TYPE_CHECKING, Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from etsearch.choices import NoiseSource, StopReason
+from etsearch.choices import StopReason
 from etsearch.config.scenario import Scenario
 from etsearch.dynamics.energy_rows import CorrectedRows, EnergyCorrection, EnergyRows
-from etsearch.errors import ScenarioError
 from etsearch.robot.configurations import wrist_flip_moves
 from etsearch.search.baselines import make_policy
 from etsearch.search.policy import BasePolicy, boundary_nodes, initial_nodes
 from etsearch.search.result import PathRecord, SearchResult
+from etsearch.search.seeded import (
+    analytic_world,
+    check_field,
+    draw_start_node,
+    scenario_field,
+    seed_streams,
+    start_node,
+)
 from etsearch.search.setup import SearchSetup, frames_for
-from etsearch.search.world import AnalyticWorld, MoveOutcome, World
-from etsearch.vision.fields import SIGMA_FLOOR, NoiseField
+from etsearch.search.stop_rule import StopRule
+from etsearch.search.world import MoveOutcome, World
 
 if TYPE_CHECKING:
     from etsearch.search.policy import BasePolicy, Decision
@@ -116,75 +123,6 @@ def setup_search(
         nodes.realistic_positions, boundary, scenario.policy.perpendicular_tolerance
     )
     return SearchSetup(scenario, nodes, q, rows, initial)
-
-
-def check_field(scenario: Scenario, positions: FloatArray) -> None:
-    """Refuse a noise field that gives no usable N at the realistic nodes.
-
-    With ``noise.source: field`` every node's σ must be finite and above
-    :data:`~etsearch.vision.fields.SIGMA_FLOOR` (a well deeper than the base would make N = 0
-    there, a global minimum of nothing), and N = (σ / σ_target)² finite. ``etsearch validate``
-    runs the same check, so it accepts exactly what ``etsearch run`` accepts.
-
-    Args:
-        scenario: The scenario (its seed draws the field's jitter).
-        positions: Realistic node positions, shape (n, 3), in [m].
-
-    Raises:
-        ScenarioError: Naming ``noise.field``, how many nodes are affected and the σ range.
-    """
-    if scenario.noise.source != NoiseSource.FIELD:
-        return
-    with np.errstate(over="ignore", invalid="ignore", under="ignore"):
-        sigma = np.asarray(scenario_field(scenario).sigma(positions), dtype=float)
-        n = (sigma / scenario.noise.sigma_target) ** 2
-    bad = ~np.isfinite(n) | ~(sigma > SIGMA_FLOOR)
-    if bad.any():
-        raise ScenarioError(
-            f"noise.field gives sigma outside ({SIGMA_FLOOR}, finite) or a non-finite N at "
-            f"{int(bad.sum())} of {sigma.size} realistic nodes (sigma from {np.nanmin(sigma):.4g} "
-            f"to {np.nanmax(sigma):.4g}); keep every well shallower than the base and the "
-            "amplitudes moderate",
-            field="noise.field",
-        )
-
-
-def _streams(seed: int) -> list[np.random.Generator]:
-    """Independent generators: start node, measurements, field jitter, sampled evaluation."""
-    return [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(4)]
-
-
-def scenario_field(scenario: Scenario) -> NoiseField:
-    """The scenario's noise field σ(p) for its seed (the field jitter comes from the seed)."""
-    return scenario.noise.field.build(_streams(scenario.seed)[2])
-
-
-def analytic_world(scenario: Scenario, setup: SearchSetup) -> AnalyticWorld:
-    """The scenario's analytic world for its seed (the field jitter comes from the seed)."""
-    return AnalyticWorld(
-        positions=setup.positions,
-        field=scenario_field(scenario),
-        sigma_target=scenario.noise.sigma_target,
-        rows=setup.rows,
-        estimator_noise=scenario.noise.estimator_noise,
-    )
-
-
-def _start_node(scenario: Scenario, positions: FloatArray, rng: np.random.Generator) -> int:
-    """The start node: uniform over all nodes, or over the nodes in ``policy.start``'s ball."""
-    start = scenario.policy.start
-    if start.center is None:
-        return int(rng.integers(positions.shape[0]))
-    d = np.linalg.norm(positions - np.asarray(start.center), axis=1)
-    inside = np.flatnonzero(d <= start.radius)
-    if inside.size == 0:
-        return int(np.argmin(d))
-    return int(inside[rng.integers(inside.size)])
-
-
-def start_node(scenario: Scenario, setup: SearchSetup) -> int:
-    """The start node of a run of ``scenario``, drawn as :func:`run_search` draws it."""
-    return _start_node(scenario, setup.positions, _streams(scenario.seed)[0])
 
 
 def _nearest_distance(positions: FloatArray, explored: list[int], node: int) -> float:
@@ -264,7 +202,7 @@ def _search(
     decision_timer: Callable[[float], None] | None = None,
 ) -> SearchResult:
     setup = setup or setup_search(scenario)
-    rng_start, rng_measure, _, rng_policy = _streams(scenario.seed)
+    rng_start, rng_measure, _, rng_policy = seed_streams(scenario.seed)
     positions = setup.positions
     n = positions.shape[0]
     truth = analytic_world(scenario, setup)
@@ -283,7 +221,7 @@ def _search(
         rng_measure,
         progress,
         observer,
-        start=_start_node(scenario, positions, rng_start),
+        start=draw_start_node(scenario, positions, rng_start),
         planner_rows=planner_rows,
         correction=correction,
         decision_timer=decision_timer,
@@ -414,8 +352,11 @@ class _Run:
                 return StopReason.BUDGET_OVERRUN
             t0 = time.perf_counter()
             decision = self.policy.decide(self.current, self.spendable())
+            worth = decision.next_node == self.current or self._worth_going_on()
             if self.decision_timer is not None:
                 self.decision_timer(time.perf_counter() - t0)
+            if not worth:
+                return StopReason.NOT_WORTH_ENERGY
             if decision.next_node == self.current:
                 if decision.n_explorable <= 1:
                     return StopReason.NO_AFFORDABLE_MOVE
@@ -426,6 +367,18 @@ class _Run:
             self.iterations += 1
             self._move(nxt, "search", self.iterations, decision)
         return StopReason.MAX_ITERATIONS
+
+    def _worth_going_on(self) -> bool:
+        """The stop rule: whether some move is expected to save frames worth its detour."""
+        value = self.scenario.policy.frame_value_J
+        if value is None:
+            return True
+        if value == "auto":
+            value = self.setup.frame_J(self.policy.home())
+        rule = StopRule(float(value))
+        if not rule.enabled or float(value) <= 0.0:  # no frame energy to weigh: go on
+            return True
+        return rule.check(self.policy, self.current, self.spendable()).go_on
 
     def return_home(self) -> None:
         """After the search stopped: move to the policy's home node if not there and affordable.
@@ -569,6 +522,7 @@ class _Run:
                 "k_sd": pol.k_sd,
                 "evaluation": pol.evaluation,
                 "return_reserve": pol.return_reserve,
+                "frame_value_J": None if pol.frame_value_J == math.inf else pol.frame_value_J,
                 "e_bound_J": self.budget,
                 "e_threshold_J": scenario.energy.e_threshold,
                 "tau_delay_s": scenario.energy.tau_delay,
@@ -596,4 +550,8 @@ class _Run:
             standstill_J=self.path[-1].standstill_total_J if self.path else 0.0,
             final_observation_J=self.final_observation_J,
             final_frames=self.final_frames,
+            stopped_early=stop_reason == StopReason.NOT_WORTH_ENERGY,
+            energy_saved_J=(
+                float(self.energy) if stop_reason == StopReason.NOT_WORTH_ENERGY else 0.0
+            ),
         )

@@ -221,6 +221,11 @@ class BasePolicy(ABC):
     #: N still informs every estimate.
     unfit: set[int] = field(default_factory=set)
 
+    #: K_est and K_sd [1/m] of the paper's estimate (eqs. 4, 16) that judges the expected
+    #: reduction of a policy without a model of its own (:meth:`expected_reduction`).
+    judge_k_est: float = 5.0
+    judge_k_sd: float = 50.0
+
     #: Whether the search loop visits the four initial nodes of section 4.1 before the first
     #: decision (the paper's protocol; ``safe_bo`` chooses its own first moves).
     uses_initial_tour: ClassVar[bool] = True
@@ -299,6 +304,30 @@ class BasePolicy(ABC):
             exp_min=exp_min,
         )
 
+    def expected_reduction(self, candidates: NDArray[np.int64]) -> FloatArray:
+        """The expected reduction of the final N from measuring each candidate, in [frames].
+
+        EI below the best measured N that may be final (eq. 19's c − N̂), under the paper's
+        estimate (eqs. 4 and 16) at :attr:`judge_k_est` and :attr:`judge_k_sd`; a policy with
+        a model of its own overrides it (the stop rule, :mod:`etsearch.search.stop_rule`).
+
+        Args:
+            candidates: Unexplored node indices, shape (m,).
+
+        Returns:
+            EI ≥ 0, shape (m,).
+        """
+        return self._paper_reduction(candidates, self.judge_k_est, self.judge_k_sd)
+
+    def _paper_reduction(
+        self, candidates: NDArray[np.int64], k_est: float, k_sd: float
+    ) -> FloatArray:
+        idx = np.fromiter(self.explored, dtype=np.int64)
+        vals = np.fromiter(self.explored.values(), dtype=float)
+        est, nearest = idw_estimate(self.positions, idx, vals, k_est, targets=candidates)
+        cap = min(self.final_candidates().values())
+        return np.asarray(np.exp(log_improvement(est, k_sd * nearest, cap)), dtype=float)
+
     @abstractmethod
     def decide(self, current: int, energy_left: float) -> Decision:
         """Choose the next node from ``current`` with ``energy_left`` [J]; ``current`` = stop."""
@@ -368,6 +397,10 @@ class PaperPolicy(BasePolicy):
         zero = np.isneginf(nearest)  # an explored node takes its own value (erratum 10)
         out[zero] = vals[logd2[zero].argmin(axis=1)]
         return out
+
+    def expected_reduction(self, candidates: NDArray[np.int64]) -> FloatArray:
+        """EI below the best measured N under this policy's own K_est and K_sd, in [frames]."""
+        return self._paper_reduction(candidates, self.k_est, self.k_sd)
 
     def decide(self, current: int, energy_left: float) -> Decision:
         """Choose the next node from ``current`` with ``energy_left`` [J]."""

@@ -121,6 +121,10 @@ class SearchResult:
             of ``energy_used_J`` (0 with ``energy.accounting: paper``).
         final_frames: The frames taken there: ⌈N⌉, or fewer where the energy left paid for
             fewer (a run that could not get back to its best node), never over the budget.
+        stopped_early: The stop rule ended the search (``stop_reason: not_worth_energy``):
+            no move was expected to save frames worth its energy (``policy.frame_value_J``).
+        energy_saved_J: The energy left at the end of a run the rule stopped, in [J] (0 for
+            any other run).
     """
 
     scenario: str
@@ -157,6 +161,8 @@ class SearchResult:
     standstill_J: float = 0.0
     final_observation_J: float = 0.0
     final_frames: int = 0
+    stopped_early: bool = False
+    energy_saved_J: float = 0.0
 
     @property
     def final_first_visit(self) -> int:

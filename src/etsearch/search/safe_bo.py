@@ -263,6 +263,15 @@ class SafeBoPolicy(BasePolicy):
             return None
         return np.exp(self.posterior()[0])
 
+    def expected_reduction(self, candidates: NDArray[np.int64]) -> FloatArray:
+        """EI of N below the incumbent under the log-normal posterior, in [frames]."""
+        if not self.explored:
+            return super().expected_reduction(candidates)
+        with limited_threads():
+            mean, var = self.posterior()
+        best = float(np.exp(mean[self._incumbent(mean)]))
+        return np.asarray(lognormal_ei(mean[candidates], var[candidates], best), dtype=float)
+
     def _incumbent(self, mean: FloatArray) -> int:
         """The measured node of lowest posterior mean that may be final (ties: lower index)."""
         nodes = np.fromiter(self.final_candidates(), dtype=np.int64)
