@@ -66,3 +66,6 @@ policy:
   # The paper's stop rule, also the default: spend until nothing is affordable
   # (policy.frame_value_J stops once no move is expected to save frames worth its energy).
   frame_value_J: null
+  # A revisit keeps its first measurement, the rule Figure 22 and Tables 2-3 were measured
+  # with here (the default, remeasure: true, measures again and combines).
+  remeasure: false

@@ -36,7 +36,7 @@ def _result(final: int, best: int, used: float, lefts: tuple[float, ...] = ()) -
         energy_budget_J=100.0,
         energy_used_J=used,
         path=[
-            SimpleNamespace(index=i, N=n, energy_left_J=e)
+            SimpleNamespace(index=i, N=n, energy_left_J=e, measured=True)
             for (i, n), e in zip(visits, energies, strict=True)
         ],
     )

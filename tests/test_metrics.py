@@ -35,7 +35,7 @@ def _result(path: list[tuple[int, float]], used: float, budget: float = 100.0) -
     """A run's result as run_metrics reads it: visits (node, measured N) and energies in [J]."""
     final = path[-1][0]
     return SimpleNamespace(
-        path=[SimpleNamespace(index=i, N=n) for i, n in path],
+        path=[SimpleNamespace(index=i, N=n, measured=True) for i, n in path],
         energy_budget_J=budget,
         energy_used_J=used,
         final_node=final,

@@ -176,10 +176,15 @@ def test_return_check_uses_the_cheapest_multi_hop_way_back() -> None:
 
 
 def test_return_check_at_the_best_node_and_revisits() -> None:
-    # A revisit keeps the first measurement: node 1 measured 3, then 0 measured 5, back at 1.
-    check = return_check([(1, 3.0), (0, 5.0), (1, 99.0)], 0.0, MatrixRows(E))
+    # Node 1 measured 3, then 0 measured 5, back at 1: a revisit that repeats the first
+    # measurement (policy.remeasure: false) keeps node 1 best
+    check = return_check([(1, 3.0), (0, 5.0), (1, 3.0)], 0.0, MatrixRows(E))
     assert check.at_best and not check.violation and check.return_energy_J == 0.0
     assert check.to_dict()["best_node"] == 1
+    # a fresh measurement of 99 combines with the 3 as the policies combine them: ((√3 + √99)
+    # / 2)² = 30.6 > 5, so node 0 is the best and the run at node 1 with nothing left strands
+    fresh = return_check([(1, 3.0), (0, 5.0), (1, 99.0)], 0.0, MatrixRows(E))
+    assert fresh.best_node == 0 and fresh.violation
     with pytest.raises(ArgumentError):
         return_check([], 1.0, MatrixRows(E))
 
@@ -339,7 +344,8 @@ def test_every_policy_keeps_the_way_home_at_every_step(policy: str, setup) -> No
         result = run_search(_scenario(policy, seed), setup=setup)
         assert _replay_returnable(result, setup.rows)
         left = result.energy_budget_J - result.energy_used_J
-        assert not return_check([(r.index, r.N) for r in result.path], left, setup.rows).violation
+        visits = [(r.index, r.N, r.measured) for r in result.path]
+        assert not return_check(visits, left, setup.rows).violation
 
 
 def test_the_paper_rule_can_strand_a_run_and_the_check_sees_it(setup) -> None:
@@ -348,7 +354,7 @@ def test_the_paper_rule_can_strand_a_run_and_the_check_sees_it(setup) -> None:
     for seed in range(6):
         result = run_search(_scenario("paper", seed, "below_threshold"), setup=setup)
         left = result.energy_budget_J - result.energy_used_J
-        check = return_check([(r.index, r.N) for r in result.path], left, setup.rows)
+        check = return_check([(r.index, r.N, r.measured) for r in result.path], left, setup.rows)
         stranded += check.violation
         if check.violation:  # then the direct way back was out of reach too
             assert result.final_node != result.best_explored_node
@@ -402,7 +408,7 @@ def test_defaults_and_the_paper_scenarios() -> None:
 
 
 def _result(path, used, *, final_true, budget=10.0):
-    records = [SimpleNamespace(index=i, N=n) for i, n in path]
+    records = [SimpleNamespace(index=i, N=n, measured=True) for i, n in path]
     return SimpleNamespace(
         path=records,
         final_node=path[-1][0],

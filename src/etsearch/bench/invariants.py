@@ -182,7 +182,8 @@ def return_violated(result: SearchResult, rows: EnergyRows) -> bool:
     from etsearch.search.returnability import return_check
 
     left = result.energy_budget_J - result.energy_used_J
-    return return_check([(rec.index, rec.N) for rec in result.path], left, rows).violation
+    visits = [(rec.index, rec.N, rec.measured) for rec in result.path]
+    return return_check(visits, left, rows).violation
 
 
 @dataclass

@@ -56,6 +56,10 @@ class PolicyConfig(Section):
             nothing is affordable"; ``"auto"``: the energy one frame costs at the best node
             (holding still for a frame, about 6.4 J at 1080p and 30 fps on the IRB 4600), which
             values frames for their energy alone.
+        remeasure: Whether a revisit measures again (a fresh frame in MuJoCo, a fresh draw of
+            the estimator noise in the analytic world), combined with the earlier measurements
+            (:meth:`~etsearch.search.policy.BasePolicy.remeasured`); ``false``: a revisit
+            keeps the first measurement, the rule the paper's tables here were measured with.
     """
 
     name: PolicyName = PolicyName.PAPER
@@ -66,9 +70,8 @@ class PolicyConfig(Section):
     max_iterations: Annotated[int, Field(ge=1, le=1_000_000)] = 5000
     return_reserve: ReturnReserve = ReturnReserve.ALWAYS
     start: StartConfig = StartConfig()
-    frame_value_J: Annotated[float, Field(gt=0.0, allow_inf_nan=True)] | Literal["auto"] | None = (
-        None
-    )
+    frame_value_J: FrameValue | Literal["auto"] | None = None
+    remeasure: bool = True
 
 
 #: Largest factor of a plant parameter that ``simulation.mismatch`` may set.

@@ -224,7 +224,7 @@ def run_metrics(
     path = result.path
     visited = sorted({rec.index for rec in path})
     left = result.energy_budget_J - result.energy_used_J
-    check = return_check([(rec.index, rec.N) for rec in path], left, rows)
+    check = return_check([(rec.index, rec.N, rec.measured) for rec in path], left, rows)
     if oracle_n is None:
         if rows.matrix is None:
             raise ArgumentError("run_metrics needs oracle_n or energy rows with the full matrix")

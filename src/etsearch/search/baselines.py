@@ -283,6 +283,10 @@ class GpEiPolicy(BasePolicy):
         with limited_threads():
             return self._predict(*self._data())[0]
 
+    def _measurements_changed(self) -> None:
+        """A re-measured node changed its N: the kept posterior is rebuilt at the next call."""
+        self._gp = None
+
     def expected_reduction(self, candidates: IntArray) -> FloatArray:
         """EI below the best measured N under the GP's last fit, in [frames].
 

@@ -424,17 +424,23 @@ class _Run:
         decision: Decision | None = None,
         model_error: float | None = None,
     ) -> None:
-        """Measure at the current node (unless explored before) and append its record."""
+        """Measure at the current node and append its record.
+
+        A node explored before is measured again only under ``policy.remeasure`` (the record
+        then holds the new measurement, the policy the combined N), and not on the move home
+        after the search: the final observation follows there.
+        """
         node = self.current
         measured = self.policy.explored.get(node)
         measurement = None
-        if measured is None:
+        again = self.scenario.policy.remeasure and source != node and phase != "return"
+        if measured is None or (again and self._safe_to_remeasure(node)):
             measurement = self.world.measure(node, self.rng_measure)
-            measured = measurement.N
-            if measurement.fit:
-                self.policy.observe(node, measured)
+            if measured is None:
+                self.policy.observe(node, measurement.N, fit=measurement.fit)
             else:
-                self.policy.observe(node, measured, fit=False)
+                self.policy.remeasured(node, measurement.N, fit=measurement.fit)
+            measured = measurement.N
         p = self.setup.positions[node]
         sim = outcome.measured if outcome is not None else None
         model_cost = float(self.setup.rows.row(source)[node]) if source is not None else None
@@ -467,10 +473,29 @@ class _Run:
                 wrist_flip_energy_J=flip_J,
                 standstill_J=still_J,
                 standstill_total_J=(before.standstill_total_J if before else 0.0) + still_J,
+                measured=measurement is not None,
             )
         )
         if self.observer is not None:
             self.observer.on_visit(self.path[-1], iteration, self.world, self.policy, decision)
+
+    def _safe_to_remeasure(self, node: int) -> bool:
+        """Whether a fresh measurement of ``node`` keeps the way home, whatever it says.
+
+        It may only change which node is best between ``node`` and the best of the others:
+        when ``node`` is home, the runner-up must be reachable from here with its final frames
+        paid (when it is not, the move's certificate already keeps the way to home).
+        """
+        policy = self.policy
+        if node != policy.home():
+            return True
+        others = {i: n for i, n in policy.final_candidates().items() if i != node}
+        if not others:
+            return True
+        runner_up = min(others, key=lambda i: (others[i], i))
+        cost = float(self.planner_rows.row(node)[runner_up])
+        cost += self.setup.observation_J(runner_up, others[runner_up])
+        return cost <= self.energy
 
     def _motion_s(self) -> float:
         """The model's duration of every move of the path, summed, in [s]."""

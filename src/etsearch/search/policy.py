@@ -38,7 +38,12 @@ from etsearch.choices import Evaluation, ReturnReserve
 from etsearch.dynamics.energy_rows import EnergyRows
 from etsearch.errors import ArgumentError
 from etsearch.search.improvement import expected_capped, log_improvement
-from etsearch.search.returnability import best_measured, energy_slack, returnable_mask
+from etsearch.search.returnability import (
+    best_measured,
+    combined_n,
+    energy_slack,
+    returnable_mask,
+)
 
 __all__ = [
     "BasePolicy",
@@ -220,6 +225,8 @@ class BasePolicy(ABC):
     #: Measured nodes that may not be the final node (the marker cannot be found there); their
     #: N still informs every estimate.
     unfit: set[int] = field(default_factory=set)
+    #: Every measurement of the nodes measured more than once (:meth:`remeasured`).
+    _measured: dict[int, list[float]] = field(default_factory=dict, repr=False, compare=False)
 
     #: K_est and K_sd [1/m] of the paper's estimate (eqs. 4, 16) that judges the expected
     #: reduction of a policy without a model of its own (:meth:`expected_reduction`).
@@ -231,7 +238,7 @@ class BasePolicy(ABC):
     uses_initial_tour: ClassVar[bool] = True
 
     def observe(self, node: int, n_measured: float, *, fit: bool = True) -> None:
-        """Record the N measured at a node (a revisit keeps the first measurement).
+        """Record the N measured at a node (a second call keeps the first; see :meth:`remeasured`).
 
         Args:
             node: The node.
@@ -245,6 +252,38 @@ class BasePolicy(ABC):
         self.explored[node] = float(n_measured)
         if not fit:
             self.unfit.add(node)
+
+    def remeasured(self, node: int, n_measured: float, *, fit: bool = True) -> float:
+        """Combine a fresh measurement of an explored node with the earlier ones.
+
+        The node's N becomes :func:`~etsearch.search.returnability.combined_n` of its
+        measurements, (mean of √N_i)²: the N of the mean σ̂, whose relative error is 1/√k of
+        one's. The node's fitness is the latest measurement's.
+
+        Args:
+            node: An explored node.
+            n_measured: The new measurement's N.
+            fit: As for :meth:`observe`.
+
+        Returns:
+            The node's combined N.
+        """
+        node = int(node)
+        if node not in self.explored:
+            self.observe(node, n_measured, fit=fit)
+            return self.explored[node]
+        values = self._measured.setdefault(node, [self.explored[node]])
+        values.append(float(n_measured))
+        self.explored[node] = combined_n(values)
+        if fit:
+            self.unfit.discard(node)
+        else:
+            self.unfit.add(node)
+        self._measurements_changed()
+        return self.explored[node]
+
+    def _measurements_changed(self) -> None:  # noqa: B027 (a hook: most policies keep nothing)
+        """Called when an explored node's N changed: a policy drops what it derived from it."""
 
     def final_candidates(self) -> dict[int, float]:
         """The measured nodes that may be the final node (all of them when none may)."""

@@ -36,7 +36,7 @@ class PathRecord:
         settling_s: Simulated settling time of the move (MuJoCo backend), in [s].
         tracking_error_rad: Largest deviation from the designed response (MuJoCo), in [rad].
         sigma_estimate: The estimator's σ̂ of the frame(s) taken here (rendered worlds), in [DN]
-            on the 0–255 scale; None on a revisit (nothing is measured again).
+            on the 0–255 scale; None on a revisit under ``policy.remeasure: false``.
         sigma_true: The noise model's expected σ of those frames, same units.
         peak_current_A: Largest |i| of each joint's winding over the move (MuJoCo), shape (6,),
             in [A].
@@ -53,6 +53,9 @@ class PathRecord:
             move for the settle time and one frame, in [J] (0 at the start and unless
             ``energy.standstill``; :mod:`etsearch.dynamics.standstill`).
         standstill_total_J: ``standstill_J`` of the path so far, this one included, in [J].
+        measured: Whether a measurement was taken here: False for a revisit that measured
+            nothing new (``policy.remeasure: false``, the move home, or a re-measurement that
+            could have cost the way home); its ``N`` is then the node's N as known.
     """
 
     index: int
@@ -75,6 +78,7 @@ class PathRecord:
     wrist_flip_energy_J: float = 0.0
     standstill_J: float = 0.0
     standstill_total_J: float = 0.0
+    measured: bool = True
 
 
 @dataclass(frozen=True)

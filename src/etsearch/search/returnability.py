@@ -22,6 +22,7 @@ This module imports only numpy and the energy rows; ``etsearch bench invariants`
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any, Protocol
@@ -34,6 +35,7 @@ from etsearch.errors import ArgumentError
 __all__ = [
     "ReturnCheck",
     "best_measured",
+    "combined_n",
     "energy_slack",
     "path_from_predecessors",
     "return_check",
@@ -199,12 +201,32 @@ class ReturnCheck:
         return asdict(self)
 
 
-def return_check(path: Sequence[tuple[int, float]], energy_left: float, rows: _Rows) -> ReturnCheck:
+def combined_n(values: Sequence[float]) -> float:
+    """The N of a node measured k times: (mean of √N_i)², the N of the mean σ̂.
+
+    σ̂ is proportional to √N with a relative, unbiased error, so the mean σ̂ has 1/√k of one
+    measurement's relative error. Equal measurements keep their value exactly.
+
+    Args:
+        values: The node's N, one per measurement, at least one.
+    """
+    if not values:
+        raise ArgumentError("combined_n needs at least one measurement")
+    if all(v == values[0] for v in values):
+        return float(values[0])
+    return float(np.mean([math.sqrt(max(float(v), 0.0)) for v in values])) ** 2
+
+
+def return_check(
+    path: Sequence[tuple[int, float] | tuple[int, float, bool]], energy_left: float, rows: _Rows
+) -> ReturnCheck:
     """Check the end of a run: can the camera still reach its best measured node?
 
     Args:
-        path: Every visited node in order as ``(index, measured N)``; a revisit keeps the first
-            measurement, as the search loop does.
+        path: Every visited node in order as ``(index, N)`` or ``(index, N, measured)``
+            (:attr:`~etsearch.search.result.PathRecord.measured`: False for a revisit that
+            took no new measurement, whose N is then left out); a node's measurements are
+            combined as the policies combine them (:func:`combined_n`).
         energy_left: Energy left at the end of the run, in [J].
         rows: The energy rows the run used; with a full ``matrix`` the way back is the cheapest
             multi-hop one, else the direct move.
@@ -214,9 +236,12 @@ def return_check(path: Sequence[tuple[int, float]], energy_left: float, rows: _R
     """
     if not path:
         raise ArgumentError("return_check needs a path with at least the start node")
-    explored: dict[int, float] = {}
-    for node, n_measured in path:
-        explored.setdefault(int(node), float(n_measured))
+    measured: dict[int, list[float]] = {}
+    for entry in path:
+        values = measured.setdefault(int(entry[0]), [])
+        if not values or len(entry) < 3 or entry[2]:
+            values.append(float(entry[1]))
+    explored = {node: combined_n(values) for node, values in measured.items()}
     final = int(path[-1][0])
     best = best_measured(explored)
     multi = rows.matrix is not None

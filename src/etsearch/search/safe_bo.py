@@ -272,6 +272,10 @@ class SafeBoPolicy(BasePolicy):
         best = float(np.exp(mean[self._incumbent(mean)]))
         return np.asarray(lognormal_ei(mean[candidates], var[candidates], best), dtype=float)
 
+    def _measurements_changed(self) -> None:
+        """A re-measured node changed its N: the kept posterior is rebuilt at the next call."""
+        self._gp = None
+
     def _incumbent(self, mean: FloatArray) -> int:
         """The measured node of lowest posterior mean that may be final (ties: lower index)."""
         nodes = np.fromiter(self.final_candidates(), dtype=np.int64)
