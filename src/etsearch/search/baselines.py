@@ -36,6 +36,7 @@ from etsearch.errors import ArgumentError
 from etsearch.search.adaptive import AdaptivePaperPolicy
 from etsearch.search.gp_factor import GrowingPosterior
 from etsearch.search.policy import BasePolicy, Decision, PaperPolicy
+from etsearch.search.returnability import detour_energies
 from etsearch.search.safe_bo import SafeBoPolicy
 from etsearch.threads import limited_threads
 
@@ -296,11 +297,16 @@ class GpEiPolicy(BasePolicy):
             return super().expected_reduction(candidates)
         with limited_threads():
             mean, sd_all = self._predict(*self._data())
-        mu, sd = mean[candidates], np.maximum(sd_all[candidates], 1e-12)
+        return np.asarray(np.maximum(self._ei(mean, sd_all, candidates)[1], 0.0), dtype=float)
+
+    def _ei(
+        self, mean: FloatArray, sd_all: FloatArray, cand: IntArray
+    ) -> tuple[FloatArray, FloatArray]:
+        """The posterior mean and the EI below the best measured N at ``cand``, shape (m,)."""
+        mu, sd = mean[cand], np.maximum(sd_all[cand], 1e-12)
         best = min(self.final_candidates().values())
         z = (best - mu) / sd
-        ei = (best - mu) * ndtr(z) + sd * np.exp(-0.5 * z * z) / np.sqrt(2.0 * np.pi)
-        return np.asarray(np.maximum(ei, 0.0), dtype=float)
+        return mu, (best - mu) * ndtr(z) + sd * np.exp(-0.5 * z * z) / np.sqrt(2.0 * np.pi)
 
     def decide(self, current: int, energy_left: float) -> Decision:
         """The best EI per joule among explorable unexplored nodes, or the way home."""
@@ -310,15 +316,11 @@ class GpEiPolicy(BasePolicy):
             return self.finish(current, energy_left)
         with limited_threads():
             mean, sd_all = self._fit()
-        mu, sd = mean[cand], np.maximum(sd_all[cand], 1e-12)
-        best = min(self.final_candidates().values())
-        z = (best - mu) / sd
-        ei = (best - mu) * ndtr(z) + sd * np.exp(-0.5 * z * z) / np.sqrt(2.0 * np.pi)
+        mu, ei = self._ei(mean, sd_all, cand)
         if ei.max() < self.min_improvement:
             return self.finish(current, energy_left)
         row = self.rows.row(current)
-        back = self.rows.column(home)
-        detour = np.maximum(row[cand] + back[cand] - back[current], 0.0)
+        detour = detour_energies(row, self.rows.column(home), current, cand)
         score = ei / (detour + max(float(np.median(row[cand])), 1.0))
         k = int(np.lexsort((cand, -score))[0])
         return _decision(self, current, int(cand[k]), float(mu[k]), energy_left)

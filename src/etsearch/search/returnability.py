@@ -36,6 +36,7 @@ __all__ = [
     "ReturnCheck",
     "best_measured",
     "combined_n",
+    "detour_energies",
     "energy_slack",
     "path_from_predecessors",
     "return_check",
@@ -199,6 +200,23 @@ class ReturnCheck:
     def to_dict(self) -> dict[str, Any]:
         """Plain-JSON view."""
         return asdict(self)
+
+
+def detour_energies(
+    row: FloatArray, back: FloatArray, current: int, candidates: IntArray
+) -> FloatArray:
+    """What visiting each candidate adds to going home now: E(c, j) + E(j, h) − E(c, h) ≥ 0.
+
+    Args:
+        row: E(c, ·) from the current node c, shape (n,), in [J].
+        back: E(·, h) to the home node h, shape (n,), in [J].
+        current: The current node c.
+        candidates: The nodes j, shape (m,).
+
+    Returns:
+        The detours, shape (m,), in [J].
+    """
+    return np.asarray(np.maximum(row[candidates] + back[candidates] - back[current], 0.0))
 
 
 def combined_n(values: Sequence[float]) -> float:

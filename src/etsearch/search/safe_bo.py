@@ -65,7 +65,7 @@ from scipy.special import log_ndtr, ndtr
 
 from etsearch.search.gp_factor import GrowingPosterior
 from etsearch.search.policy import BasePolicy, Decision
-from etsearch.search.returnability import returnable_mask
+from etsearch.search.returnability import detour_energies, returnable_mask
 from etsearch.threads import limited_threads
 
 __all__ = ["SafeBoPolicy", "budget_gain", "lognormal_ei"]
@@ -310,7 +310,7 @@ class SafeBoPolicy(BasePolicy):
             < self.min_gain
         ):
             return self.finish(current, energy_left)
-        detour = np.maximum(row[cand] + back[cand] - back[current], 0.0)
+        detour = detour_energies(row, back, current, cand)
         price = ei.max() / max(energy_left, 1e-9)
         score = ei - price * detour
         k = int(np.lexsort((cand, detour, -score))[0])

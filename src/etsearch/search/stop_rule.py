@@ -31,9 +31,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 
 from etsearch.search.policy import BasePolicy
+from etsearch.search.returnability import detour_energies
 
 __all__ = ["StopCheck", "StopRule"]
 
@@ -89,8 +89,7 @@ class StopRule:
             return StopCheck(False, -1, 0.0, 0.0, -math.inf)
         gain = np.asarray(policy.expected_reduction(cand), dtype=float)
         row = policy.rows.row(current)
-        back = policy.rows.column(home)
-        detour: NDArray[np.float64] = np.maximum(row[cand] + back[cand] - back[current], 0.0)
+        detour = detour_energies(row, policy.rows.column(home), current, cand)
         with np.errstate(invalid="ignore"):  # inf · 0 where the rule is off: never here
             net = self.frame_value_J * gain - detour
         k = int(np.lexsort((cand, -net))[0])
