@@ -371,3 +371,25 @@ def test_the_summary_sums_and_averages_over_scenarios() -> None:
     assert p["max_decision_ms"] == 7.0 and q["mean_oracle_regret"] == 2.0
     # rows without the energy metrics or the per-seed regrets (an older file): None, not a crash
     assert p["mean_energy_after_best_J"] is None and p["paired_vs_paper"] is None
+
+
+@pytest.mark.parametrize(
+    ("energy", "frame_J", "moves"), [(30.0, None, True), (30.0, 1.0, False), (40.0, 1.0, True)]
+)
+def test_the_final_move_pays_the_target_s_own_frames(
+    energy: float, frame_J: float | None, moves: bool, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # Home (node 0, N = 30) and a target its posterior prefers (node 1, measured N = 40, as under
+    # noise): 12 J there and 12 J back. The energy given keeps home's 30 frames back; ending at
+    # the target takes 40, 10 J more at 1 J a frame, which leaves 20 J against the 24 J the way
+    # there and back needs. Without frame energy (the paper's accounting) 24 J of 30 J suffice.
+    p = np.array([[0.0, 0.0, 0.0], [0.02, 0.0, 0.0], [0.04, 0.0, 0.0]])
+    policy = _policy(p, noise=0.15)
+    if frame_J is not None:
+        policy.frame_energy_J = np.full(3, frame_J)
+    policy.observe(0, 30.0)
+    policy.observe(1, 40.0)
+    monkeypatch.setattr(policy, "_incumbent", lambda mean: 1)
+    decision = policy.finish(0, energy)
+    assert decision.next_node == (1 if moves else 0)
+    assert policy.extra_observation_J(1) == (0.0 if frame_J is None else 10.0)

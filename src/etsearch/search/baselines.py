@@ -361,6 +361,7 @@ def make_policy(
     evaluation: Evaluation = Evaluation.EXPECTED,
     return_reserve: ReturnReserve = ReturnReserve.ALWAYS,
     estimator_noise: float = 0.0,
+    frame_energy_J: FloatArray | None = None,
 ) -> BasePolicy:
     """The policy called ``name`` (a key of :data:`POLICIES`).
 
@@ -376,6 +377,8 @@ def make_policy(
         evaluation: ``expected`` or ``sampled`` (``paper``).
         return_reserve: ``always`` (default) or ``below_threshold`` (the paper's rule).
         estimator_noise: Relative standard deviation of one σ̂ (``safe_bo``'s noise model).
+        frame_energy_J: One final frame's holding energy at every node, shape (n,), in [J]
+            (:attr:`BasePolicy.frame_energy_J`); None where frames cost nothing.
 
     Raises:
         ArgumentError: Unknown name.
@@ -387,6 +390,7 @@ def make_policy(
         "rng": rng,
         "return_reserve": return_reserve,
         "estimator_noise": float(estimator_noise),
+        "frame_energy_J": frame_energy_J,
     }
     try:
         key = PolicyName(name)

@@ -131,12 +131,18 @@ def _nearest_distance(positions: FloatArray, explored: list[int], node: int) -> 
 
 
 def scenario_policy(
-    scenario: Scenario, positions: FloatArray, rows: EnergyRows, rng: np.random.Generator
+    scenario: Scenario,
+    positions: FloatArray,
+    rows: EnergyRows,
+    rng: np.random.Generator,
+    frame_energy_J: FloatArray | None = None,
 ) -> BasePolicy:
     """The scenario's policy (``policy.name`` with its settings) over ``positions`` [m], (n, 3).
 
     ``rows`` are the planner's energy rows (:class:`~etsearch.dynamics.energy_rows.EnergyRows`
-    or a corrected view); ``rng`` is the policy's own random stream.
+    or a corrected view); ``rng`` is the policy's own random stream; ``frame_energy_J`` one
+    final frame's holding energy at every node, shape (n,), in [J]
+    (:meth:`SearchSetup.frame_energies`).
     """
     pol = scenario.policy
     return make_policy(
@@ -150,6 +156,7 @@ def scenario_policy(
         evaluation=pol.evaluation,
         return_reserve=pol.return_reserve,
         estimator_noise=scenario.noise.estimator_noise,
+        frame_energy_J=frame_energy_J,
     )
 
 
@@ -212,7 +219,7 @@ def _search(
         raise ValueError(f"true_n has shape {truth_n.shape}; expected ({n},), one per node")
     correction = EnergyCorrection() if scenario.energy.online_correction else None
     planner_rows = setup.rows if correction is None else CorrectedRows(setup.rows, correction)
-    policy = scenario_policy(scenario, positions, planner_rows, rng_policy)
+    policy = scenario_policy(scenario, positions, planner_rows, rng_policy, setup.frame_energies())
     run = _Run(
         scenario,
         setup,

@@ -44,6 +44,7 @@ from etsearch.search.returnability import (
     energy_slack,
     returnable_mask,
 )
+from etsearch.search.setup import frames_for
 
 __all__ = [
     "BasePolicy",
@@ -213,6 +214,10 @@ class BasePolicy(ABC):
         return_reserve: ``always`` or ``below_threshold``.
         estimator_noise: Relative standard deviation of one σ̂ (``noise.estimator_noise``), what
             the project knows about its measurement error; policies with a noise model use it.
+        frame_energy_J: Holding still for one frame of the final observation at every node,
+            shape (n,), in [J]; None where frames cost nothing (``energy.accounting: paper``).
+            The loop keeps the final observation at home out of the energy a policy is given;
+            a policy that ends elsewhere pays the difference (:meth:`extra_observation_J`).
     """
 
     positions: FloatArray
@@ -222,6 +227,7 @@ class BasePolicy(ABC):
     explored: dict[int, float] = field(default_factory=dict)
     return_reserve: ReturnReserve = ReturnReserve.ALWAYS
     estimator_noise: float = 0.0
+    frame_energy_J: FloatArray | None = None
     #: Measured nodes that may not be the final node (the marker cannot be found there); their
     #: N still informs every estimate.
     unfit: set[int] = field(default_factory=set)
@@ -291,6 +297,21 @@ class BasePolicy(ABC):
             return self.explored
         fit = {i: v for i, v in self.explored.items() if i not in self.unfit}
         return fit or self.explored
+
+    def extra_observation_J(self, node: int) -> float:
+        """The final observation at explored ``node`` less the one at home, in [J].
+
+        The energy a policy decides with already keeps home's ⌈N⌉ frames back (the loop's
+        ``spendable``); ending at another explored node costs its own frames instead, and
+        under noise a node of lower posterior N may have the higher *measured* N, whose frames
+        the run then takes. Negative where ``node`` needs fewer frames; 0 without frame energy.
+        """
+        if self.frame_energy_J is None:
+            return 0.0
+        home = self.home()
+        f = self.frame_energy_J
+        own = frames_for(self.explored[node]) * float(f[node])
+        return own - frames_for(self.explored[home]) * float(f[home])
 
     def home(self) -> int:
         """The best node measured so far that may be final (ties to the lower index)."""

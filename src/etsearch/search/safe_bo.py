@@ -362,7 +362,9 @@ class SafeBoPolicy(BasePolicy):
         """End at the measured node of lowest posterior mean, or else at the best measured node.
 
         The lowest-posterior node is chosen only if the best measured node stays reachable
-        from it with the energy left.
+        from it with the energy left after its own final frames: the energy this policy is
+        given keeps home's frames back, and under noise the target's measured N, whose frames
+        the run takes there, may be the higher (:meth:`BasePolicy.extra_observation_J`).
         """
         base = super().finish(current, energy_left)
         if not self.explored:
@@ -372,8 +374,11 @@ class SafeBoPolicy(BasePolicy):
         target = self._incumbent(mean)
         home = self.home()
         row = self.rows.row(current)
-        ok = returnable_mask(row[[target]], self.rows.column(home)[[target]], energy_left)[0]
-        if target == home or not ok:
+        if target == home:
+            return base
+        budget = energy_left - max(self.extra_observation_J(target), 0.0)
+        ok = returnable_mask(row[[target]], self.rows.column(home)[[target]], budget)[0]
+        if not ok:
             return base
         return Decision(
             next_node=target,

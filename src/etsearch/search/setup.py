@@ -57,6 +57,11 @@ class SearchSetup:
         """Holding still at ``node`` for one frame, in [J]."""
         return float(self.holding_W[node]) * self.rows.model.standstill.frame_s
 
+    def frame_energies(self) -> FloatArray:
+        """:meth:`frame_J` at every node, shape (n,), in [J]."""
+        out: FloatArray = self.holding_W * self.rows.model.standstill.frame_s
+        return out
+
     def observation_J(self, node: int, n: float) -> float:
         """Holding still at ``node`` for the frames N calls for, ⌈N⌉ >= 1, in [J]."""
         return frames_for(n) * self.frame_J(node)
