@@ -44,6 +44,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "space",
     "robots",
     "run",
+    "compare",
     "oracle",
     "sweep",
     "vision",

@@ -10,7 +10,6 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -19,6 +18,7 @@ from rich.markup import escape
 from rich.table import Table
 
 from etsearch.choices import Backend, Gravity, MotorModel, MotorPreset, StopReason
+from etsearch.config.bundled import FileKind, bundled_name, resolve_file
 from etsearch.search.report import EnergyRatio, RunReport
 
 if TYPE_CHECKING:
@@ -88,7 +88,8 @@ def run_report(
         noise_source=scenario.noise.source,
         truth=None if run_world.truth is None else run_world.truth.summary().to_dict(),
         frames=tuple(m.summary for m in world.measurements if m.summary is not None),
-        scenario_file=str(Path(file).resolve()),
+        scenario_name=bundled_name(file, FileKind.SCENARIO),
+        scenario_file=str(resolve_file(file, FileKind.SCENARIO).resolve()),
         scenario_config=scenario.model_dump(mode="json"),
         energy_ratio=energy_ratio_summary(world.moves),
     )
@@ -136,6 +137,16 @@ def outcome(result: SearchResult, true_n: ArrayLike | None = None) -> str:
     return f"{where}; stopped because {why}"
 
 
+def first_measured(result: SearchResult) -> str:
+    """When the final node was first measured, and what was spent after it, in words."""
+    visit = result.final_first_visit
+    where = "at the start" if visit == 0 else f"at visit {visit} of {len(result.path) - 1}"
+    return (
+        f"{where}, {result.energy_to_best_J:.4g} J in; "
+        f"{result.energy_after_best_J:.4g} J spent after it"
+    )
+
+
 def run_summary_rows(report: RunReport, true_n: ArrayLike | None = None) -> list[Row]:
     """The (quantity, value) rows of the summary table ``etsearch run`` prints.
 
@@ -151,6 +162,7 @@ def run_summary_rows(report: RunReport, true_n: ArrayLike | None = None) -> list
         ("global minimum N", f"{result.global_min_N:.3f} (node {result.global_min_node})"),
         ("reached global minimum", str(result.reached_global_min)),
         ("energy used", f"{result.energy_used_J:.4g} of {result.energy_budget_J:.4g} J"),
+        ("final node first measured", first_measured(result)),
         (
             "motion, mean power",
             f"{result.motion_s:.1f} s, {result.mean_power_W:.4g} W ({result.preset} drive train)",

@@ -22,6 +22,7 @@ from etsearch.cli._common import (
     write_json_atomic,
 )
 from etsearch.cli.reports import quantity_table, run_report, run_summary_rows
+from etsearch.cli.run_dirs import new_run_dir, point_latest
 from etsearch.files import check_output_dir
 from etsearch.stages import stage
 
@@ -36,7 +37,14 @@ if TYPE_CHECKING:
 @app.command()
 def run(
     file: ScenarioArgument,
-    out: Annotated[Path, typer.Option("--out", help="Output folder.")] = Path("runs/latest"),
+    out: Annotated[
+        Path | None,
+        typer.Option(
+            "--out",
+            help="Output folder (default: a new runs/<scenario>-s<seed>-<time>/, and "
+            "runs/latest links to it once the run is written).",
+        ),
+    ] = None,
     seed: Annotated[
         int | None, typer.Option("--seed", help="Override the scenario's seed.")
     ] = None,
@@ -67,20 +75,33 @@ def run(
 ) -> None:
     """Run one search and write OUT/result.json (and OUT/path.png, or every figure with --plots).
 
+    Without --out each run gets a folder of its own under runs/ (runs/<scenario>-s<seed>-<UTC
+    time>/), and runs/latest links to the newest; etsearch compare reads them side by side.
+
     Example: etsearch run scenarios/paper_fig22.yaml --out runs/a --seed 3 --set policy.k_est=10
     """
     scenario = load(file, set_, seed)
-    check_output_dir(out, "--out")  # before any work: a run is never lost to its output folder
-    recorder = None
-    if record is not None:
-        from etsearch.viz.recording import RerunRecorder
+    # before any work: a run is never lost to its output folder
+    own = out is None
+    out = new_run_dir(scenario.name, scenario.seed) if out is None else out
+    check_output_dir(out, "--out")
+    try:
+        recorder = None
+        if record is not None:
+            from etsearch.viz.recording import RerunRecorder
 
-        recorder = RerunRecorder(record)  # checks the path before any work
-    setup, run_world = _setup(scenario, backend)
-    result = _search(scenario, setup, run_world, recorder)
+            recorder = RerunRecorder(record)  # checks the path before any work
+        setup, run_world = _setup(scenario, backend)
+        result = _search(scenario, setup, run_world, recorder)
+    except BaseException:
+        if own and not any(out.iterdir()):
+            out.rmdir()  # a run that wrote nothing leaves no empty folder behind
+        raise
     report = run_report(result, scenario, file, run_world)
     write_json_atomic(out / "result.json", report.to_dict())
     figures = _figures(report, scenario, setup, run_world, out, plot=plot or plots, all_=plots)
+    if own and (warning := point_latest(out)):
+        ui.err_console.print(f"etsearch: warning: {warning}")
     if as_json:
         typer.echo(json.dumps(report.to_dict(), indent=2))
     _print_summary(report, scenario, setup, run_world, to_err=as_json)

@@ -22,7 +22,14 @@ import yaml
 from etsearch.assets import scenarios_dir
 from etsearch.errors import ScenarioError
 
-__all__ = ["BundledFile", "FileKind", "bundled_files", "not_found_hint", "resolve_file"]
+__all__ = [
+    "BundledFile",
+    "FileKind",
+    "bundled_files",
+    "bundled_name",
+    "not_found_hint",
+    "resolve_file",
+]
 
 
 class FileKind(StrEnum):
@@ -138,3 +145,15 @@ def not_found_hint(kind: FileKind) -> str:
     """The sentence a "not found" error ends with: the bundled names of ``kind``."""
     names = [f.name for f in bundled_files(kind)]
     return f"; bundled {kind.value}s: {', '.join(names)}" if names else ""
+
+
+def bundled_name(ref: str | Path, kind: FileKind) -> str | None:
+    """The bundled file's name when ``ref`` names one (and no existing path), else None.
+
+    The same rule as :func:`resolve_file`: an existing path always wins.
+    """
+    path = Path(ref)
+    if path.exists() or len(path.parts) != 1:
+        return None
+    stem = path.name.removesuffix(".yaml").removesuffix(".yml")
+    return next((b.name for b in bundled_files() if b.name == stem and b.kind is kind), None)

@@ -85,7 +85,10 @@ class RunReport:
         noise_source: The scenario's ``noise.source`` (None in a file written without it).
         truth: The rendered truth map's summary (rendered truth only), else None.
         frames: The summaries of the rendered measurements, in order (rendered worlds only).
-        scenario_file: The scenario file given on the command line, resolved.
+        scenario_name: The bundled scenario's name when the command line named one
+            (``etsearch run paper``), else None.
+        scenario_file: The real path of the scenario file the run read (the bundled file's own
+            path for a bundled name).
         scenario_config: The resolved scenario (``Scenario.model_dump(mode="json")``).
         energy_ratio: Measured / model energy over the simulated moves, else None.
         schema_version: :data:`RESULT_SCHEMA_VERSION` of the layout.
@@ -96,6 +99,7 @@ class RunReport:
     noise_source: NoiseSource | None = None
     truth: Mapping[str, Any] | None = None
     frames: tuple[FrameSummary, ...] = ()
+    scenario_name: str | None = None
     scenario_file: str | None = None
     scenario_config: Mapping[str, Any] | None = None
     energy_ratio: EnergyRatio | None = None
@@ -110,8 +114,8 @@ class RunReport:
         """The JSON object of ``result.json``, in its order.
 
         ``schema_version``, the result's keys, then ``backend``, ``noise_source``, ``truth``,
-        ``frames``, ``scenario_file``, ``scenario_config`` and ``energy_ratio`` (each left out
-        where it does not apply).
+        ``frames``, ``scenario_name``, ``scenario_file``, ``scenario_config`` and
+        ``energy_ratio`` (each left out where it does not apply).
         """
         out = {"schema_version": self.schema_version, **self.result.to_dict()}
         extras: dict[str, Any] = {
@@ -119,6 +123,7 @@ class RunReport:
             "noise_source": self.noise_source,
             "truth": None if self.truth is None else dict(self.truth),
             "frames": [f.to_dict() for f in self.frames] or None,
+            "scenario_name": self.scenario_name,
             "scenario_file": self.scenario_file,
             "scenario_config": None if self.scenario_config is None else dict(self.scenario_config),
             "energy_ratio": None if self.energy_ratio is None else self.energy_ratio.to_dict(),
@@ -296,6 +301,7 @@ def _parse_report(data: Any, source: str) -> RunReport:
         noise_source=_optional_member(NoiseSource, data, "noise_source", source),
         truth=_optional(data, "truth", dict, source),
         frames=_optional(data, "frames", _frames, source) or (),
+        scenario_name=data.get("scenario_name"),
         scenario_file=data.get("scenario_file"),
         scenario_config=_optional(data, "scenario_config", dict, source),
         energy_ratio=_optional(data, "energy_ratio", EnergyRatio.from_dict, source),
