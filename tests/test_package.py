@@ -47,10 +47,10 @@ def test_every_error_class_is_rooted_and_exported() -> None:
     assert not issubclass(etsearch.Interrupted, Exception | KeyboardInterrupt)
     assert sorted(classes) == sorted(etsearch.errors.__all__)
     for name, exc in classes.items():
-        # errors under EtsearchError, warnings under EtsearchWarning; Interrupted (Ctrl-C) is
-        # the one BaseException that must not be caught by `except Exception`
+        # errors under EtsearchError, warnings under EtsearchWarning; Interrupted (Ctrl-C) and
+        # its run's form are the BaseExceptions that must not be caught by `except Exception`
         root = etsearch.EtsearchWarning if issubclass(exc, Warning) else etsearch.EtsearchError
-        if name != "Interrupted":
+        if not issubclass(exc, etsearch.Interrupted):
             assert issubclass(exc, root), name
         assert name in etsearch.__all__, name
         assert getattr(etsearch, name) is exc, name

@@ -311,3 +311,6 @@ class StopReason(StrEnum):
     NOT_WORTH_ENERGY = "not_worth_energy"
     """No affordable move was expected to save frames worth its energy (the stop rule,
     ``policy.frame_value_J``)."""
+    INTERRUPTED = "interrupted"
+    """Ctrl-C or SIGTERM stopped the run: the path so far, with no way home and no final
+    frames (``etsearch run --resume OUT`` goes on from its checkpoint)."""

@@ -15,10 +15,13 @@ give); no command-line input reaches one.
 
 from __future__ import annotations
 
+from typing import Any
+
 __all__ = [
     "ArgumentError",
     "CacheError",
     "CacheWarning",
+    "CheckpointError",
     "DenoiseError",
     "EtsearchError",
     "EtsearchWarning",
@@ -31,6 +34,7 @@ __all__ = [
     "RecordingError",
     "RenderError",
     "ScenarioError",
+    "SearchInterrupted",
     "SensorError",
     "UnreachableError",
 ]
@@ -143,12 +147,38 @@ class CacheError(EtsearchError, ValueError):
 
 
 class Interrupted(BaseException):
-    """Ctrl-C (SIGINT) during a command, raised in the main thread by the CLI's handler.
+    """Ctrl-C (SIGINT) or SIGTERM during a command, raised in the main thread by the CLI's handler.
 
     The one class here that is not an :class:`EtsearchError`: like :class:`KeyboardInterrupt` it
     is a :class:`BaseException`, so ``except Exception`` does not swallow it, but it is not a
     KeyboardInterrupt, so the CLI library does not turn it into a silent exit. The CLI prints
-    one line and exits with code 130.
+    one line and exits with code 128 + the signal's number (130 for Ctrl-C, 143 for SIGTERM).
+
+    Attributes:
+        signum: The signal's number (``signal.SIGINT`` unless the handler says otherwise).
+    """
+
+    def __init__(self, *args: object, signum: int = 2) -> None:
+        super().__init__(*args)
+        self.signum = signum
+
+
+class SearchInterrupted(Interrupted):
+    """A search run was interrupted; ``result`` is its path so far (``stop_reason: interrupted``).
+
+    Attributes:
+        result: The :class:`~etsearch.search.result.SearchResult` up to the last measured node.
+    """
+
+    def __init__(self, result: Any, signum: int = 2) -> None:
+        super().__init__(signum=signum)
+        self.result = result
+
+
+class CheckpointError(EtsearchError, ValueError):
+    """A run's checkpoint cannot be resumed: missing, damaged, or of another scenario or world.
+
+    The message names the file and what does not match.
     """
 
 

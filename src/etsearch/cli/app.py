@@ -4,8 +4,9 @@ Every way a command can fail ends in one line on standard error:
 
 * etsearch's own errors (:class:`~etsearch.errors.EtsearchError`) and usage errors (an unknown
   option, a bad choice): ``etsearch: error: ...``, exit code 2;
-* Ctrl-C (SIGINT): ``etsearch: interrupted ...`` (with a ``--resume`` hint where the command has
-  one), exit code 130 within a second, even while worker processes are still busy;
+* Ctrl-C (SIGINT) or SIGTERM: ``etsearch: interrupted ...`` (with a ``--resume`` hint where the
+  command has one), exit code 130 (143 for SIGTERM) within a second, even while worker
+  processes are still busy;
 * a bad ``MUJOCO_GL`` or ``ETSEARCH_THREADS`` value: exit code 2 before any command runs.
 
 Before a command runs, :func:`etsearch.threads.apply_thread_limit` limits BLAS and OpenMP to
@@ -118,21 +119,26 @@ def release_semaphores() -> int:
     return released
 
 
+#: The signals that interrupt a command the way Ctrl-C does (exit code 128 + the number).
+INTERRUPT_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
 def _on_sigint(signum: int, frame: FrameType | None) -> None:
-    """First Ctrl-C: unwind the command; if that takes too long, exit anyway."""
-    del signum, frame
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C changes nothing
+    """First Ctrl-C or SIGTERM: unwind the command; if that takes too long, exit anyway."""
+    del frame
+    for sig in INTERRUPT_SIGNALS:
+        signal.signal(sig, signal.SIG_IGN)  # a second one changes nothing
 
     def hard_exit() -> None:
         _say_interrupted()
         sys.stdout.flush()
         release_semaphores()  # os._exit skips their finalizers
-        os._exit(130)
+        os._exit(128 + signum)
 
     timer = threading.Timer(INTERRUPT_GRACE_S, hard_exit)
     timer.daemon = True
     timer.start()
-    raise Interrupted
+    raise Interrupted(signum=signum)
 
 
 def _show_warning(
@@ -180,10 +186,11 @@ def main(argv: list[str] | None = None) -> None:
         _say(f"error: {exc}")
         _exit(2)
     STATE["resume_hint"] = None
-    previous = signal.getsignal(signal.SIGINT)
+    previous = {sig: signal.getsignal(sig) for sig in INTERRUPT_SIGNALS}
     main_thread = threading.current_thread() is threading.main_thread()
     if main_thread:
-        signal.signal(signal.SIGINT, _on_sigint)
+        for sig in INTERRUPT_SIGNALS:
+            signal.signal(sig, _on_sigint)
     clock = clock_from_environment()  # etsearch bench run times this process's stages
     try:
         with warnings.catch_warnings():
@@ -197,9 +204,9 @@ def main(argv: list[str] | None = None) -> None:
                         code = app(args=argv, prog_name="etsearch", standalone_mode=False)
                     finally:
                         clock.write(os.environ[STAGES_FILE_ENV])
-    except Interrupted:
+    except Interrupted as exc:
         _say_interrupted()
-        _exit(130)
+        _exit(128 + exc.signum)
     except EtsearchError as exc:
         _say(f"error: {exc}")
         _exit(2)
@@ -214,7 +221,8 @@ def main(argv: list[str] | None = None) -> None:
         _exit(int(getattr(exc, "exit_code", 2)))
     finally:
         if main_thread:
-            signal.signal(signal.SIGINT, previous)
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
     if code == 130:  # Typer turns a KeyboardInterrupt raised inside a command into exit 130
         _say_interrupted()
     _exit(code if isinstance(code, int) else 0)

@@ -103,6 +103,7 @@ STOP_REASONS: dict[str, str] = {
     StopReason.BUDGET_OVERRUN: "a simulated move drew more energy than the budget had left",
     StopReason.NOT_WORTH_ENERGY: "no move was expected to save frames worth its energy "
     "(policy.frame_value_J)",
+    StopReason.INTERRUPTED: "it was interrupted (Ctrl-C or SIGTERM; etsearch run --resume goes on)",
 }
 
 

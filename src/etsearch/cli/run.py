@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shlex
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
@@ -23,15 +24,21 @@ from etsearch.cli._common import (
 )
 from etsearch.cli.reports import quantity_table, run_report, run_summary_rows
 from etsearch.cli.run_dirs import new_run_dir, point_latest
+from etsearch.errors import ArgumentError, SearchInterrupted
 from etsearch.files import check_output_dir
 from etsearch.stages import stage
 
 if TYPE_CHECKING:
     from etsearch.config.scenario import Scenario
+    from etsearch.search.checkpoint import Checkpoint
     from etsearch.search.loop import SearchObserver, SearchSetup
     from etsearch.search.report import RunReport
     from etsearch.search.result import SearchResult
     from etsearch.sim.backends import RunWorld
+
+
+#: :data:`etsearch.search.checkpoint.CHECKPOINT_FILE`, here so that ``--help`` imports nothing.
+_CHECKPOINT_FILE = "checkpoint.pkl"
 
 
 @app.command()
@@ -72,33 +79,49 @@ def run(
         Path | None,
         typer.Option("--record", help="Write a Rerun recording of the run (FILE.rrd)."),
     ] = None,
+    resume: Annotated[
+        Path | None,
+        typer.Option(
+            "--resume",
+            help="Go on with the interrupted run in this folder, from its checkpoint.pkl (give "
+            "the scenario, --set and --seed it ran with).",
+        ),
+    ] = None,
 ) -> None:
     """Run one search and write OUT/result.json (and OUT/path.png, or every figure with --plots).
 
     Without --out each run gets a folder of its own under runs/ (runs/<scenario>-s<seed>-<UTC
     time>/), and runs/latest links to the newest; etsearch compare reads them side by side.
+    The run writes OUT/checkpoint.pkl as it goes; Ctrl-C or SIGTERM writes OUT/result.json with
+    the path so far (stop_reason: interrupted), and --resume OUT goes on to the result an
+    uninterrupted run gives.
 
     Example: etsearch run scenarios/paper_fig22.yaml --out runs/a --seed 3 --set policy.k_est=10
     """
     scenario = load(file, set_, seed)
+    world_kind = str(backend or scenario.backend)
+    checkpoint = _checkpoint(scenario, world_kind, out, resume, record)
     # before any work: a run is never lost to its output folder
-    own = out is None
-    out = new_run_dir(scenario.name, scenario.seed) if out is None else out
+    own = out is None and resume is None
+    out = resume or out or new_run_dir(scenario.name, scenario.seed)
     check_output_dir(out, "--out")
+    ui.STATE["resume_hint"] = _resume_hint(file, out, set_, seed)
     try:
-        recorder = None
-        if record is not None:
-            from etsearch.viz.recording import RerunRecorder
-
-            recorder = RerunRecorder(record)  # checks the path before any work
-        setup, run_world = _setup(scenario, backend)
-        result = _search(scenario, setup, run_world, recorder)
+        setup, run_world, result = _checkpointed_search(
+            scenario, file, backend, out, record, checkpoint
+        )
+    except SearchInterrupted:
+        if own:
+            point_latest(out)
+        raise
     except BaseException:
         if own and not any(out.iterdir()):
             out.rmdir()  # a run that wrote nothing leaves no empty folder behind
         raise
+    ui.STATE["resume_hint"] = None
     report = run_report(result, scenario, file, run_world)
     write_json_atomic(out / "result.json", report.to_dict())
+    (out / _CHECKPOINT_FILE).unlink(missing_ok=True)  # the result is written: not needed
     figures = _figures(report, scenario, setup, run_world, out, plot=plot or plots, all_=plots)
     if own and (warning := point_latest(out)):
         ui.err_console.print(f"etsearch: warning: {warning}")
@@ -107,6 +130,68 @@ def run(
     _print_summary(report, scenario, setup, run_world, to_err=as_json)
     written = [out / "result.json", *figures, *([record] if record is not None else [])]
     ui.err_console.print(f"wrote {', '.join(str(p) for p in written)}")
+
+
+def _checkpointed_search(
+    scenario: Scenario,
+    file: str,
+    backend: Backend | None,
+    out: Path,
+    record: Path | None,
+    checkpoint: Checkpoint | None,
+) -> tuple[SearchSetup, RunWorld, SearchResult]:
+    """Set up and run the search with its checkpoint in ``out`` (replaying ``checkpoint``).
+
+    On Ctrl-C or SIGTERM the path so far is written to ``out/result.json`` before the
+    :class:`~etsearch.errors.SearchInterrupted` goes on (within the CLI's second).
+    """
+    from etsearch.search.checkpoint import CheckpointWorld
+
+    recorder = None
+    if record is not None:
+        from etsearch.viz.recording import RerunRecorder
+
+        recorder = RerunRecorder(record)  # checks the path before any work
+    setup, run_world = _setup(scenario, backend)
+    run_world.world = CheckpointWorld(
+        run_world.world,
+        out / _CHECKPOINT_FILE,
+        scenario=scenario.model_dump(mode="json"),
+        backend=str(run_world.backend),
+        resume=checkpoint,
+    )
+    try:
+        return setup, run_world, _search(scenario, setup, run_world, recorder)
+    except SearchInterrupted as exc:
+        report = run_report(exc.result, scenario, file, run_world)
+        write_json_atomic(out / "result.json", report.to_dict())
+        raise
+
+
+def _checkpoint(
+    scenario: Scenario, world: str, out: Path | None, resume: Path | None, record: Path | None
+) -> Checkpoint | None:
+    """The checkpoint to resume from (``--resume``), checked against this run, or None."""
+    if resume is None:
+        return None
+    from etsearch.search.checkpoint import CHECKPOINT_FILE, read_checkpoint
+
+    if out is not None and out.resolve() != resume.resolve():
+        raise ArgumentError("--out and --resume name different folders; --resume is the output")
+    if record is not None:
+        raise ArgumentError("--record cannot be combined with --resume (record a new run)")
+    found = read_checkpoint(resume / CHECKPOINT_FILE)
+    found.check(scenario.model_dump(mode="json"), world)
+    return found
+
+
+def _resume_hint(file: str, out: Path, set_: list[str] | None, seed: int | None) -> str:
+    """What to tell the user after Ctrl-C: where the path so far is and how to go on."""
+    args = ["etsearch", "run", file, *[a for item in set_ or [] for a in ("--set", item)]]
+    args += ["--seed", str(seed)] if seed is not None else []
+    return f"the path so far is in {out / 'result.json'}; to go on: " + shlex.join(
+        [*args, "--resume", str(out)]
+    )
 
 
 def _setup(scenario: Scenario, backend: Backend | None) -> tuple[SearchSetup, RunWorld]:

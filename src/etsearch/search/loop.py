@@ -28,7 +28,6 @@ import itertools
 import math
 import time
 from collections.abc import Callable
-from pathlib import Path
 from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
@@ -37,9 +36,10 @@ from numpy.typing import ArrayLike, NDArray
 from etsearch.choices import StopReason
 from etsearch.config.scenario import Scenario
 from etsearch.dynamics.energy_rows import CorrectedRows, EnergyCorrection, EnergyRows
+from etsearch.errors import Interrupted, SearchInterrupted
 from etsearch.robot.configurations import wrist_flip_moves
 from etsearch.search.baselines import make_policy
-from etsearch.search.policy import BasePolicy, boundary_nodes, initial_nodes
+from etsearch.search.policy import BasePolicy
 from etsearch.search.result import PathRecord, SearchResult
 from etsearch.search.seeded import (
     analytic_world,
@@ -49,7 +49,7 @@ from etsearch.search.seeded import (
     seed_streams,
     start_node,
 )
-from etsearch.search.setup import SearchSetup, frames_for
+from etsearch.search.setup import SearchSetup, frames_for, setup_search
 from etsearch.search.stop_rule import StopRule
 from etsearch.search.world import MoveOutcome, World
 
@@ -93,36 +93,6 @@ class SearchObserver(Protocol):
 
     def on_finish(self, result: SearchResult | None) -> None:
         """After the run; called also when the run raises (with ``result`` None)."""
-
-
-def setup_search(
-    scenario: Scenario, rows: EnergyRows | None = None, cache_dir: str | Path | None = None
-) -> SearchSetup:
-    """Build the node grid, configurations, energy rows and initial nodes of a scenario.
-
-    Args:
-        scenario: The scenario.
-        rows: Energy rows to reuse (same grid and energy settings).
-        cache_dir: Where a precomputed energy matrix may be (``etsearch sweep`` writes them);
-            it is used when its key matches, and nothing is computed ahead otherwise.
-
-    Raises:
-        ScenarioError: The grid has too few realistic nodes, or the noise field is unusable
-            on them (:func:`check_field`).
-    """
-    nodes = scenario.nodes()
-    check_field(scenario, nodes.realistic_positions)
-    q = scenario.configurations(nodes)
-    if rows is None:
-        rows = EnergyRows(scenario.energy_model(), q)
-        if cache_dir is not None:
-            rows.load_cached(cache_dir)
-    lattice = nodes.lattice[nodes.realistic]
-    boundary = boundary_nodes(lattice)
-    initial = initial_nodes(
-        nodes.realistic_positions, boundary, scenario.policy.perpendicular_tolerance
-    )
-    return SearchSetup(scenario, nodes, q, rows, initial)
 
 
 def _nearest_distance(positions: FloatArray, explored: list[int], node: int) -> float:
@@ -187,6 +157,10 @@ def run_search(
 
     Returns:
         The result.
+
+    Raises:
+        SearchInterrupted: Ctrl-C or SIGTERM (:class:`~etsearch.errors.Interrupted`) after the
+            start node was measured; its ``result`` is the path so far.
     """
     try:
         result = _search(scenario, setup, world, progress, observer, true_n, decision_timer)
@@ -233,13 +207,18 @@ def _search(
         correction=correction,
         decision_timer=decision_timer,
     )
-    run.start()
-    if policy.uses_initial_tour:
-        run.initial_tour()
-    stop_reason = run.search()
-    if stop_reason is not StopReason.BUDGET_OVERRUN:
-        run.return_home()
-    run.observe_final()
+    try:
+        run.start()
+        if policy.uses_initial_tour:
+            run.initial_tour()
+        stop_reason = run.search()
+        if stop_reason is not StopReason.BUDGET_OVERRUN:
+            run.return_home()
+        run.observe_final()
+    except Interrupted as exc:
+        if not run.path:
+            raise
+        raise SearchInterrupted(run.interrupted(truth_n), exc.signum) from None
     result = run.result(stop_reason, truth_n)
     frames = min(result.final_N, float(result.final_frames))  # N, or the frames it could pay
     final = run.world.observe_final(result.final_node, frames)  # None: not rendering
@@ -513,6 +492,16 @@ class _Run:
         q = self.setup.configurations
         src, dst = (np.asarray(side, dtype=np.int64) for side in zip(*moves, strict=True))
         return float(self.setup.rows.model.energies(q[src], q[dst]).duration_s.sum())
+
+    def interrupted(self, truth_n: FloatArray) -> SearchResult:
+        """The path so far as a result (``stop_reason: interrupted``).
+
+        It ends at the last measured node, without the way home or the final frames.
+        """
+        last = self.path[-1]
+        self.current, self.energy = last.index, last.energy_left_J
+        self.final_frames, self.final_observation_J = 0, 0.0
+        return self.result(StopReason.INTERRUPTED, truth_n)
 
     def result(self, stop_reason: StopReason, truth_n: FloatArray) -> SearchResult:
         """The result of the run, scored against the true N at every node."""

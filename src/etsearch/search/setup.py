@@ -1,6 +1,6 @@
 """What a search run needs that does not depend on the seed: :class:`SearchSetup`.
 
-:func:`etsearch.search.loop.setup_search` builds it: the node grid, each node's configuration,
+:func:`setup_search` builds it: the node grid, each node's configuration,
 the energy rows, the initial nodes, and the power of holding still at each node, which prices
 standing still after a move and the final observation (:mod:`etsearch.dynamics.standstill`).
 """
@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
@@ -18,7 +19,7 @@ from etsearch.config.scenario import Scenario
 from etsearch.dynamics.energy_rows import EnergyRows
 from etsearch.robot.space import NodeGrid
 
-__all__ = ["SearchSetup", "frames_for"]
+__all__ = ["SearchSetup", "frames_for", "setup_search"]
 
 FloatArray = NDArray[np.float64]
 
@@ -75,3 +76,36 @@ class SearchSetup:
 def frames_for(n: float) -> int:
     """The frames to average for N, ⌈N⌉, at least 1."""
     return max(1, math.ceil(float(n) - 1e-9))
+
+
+def setup_search(
+    scenario: Scenario, rows: EnergyRows | None = None, cache_dir: str | Path | None = None
+) -> SearchSetup:
+    """Build the node grid, configurations, energy rows and initial nodes of a scenario.
+
+    Args:
+        scenario: The scenario.
+        rows: Energy rows to reuse (same grid and energy settings).
+        cache_dir: Where a precomputed energy matrix may be (``etsearch sweep`` writes them);
+            it is used when its key matches, and nothing is computed ahead otherwise.
+
+    Raises:
+        ScenarioError: The grid has too few realistic nodes, or the noise field is unusable
+            on them (:func:`check_field`).
+    """
+    from etsearch.search.policy import boundary_nodes, initial_nodes  # policy imports this module
+    from etsearch.search.seeded import check_field
+
+    nodes = scenario.nodes()
+    check_field(scenario, nodes.realistic_positions)
+    q = scenario.configurations(nodes)
+    if rows is None:
+        rows = EnergyRows(scenario.energy_model(), q)
+        if cache_dir is not None:
+            rows.load_cached(cache_dir)
+    lattice = nodes.lattice[nodes.realistic]
+    boundary = boundary_nodes(lattice)
+    initial = initial_nodes(
+        nodes.realistic_positions, boundary, scenario.policy.perpendicular_tolerance
+    )
+    return SearchSetup(scenario, nodes, q, rows, initial)

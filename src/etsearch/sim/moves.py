@@ -253,6 +253,30 @@ class CellSimulator:
         self.drives.reset(self._holding_current())
         self.last_move = None
 
+    def snapshot(self) -> dict[str, object]:
+        """The state a later move starts from: MuJoCo's integration state and the drives'.
+
+        ``mj_getState`` with ``mjSTATE_INTEGRATION`` (time, positions, velocities, actuator
+        states, the solver's warm start, controls and applied forces: everything the next
+        ``mj_step`` reads) and :meth:`DriveLoop.snapshot`. :meth:`restore` continues a run from
+        it exactly as if it had not stopped.
+        """
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        physics = np.empty(mujoco.mj_stateSize(self.model, spec))
+        mujoco.mj_getState(self.model, self.data, physics, spec)
+        return {"physics": physics, "drives": self.drives.snapshot()}
+
+    def restore(self, snapshot: dict[str, object]) -> None:
+        """Put back a :meth:`snapshot` of this simulator's model."""
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        physics = np.asarray(snapshot["physics"], dtype=float)
+        if physics.shape != (mujoco.mj_stateSize(self.model, spec),):
+            raise ValueError(f"a snapshot of {physics.shape} values does not fit this model")
+        mujoco.mj_setState(self.model, self.data, physics, spec)
+        mujoco.mj_forward(self.model, self.data)
+        self.drives.restore(snapshot["drives"])  # type: ignore[arg-type]
+        self.last_move = None
+
     def _holding_current(self) -> FloatArray:
         """The plant's winding currents that hold the arm at rest where it is, shape (6,), [A].
 

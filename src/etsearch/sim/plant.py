@@ -221,6 +221,18 @@ class DriveLoop:
         self.torque = self.out[2 * n : 3 * n]
         self.power = np.zeros(n)
 
+    #: The arrays that carry the loop's state from one step to the next (:meth:`snapshot`).
+    _STATE = ("state", "disturbance", "_predicted", "out", "power")
+
+    def snapshot(self) -> dict[str, FloatArray]:
+        """Copies of the arrays the next step reads, by name (for :meth:`restore`)."""
+        return {name: np.array(getattr(self, name)) for name in self._STATE}
+
+    def restore(self, snapshot: dict[str, FloatArray]) -> None:
+        """Put back a :meth:`snapshot` (in place: the views into the state stay valid)."""
+        for name in self._STATE:
+            getattr(self, name)[:] = snapshot[name]
+
     def reset(self, current: FloatArray | None = None) -> None:
         """Set the winding currents (zeros by default), in [A]; the observer starts from 0 V."""
         self.current[:] = 0.0 if current is None else current

@@ -253,6 +253,14 @@ class MujocoWorld:
         """Put the simulated arm at rest at ``node``."""
         self.sim.reset(self.configurations[node])
 
+    def snapshot(self) -> dict[str, object]:
+        """The simulated arm's state now (:meth:`CellSimulator.snapshot`), for a checkpoint."""
+        return self.sim.snapshot()
+
+    def restore(self, snapshot: dict[str, object]) -> None:
+        """Continue from a :meth:`snapshot` (a resumed run), exactly where it was taken."""
+        self.sim.restore(snapshot)
+
     def _stream(self, node: int, purpose: int) -> np.random.Generator:
         return np.random.default_rng(np.random.SeedSequence([self.seed, int(node), purpose]))
 
