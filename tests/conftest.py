@@ -37,3 +37,14 @@ def mj_arm(payload: str):
 @pytest.fixture(scope="session")
 def pin_arm(payload: str):
     return load_pinocchio_arm(payload)  # type: ignore[arg-type]
+
+
+@pytest.fixture
+def no_search(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Fail the test if a command starts the expensive part (the node grid and energy rows)."""
+    import etsearch.search.loop
+
+    def forbidden(*args: object, **kwargs: object) -> None:
+        raise AssertionError("the search setup ran before the input was refused")
+
+    monkeypatch.setattr(etsearch.search.loop, "setup_search", forbidden)

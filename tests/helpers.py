@@ -9,12 +9,40 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+import pytest
 import yaml
 
 from etsearch import scenarios_dir
+from etsearch.cli.app import main
 from etsearch.search.loop import SearchSetup
 
-__all__ = ["replay_reserve_ok", "write_small_sweep"]
+__all__ = ["cli", "one_error_line", "replay_reserve_ok", "whole_run", "write_small_sweep"]
+
+
+def whole_run(**changes: object) -> dict[str, object]:
+    """A run as ``runs.jsonl`` stores it, every field of ``RUN_FIELDS`` there; ``changes`` win."""
+    from etsearch.experiments.sweep_log import RUN_FIELDS
+
+    run: dict[str, object] = {name: types[0]() for name, types in RUN_FIELDS.items()}
+    return {**run, "stop_reason": "budget", "avg_dis_new_m": 0.1, **changes}
+
+
+def cli(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str, str]:
+    """Run ``etsearch ARGS`` in this process; (exit code, stdout, stderr)."""
+    with pytest.raises(SystemExit) as exc:
+        main(list(args))
+    out = capsys.readouterr()
+    code = exc.value.code
+    return (code if isinstance(code, int) else 0), out.out, out.err
+
+
+def one_error_line(err: str) -> str:
+    """The one ``etsearch: error: ...`` line of ``err``; fails on more lines or a traceback."""
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("etsearch: error: "), err
+    assert "Traceback" not in err
+    return lines[0]
 
 
 def replay_reserve_ok(result: dict[str, Any], setup: SearchSetup, e_threshold: float) -> bool:

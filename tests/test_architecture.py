@@ -27,8 +27,9 @@ BASE: dict[str, frozenset[str]] = {
     "files": frozenset({"errors"}),
     "glenv": frozenset(),
     "cachefile": frozenset({"errors", "files"}),
-    "stages": frozenset(),
+    "stages": frozenset({"errors", "files"}),
     "threads": frozenset({"errors"}),
+    "folder_lock": frozenset({"errors"}),
 }
 _BASE = frozenset(BASE)
 
@@ -170,7 +171,8 @@ def test_the_checker_sees_lazy_relative_and_type_checking_imports() -> None:
     bad = violations(found)
     assert len(bad) == 4
     assert all(
-        "vision may import only _version, assets, cachefile, choices, errors, files, glenv" in b
+        "vision may import only _version, assets, cachefile, choices, errors, files, folder_lock, "
+        "glenv" in b
         for b in bad
     )
 

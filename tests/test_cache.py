@@ -260,9 +260,14 @@ def test_cache_info_and_clean(
     old = _truth(key="bbb").write_cache(cache_path(tmp_path, "truth", "bbb"))
     week = time.time() - 8 * 86400
     os.utime(old, (week, week))
-    (tmp_path / "energy-ccc.cache").write_bytes(b"junk")
-    (tmp_path / "energy-ddd.npy").write_bytes(b"legacy")
+    (tmp_path / "energy-ccc.cache").write_bytes(CACHE_MAGIC + b"junk")
+    (tmp_path / "energy-ddd.npy").write_bytes(b"\x93NUMPY legacy")
     (tmp_path / "notes.txt").write_text("not ours")
+    others = ["energy-eee.cache", "notes.cache", "thumbnails.cache", ".x.tmp", "energy-fff.npy"]
+    for name in others:  # names like ours, contents not: another program's files
+        (tmp_path / name).write_bytes(b"another program's data")
+    stale = time.time() - 3600
+    os.utime(tmp_path / ".x.tmp", (stale, stale))
 
     with pytest.raises(SystemExit) as exc:
         main(["cache", "info", "--json"])
@@ -284,7 +289,8 @@ def test_cache_info_and_clean(
     assert not old.exists() and (tmp_path / "energy-aaa.cache").exists()
     with pytest.raises(SystemExit):
         main(["cache", "clean"])
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt"]  # others' files stay
+    # others' files stay, whatever their names
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([*others, "notes.txt"])
     assert clean_cache(tmp_path / "missing") == []
 
 

@@ -380,12 +380,27 @@ class _FailingWorld:
         return getattr(self.inner, name)
 
 
+def test_a_symlink_at_the_recording_path_is_replaced_not_followed(tmp_path: Path) -> None:
+    victim = tmp_path / "victim.txt"
+    victim.write_text("someone else's file")
+    path = tmp_path / "run.rrd"
+    path.symlink_to(victim)
+    run_search(_scenario(), setup=_setup(), observer=RerunRecorder(path))
+    assert victim.read_text() == "someone else's file"
+    assert not path.is_symlink() and RrdReader(path).store() is not None
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.rrd", "victim.txt"]  # no temp
+
+
 def test_interrupted_run_leaves_a_readable_file(tmp_path: Path) -> None:
     path = tmp_path / "broken.rrd"
+    path.write_bytes(b"the previous recording")
     scenario = _scenario()
     world = _FailingWorld(analytic_world(scenario, _setup()), fail_at=3)
     with pytest.raises(_BoomError):
         run_search(scenario, setup=_setup(), world=world, observer=RerunRecorder(path))
+    assert path.read_bytes() == b"the previous recording"  # left whole
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["broken.partial.rrd", "broken.rrd"]
+    path = tmp_path / "broken.partial.rrd"
     ent = _read(path)
     # the start node and the two moves that ran
     np.testing.assert_array_equal(_times(ent["/plots/energy_left"], "iteration"), [0, 1, 2])
@@ -418,7 +433,7 @@ class _Peek:
             self.recorder.flush()
             # the file is still open: no footer yet, as after a killed process; it reads anyway
             with pytest.warns(RerunWarning, match="no footer"):
-                entities = _read(self.recorder.path)
+                entities = _read(self.recorder.writing_path)
             self.seen = _times(entities["/plots/N/current"], "iteration")
 
     def on_finish(self, result: Any) -> None:
@@ -485,7 +500,7 @@ def test_mujoco_backend_two_moves_then_interrupted(tmp_path: Path) -> None:
     world = MujocoWorld(scenario, setup.positions, setup.configurations, setup.rows, field_)
     with pytest.raises(KeyboardInterrupt):
         run_search(scenario, setup=setup, world=world, observer=_Tee(RerunRecorder(path), 2))
-    ent = _read(path)
+    ent = _read(path.with_name("mujoco.partial.rrd"))
     np.testing.assert_array_equal(_times(ent["/plots/energy_left"], "iteration"), [0, 1, 2])
     assert _times(ent["/plots/move_energy/measured"], "iteration").size == 2
     for name in (
@@ -536,7 +551,7 @@ def test_mujoco_recording_keeps_the_newest_frames_only(tmp_path: Path) -> None:
     assert older and all(m.frames is None and m.summary is not None for m in older)
     frames = newest.frames
     assert frames is not None
-    ent = _read(path)
+    ent = _read(recorder.partial_path)
     for side in ("left", "right"):
         noisy = ent[f"/world/camera/{side}/noisy"]
         np.testing.assert_array_equal(_times(noisy, "iteration"), [0, 1])

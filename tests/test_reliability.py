@@ -23,11 +23,10 @@ import yaml
 
 import etsearch.search.loop
 from etsearch import scenario_path
-from etsearch.cli.app import main
 from etsearch.config.scenario import MAX_YAML_BYTES, MAX_YAML_DEPTH, load_scenario
 from etsearch.errors import ArgumentError, ScenarioError
 from etsearch.files import atomic_write_bytes, check_name, check_output_dir
-from helpers import write_small_sweep
+from helpers import cli, one_error_line, write_small_sweep
 
 FIG22 = str(scenario_path("paper_fig22"))
 PAPER = str(scenario_path("paper"))
@@ -35,38 +34,11 @@ SUITE = str(scenario_path("policy_suite"))
 SMALL = "space.grid_resolution=0.1"
 
 
-def cli(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str, str]:
-    """Run ``etsearch ARGS`` in this process; (exit code, stdout, stderr)."""
-    with pytest.raises(SystemExit) as exc:
-        main(list(args))
-    out = capsys.readouterr()
-    code = exc.value.code
-    return (code if isinstance(code, int) else 0), out.out, out.err
-
-
-def one_error_line(err: str) -> str:
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err
-    assert lines[0].startswith("etsearch: error: "), err
-    assert "Traceback" not in err
-    return lines[0]
-
-
 def alias_bomb(levels: int = 9) -> str:
     """A YAML list that expands to 9**levels items (the issue's "billion laughs")."""
     items = ["&a0 [x, x, x, x, x, x, x, x, x]"]
     items += [f"&a{i} [{', '.join([f'*a{i - 1}'] * 9)}]" for i in range(1, levels + 1)]
     return "[" + ", ".join(items) + "]"
-
-
-@pytest.fixture
-def no_search(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Fail the test if a command starts the expensive part (the node grid and energy rows)."""
-
-    def forbidden(*args: object, **kwargs: object) -> None:
-        raise AssertionError("the search setup ran before the input was refused")
-
-    monkeypatch.setattr(etsearch.search.loop, "setup_search", forbidden)
 
 
 # --- YAML limits ------------------------------------------------------------------------------

@@ -20,7 +20,7 @@ from etsearch.experiments.sweep import (
     run_sweep,
     sweep_table_markdown,
 )
-from helpers import write_small_sweep
+from helpers import whole_run, write_small_sweep
 
 SWEEPS = sorted((scenarios_dir() / "sweeps").glob("*.yaml"))
 
@@ -198,11 +198,15 @@ def test_job_keys_are_stable_and_distinct() -> None:
 
 def test_read_runs_skips_broken_lines(tmp_path: Path) -> None:
     log = tmp_path / RUNS_FILE
+    first, second = whole_run(iterations=1), whole_run(iterations=2)
     log.write_text(
-        '{"key": "a", "run": {"x": 1}}\nnot json\n[1]\n{"key": "a", "run": {"x": 2}}\n{"key": "b"',
+        json.dumps({"key": "a", "run": first})
+        + '\nnot json\n[1]\n{"key": "a", "run": {"x": 2}}\n'
+        + json.dumps({"key": "a", "run": second})
+        + '\n{"key": "b"',
         encoding="utf-8",
     )
-    assert read_runs(log) == {"a": {"key": "a", "run": {"x": 1}}}
+    assert read_runs(log) == {"a": {"key": "a", "run": first}}
     assert read_runs(tmp_path / "missing.jsonl") == {}
 
 
@@ -297,7 +301,7 @@ def test_ctrl_c_on_a_sweep_tells_how_to_resume(
 
     def interrupted(*args: object, **kwargs: object) -> None:
         out.mkdir(exist_ok=True)  # the CLI has checked (and made) the output folder
-        (out / RUNS_FILE).write_text(json.dumps({"key": "k", "run": {}}) + "\n")
+        (out / RUNS_FILE).write_text(json.dumps({"key": "k", "run": whole_run()}) + "\n")
         raise KeyboardInterrupt
 
     monkeypatch.setattr(sweep_module, "run_sweep", interrupted)

@@ -27,6 +27,8 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
+import stat
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,13 +37,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from etsearch.errors import ArgumentError, CacheError
-from etsearch.files import atomic_write_bytes
+from etsearch.errors import ArgumentError, CacheError, FileError
+from etsearch.files import atomic_write_bytes, open_regular, read_regular_bytes
 
 __all__ = [
     "CACHE_KINDS",
     "CACHE_MAGIC",
     "CACHE_SUFFIX",
+    "MAX_CACHE_BYTES",
     "CacheEntry",
     "CacheHeader",
     "cache_path",
@@ -60,6 +63,11 @@ CACHE_SUFFIX = ".cache"
 
 #: The kinds of cached data: the energy matrix and the rendered truth map.
 CACHE_KINDS = ("energy", "truth")
+
+#: Largest cache file read, in [bytes]: 4 GiB, the energy matrix of about 23 000 nodes (the
+#: paper grid's is 38 MB). A larger file, like one that is not a regular file (a FIFO, a
+#: device, a folder), is refused before it is read.
+MAX_CACHE_BYTES = 1 << 32
 
 #: Longest header line read, in [bytes] (a header is a few hundred bytes).
 _MAX_HEADER = 1 << 20
@@ -166,7 +174,10 @@ def write_cache(
         "sha256": hashlib.sha256(payload).hexdigest(),
     }
     line = json.dumps(header, sort_keys=True).encode("utf-8") + b"\n"
-    return atomic_write_bytes(path, CACHE_MAGIC + line + payload)
+    try:
+        return atomic_write_bytes(path, CACHE_MAGIC + line + payload)
+    except OSError as exc:
+        raise _bad(Path(path), f"cannot be written ({exc.strerror or exc})") from exc
 
 
 def _bad(path: Path, why: str) -> CacheError:
@@ -193,10 +204,13 @@ def read_header(path: str | Path) -> CacheHeader:
     """
     path = Path(path)
     try:
-        with path.open("rb") as fh:
+        fd, size = open_regular(path, MAX_CACHE_BYTES, "cache file")
+    except FileError as exc:
+        raise CacheError(str(exc)) from exc
+    try:
+        with os.fdopen(fd, "rb") as fh:
             magic = fh.read(len(CACHE_MAGIC))
             line = fh.readline(_MAX_HEADER)
-            size = os.fstat(fh.fileno()).st_size
     except OSError as exc:
         raise _bad(path, f"cannot be read ({exc.strerror or exc})") from exc
     return _parse_header(path, magic, line, size)
@@ -255,14 +269,15 @@ def read_cache(
         ``(arrays, header)``; the arrays are read-only.
 
     Raises:
-        CacheError: The file is missing, unreadable, not a cache file, truncated, of another
-            kind or key, or its checksum does not match its data.
+        CacheError: The file is missing, unreadable, not a regular file (a FIFO, a device, a
+            folder), larger than :data:`MAX_CACHE_BYTES`, not a cache file, truncated, of
+            another kind or key, or its checksum does not match its data.
     """
     path = Path(path)
     try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise _bad(path, f"cannot be read ({exc.strerror or exc})") from exc
+        data = read_regular_bytes(path, MAX_CACHE_BYTES, "cache file")
+    except FileError as exc:
+        raise CacheError(str(exc)) from exc
     end = data.find(b"\n", len(CACHE_MAGIC), len(CACHE_MAGIC) + _MAX_HEADER)
     line = data[len(CACHE_MAGIC) : end + 1] if end >= 0 else data[len(CACHE_MAGIC) :][:_MAX_HEADER]
     header = _parse_header(path, data[: len(CACHE_MAGIC)], line, len(data))
@@ -326,32 +341,72 @@ class CacheEntry:
         }
 
 
-def _classify(path: Path, now: float) -> CacheEntry | None:
+#: The temporary name of an unfinished cache write (:func:`etsearch.files.temporary_name`).
+_TEMPORARY = re.compile(r"\.(?:energy|truth)-[A-Za-z0-9_.-]+\.cache\.[0-9]+\.[0-9a-f]{12}\.tmp")
+#: The names of the ``.npy``/``.npz`` caches of etsearch before this format.
+_LEGACY = re.compile(r"(?:energy-[A-Za-z0-9_-]+\.npy|truth-[A-Za-z0-9_-]+\.npz)")
+#: What a legacy file starts with: NumPy's ``.npy`` magic, a zip archive's (``.npz``).
+_LEGACY_MAGIC = {".npy": b"\x93NUMPY", ".npz": b"PK\x03\x04"}
+
+
+def _head(path: Path, count: int) -> bytes | None:
+    """The first ``count`` bytes of a regular file; None when it is not one or cannot be read."""
     try:
-        stat = path.stat()
+        fd, _ = open_regular(path, MAX_CACHE_BYTES, "cache file")
+    except FileError:
+        return None
+    try:
+        return os.read(fd, count)
+    except OSError:
+        return None
+    finally:
+        os.close(fd)
+
+
+def _classify(path: Path, now: float) -> CacheEntry | None:
+    """The entry of an etsearch file; None for anything else (it is never listed or removed).
+
+    A file is etsearch's only when its contents say so, not its name alone: a cache file starts
+    with :data:`CACHE_MAGIC` (a file that does but whose header is bad is ``corrupt``), a
+    temporary file has the exact name of an unfinished write and is empty or starts with the
+    magic, a legacy file starts with NumPy's or zip's magic.
+    """
+    try:
+        info = path.lstat()
     except OSError:
         return None  # removed meanwhile
-    age = max(0.0, now - stat.st_mtime)
+    if not stat.S_ISREG(info.st_mode):
+        return None  # symlinks, folders, FIFOs, devices: never ours to list or remove
+    age = max(0.0, now - info.st_mtime)
     name = path.name
-    if name.startswith(".") and name.endswith(".tmp"):
-        return CacheEntry(path, "temporary", "", "temporary", stat.st_size, age, {})
+    if _TEMPORARY.fullmatch(name):
+        head = _head(path, len(CACHE_MAGIC))
+        if head is None or (head and head != CACHE_MAGIC[: len(head)]):
+            return None
+        return CacheEntry(path, "temporary", "", "temporary", info.st_size, age, {})
     if name.endswith(CACHE_SUFFIX):
+        if _head(path, len(CACHE_MAGIC)) != CACHE_MAGIC:
+            return None  # another program's .cache file
         try:
             h = read_header(path)
         except CacheError as exc:
             kind = name.split("-", 1)[0] if "-" in name else "unknown"
-            return CacheEntry(path, kind, "", "corrupt", stat.st_size, age, {}, str(exc))
-        return CacheEntry(path, h.kind, h.key, "ok", stat.st_size, age, dict(h.meta))
-    if (name.startswith("energy-") and name.endswith(".npy")) or (
-        name.startswith("truth-") and name.endswith(".npz")
-    ):
+            return CacheEntry(path, kind, "", "corrupt", info.st_size, age, {}, str(exc))
+        return CacheEntry(path, h.kind, h.key, "ok", info.st_size, age, dict(h.meta))
+    if _LEGACY.fullmatch(name):
+        magic = _LEGACY_MAGIC[path.suffix]
+        if _head(path, len(magic)) != magic:
+            return None
         key = name.split("-", 1)[1].rsplit(".", 1)[0]
-        return CacheEntry(path, "legacy", key, "legacy", stat.st_size, age, {})
+        return CacheEntry(path, "legacy", key, "legacy", info.st_size, age, {})
     return None
 
 
 def list_cache(cache_dir: str | Path, *, now: float | None = None) -> list[CacheEntry]:
     """Every etsearch file in ``cache_dir``, sorted by name; other files are left out.
+
+    A file is etsearch's when its contents say so (see :func:`_classify`): another program's
+    ``notes.cache`` or ``.tmp`` file, a symlink or a folder is never listed, so never cleaned.
 
     Args:
         cache_dir: The cache folder (missing: no entries).
@@ -361,7 +416,7 @@ def list_cache(cache_dir: str | Path, *, now: float | None = None) -> list[Cache
     if not folder.is_dir():
         return []
     t = time.time() if now is None else now
-    entries = (_classify(p, t) for p in sorted(folder.iterdir()) if p.is_file())
+    entries = (_classify(p, t) for p in sorted(folder.iterdir()))
     return [e for e in entries if e is not None]
 
 

@@ -23,6 +23,7 @@ __all__ = [
     "EtsearchError",
     "EtsearchWarning",
     "ExecutorError",
+    "FileError",
     "ImageError",
     "Interrupted",
     "LensError",
@@ -139,6 +140,17 @@ class CacheError(EtsearchError, ValueError):
     Missing, unreadable, not a cache file, truncated, written for another key (a foreign file)
     or failing its checksum. The message names the file and what is wrong with it; the callers
     that fill a cache report it as a :class:`CacheWarning` and compute the data again.
+    """
+
+
+class FileError(EtsearchError, ValueError):
+    """A file etsearch reads is not what it should be.
+
+    Not a regular file (a FIFO, a device such as ``/dev/zero``, a folder), larger than the limit
+    of its kind, or unreadable. Checked on the open file before anything is read, and read with
+    a bound, so a FIFO never blocks and a device is never read to the end. The message names the
+    file, what is wrong and the limit; readers of caches turn it into a
+    :class:`CacheError` (a warning and a rebuild), readers of inputs into a one-line error.
     """
 
 

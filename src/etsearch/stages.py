@@ -22,6 +22,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from etsearch.files import atomic_write_text
+
 __all__ = ["STAGES", "StageClock", "StageTime", "active_clock", "stage"]
 
 #: The stages the loop reports, in the order ``etsearch bench run`` prints them.
@@ -92,7 +94,7 @@ class StageClock:
 
     def write(self, path: str | Path) -> None:
         """Write :meth:`to_dict` as JSON to ``path``."""
-        Path(path).write_text(json.dumps(self.to_dict(), indent=2) + "\n", encoding="utf-8")
+        atomic_write_text(path, json.dumps(self.to_dict(), indent=2) + "\n")
 
 
 _ACTIVE: StageClock | None = None

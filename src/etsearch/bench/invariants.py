@@ -34,7 +34,7 @@ import numpy as np
 
 from etsearch.assets import scenario_path
 from etsearch.config.scenario import Scenario, load_scenario
-from etsearch.dynamics.energy_rows import EnergyRows, default_cache_dir
+from etsearch.dynamics.energy_rows import EnergyRows, checked_cache_dir
 from etsearch.errors import ArgumentError
 from etsearch.search.baselines import POLICY_NAMES
 from etsearch.search.loop import SearchResult, SearchSetup, check_field, run_search, setup_search
@@ -320,7 +320,7 @@ def bench_invariants(
     start = time.perf_counter()
     grids = tuple(float(g) for g in grids)
     cases = random_cases(runs, seed, grids)
-    folder = str(cache_dir if cache_dir is not None else default_cache_dir())
+    folder = str(cache_dir if cache_dir is not None else checked_cache_dir())
     setups = _setups(grids, folder, progress)
     report = InvariantReport(runs=runs, seed=seed)
     for name in POLICY_NAMES:

@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from etsearch.choices import Executor
-from etsearch.dynamics.energy_rows import default_cache_dir
+from etsearch.dynamics.energy_rows import checked_cache_dir
 from etsearch.errors import ArgumentError
 from etsearch.experiments.policy_benchmark import (
     cache_suite_matrices,
@@ -88,7 +88,7 @@ def bench_policies(
     cfg, entries = load_suite(path)
     n_seeds = cfg.seeds if seeds is None else seeds
     wall0, cpu0 = time.perf_counter(), _cpu_s()
-    cache_dir = str(default_cache_dir())
+    cache_dir = str(checked_cache_dir())
     options: dict[str, Any] = {
         "executor": executor,
         "workers": workers,

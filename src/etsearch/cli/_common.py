@@ -14,7 +14,8 @@ from rich.console import Console
 
 from etsearch._version import __version__
 from etsearch.choices import Executor
-from etsearch.files import atomic_write_json
+from etsearch.errors import ArgumentError
+from etsearch.files import atomic_write_json, save_elsewhere
 
 if TYPE_CHECKING:
     from etsearch.config.scenario import Scenario
@@ -254,9 +255,28 @@ def load(path: str, overrides: list[str] | None = None, seed: int | None = None)
 def write_json_atomic(path: Path, obj: Any) -> None:
     """Write JSON so that an interrupted run never leaves a half-written file.
 
-    Mode 0644 under umask 022 (:func:`etsearch.files.atomic_write_json`).
+    Mode 0644 under umask 022 (:func:`etsearch.files.atomic_write_json`). When the file cannot
+    be written (the disk filled during the work, a quota, ``ulimit -f``), the JSON is kept
+    elsewhere (:func:`etsearch.files.save_elsewhere`: the temporary folder, else home) and the
+    error says where, so finished work is never lost.
+
+    Raises:
+        ArgumentError: ``path`` could not be written; the message names where the JSON went.
     """
-    atomic_write_json(path, obj)
+    try:
+        atomic_write_json(path, obj)
+    except OSError as exc:
+        text = (json.dumps(obj, indent=2) + "\n").encode("utf-8")
+        kept = save_elsewhere(path.name, text)
+        if kept is not None:
+            where = f"it is saved in {kept}"
+        else:  # no file at all can be written: the last place left is standard output
+            typer.echo(text, nl=False)
+            where = "no file could be written anywhere, so it is printed on standard output"
+        raise ArgumentError(
+            f"--out {str(path.parent)!r}: {path.name} cannot be written "
+            f"({exc.strerror or exc}); {where}"
+        ) from exc
 
 
 def choice_option(choices: type[E], name: str, *, help: str) -> Any:

@@ -5,7 +5,9 @@ Every way a command can fail ends in one line on standard error:
 * etsearch's own errors (:class:`~etsearch.errors.EtsearchError`) and usage errors (an unknown
   option, a bad choice): ``etsearch: error: ...``, exit code 2;
 * Ctrl-C (SIGINT): ``etsearch: interrupted ...`` (with a ``--resume`` hint where the command has
-  one), exit code 130 within a second, even while worker processes are still busy;
+  one), exit code 130 within a second, even while worker processes are still busy; SIGTERM and
+  SIGHUP the same (``etsearch: terminated by SIGTERM ...``, exit code 143 and 129), so worker
+  processes are stopped and the caller's output streams released;
 * a bad ``MUJOCO_GL`` or ``ETSEARCH_THREADS`` value: exit code 2 before any command runs.
 
 Before a command runs, :func:`etsearch.threads.apply_thread_limit` limits BLAS and OpenMP to
@@ -19,6 +21,7 @@ printed as one ``etsearch: warning: ...`` line. The commands live one group a mo
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import os
 import signal
@@ -36,7 +39,7 @@ from etsearch.errors import EtsearchError, EtsearchWarning, Interrupted
 from etsearch.stages import STAGES_FILE_ENV, clock_from_environment
 from etsearch.threads import apply_thread_limit
 
-__all__ = ["COMMAND_MODULES", "INTERRUPT_GRACE_S", "app", "main"]
+__all__ = ["COMMAND_MODULES", "HANDLED_SIGNALS", "INTERRUPT_GRACE_S", "app", "main"]
 
 #: The command modules, in the order ``etsearch --help`` lists their commands; importing one
 #: registers its commands on :data:`app`.
@@ -78,7 +81,10 @@ def _say_interrupted() -> None:
             hint = hint()
         except Exception:  # the hint must never hide the interrupt itself
             hint = None
-    _say(f"interrupted{f'; {hint}' if hint else ''}")
+    what = "interrupted"
+    if _RECEIVED and _RECEIVED[0] != signal.SIGINT:
+        what = f"terminated by {signal.Signals(_RECEIVED[0]).name}"
+    _say(f"{what}{f'; {hint}' if hint else ''}")
 
 
 def release_semaphores() -> int:
@@ -117,16 +123,33 @@ def release_semaphores() -> int:
     return released
 
 
-def _on_sigint(signum: int, frame: FrameType | None) -> None:
-    """First Ctrl-C: unwind the command; if that takes too long, exit anyway."""
-    del signum, frame
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C changes nothing
+#: The signals a command unwinds on (their handler raises Interrupted): Ctrl-C, ``kill``, a
+#: closed terminal. The exit code is 128 + the signal number (130, 143, 129).
+HANDLED_SIGNALS: tuple[signal.Signals, ...] = tuple(
+    getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name)
+)
+
+#: The signal that interrupted the command (the first one).
+_RECEIVED: list[int] = []
+
+
+def _exit_code() -> int:
+    return 128 + (_RECEIVED[0] if _RECEIVED else int(signal.SIGINT))
+
+
+def _on_signal(signum: int, frame: FrameType | None) -> None:
+    """First signal: unwind the command (workers stopped, files closed); if slow, exit anyway."""
+    del frame
+    for handled in HANDLED_SIGNALS:  # a second signal changes nothing
+        signal.signal(handled, signal.SIG_IGN)
+    _RECEIVED.append(signum)
 
     def hard_exit() -> None:
         _say_interrupted()
-        sys.stdout.flush()
+        with contextlib.suppress(Exception):
+            sys.stdout.flush()
         release_semaphores()  # os._exit skips their finalizers
-        os._exit(130)
+        os._exit(_exit_code())
 
     timer = threading.Timer(INTERRUPT_GRACE_S, hard_exit)
     timer.daemon = True
@@ -160,8 +183,28 @@ def _usage_line(exc: Any) -> str:
 
 
 def _exit(code: int) -> NoReturn:
-    sys.stdout.flush()
+    try:
+        if sys.stdout is not None:
+            sys.stdout.flush()
+    except (OSError, ValueError) as exc:  # stdout closed, a broken pipe, a full disk
+        _stdout_lost(exc)
+        code = code or 2
     sys.exit(code)
+
+
+def _stdout_lost(exc: BaseException) -> None:
+    """Say once that standard output could not be written, and stop writing to it."""
+    reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+    with contextlib.suppress(Exception):
+        _say(f"error: cannot write to standard output ({reason})")
+    with contextlib.suppress(Exception):  # the interpreter's last flush must not fail again
+        sys.stdout = open(os.devnull, "w")  # noqa: SIM115
+
+
+def _os_error_line(exc: OSError) -> str:
+    """One line for an OSError no check caught (a disk filled meanwhile, a quota, a path)."""
+    reason = exc.strerror or str(exc) or type(exc).__name__
+    return f"error: {str(exc.filename)!r}: {reason}" if exc.filename else f"error: {reason}"
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -179,10 +222,12 @@ def main(argv: list[str] | None = None) -> None:
         _say(f"error: {exc}")
         _exit(2)
     STATE["resume_hint"] = None
-    previous = signal.getsignal(signal.SIGINT)
+    _RECEIVED.clear()
+    _SAID.clear()
     main_thread = threading.current_thread() is threading.main_thread()
-    if main_thread:
-        signal.signal(signal.SIGINT, _on_sigint)
+    previous = {s: signal.getsignal(s) for s in HANDLED_SIGNALS} if main_thread else {}
+    for handled in previous:
+        signal.signal(handled, _on_signal)
     clock = clock_from_environment()  # etsearch bench run times this process's stages
     try:
         with warnings.catch_warnings():
@@ -198,9 +243,18 @@ def main(argv: list[str] | None = None) -> None:
                         clock.write(os.environ[STAGES_FILE_ENV])
     except Interrupted:
         _say_interrupted()
-        _exit(130)
+        _exit(_exit_code())
     except EtsearchError as exc:
         _say(f"error: {exc}")
+        _exit(2)
+    except BrokenPipeError as exc:  # the reader of stdout went away (| head)
+        _stdout_lost(exc)
+        _exit(2)
+    except OSError as exc:
+        _say(_os_error_line(exc))
+        _exit(2)
+    except MemoryError:
+        _say("error: out of memory (a memory limit such as ulimit -v is too low for this command)")
         _exit(2)
     except typer.Abort:
         _say_interrupted()
@@ -212,8 +266,8 @@ def main(argv: list[str] | None = None) -> None:
             _say(_usage_line(exc))
         _exit(int(getattr(exc, "exit_code", 2)))
     finally:
-        if main_thread:
-            signal.signal(signal.SIGINT, previous)
+        for handled, handler in previous.items():
+            signal.signal(handled, handler)
     if code == 130:  # Typer turns a KeyboardInterrupt raised inside a command into exit 130
         _say_interrupted()
     _exit(code if isinstance(code, int) else 0)

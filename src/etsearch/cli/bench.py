@@ -153,7 +153,7 @@ def bench_record_cmd(
     """
     from etsearch.assets import scenario_path
     from etsearch.bench.record import bench_record
-    from etsearch.dynamics.energy_rows import default_cache_dir
+    from etsearch.dynamics.energy_rows import checked_cache_dir
 
     scenario = load(file or str(scenario_path("paper_fig22")), set_)
     with stage_progress() as update:
@@ -161,7 +161,7 @@ def bench_record_cmd(
             scenario,
             repeats=repeats,
             backend=backend,
-            cache_dir=default_cache_dir() if cache else None,
+            cache_dir=checked_cache_dir() if cache else None,
             progress=lambda done, total: update("timed runs", done, total),
         )
     print_figures(result.to_dict(), as_json)

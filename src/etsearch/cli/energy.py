@@ -253,14 +253,14 @@ def energy_matrix(
 
     Example: etsearch energy matrix --scenario paper_fig22 --workers 2 --max-chunks 2 --json
     """
-    from etsearch.dynamics.energy_rows import default_cache_dir
+    from etsearch.dynamics.energy_rows import checked_cache_dir
     from etsearch.experiments.energy_matrix import compute_matrix
     from etsearch.search.loop import setup_search
 
     if address is not None and executor != Executor.RAY:
         raise typer.BadParameter("only used with --executor ray", param_hint="--address")
     sc = load(scenario or str(default_scenario()), list(set_ or []))
-    cache_dir = default_cache_dir()
+    cache_dir = checked_cache_dir()
     setup = setup_search(sc, cache_dir=cache_dir)
     with ui.stage_progress() as progress:
         report = compute_matrix(

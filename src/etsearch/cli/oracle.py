@@ -28,14 +28,14 @@ def oracle(
 
     Example: etsearch oracle scenarios/paper_fig22.yaml --json
     """
-    from etsearch.dynamics.energy_rows import default_cache_dir
+    from etsearch.dynamics.energy_rows import checked_cache_dir
     from etsearch.search.oracle import scenario_oracle
 
     scenario = load(file, set_, seed)
     with stage_progress() as progress:
         result = scenario_oracle(
             scenario,
-            cache_dir=default_cache_dir(),
+            cache_dir=checked_cache_dir(),
             progress=lambda d, n: progress("energy", d, n),
         ).to_dict()
     if as_json:

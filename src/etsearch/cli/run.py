@@ -90,18 +90,18 @@ def run(
 
 def _setup(scenario: Scenario, backend: Backend | None) -> tuple[SearchSetup, RunWorld]:
     """The node grid and energy model of a run, and the world it runs in."""
-    from etsearch.dynamics.energy_rows import default_cache_dir
+    from etsearch.dynamics.energy_rows import checked_cache_dir
     from etsearch.search.loop import setup_search
     from etsearch.sim.backends import make_world
 
     with status("building the node grid and the energy model"), stage("setup"):
-        setup = setup_search(scenario, cache_dir=default_cache_dir())
+        setup = setup_search(scenario, cache_dir=checked_cache_dir())
     with stage_progress() as update, stage("setup"):
         run_world = make_world(
             scenario,
             setup,
             backend or scenario.backend,
-            cache_dir=default_cache_dir(),
+            cache_dir=checked_cache_dir(),
             progress=lambda done, total: update("rendering the true N map", done, total),
         )
     return setup, run_world

@@ -10,6 +10,7 @@ import typer
 
 from etsearch.cli import _common as ui
 from etsearch.cli._common import MARKUP_MODE, app
+from etsearch.files import atomic_write_text
 
 schema_app = typer.Typer(
     help="JSON Schemas of the files etsearch reads (scenario YAML), for editors and tools.",
@@ -38,6 +39,5 @@ def schema_scenario(
     if out is None:
         typer.echo(text, nl=False)
         return
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(text, encoding="utf-8")
+    atomic_write_text(out, text)
     ui.err_console.print(f"wrote {out}", markup=False)

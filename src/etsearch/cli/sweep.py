@@ -21,6 +21,7 @@ from etsearch.cli._common import (
     write_json_atomic,
 )
 from etsearch.files import atomic_write_text, check_output_dir
+from etsearch.folder_lock import lock_folder
 
 
 @app.command()
@@ -56,28 +57,31 @@ def sweep(
     Example: etsearch sweep scenarios/sweeps/table2_k_est.yaml --seeds 5 --set policy.k_sd=30
     """
     from etsearch.experiments.sweep import load_sweep, run_sweep, sweep_table, sweep_table_markdown
+    from etsearch.experiments.sweep_log import RUNS_FILE, check_runs_file
 
     if address is not None and executor != Executor.RAY:
         raise typer.BadParameter("only used with --executor ray", param_hint="--address")
     folder = out or Path("runs") / "sweeps" / load_sweep(file)[0].name
     check_output_dir(folder, "--out")
-    # told on Ctrl-C (etsearch.cli.app): how many runs are kept and the command to resume
-    ui.STATE["resume_hint"] = lambda: _resume_hint(file, folder, set_, seeds)
-    with stage_progress() as progress:
-        result = run_sweep(
-            file,
-            workers=workers,
-            progress=progress,
-            out_dir=folder,
-            resume=resume,
-            executor=executor,
-            address=address,
-            overrides=set_ or (),
-            seeds=seeds,
-        ).to_dict()
-    ui.STATE["resume_hint"] = None
-    write_json_atomic(folder / "sweep.json", result)
-    atomic_write_text(folder / "sweep.md", sweep_table_markdown(result))
+    check_runs_file(folder / RUNS_FILE)
+    with lock_folder(folder, "--out"):  # a second sweep on this folder: one line, exit 2
+        # told on Ctrl-C (etsearch.cli.app): how many runs are kept and the command to resume
+        ui.STATE["resume_hint"] = lambda: _resume_hint(file, folder, set_, seeds)
+        with stage_progress() as progress:
+            result = run_sweep(
+                file,
+                workers=workers,
+                progress=progress,
+                out_dir=folder,
+                resume=resume,
+                executor=executor,
+                address=address,
+                overrides=set_ or (),
+                seeds=seeds,
+            ).to_dict()
+        ui.STATE["resume_hint"] = None
+        write_json_atomic(folder / "sweep.json", result)
+        atomic_write_text(folder / "sweep.md", sweep_table_markdown(result))
     if as_json:
         typer.echo(json.dumps(result, indent=2))
     head, cells = sweep_table(result)

@@ -89,7 +89,7 @@ def truth(
 
     Example: etsearch truth scenarios/cell_lighting.yaml --out runs/truth --json
     """
-    from etsearch.dynamics.energy_rows import default_cache_dir
+    from etsearch.dynamics.energy_rows import checked_cache_dir
     from etsearch.robot.space import camera_configurations
     from etsearch.search.loop import scenario_field
     from etsearch.sim.truth import compute_truth
@@ -107,7 +107,7 @@ def truth(
             positions,
             q,
             field=field,
-            cache_dir=default_cache_dir(),
+            cache_dir=checked_cache_dir(),
             progress=lambda done, total: update("rendering the nodes", done, total),
         )
     report = tm.summary(scenario.space.grid_resolution).to_dict()

@@ -28,6 +28,7 @@ from etsearch.choices import RobotModel
 from etsearch.dynamics.energy import EnergyBatch, EnergyModel
 from etsearch.dynamics.row_store import RowStore
 from etsearch.errors import ArgumentError, CacheError, CacheWarning
+from etsearch.files import check_output_dir
 from etsearch.stages import stage
 
 __all__ = [
@@ -35,6 +36,7 @@ __all__ = [
     "CorrectedRows",
     "EnergyCorrection",
     "EnergyRows",
+    "checked_cache_dir",
     "default_cache_dir",
     "energy_rows_block",
     "plan_chunks",
@@ -48,6 +50,21 @@ def default_cache_dir() -> Path:
         return Path(env)
     base = os.environ.get("XDG_CACHE_HOME")
     return (Path(base) if base else Path.home() / ".cache") / "etsearch"
+
+
+def checked_cache_dir() -> Path:
+    """:func:`default_cache_dir`, created and probed with a real write before any work.
+
+    Called by the commands that fill the cache, so that ``ETSEARCH_CACHE`` naming a file,
+    ``/dev/full``, a read-only folder or a full file system is one line before the work, not a
+    traceback seconds into it (:func:`etsearch.files.check_output_dir`).
+
+    Raises:
+        ArgumentError: The folder cannot be created or written; the message names the variable.
+    """
+    folder = default_cache_dir()
+    what = "ETSEARCH_CACHE" if os.environ.get("ETSEARCH_CACHE") else "the cache folder"
+    return check_output_dir(folder, what)
 
 
 FloatArray = NDArray[np.float64]
@@ -267,7 +284,7 @@ class EnergyRows:
         """
         self.attach(cache_dir)
         path = self.cache_file(cache_dir)
-        if not path.is_file():
+        if not (path.exists() or path.is_symlink()):
             return False
         key = self.cache_key()
         try:

@@ -83,6 +83,7 @@ class RowStore:
         self.key = key
         self.size = int(size)
         self._parts: dict[str, list[RowPart]] = {axis: [] for axis in AXES}
+        self._write_warned = False
         self._pattern = re.compile(
             rf"energy-{re.escape(key)}-(?P<axis>[rc])(?P<start>\d+)-(?P<stop>\d+)"
             rf"{re.escape(CACHE_SUFFIX)}"
@@ -175,10 +176,12 @@ class RowStore:
                         return row
         return None
 
-    def write(self, axis: str, start: int, values: FloatArray) -> Path:
+    def write(self, axis: str, start: int, values: FloatArray) -> Path | None:
         """Write ``values`` (shape (k, n), in [J]) as the part ``start .. start+k-1`` of ``axis``.
 
-        Atomic: a reader sees no file or the whole one.
+        Atomic: a reader sees no file or the whole one. A part that cannot be written (a folder
+        in its place, a full disk) is a :class:`~etsearch.errors.CacheWarning`, once per store,
+        and None is returned: the rows stay in memory and are computed again next time.
         """
         axis = _axis(axis)
         a = np.ascontiguousarray(values, dtype=np.float64)
@@ -187,7 +190,20 @@ class RowStore:
         stop = start + a.shape[0]
         if not 0 <= start < stop <= self.size:
             raise ArgumentError(f"part {start}..{stop - 1} is outside 0..{self.size - 1}")
-        path = write_cache(
+        try:
+            path = self._write_part(axis, start, stop, a)
+        except CacheError as exc:
+            if not self._write_warned:
+                self._write_warned = True
+                warnings.warn(
+                    f"{exc}; the energy rows are kept in memory only", CacheWarning, stacklevel=2
+                )
+            return None
+        self._parts[axis].append(RowPart(axis, start, stop, path))
+        return path
+
+    def _write_part(self, axis: str, start: int, stop: int, a: FloatArray) -> Path:
+        return write_cache(
             self.part_path(axis, start, stop),
             "energy",
             self.part_key(axis, start, stop),
@@ -200,8 +216,6 @@ class RowStore:
                 "what": "energy rows E[i, :] in J" if axis == "r" else "energy columns E[:, j]^T",
             },
         )
-        self._parts[axis].append(RowPart(axis, start, stop, path))
-        return path
 
     def read_rows(self) -> FloatArray | None:
         """The matrix joined from the row parts, shape (n, n), in [J]; None while rows miss."""
@@ -220,19 +234,26 @@ class RowStore:
     def assemble(self) -> FloatArray | None:
         """Join the row parts into ``energy-<key>.cache`` and remove every part of this key.
 
+        A matrix file that cannot be written (a folder in its place, a full disk) is a
+        :class:`~etsearch.errors.CacheWarning`; the parts are kept and the matrix returned.
+
         Returns:
             The matrix, shape (n, n), in [J]; None (nothing written) while rows are missing.
         """
         matrix = self.read_rows()
         if matrix is None:
             return None
-        write_cache(
-            self.matrix_path,
-            "energy",
-            self.key,
-            {"matrix": matrix},
-            meta={"nodes": self.size, "what": "energy matrix E[i, j] in J"},
-        )
+        try:
+            write_cache(
+                self.matrix_path,
+                "energy",
+                self.key,
+                {"matrix": matrix},
+                meta={"nodes": self.size, "what": "energy matrix E[i, j] in J"},
+            )
+        except CacheError as exc:  # the parts stay; the matrix is used from memory
+            warnings.warn(f"{exc}; the energy matrix is kept in memory only", CacheWarning, 2)
+            return matrix
         for parts in self.scan().values():
             for part in parts:
                 part.path.unlink(missing_ok=True)

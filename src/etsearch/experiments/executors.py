@@ -58,7 +58,7 @@ from etsearch.threads import (
     limited_threads,
 )
 
-__all__ = ["EXECUTORS", "run_tasks"]
+__all__ = ["EXECUTORS", "die_with_parent", "run_tasks"]
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -145,7 +145,7 @@ def run_tasks(
         max_workers=workers,
         mp_context=context,
         initializer=_start_worker,
-        initargs=(threads,),
+        initargs=(threads, os.getpid()),
     )
     try:
         result = _drive(_Pool(fn, pool), jobs, len(jobs), retries, progress, on_result)
@@ -157,13 +157,46 @@ def run_tasks(
     return result
 
 
-def _start_worker(threads: int) -> None:
-    """Worker initializer: ignore Ctrl-C, and run on the parent's thread count.
+#: ``prctl`` option that sends a signal to a process when its parent dies (Linux).
+_PR_SET_PDEATHSIG = 1
 
-    Ctrl-C is the parent's to handle (it stops the workers); BLAS, OpenMP and Pinocchio run on
-    the parent's ``ETSEARCH_THREADS`` threads (one by default), and so does Mesa's rasteriser
+
+def die_with_parent(parent: int) -> bool:
+    """Make this process get SIGKILL when its parent dies (Linux); exit now if it already has.
+
+    A worker of a killed sweep (``kill -9``, SIGTERM, SIGHUP) must not outlive it: it would keep
+    computing and hold the caller's stdout and stderr open, so a caller reading them never sees
+    their end. Elsewhere than Linux nothing is set; the parent's handlers stop the workers.
+
+    Args:
+        parent: The parent's process id, as the parent saw it when it started this process.
+
+    Returns:
+        Whether the parent-death signal was set.
+    """
+    armed = False
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            armed = libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0) == 0
+        except (OSError, AttributeError):
+            armed = False
+    if os.getppid() != parent:  # the parent died before the signal was armed
+        os._exit(1)
+    return armed
+
+
+def _start_worker(threads: int, parent: int) -> None:
+    """Worker initializer: die with the parent, ignore Ctrl-C, run on the parent's thread count.
+
+    Ctrl-C is the parent's to handle (it stops the workers); the parent's death (any signal,
+    SIGKILL included) kills the worker (:func:`die_with_parent`); BLAS, OpenMP and Pinocchio run
+    on the parent's ``ETSEARCH_THREADS`` threads (one by default), and so does Mesa's rasteriser
     unless ``LP_NUM_THREADS`` is set.
     """
+    die_with_parent(parent)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     apply_thread_limit(threads)
     limit_rasteriser_threads(threads)

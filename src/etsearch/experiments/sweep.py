@@ -38,9 +38,9 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from etsearch.choices import Executor
 from etsearch.config.bundled import FileKind, not_found_hint, resolve_file
 from etsearch.config.scenario import Scenario, load_scenario, parse_override, read_yaml_file
-from etsearch.dynamics.energy_rows import default_cache_dir
+from etsearch.dynamics.energy_rows import checked_cache_dir
 from etsearch.errors import ArgumentError, ScenarioError
-from etsearch.experiments.sweep_log import RUNS_FILE, RunLog, job_key, read_runs
+from etsearch.experiments.sweep_log import RUNS_FILE, RunLog, check_runs_file, job_key, read_runs
 from etsearch.files import check_name
 
 __all__ = [
@@ -386,6 +386,8 @@ def run_sweep(
     cfg, scenario_file = load_sweep(path)
     plan = _plan(with_overrides(cfg, overrides, seeds), scenario_file)
     log_path = Path(out_dir) / RUNS_FILE if out_dir is not None else None
+    if log_path is not None:
+        check_runs_file(log_path)  # before the work: the finished runs must have a place
     stored = read_runs(log_path) if resume and log_path is not None else {}
     results: list[dict[str, Any] | None] = [
         dict(stored[k]["run"]) if k in stored else None for k in plan.keys
@@ -439,7 +441,7 @@ def _plan(cfg: SweepConfig, scenario_file: Path) -> _SweepPlan:
     scenario_sha = hashlib.sha256(scenario_file.read_bytes()).hexdigest()
     seed_list = cfg.seed_list()
     combos = cfg.combinations() or [{}]
-    cache_dir = str(default_cache_dir()) if cfg.cache else None
+    cache_dir = str(checked_cache_dir()) if cfg.cache else None
     jobs: list[tuple[str, list[str], str | None]] = []
     keys: list[str] = []
     firsts: list[Scenario] = []

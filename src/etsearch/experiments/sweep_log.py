@@ -8,16 +8,45 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
+import stat
 from pathlib import Path
 from typing import Any
 
-from etsearch.files import atomic_write_text
+from etsearch.errors import FileError
+from etsearch.files import atomic_write_text, read_regular_bytes
 
-__all__ = ["RUNS_FILE", "RunLog", "job_key", "read_runs"]
+__all__ = [
+    "MAX_RUNS_FILE_BYTES",
+    "RUNS_FILE",
+    "RUN_FIELDS",
+    "RunLog",
+    "check_runs_file",
+    "job_key",
+    "read_runs",
+]
 
 #: The file in a sweep's output folder that holds one JSON line per finished run.
 RUNS_FILE = "runs.jsonl"
+
+#: Largest ``runs.jsonl`` read back, in [bytes]: 1 GiB, about two million runs of ~500 bytes.
+MAX_RUNS_FILE_BYTES = 1 << 30
+
+#: The figures of one run as a line stores them, and the JSON types each must have; a stored
+#: run missing one, or with another type, is damaged and is run again.
+RUN_FIELDS: dict[str, tuple[type, ...]] = {
+    "seed": (int,),
+    "iterations": (int,),
+    "avg_dis_new_m": (int, float),
+    "reached_global_min": (bool,),
+    "energy_used_J": (int, float),
+    "final_true_N": (int, float),
+    "global_min_N": (int, float),
+    "stop_reason": (str,),
+    "ended_at_best_explored": (bool,),
+    "explored_nodes": (int,),
+}
 
 
 def job_key(scenario_sha256: str, overrides: dict[str, Any], seed: int) -> str:
@@ -42,34 +71,73 @@ def job_key(scenario_sha256: str, overrides: dict[str, Any], seed: int) -> str:
     return hashlib.sha256(canonical.encode("utf-8")).hexdigest()
 
 
+def check_runs_file(path: str | Path) -> None:
+    """Refuse a ``runs.jsonl`` that is there but is not a regular file (a folder, a FIFO).
+
+    Called before a sweep's work, so that its finished runs are not lost to a log that cannot
+    be written.
+
+    Raises:
+        FileError: ``path`` exists and is not a regular file (a symlink to one is accepted).
+    """
+    path = Path(path)
+    try:
+        mode = path.stat().st_mode
+    except FileNotFoundError:
+        return
+    except OSError as exc:
+        raise FileError(f"runs file {str(path)!r} cannot be used ({exc.strerror or exc})") from exc
+    if not stat.S_ISREG(mode):
+        raise FileError(
+            f"runs file {str(path)!r} is not a regular file; remove it or choose another --out"
+        )
+
+
+def _valid_entry(entry: Any) -> bool:
+    """Whether a parsed line is a whole run: a key and every field of :data:`RUN_FIELDS`."""
+    if not (isinstance(entry, dict) and isinstance(entry.get("key"), str)):
+        return False
+    run = entry.get("run")
+    if not isinstance(run, dict):
+        return False
+    for name, types in RUN_FIELDS.items():
+        value = run.get(name)
+        if not isinstance(value, types) or (bool not in types and isinstance(value, bool)):
+            return False
+        if isinstance(value, float) and not math.isfinite(value) and name != "final_true_N":
+            return False
+    return True
+
+
 def read_runs(path: str | Path) -> dict[str, dict[str, Any]]:
     """The finished runs in a ``runs.jsonl`` file, by job key.
 
-    Lines that do not parse (the half-written last line of a killed sweep) are skipped; when a
-    key appears twice, the first line wins.
+    The file is read only if it is a regular file of at most :data:`MAX_RUNS_FILE_BYTES`, with
+    that bound. Lines that do not parse (the half-written last line of a killed sweep) or that
+    lack a field of :data:`RUN_FIELDS` (a damaged line) are skipped, so their runs are run
+    again; when a key appears twice, the first line wins.
 
     Args:
         path: The file; a missing file holds no runs.
 
     Returns:
         Job key -> the stored line (``{"key", "seed", "overrides", "run"}``).
+
+    Raises:
+        FileError: The file is there but is not a regular file, or is too large.
     """
     path = Path(path)
-    if not path.is_file():
+    if not (path.exists() or path.is_symlink()):
         return {}
+    data = read_regular_bytes(path, MAX_RUNS_FILE_BYTES, "runs file")
     found: dict[str, dict[str, Any]] = {}
-    with path.open(encoding="utf-8", errors="replace") as fh:
-        for line in fh:
-            try:
-                entry = json.loads(line)
-            except json.JSONDecodeError:
-                continue
-            if (
-                isinstance(entry, dict)
-                and isinstance(entry.get("key"), str)
-                and isinstance(entry.get("run"), dict)
-            ):
-                found.setdefault(entry["key"], entry)
+    for line in data.decode("utf-8", errors="replace").splitlines():
+        try:
+            entry = json.loads(line)
+        except (ValueError, RecursionError):
+            continue
+        if _valid_entry(entry):
+            found.setdefault(entry["key"], entry)
     return found
 
 

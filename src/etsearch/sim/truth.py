@@ -371,7 +371,10 @@ def compute_truth(
         sigma_floor=a["f"],
     )
     if cache is not None:
-        truth.write_cache(cache)
+        try:
+            truth.write_cache(cache)
+        except CacheError as exc:  # a folder in its place, a full disk: rendered, not kept
+            warnings.warn(f"{exc}; the truth map is not cached", CacheWarning, stacklevel=2)
     return truth
 
 

@@ -5,11 +5,14 @@ Headless: every figure is drawn on matplotlib's Agg canvas, pyplot's global stat
 
 from __future__ import annotations
 
+import io
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
+
+from etsearch.files import atomic_write_bytes
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -114,7 +117,9 @@ def _save_grey_png(fig: Figure, path: Path, dpi: int) -> None:
     fig.set_dpi(dpi)
     fig.canvas.draw()
     rgba = np.asarray(fig.canvas.buffer_rgba())  # type: ignore[attr-defined]
-    Image.fromarray(rgba[..., :3]).convert("L").save(path, optimize=True)
+    encoded = io.BytesIO()
+    Image.fromarray(rgba[..., :3]).convert("L").save(encoded, format="PNG", optimize=True)
+    atomic_write_bytes(path, encoded.getvalue())
 
 
 def write_figures(result: DenoiseResult, out_dir: str | Path, *, dpi: int = 80) -> dict[str, Path]:
@@ -142,6 +147,8 @@ def write_figures(result: DenoiseResult, out_dir: str | Path, *, dpi: int = 80) 
         if key == "figure2":
             _save_grey_png(fig, path, dpi)
         else:
-            fig.savefig(path, dpi=dpi)
+            encoded = io.BytesIO()
+            fig.savefig(encoded, format="png", dpi=dpi)
+            atomic_write_bytes(path, encoded.getvalue())
         written[key] = path
     return written

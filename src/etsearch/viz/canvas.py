@@ -10,6 +10,8 @@ import io
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from etsearch.files import atomic_write_bytes
+
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
@@ -27,15 +29,18 @@ def new_figure(width: float, height: float) -> Figure:
 
 
 def save_png(fig: Figure, path: str | Path, dpi: int) -> Path:
-    """Write the figure as an 8-bit palette PNG (a third of the RGBA size, same look)."""
+    """Write the figure as an 8-bit palette PNG (a third of the RGBA size, same look).
+
+    Encoded in memory and written atomically (:func:`etsearch.files.atomic_write_bytes`): a
+    symlink at ``path`` is replaced, not followed, and a failed write leaves the previous file.
+    """
     from PIL import Image
 
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=dpi)
     buffer.seek(0)
     with Image.open(buffer) as image:
         palette = image.convert("RGB").quantize(colors=256, dither=Image.Dither.NONE)
-    palette.save(out, format="PNG", optimize=True)
-    return out
+    encoded = io.BytesIO()
+    palette.save(encoded, format="PNG", optimize=True)
+    return atomic_write_bytes(path, encoded.getvalue())

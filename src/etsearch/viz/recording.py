@@ -1,10 +1,14 @@
 """Rerun recordings of search runs: ``etsearch run SCENARIO --record run.rrd``.
 
 :class:`RerunRecorder` is a :class:`~etsearch.search.loop.SearchObserver`. It opens a file sink at
-the start of the run and streams to it while the run goes (``RecordingStream.save``), so an
-interrupted run leaves a readable file with what ran; it flushes and closes the file when the
-run ends, and also when it raises (``on_finish(None)``). The default blueprint goes with the
-file. The entity tree, the time lines and the blueprint are described in ``docs/recording.md``.
+the start of the run and streams to it while the run goes (``RecordingStream.save``); it
+flushes and closes the file when the run ends, and also when it raises (``on_finish(None)``).
+The stream goes to a temporary file beside the target (:attr:`RerunRecorder.writing_path`),
+renamed onto the target only when the run finished, so a symlink at the target is replaced,
+never followed, and a failed or interrupted run leaves the previous recording whole; an
+interrupted run's readable recording of what ran is renamed to ``NAME.partial.rrd``
+(:attr:`RerunRecorder.partial_path`). The default blueprint goes with the file. The entity tree,
+the time lines and the blueprint are described in ``docs/recording.md``.
 
 Time lines: ``iteration`` (a sequence: the number of moves made, the moves to the initial nodes
 included, so 0 is the start node) and ``sim_time`` (a duration: seconds of physics, the
@@ -14,6 +18,7 @@ one).
 
 from __future__ import annotations
 
+import os
 import time
 import uuid
 from pathlib import Path
@@ -23,7 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from etsearch.errors import ArgumentError, RecordingError
-from etsearch.files import check_output_dir
+from etsearch.files import check_output_dir, temporary_name
 from etsearch.viz.recorded_moves import decimate, designed_move
 from etsearch.viz.rerun_columns import ColumnRows
 from etsearch.viz.rerun_images import encode_frame, eye_pinhole, log_marker
@@ -145,6 +150,11 @@ class RerunRecorder:
         self.rows_s = 0.0
         self._rec: rr.RecordingStream | None = None
         self._finished = False
+        #: Where the stream goes while the run goes: a temporary file beside :attr:`path`.
+        self.writing_path = temporary_name(self.path)
+        #: Where an interrupted run's recording goes: ``NAME.partial.rrd`` beside :attr:`path`.
+        self.partial_path = self.path.with_name(f"{self.path.stem}.partial.rrd")
+        self._complete = False
 
     # --- SearchObserver --------------------------------------------------------------------------
 
@@ -197,7 +207,7 @@ class RerunRecorder:
         self._eye = eye_for_nodes(np.asarray(setup.positions))
         self._frames_layout = _takes_frames(world)
         blueprint = default_blueprint(frames=self._frames_layout, eye=self._eye)
-        rec.save(self.path, default_blueprint=blueprint)
+        rec.save(self.writing_path, default_blueprint=blueprint)
         self._rec = rec
         self._sim = _simulator(world)
         frames = getattr(world, "frames", None)
@@ -381,6 +391,7 @@ class RerunRecorder:
             return
         self._finished = True
         times = {"iteration": max(self.visits - 1, 0), "sim_time": self._sim_time}
+        self._complete = result is not None
         try:
             if result is None:
                 self._rows["events"].add(
@@ -408,12 +419,33 @@ class RerunRecorder:
             self._rec.flush(timeout_sec=30.0)
 
     def close(self) -> None:
-        """Flush the recording and close the file (safe to call twice)."""
+        """Flush the recording, close the file and rename it into place (safe to call twice).
+
+        After a finished run (``on_finish`` with a result) the file replaces :attr:`path`;
+        otherwise it becomes :attr:`partial_path` and :attr:`path` is left as it was.
+
+        Raises:
+            RecordingError: The file of a finished run could not be written (a full disk, a
+                quota); the previous recording at :attr:`path` is left whole and the temporary
+                file removed.
+        """
         rec, self._rec = self._rec, None
         self._finished = True
-        if rec is not None:
+        if rec is None:
+            return
+        try:
             rec.flush(timeout_sec=30.0)
             rec.disconnect()
+            target = self.path if self._complete else self.partial_path
+            os.replace(self.writing_path, target)
+        except Exception as exc:
+            self.writing_path.unlink(missing_ok=True)
+            if not self._complete:
+                return  # the run's own exception is the one to report
+            raise RecordingError(
+                f"recording file {str(self.path)!r} could not be written ({exc}); "
+                "the previous file, if any, is left as it was"
+            ) from exc
 
     # --- pieces --------------------------------------------------------------------------------
 
