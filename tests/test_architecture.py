@@ -30,6 +30,7 @@ BASE: dict[str, frozenset[str]] = {
     "stages": frozenset({"errors", "files"}),
     "threads": frozenset({"errors"}),
     "folder_lock": frozenset({"errors"}),
+    "limits": frozenset({"errors"}),
 }
 _BASE = frozenset(BASE)
 
@@ -172,7 +173,7 @@ def test_the_checker_sees_lazy_relative_and_type_checking_imports() -> None:
     assert len(bad) == 4
     assert all(
         "vision may import only _version, assets, cachefile, choices, errors, files, folder_lock, "
-        "glenv" in b
+        "glenv, limits" in b
         for b in bad
     )
 

@@ -27,6 +27,7 @@ __all__ = [
     "ImageError",
     "Interrupted",
     "LensError",
+    "LimitError",
     "ModelError",
     "PlotInputError",
     "RecordingError",
@@ -151,6 +152,15 @@ class FileError(EtsearchError, ValueError):
     a bound, so a FIFO never blocks and a device is never read to the end. The message names the
     file, what is wrong and the limit; readers of caches turn it into a
     :class:`CacheError` (a warning and a rebuild), readers of inputs into a one-line error.
+    """
+
+
+class LimitError(EtsearchError, ValueError):
+    """An input asks for more work than a limit of :mod:`etsearch.limits` allows.
+
+    The runs a sweep or a suite expands to, ``bench invariants --runs``, the loaded size of a
+    noise field file. The message names the count, the limit and the environment variable that
+    raises it.
     """
 
 

@@ -36,6 +36,7 @@ from etsearch.assets import scenario_path
 from etsearch.config.scenario import Scenario, load_scenario
 from etsearch.dynamics.energy_rows import EnergyRows, checked_cache_dir
 from etsearch.errors import ArgumentError
+from etsearch.limits import MAX_RUNS
 from etsearch.search.baselines import POLICY_NAMES
 from etsearch.search.loop import SearchResult, SearchSetup, check_field, run_search, setup_search
 from etsearch.search.returnability import energy_slack
@@ -123,6 +124,7 @@ def random_cases(runs: int, seed: int = 0, grids: Sequence[float] = GRIDS) -> li
     """
     if runs < 1:
         raise ArgumentError(f"--runs {runs}: need at least 1 run")
+    MAX_RUNS.check(runs, "--runs")
     rng = np.random.default_rng(seed)
     cases = []
     for i in range(runs):

@@ -15,13 +15,14 @@ from typing import Any
 
 from etsearch.choices import Executor
 from etsearch.dynamics.energy_rows import checked_cache_dir
-from etsearch.errors import ArgumentError
+from etsearch.errors import ArgumentError, ScenarioError
 from etsearch.experiments.policy_benchmark import (
     cache_suite_matrices,
     load_suite,
     policies_summary,
     run_suite,
 )
+from etsearch.limits import MAX_RUNS
 
 __all__ = ["PoliciesBench", "bench_policies"]
 
@@ -87,6 +88,7 @@ def bench_policies(
         raise ArgumentError(f"--seeds {seeds}: need 1 to 10000 seeds per cell")
     cfg, entries = load_suite(path)
     n_seeds = cfg.seeds if seeds is None else seeds
+    check_suite_size(str(path), len(entries), len(cfg.policies), n_seeds)
     wall0, cpu0 = time.perf_counter(), _cpu_s()
     cache_dir = str(checked_cache_dir())
     options: dict[str, Any] = {
@@ -110,6 +112,19 @@ def bench_policies(
         wall_s=time.perf_counter() - wall0,
         cpu_s=_cpu_s() - cpu0,
     )
+
+
+def check_suite_size(suite: str, scenarios: int, policies: int, seeds: int) -> int:
+    """The runs of a suite (scenarios, noisy variants included, x policies x seeds), checked.
+
+    Raises:
+        ScenarioError: The suite has no scenario or no policy.
+        LimitError: More runs than :data:`etsearch.limits.MAX_RUNS`.
+    """
+    for count, name in ((scenarios, "scenarios"), (policies, "policies")):
+        if count == 0:
+            raise ScenarioError(f"{suite}: {name}: a suite needs at least one", field=name)
+    return MAX_RUNS.check(scenarios * policies * seeds, f"suite {suite!r}")
 
 
 def _cpu_s() -> float:

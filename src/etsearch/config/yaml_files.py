@@ -1,9 +1,12 @@
 """YAML files: the strict loader, its size limits, and ``--set section.field=value`` overrides.
 
 The loader refuses duplicate keys, nesting deeper than :data:`MAX_YAML_DEPTH`, documents that
-expand to more than :data:`MAX_YAML_NODES` nodes and files larger than :data:`MAX_YAML_BYTES`;
-it reads ``1e6`` as a number. Every problem is a one-line
-:class:`~etsearch.errors.ScenarioError`.
+expand to more than :data:`MAX_YAML_NODES` nodes and files larger than :data:`MAX_YAML_BYTES`.
+It reads YAML 1.2's core schema, not PyYAML's YAML 1.1: ``1e6`` is a number, ``017`` is 17,
+``2001-12-14`` is text; the YAML 1.1 forms that 1.2 reads otherwise (``yes``/``no``/``on``/``off``
+booleans, base-60 numbers such as ``1:30``), tags outside the core schema (``!!binary``,
+``!!timestamp``, ``!!set``, local tags) and complex keys (``? [a, b]: 1``) are refused. Every
+problem is a one-line :class:`~etsearch.errors.ScenarioError`.
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ __all__ = [
     "MAX_YAML_BYTES",
     "MAX_YAML_DEPTH",
     "MAX_YAML_NODES",
+    "NotYaml12Error",
     "apply_overrides",
     "parse_override",
     "parse_yaml",
@@ -38,6 +42,40 @@ MAX_YAML_DEPTH = 64
 #: Most nodes a YAML document may hold once its aliases are expanded (an alias bomb of nine
 #: nested levels expands to about 10⁹).
 MAX_YAML_NODES = 100_000
+
+
+#: The tags of YAML 1.2's core schema (and the merge key ``<<``); any other is refused.
+_CORE_TAGS = frozenset(
+    f"tag:yaml.org,2002:{name}"
+    for name in ("str", "int", "float", "bool", "null", "seq", "map", "merge")
+)
+#: Tags the resolver gives the YAML 1.1 forms that YAML 1.2 reads otherwise (then refused).
+_YAML11_BOOL = "tag:etsearch,2026:yaml11-bool"
+_YAML11_SEXAGESIMAL = "tag:etsearch,2026:yaml11-sexagesimal"
+_DIGITS = list("-+0123456789")
+
+
+class NotYaml12Error(yaml.MarkedYAMLError):
+    """A YAML 1.1 form, a tag outside the core schema or a complex key (see :func:`parse_yaml`)."""
+
+
+def _refuse(node: yaml.Node) -> None:
+    """Refuse a node that YAML 1.2's core schema would not read as PyYAML's YAML 1.1 does."""
+    value = node.value if isinstance(node, yaml.ScalarNode) else None
+    if node.tag == _YAML11_BOOL:
+        problem = f"{value!r} is a YAML 1.1 boolean; write true or false, or quote it for text"
+    elif node.tag == _YAML11_SEXAGESIMAL:
+        problem = (
+            f"{value!r} is a YAML 1.1 base-60 number; write the number itself, or quote it for text"
+        )
+    elif node.tag not in _CORE_TAGS:
+        problem = (
+            f"the tag {node.tag!r} is not in YAML 1.2's core schema (str, int, float, bool, "
+            "null, seq, map)"
+        )
+    else:
+        return
+    raise NotYaml12Error(None, None, problem, node.start_mark)
 
 
 class _StrictLoader(yaml.SafeLoader):
@@ -61,7 +99,9 @@ class _StrictLoader(yaml.SafeLoader):
                 raise yaml.composer.ComposerError(
                     None, None, f"nesting deeper than {MAX_YAML_DEPTH} levels", event.start_mark
                 )
-            return super().compose_node(parent, index)
+            node = super().compose_node(parent, index)
+            _refuse(node)
+            return node
         finally:
             self._depth -= 1
 
@@ -102,10 +142,30 @@ def _expanded_nodes(node: yaml.Node, memo: dict[int, int], busy: set[int]) -> in
     return count
 
 
+def _construct_int(loader: _StrictLoader, node: yaml.ScalarNode) -> int:
+    """A YAML 1.2 integer: decimal (leading zeros allowed), ``0o`` octal or ``0x`` hex."""
+    text = str(loader.construct_scalar(node))
+    sign, digits = (-1, text[1:]) if text.startswith("-") else (1, text.lstrip("+"))
+    base = {"0o": 8, "0x": 16}.get(digits[:2], 10)
+    try:
+        return sign * int(digits[2:] if base != 10 else digits, base)
+    except ValueError as exc:
+        raise NotYaml12Error(
+            None, None, f"{text!r} is not a YAML 1.2 integer", node.start_mark
+        ) from exc
+
+
 def _construct_mapping(loader: _StrictLoader, node: yaml.MappingNode) -> dict[Any, Any]:
     loader.flatten_mapping(node)
     out: dict[Any, Any] = {}
     for key_node, value_node in node.value:
+        if not isinstance(key_node, yaml.ScalarNode):
+            raise NotYaml12Error(
+                None,
+                None,
+                "a complex key (a list or a mapping used as a key); keys are plain names",
+                key_node.start_mark,
+            )
         key = loader.construct_object(key_node, deep=True)
         if key in out:
             mark = key_node.start_mark
@@ -117,19 +177,29 @@ def _construct_mapping(loader: _StrictLoader, node: yaml.MappingNode) -> dict[An
 
 
 _StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
-# YAML 1.1 reads 1e6 (no dot) as a string; read it as the number everyone means.
-_StrictLoader.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
-    re.compile(
-        r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
-        |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
-        |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
-        |[-+]?\.(?:inf|Inf|INF)
-        |\.(?:nan|NaN|NAN))$""",
-        re.X,
+_StrictLoader.add_constructor("tag:yaml.org,2002:int", _construct_int)
+
+# YAML 1.2's core schema, not PyYAML's YAML 1.1 resolvers: true/false only, decimal, 0o and 0x
+# integers (017 is 17, not 15), 1e6 a number, no implicit timestamps; the YAML 1.1 forms that
+# would mean something else under 1.2 are refused (_YAML11), not silently read.
+_StrictLoader.yaml_implicit_resolvers = {}
+for _tag, _pattern, _first in (
+    ("null", r"^(?:~|null|Null|NULL|)$", ["~", "n", "N", ""]),
+    ("bool", r"^(?:true|True|TRUE|false|False|FALSE)$", list("tTfF")),
+    (_YAML11_BOOL, r"^(?:yes|Yes|YES|no|No|NO|on|On|ON|off|Off|OFF)$", list("yYnNoO")),
+    (_YAML11_SEXAGESIMAL, r"^[-+]?[0-9][0-9_]*(?::[0-5]?[0-9])+(?:\.[0-9_]*)?$", _DIGITS),
+    ("int", r"^(?:[-+]?[0-9]+|0o[0-7]+|0x[0-9a-fA-F]+)$", _DIGITS),
+    (
+        "float",
+        r"^(?:[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?"
+        r"|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$",
+        [*_DIGITS, "."],
     ),
-    list("-+0123456789."),
-)
+    ("merge", r"^(?:<<)$", ["<"]),
+):
+    _StrictLoader.add_implicit_resolver(
+        _tag if ":" in _tag else f"tag:yaml.org,2002:{_tag}", re.compile(_pattern), _first
+    )
 
 
 def _set_path(data: dict[str, object], dotted: str, value: object) -> None:
@@ -210,7 +280,8 @@ def parse_yaml(text: str, source: str) -> Any:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
         problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise ScenarioError(f"{source}: malformed YAML{where}: {problem}") from exc
+        what = "not plain YAML 1.2" if isinstance(exc, NotYaml12Error) else "malformed YAML"
+        raise ScenarioError(f"{source}: {what}{where}: {problem}") from exc
     except RecursionError as exc:  # a safety net below MAX_YAML_DEPTH's own check
         raise ScenarioError(f"{source}: malformed YAML: nested too deeply") from exc
 
@@ -228,10 +299,13 @@ def read_yaml_file(path: str | Path, what: str) -> Any:
     """
     path = Path(path)
     source = str(path)
-    if not path.exists():
-        raise ScenarioError(f"{source}: {what} file not found")
-    if not path.is_file():
-        raise ScenarioError(f"{source}: not a file")
+    try:
+        if not path.exists():
+            raise ScenarioError(f"{source}: {what} file not found")
+        if not path.is_file():
+            raise ScenarioError(f"{source}: not a file")
+    except OSError as exc:  # a name longer than the file system allows, a loop of symlinks
+        raise ScenarioError(f"{source}: cannot read the file: {exc.strerror or exc}") from exc
     try:
         size = path.stat().st_size
         if size > MAX_YAML_BYTES:

@@ -26,6 +26,7 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+import math
 import statistics
 from collections import Counter
 from collections.abc import Callable, Mapping, Sequence
@@ -42,12 +43,14 @@ from etsearch.dynamics.energy_rows import checked_cache_dir
 from etsearch.errors import ArgumentError, ScenarioError
 from etsearch.experiments.sweep_log import RUNS_FILE, RunLog, check_runs_file, job_key, read_runs
 from etsearch.files import check_name
+from etsearch.limits import MAX_RUNS
 
 __all__ = [
     "RUNS_FILE",
     "SweepConfig",
     "SweepReport",
     "SweepRow",
+    "check_size",
     "job_key",
     "load_sweep",
     "read_runs",
@@ -207,12 +210,55 @@ def load_sweep(path: str | Path) -> tuple[SweepConfig, Path]:
         check_name(cfg.name, "sweep name")
     except ArgumentError as exc:
         raise ScenarioError(f"{path}: name: {exc}", field="name") from exc
-    if any(len(v) == 0 for v in cfg.vary.values()):
-        raise ScenarioError(f"{path}: every 'vary' entry needs at least one value")
+    _check_plan(path, cfg)
     scenario = (path.parent / cfg.scenario).resolve()
     if not scenario.is_file():
         raise ScenarioError(f"{path}: scenario {cfg.scenario!r} not found at {scenario}")
     return cfg, scenario
+
+
+def _check_plan(path: Path, cfg: SweepConfig) -> None:
+    """The rules a sweep's seeds, ``vary`` and ``set`` keep, and its size, before any work.
+
+    Raises:
+        ScenarioError: A ``vary`` entry without values, no seeds or a seed twice, ``seed`` in
+            ``vary`` or ``set`` (the seeds are ``seeds``), or a field both set and varied.
+        LimitError: The sweep expands to more runs than :data:`etsearch.limits.MAX_RUNS`.
+    """
+    if any(len(v) == 0 for v in cfg.vary.values()):
+        raise ScenarioError(f"{path}: every 'vary' entry needs at least one value")
+    seeds = cfg.seed_list()
+    if not seeds:
+        raise ScenarioError(
+            f"{path}: seeds: give a number of seeds or a non-empty list", field="seeds"
+        )
+    if len(set(seeds)) != len(seeds):
+        twice = sorted({s for s in seeds if seeds.count(s) > 1})
+        raise ScenarioError(f"{path}: seeds: {twice} appear more than once", field="seeds")
+    for section in ("vary", "set"):
+        if "seed" in getattr(cfg, section):
+            raise ScenarioError(
+                f"{path}: {section}.seed: the seeds of a sweep are its 'seeds' (a number or a "
+                "list), not a field to vary or set",
+                field=f"{section}.seed",
+            )
+    both = sorted(set(cfg.vary) & set(cfg.set))
+    if both:
+        raise ScenarioError(
+            f"{path}: {', '.join(both)} is both in 'set' and in 'vary'; keep it in one",
+            field=f"set.{both[0]}",
+        )
+    check_size(cfg, f"sweep {str(path)!r}")
+
+
+def check_size(cfg: SweepConfig, what: str) -> int:
+    """The number of runs ``cfg`` expands to, counted without expanding it.
+
+    Raises:
+        LimitError: More than :data:`etsearch.limits.MAX_RUNS`.
+    """
+    runs = len(cfg.seed_list()) * math.prod(len(v) for v in cfg.vary.values())
+    return MAX_RUNS.check(runs, what)
 
 
 def with_overrides(
@@ -438,6 +484,7 @@ class _SweepPlan:
 
 def _plan(cfg: SweepConfig, scenario_file: Path) -> _SweepPlan:
     """The jobs and keys of the sweep; every combination is validated as it is loaded."""
+    check_size(cfg, f"sweep {cfg.name!r}")  # --seeds may have changed the count
     scenario_sha = hashlib.sha256(scenario_file.read_bytes()).hexdigest()
     seed_list = cfg.seed_list()
     combos = cfg.combinations() or [{}]

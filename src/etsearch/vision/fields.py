@@ -14,14 +14,16 @@ Every field is floored at a small positive σ so N stays positive.
 
 from __future__ import annotations
 
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from etsearch.errors import ScenarioError
+from etsearch.errors import EtsearchError, ScenarioError
+from etsearch.limits import MAX_FIELD_BYTES
 
 __all__ = [
     "SIGMA_FLOOR",
@@ -116,27 +118,55 @@ class GridField:
         return np.maximum(interp(p), SIGMA_FLOOR)
 
 
+def _npz_spec(data: Any, name: str) -> tuple[tuple[int, ...], np.dtype[Any]]:
+    """Shape and dtype of one ``.npy`` member of an open ``.npz``, read from its header only."""
+    with data.zip.open(f"{name}.npy") as member:
+        version = np.lib.format.read_magic(member)
+        if version == (1, 0):
+            shape, _, dtype = np.lib.format.read_array_header_1_0(member)
+        else:
+            shape, _, dtype = np.lib.format.read_array_header_2_0(member)
+    return tuple(shape), np.dtype(dtype)
+
+
 def load_grid_field(path: str | Path) -> GridField:
     """Read a grid field from an ``.npz`` file with arrays ``x``, ``y``, ``z`` and ``sigma``.
 
+    Each array's header is read before its data: the arrays must be plain numbers (no structured
+    or object dtype) and hold at most :data:`etsearch.limits.MAX_FIELD_BYTES` together once
+    loaded, so a small compressed file cannot expand to gigabytes.
+
     Raises:
-        ScenarioError: The file is missing or lacks an array.
+        ScenarioError: The file is missing, not a regular file, lacks an array, or holds an array
+            that is not plain numbers.
+        LimitError: The arrays hold more than the limit once loaded.
     """
     path = Path(path)
+    where = f"noise.field.file {str(path)!r}"
     if not path.is_file():
-        raise ScenarioError(f"noise.field.file {str(path)!r}: file not found", field="noise.field")
+        raise ScenarioError(f"{where}: file not found", field="noise.field")
+    names = ("x", "y", "z", "sigma")
     try:
-        with np.load(path) as data:
-            arrays = {k: np.asarray(data[k], dtype=float) for k in ("x", "y", "z", "sigma")}
+        with np.load(path, allow_pickle=False) as data:
+            specs = {k: _npz_spec(data, k) for k in names}
+            for k, (_, dtype) in specs.items():
+                if dtype.kind not in "iuf" or dtype.fields is not None:
+                    raise ScenarioError(
+                        f"{where}: array {k} has dtype {dtype}; give plain integers or floats",
+                        field="noise.field",
+                    )
+            loaded = sum(8 * int(np.prod(shape, dtype=np.int64)) for shape, _ in specs.values())
+            MAX_FIELD_BYTES.check(loaded, where)
+            arrays = {k: np.asarray(data[k], dtype=float) for k in names}
+    except EtsearchError:
+        raise
     except KeyError as exc:
         raise ScenarioError(
-            f"noise.field.file {str(path)!r} needs arrays x, y, z and sigma: missing {exc}",
-            field="noise.field",
+            f"{where} needs arrays x, y, z and sigma: missing {exc}", field="noise.field"
         ) from exc
-    except (OSError, ValueError) as exc:
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
         raise ScenarioError(
-            f"noise.field.file {str(path)!r} is not a readable .npz file: {exc}",
-            field="noise.field",
+            f"{where} is not a readable .npz file: {exc}", field="noise.field"
         ) from exc
     return GridField(arrays["x"], arrays["y"], arrays["z"], arrays["sigma"])
 

@@ -10,7 +10,7 @@ from numpy.typing import NDArray
 
 from etsearch.errors import ImageError
 
-__all__ = ["ImageFile", "read_image"]
+__all__ = ["MAX_IMAGE_PIXELS", "ImageFile", "read_image"]
 
 
 @dataclass(frozen=True)
@@ -34,6 +34,32 @@ class ImageFile:
     layout: str
 
 
+#: Most pixels an image may have, width × height: 100 megapixels (a Zed 2 frame has 0.9).
+#: Checked on the header before the pixels are decoded, so a small file whose header claims
+#: 60 000 × 60 000 is refused at once.
+MAX_IMAGE_PIXELS = 100_000_000
+
+
+def _check_pixel_count(file: Path) -> None:
+    """Refuse an image whose header claims more than :data:`MAX_IMAGE_PIXELS` pixels.
+
+    The header is read with Pillow, which decodes nothing yet; a format Pillow does not know is
+    left to OpenCV's own limit.
+    """
+    from PIL import Image, UnidentifiedImageError
+
+    too_many = f"more than the {MAX_IMAGE_PIXELS} pixels an image may have"
+    try:
+        with Image.open(file) as image:
+            width, height = image.size
+    except Image.DecompressionBombError as exc:  # Pillow's own, higher limit
+        raise ImageError(f"image {str(file)!r}: its header claims {too_many}") from exc
+    except (UnidentifiedImageError, OSError, ValueError):
+        return
+    if width * height > MAX_IMAGE_PIXELS:
+        raise ImageError(f"image {str(file)!r}: its header says {width} x {height}, {too_many}")
+
+
 def read_image(path: str | Path) -> ImageFile:
     """Read an image with ``cv2.imread(..., IMREAD_UNCHANGED)`` and turn BGR(A) into RGB.
 
@@ -51,7 +77,12 @@ def read_image(path: str | Path) -> ImageFile:
     file = Path(path)
     if not file.is_file():
         raise ImageError(f"image {str(file)!r}: no such file")
-    pixels = cv2.imread(str(file), cv2.IMREAD_UNCHANGED)
+    _check_pixel_count(file)
+    try:
+        pixels = cv2.imread(str(file), cv2.IMREAD_UNCHANGED)
+    except cv2.error as exc:  # OpenCV's own size limit, a damaged header
+        reason = " ".join(str(exc).split()).rsplit(") ", 1)[-1]
+        raise ImageError(f"image {str(file)!r}: OpenCV cannot read it ({reason})") from exc
     if pixels is None:
         raise ImageError(f"image {str(file)!r}: OpenCV cannot read it as an image")
     if pixels.dtype == np.uint8:
