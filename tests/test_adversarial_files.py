@@ -16,6 +16,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -384,6 +385,58 @@ def test_a_closed_stdout_is_no_traceback() -> None:
 def test_check_output_dir_refuses_a_name_too_long_in_one_line(tmp_path: Path) -> None:
     with pytest.raises(ArgumentError, match="File name too long"):
         check_output_dir(tmp_path / ("x" * 300), "--out")
+
+
+@pytest.fixture
+def small_disk(tmp_path: Path) -> Iterator[Path]:
+    """A 256 KiB tmpfs under ``tmp_path`` (root only; skipped where it cannot be mounted)."""
+    mount = tmp_path / "disk"
+    mount.mkdir()
+    try:
+        done = subprocess.run(
+            ["mount", "-t", "tmpfs", "-o", "size=256k", "tmpfs", str(mount)],
+            capture_output=True,
+            timeout=30,
+            check=False,
+        )
+    except (OSError, subprocess.SubprocessError):
+        pytest.skip("no mount command here: a full-disk case needs a small tmpfs")
+    if done.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here (needs root): {done.stderr.decode().strip()}")
+    try:
+        yield mount
+    finally:
+        subprocess.run(["umount", "-l", str(mount)], capture_output=True, timeout=30, check=False)
+
+
+def test_an_output_on_a_full_disk_is_one_line_before_the_work(
+    small_disk: Path, capsys: pytest.CaptureFixture[str], no_search: None
+) -> None:
+    filler = small_disk / "filler"
+    with pytest.raises(OSError), filler.open("wb") as fh:  # fill it up
+        while True:
+            fh.write(b"\0" * 4096)
+            fh.flush()
+    code, _, err = cli(capsys, "run", FIG22, "--set", SMALL, "--out", str(small_disk / "out"))
+    assert code == 2
+    assert "No space left on device" in one_error_line(err)
+
+
+def test_a_recording_that_fills_the_disk_keeps_the_previous_one_and_the_result(
+    small_disk: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The probe passes (256 KiB free), the recording (about 400 kB) does not fit."""
+    previous = small_disk / "prev.rrd"
+    previous.write_bytes(b"the previous recording")
+    out = tmp_path / "out"
+    args = ("run", FIG22, "--set", SMALL, "--no-plot", "--out", str(out), "--record", str(previous))
+    code, _, err = cli(capsys, *args)
+    assert code == 2
+    line = one_error_line(err)
+    assert "could not be written completely" in line and "result.json" in line
+    assert previous.read_bytes() == b"the previous recording"
+    assert sorted(p.name for p in small_disk.iterdir()) == ["prev.rrd"]  # no temporary left
+    assert json.loads((out / "result.json").read_text())["final_node"] >= 0
 
 
 # --- workers die with their parent; signals release the caller's streams ------------------------

@@ -22,6 +22,7 @@ from etsearch.cli._common import (
     write_json_atomic,
 )
 from etsearch.cli.reports import quantity_table, run_report, run_summary_rows
+from etsearch.errors import RecordingError
 from etsearch.files import check_output_dir
 from etsearch.stages import stage
 
@@ -76,10 +77,16 @@ def run(
         from etsearch.viz.recording import RerunRecorder
 
         recorder = RerunRecorder(record)  # checks the path before any work
+        partial = recorder.partial_path
+        ui.STATE["resume_hint"] = lambda: (
+            f"the recording so far is in {partial}" if partial.is_file() else None
+        )
     setup, run_world = _setup(scenario, backend)
     result = _search(scenario, setup, run_world, recorder)
     report = run_report(result, scenario, file, run_world)
     write_json_atomic(out / "result.json", report.to_dict())
+    if recorder is not None and recorder.error is not None:  # the result is saved; say so
+        raise RecordingError(f"{recorder.error}; the run's result is in {out / 'result.json'}")
     figures = _figures(report, scenario, setup, run_world, out, plot=plot or plots, all_=plots)
     if as_json:
         typer.echo(json.dumps(report.to_dict(), indent=2))

@@ -25,7 +25,7 @@ __all__ = [
     "MAX_YAML_BYTES",
     "MAX_YAML_DEPTH",
     "MAX_YAML_NODES",
-    "NotYaml12Error",
+    "NOT_YAML12",
     "apply_overrides",
     "parse_override",
     "parse_yaml",
@@ -55,8 +55,13 @@ _YAML11_SEXAGESIMAL = "tag:etsearch,2026:yaml11-sexagesimal"
 _DIGITS = list("-+0123456789")
 
 
-class NotYaml12Error(yaml.MarkedYAMLError):
-    """A YAML 1.1 form, a tag outside the core schema or a complex key (see :func:`parse_yaml`)."""
+#: The ``context`` of the loader's errors for a YAML 1.1 form, a tag outside the core schema or
+#: a complex key, so the message says so instead of "malformed YAML".
+NOT_YAML12 = "not plain YAML 1.2"
+
+
+def _not_yaml12(problem: str, mark: yaml.Mark | None) -> yaml.MarkedYAMLError:
+    return yaml.constructor.ConstructorError(NOT_YAML12, None, problem, mark)
 
 
 def _refuse(node: yaml.Node) -> None:
@@ -75,7 +80,7 @@ def _refuse(node: yaml.Node) -> None:
         )
     else:
         return
-    raise NotYaml12Error(None, None, problem, node.start_mark)
+    raise _not_yaml12(problem, node.start_mark)
 
 
 class _StrictLoader(yaml.SafeLoader):
@@ -150,9 +155,7 @@ def _construct_int(loader: _StrictLoader, node: yaml.ScalarNode) -> int:
     try:
         return sign * int(digits[2:] if base != 10 else digits, base)
     except ValueError as exc:
-        raise NotYaml12Error(
-            None, None, f"{text!r} is not a YAML 1.2 integer", node.start_mark
-        ) from exc
+        raise _not_yaml12(f"{text!r} is not a YAML 1.2 integer", node.start_mark) from exc
 
 
 def _construct_mapping(loader: _StrictLoader, node: yaml.MappingNode) -> dict[Any, Any]:
@@ -160,9 +163,7 @@ def _construct_mapping(loader: _StrictLoader, node: yaml.MappingNode) -> dict[An
     out: dict[Any, Any] = {}
     for key_node, value_node in node.value:
         if not isinstance(key_node, yaml.ScalarNode):
-            raise NotYaml12Error(
-                None,
-                None,
+            raise _not_yaml12(
                 "a complex key (a list or a mapping used as a key); keys are plain names",
                 key_node.start_mark,
             )
@@ -280,7 +281,7 @@ def parse_yaml(text: str, source: str) -> Any:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
         problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        what = "not plain YAML 1.2" if isinstance(exc, NotYaml12Error) else "malformed YAML"
+        what = NOT_YAML12 if getattr(exc, "context", None) == NOT_YAML12 else "malformed YAML"
         raise ScenarioError(f"{source}: {what}{where}: {problem}") from exc
     except RecursionError as exc:  # a safety net below MAX_YAML_DEPTH's own check
         raise ScenarioError(f"{source}: malformed YAML: nested too deeply") from exc

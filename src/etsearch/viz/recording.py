@@ -18,7 +18,6 @@ one).
 
 from __future__ import annotations
 
-import os
 import time
 import uuid
 from pathlib import Path
@@ -27,8 +26,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from etsearch.errors import ArgumentError, RecordingError
-from etsearch.files import check_output_dir, temporary_name
+from etsearch.errors import RecordingError
+from etsearch.files import temporary_name
 from etsearch.viz.recorded_moves import decimate, designed_move
 from etsearch.viz.rerun_columns import ColumnRows
 from etsearch.viz.rerun_images import encode_frame, eye_pinhole, log_marker
@@ -40,6 +39,7 @@ from etsearch.viz.rerun_layout import (
     eye_for_nodes,
     static_styles,
 )
+from etsearch.viz.rrd_files import check_record_path, move_into_place
 
 if TYPE_CHECKING:
     import rerun as rr
@@ -60,38 +60,6 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
-
-
-def check_record_path(path: str | Path) -> Path:
-    """Check that a recording can be written to ``path``.
-
-    Args:
-        path: The ``.rrd`` file to write.
-
-    Returns:
-        The path.
-
-    Raises:
-        RecordingError: The suffix is not ``.rrd``, the path is a folder, or its parent folder
-            does not exist or is not writable.
-    """
-    p = Path(path)
-    if p.suffix != ".rrd":
-        raise RecordingError(
-            f"recording file {str(p)!r} must end in .rrd (the file the Rerun viewer opens)"
-        )
-    if p.is_dir():
-        raise RecordingError(f"recording file {str(p)!r} is a folder; name a .rrd file")
-    parent = p.parent if str(p.parent) else Path(".")
-    if not parent.is_dir():
-        raise RecordingError(
-            f"recording file {str(p)!r}: folder {str(parent)!r} does not exist; create it first"
-        )
-    try:  # a probe file, not os.access: that says yes to root on a read-only file system
-        check_output_dir(parent, "recording folder")
-    except ArgumentError as exc:
-        raise RecordingError(f"recording file {str(p)!r}: {exc}") from exc
-    return p
 
 
 class RerunRecorder:
@@ -155,6 +123,10 @@ class RerunRecorder:
         #: Where an interrupted run's recording goes: ``NAME.partial.rrd`` beside :attr:`path`.
         self.partial_path = self.path.with_name(f"{self.path.stem}.partial.rrd")
         self._complete = False
+        #: Why the recording of a finished run could not be written (a full disk), else None.
+        #: ``on_finish`` keeps the error here instead of raising it, so the run's result is
+        #: still returned and saved; the caller reports it (``etsearch run`` exits 2).
+        self.error: RecordingError | None = None
 
     # --- SearchObserver --------------------------------------------------------------------------
 
@@ -182,7 +154,10 @@ class RerunRecorder:
             self.busy_s += time.perf_counter() - t0
 
     def on_finish(self, result: SearchResult | None) -> None:
-        """Log the outcome (or that the run was interrupted), flush and close the file."""
+        """Log the outcome (or that the run was interrupted), flush and close the file.
+
+        A file that cannot be written whole is kept as :attr:`error`, not raised.
+        """
         t0 = time.perf_counter()
         try:
             self._on_finish(result)
@@ -410,7 +385,10 @@ class RerunRecorder:
                 )
             self._send()
         finally:
-            self.close()
+            try:
+                self.close()
+            except RecordingError as exc:  # the run itself is whole: let its result be saved
+                self.error = exc
 
     def flush(self) -> None:
         """Send the buffered rows and wait until the file has them."""
@@ -436,16 +414,9 @@ class RerunRecorder:
         try:
             rec.flush(timeout_sec=30.0)
             rec.disconnect()
+        finally:
             target = self.path if self._complete else self.partial_path
-            os.replace(self.writing_path, target)
-        except Exception as exc:
-            self.writing_path.unlink(missing_ok=True)
-            if not self._complete:
-                return  # the run's own exception is the one to report
-            raise RecordingError(
-                f"recording file {str(self.path)!r} could not be written ({exc}); "
-                "the previous file, if any, is left as it was"
-            ) from exc
+            move_into_place(self.writing_path, target, check=self._complete)
 
     # --- pieces --------------------------------------------------------------------------------
 
