@@ -301,3 +301,62 @@ def test_the_strict_loader_still_refuses_what_safe_load_accepts() -> None:
     assert yaml.safe_load(text) == {"a": 90, "b": True}  # what PyYAML's YAML 1.1 makes of it
     with pytest.raises(ScenarioError):
         parse_yaml(text, "f.yaml")
+
+
+# --- legal numbers, meaningless answers ---------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("override", "field", "expected"),
+    [
+        ("energy.e_bound=1e300", "energy.e_bound", "less than or equal to 1000000000"),
+        ("energy.e_threshold=2e9", "energy.e_threshold", "less than or equal to 1000000000"),
+        ("energy.tau_in=1e-300", "energy.tau_in", "greater than or equal to 0.0001"),
+        ("energy.tau_delay=1e6", "energy.tau_delay", "less than or equal to 1000"),
+        ("energy.motors.K_m=1e300", "energy.motors.K_m", "[0.001, 100], the range a real"),
+        ("energy.motors.R=1e-9", "energy.motors.R", "[0.0001, 1000]"),
+        ("noise.sigma_target=1e300", "noise.sigma_target", "less than or equal to 255"),
+        ("noise.sigma_target=1e-9", "noise.sigma_target", "greater than or equal to 0.001"),
+    ],
+)
+def test_numbers_no_real_cell_has_are_refused(
+    capsys: pytest.CaptureFixture[str], no_search: None, override: str, field: str, expected: str
+) -> None:
+    code, _, err = cli(capsys, "validate", FIG22, "--set", override)
+    assert code == 2
+    line = one_error_line(err)
+    assert field in line and expected in line
+
+
+def test_every_motor_preset_lies_in_the_physical_ranges() -> None:
+    from etsearch.robot.motors import MOTOR_PRESETS, PHYSICAL_RANGES
+
+    for name, preset in MOTOR_PRESETS.items():
+        params = preset()
+        for field, (low, high) in PHYSICAL_RANGES.items():
+            values = np.asarray(getattr(params, field))
+            finite = values[np.isfinite(values)]
+            assert ((finite >= low) & (finite <= high)).all(), (name, field, values)
+
+
+def test_energy_json_is_json_at_the_edges_of_the_ranges(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    import json
+
+    for tau in ("1e-4", "100"):
+        code, out, err = cli(
+            capsys, "energy", "--from", "-0.30", "0.05", "1.20", "--to", "-0.45", "0.45", "1.20",
+            "--json", "--set", f"energy.tau_in={tau}",
+        )  # fmt: skip
+        assert code == 0, err
+        assert "NaN" not in out and "Infinity" not in out
+        assert json.loads(out)["energy_J"] >= 0.0
+
+
+def test_strict_json_names_the_value_that_is_not_a_number() -> None:
+    from etsearch.cli._common import strict_json
+
+    assert strict_json({"a": [1.0, 2]}, "x") == '{\n  "a": [\n    1.0,\n    2\n  ]\n}'
+    with pytest.raises(ArgumentError, match=r"energy --json: move\.energy_J\.1 is nan"):
+        strict_json({"move": {"energy_J": [1.0, float("nan")]}}, "energy --json")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from enum import StrEnum
@@ -277,6 +278,36 @@ def write_json_atomic(path: Path, obj: Any) -> None:
             f"--out {str(path.parent)!r}: {path.name} cannot be written "
             f"({exc.strerror or exc}); {where}"
         ) from exc
+
+
+def strict_json(obj: Any, what: str) -> str:
+    """``obj`` as indented JSON, refusing NaN and infinities (which are not JSON).
+
+    Raises:
+        ArgumentError: A value is not finite; the message names its key and ``what``.
+    """
+    try:
+        return json.dumps(obj, indent=2, allow_nan=False)
+    except ValueError:
+        key, value = _first_non_finite(obj, "")
+        raise ArgumentError(
+            f"{what}: {key or 'a value'} is {value}, not a number; the inputs are outside "
+            "what the model can compute"
+        ) from None
+
+
+def _first_non_finite(obj: Any, where: str) -> tuple[str, Any]:
+    """The dotted key of the first NaN or infinity in ``obj`` (``("", None)`` if none)."""
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return where, obj
+    items = (
+        obj.items() if isinstance(obj, dict) else enumerate(obj) if isinstance(obj, list) else ()
+    )
+    for key, value in items:
+        found = _first_non_finite(value, f"{where}.{key}" if where else str(key))
+        if found[0]:
+            return found
+    return "", None
 
 
 def choice_option(choices: type[E], name: str, *, help: str) -> Any:

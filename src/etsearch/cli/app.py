@@ -256,6 +256,10 @@ def main(argv: list[str] | None = None) -> None:
     except MemoryError:
         _say("error: out of memory (a memory limit such as ulimit -v is too low for this command)")
         _exit(2)
+    except ImportError as exc:  # a library that cannot be mapped under a low ulimit -v
+        reason = " ".join(str(exc).split())
+        _say(f"error: cannot load {exc.name or 'a library'} ({reason}); is memory limited?")
+        _exit(2)
     except typer.Abort:
         _say_interrupted()
         _exit(130)

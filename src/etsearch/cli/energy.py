@@ -19,6 +19,7 @@ from etsearch.cli._common import (
     default_scenario,
     energy_app,
     load,
+    strict_json,
 )
 from etsearch.cli.reports import (
     drive_train_table,
@@ -103,7 +104,7 @@ def energy(
     move = sc.energy_model().move(q[0], q[1])
     report = move_report(from_, to, sc, move)
     if as_json:
-        typer.echo(json.dumps(report.to_dict(), indent=2))
+        typer.echo(strict_json(report.to_dict(), "energy --json"))  # never NaN, which is not JSON
         return
     table = quantity_table("one move", move_rows(move))
     ui.console.print(table)

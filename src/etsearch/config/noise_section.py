@@ -18,6 +18,12 @@ __all__ = ["ESTIMATOR_SCALES", "InterfererConfig", "NoiseConfig", "SensorConfig"
 ESTIMATOR_SCALES: tuple[float, ...] = (1.0, 0.5, 0.25)
 
 
+#: The σ_target a camera can be asked for, in [DN] on the 0–255 scale: 10⁻³ (far below one
+#: level) to 255 (the whole scale; above it every node needs N < 1 frame and "reaches the
+#: global minimum" without measuring anything, as 10³⁰⁰ did).
+SIGMA_TARGET_RANGE = (1.0e-3, 255.0)
+
+
 class SensorConfig(SensorParameters):
     """The camera sensor (EMVA 1288 linear model, :mod:`etsearch.vision.sensor`).
 
@@ -82,7 +88,8 @@ class NoiseConfig(Section):
             rendered scene through the sensor model (lighting, shade, gain, interference); the
             true N map then comes from ``etsearch truth``.
         sigma_target: Noise level σ_noise_reduced the averaged image must reach, in [DN] on the
-            0–255 scale of ``channel``; a node needs N = ⌈(σ / σ_target)²⌉ frames (``n_rule``).
+            0–255 scale of ``channel``, in [10⁻³, 255]; a node needs N = ⌈(σ / σ_target)²⌉
+            frames (``n_rule``).
         n_rule: How σ becomes N. ``"floor"`` (the default): the sensor's fixed pattern σ_floor
             stays in every average, so N = ⌈(σ² − σ_floor²) / (σ_target² − σ_floor²)⌉ and a
             node where σ_target ≤ σ_floor gets ``infeasible_N`` (errata 20). ``"paper"``:
@@ -136,7 +143,7 @@ class NoiseConfig(Section):
     """
 
     source: NoiseSource = NoiseSource.FIELD
-    sigma_target: Annotated[float, Field(gt=0.0)] = 1.0
+    sigma_target: Annotated[float, Field(ge=SIGMA_TARGET_RANGE[0], le=SIGMA_TARGET_RANGE[1])] = 1.0
     n_rule: NRule = NRule.FLOOR
     infeasible_N: Annotated[float, Field(ge=1.0)] = 1.0e4
     field: FieldConfig = GaussiansField()

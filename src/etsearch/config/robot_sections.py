@@ -165,17 +165,24 @@ class MotorsConfig(Section):
         return motors
 
 
+#: Largest energy budget E_bound (and E_T), in [J]: 10⁹ J, 280 kWh, far beyond any cell's
+#: budget for moving a camera (the paper's largest is 2·10⁷ J). Beyond it the energy left,
+#: E_bound minus moves of a few J, loses the moves to rounding (10³⁰⁰ J reported 0 J used).
+MAX_BUDGET_J = 1.0e9
+
+
 class EnergyBudget(Section):
     """The energy a search may spend (section 4.2).
 
     Attributes:
-        e_bound: Energy available for moving the camera, E_bound, in [J], >= 0 (10⁴ J: about
-            150 moves of 8 cm under the default irb4600 drive train; docs/search.md).
-        e_threshold: Threshold E_T below which the search keeps a way back, in [J], >= 0.
+        e_bound: Energy available for moving the camera, E_bound, in [J], in [0, 10⁹] (10⁴ J:
+            about 150 moves of 8 cm under the default irb4600 drive train; docs/search.md).
+        e_threshold: Threshold E_T below which the search keeps a way back, in [J], in
+            [0, 10⁹].
     """
 
-    e_bound: Annotated[float, Field(ge=0.0)] = 1.0e4
-    e_threshold: Annotated[float, Field(ge=0.0)] = 3.0e3
+    e_bound: Annotated[float, Field(ge=0.0, le=MAX_BUDGET_J)] = 1.0e4
+    e_threshold: Annotated[float, Field(ge=0.0, le=MAX_BUDGET_J)] = 3.0e3
 
 
 class EnergyConfig(EnergySettings, EnergyBudget):

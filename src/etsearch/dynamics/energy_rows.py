@@ -27,7 +27,7 @@ from etsearch.cachefile import cache_path, read_cache
 from etsearch.choices import RobotModel
 from etsearch.dynamics.energy import EnergyBatch, EnergyModel
 from etsearch.dynamics.row_store import RowStore
-from etsearch.errors import ArgumentError, CacheError, CacheWarning
+from etsearch.errors import ArgumentError, CacheError, CacheWarning, ScenarioError
 from etsearch.files import check_output_dir
 from etsearch.stages import stage
 
@@ -193,8 +193,17 @@ class EnergyRows:
         q = self.configurations
         with stage("energy"):
             if kind == "row":
-                return self.model.energies(q[index], q)
-            return self.model.energies(q, np.broadcast_to(q[index], q.shape))
+                batch = self.model.energies(q[index], q)
+            else:
+                batch = self.model.energies(q, np.broadcast_to(q[index], q.shape))
+        if np.isnan(batch.energy_J).any():  # checked before any policy or budget uses it
+            raise ScenarioError(
+                f"the energy model gives NaN energies for the moves {kind} {index}: the energy "
+                "and motor parameters (energy.tau_in, energy.motors) are outside what the "
+                "model can compute",
+                field="energy",
+            )
+        return batch
 
     def _lookup(self, kind: str, index: int) -> FloatArray:
         key = (kind, self._check(index))

@@ -58,6 +58,16 @@ PAPER_ACCOUNTING: dict[str, object] = {
 }
 
 
+#: The range of the closed loop's time constant tau_in a real drive can have, in [s]: 0.1 ms
+#: (a current loop) to 100 s; below it the responses' exponentials underflow and every energy
+#: is NaN (1e-300 s did), above it a move never settles.
+TAU_IN_RANGE_S = (1.0e-4, 100.0)
+
+#: Longest reference delay tau_delay, in [s]: 1000 s (the table of eq. 50 searches up to 100 s;
+#: a move that waits longer is not a move).
+TAU_DELAY_MAX_S = 1000.0
+
+
 def smooth_duration(step: int) -> float:
     """Duration T of rung ``step`` of the smooth reference's ladder, in [s]."""
     return SMOOTH_MIN_DURATION * TIME_SCALE_LADDER**step
@@ -108,8 +118,8 @@ class EnergySettings(Settings):
             takes :data:`DEFAULT_FRAME_RATE_HZ`.
     """
 
-    tau_in: Annotated[float, Field(gt=0.0)] = DEFAULT_TAU_IN
-    tau_delay: Annotated[float, Field(ge=0.0)] = DEFAULT_TAU_DELAY
+    tau_in: Annotated[float, Field(ge=TAU_IN_RANGE_S[0], le=TAU_IN_RANGE_S[1])] = DEFAULT_TAU_IN
+    tau_delay: Annotated[float, Field(ge=0.0, le=TAU_DELAY_MAX_S)] = DEFAULT_TAU_DELAY
     settling_band: Annotated[float, Field(gt=0.0, lt=1.0)] = DEFAULT_SETTLING_BAND
     motor_model: Annotated[MotorModel, Field(strict=False)] = MotorModel.PHYSICAL
     gravity: Annotated[Gravity, Field(strict=False)] = Gravity.FULL

@@ -28,6 +28,7 @@ __all__ = [
     "MOTOR_PRESETS",
     "PANDA_SPEED_MAX",
     "PANDA_TORQUE_MAX",
+    "PHYSICAL_RANGES",
     "RPM",
     "UR_BUS_V",
     "UR_GEAR_RATIO",
@@ -58,6 +59,32 @@ _FRACTION = "in (0, 1]"
 DC_EQUIVALENT_VOLTAGE = math.sqrt(1.5)
 
 
+#: The range a real joint drive's parameter lies in (finite values; a rating may also be inf):
+#: a decade or more around every preset's values on each side, so any real motor fits, while
+#: values that make the model meaningless are refused (K_m = 1e300 made every move free).
+#: Units as in :class:`MotorParameters`.
+PHYSICAL_RANGES: dict[str, tuple[float, float]] = {
+    "R": (1.0e-4, 1.0e3),
+    "L": (0.0, 10.0),
+    "K_b": (1.0e-3, 100.0),
+    "K_m": (1.0e-3, 100.0),
+    "J_a": (0.0, 10.0),
+    "J_g": (0.0, 10.0),
+    "B_m": (0.0, 100.0),
+    "r": (0.1, 1.0e4),
+    "tau_c": (0.0, 1.0e3),
+    "T_rated": (0.0, 1.0e4),
+    "T_peak": (0.0, 1.0e4),
+    "I_peak": (0.0, 1.0e4),
+    "n_rated": (0.0, 1.0e5),
+    "n_max": (0.0, 1.0e5),
+    "V_bus": (0.0, 1.0e5),
+    "eta": (0.0, 1.0),
+    "P_standby": (0.0, 1.0e5),
+    "P_brake": (0.0, 1.0e5),
+}
+
+
 def _joint_array(name: str, value: ArrayLike, *, rule: str, joints: int = 6) -> FloatArray:
     arr = np.asarray(value, dtype=float)
     if arr.ndim == 0:
@@ -79,6 +106,14 @@ def _joint_array(name: str, value: ArrayLike, *, rule: str, joints: int = 6) -> 
         allowed = f"finite and {rule}"
     if bad.any():
         raise ScenarioError(f"{name} = {arr.tolist()}: every value must be {allowed}", field=name)
+    low, high = PHYSICAL_RANGES[name]
+    finite = arr[np.isfinite(arr)]
+    if ((finite < low) | (finite > high)).any():
+        raise ScenarioError(
+            f"{name} = {arr.tolist()}: every value must lie in [{low:g}, {high:g}], the range a "
+            "real joint drive has",
+            field=name,
+        )
     arr.setflags(write=False)
     return arr
 
