@@ -537,3 +537,28 @@ def test_a_worker_whose_parent_is_gone_exits_at_once() -> None:
         [sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=False
     )
     assert proc.returncode == 1 and "survived" not in proc.stdout
+
+
+def _memory_limited(mib: int) -> None:
+    """``preexec_fn``: ``ulimit -v MIB`` (address space) for the child."""
+    resource.setrlimit(resource.RLIMIT_AS, (mib << 20, mib << 20))
+
+
+@pytest.mark.parametrize("mib", [150, 250, 400])
+def test_a_low_memory_limit_is_one_line(tmp_path: Path, mib: int) -> None:
+    """Out of memory in Python (MemoryError) or in a library's loader (ImportError): one line."""
+    env = {**os.environ, "ETSEARCH_CACHE": str(tmp_path / "cache")}
+    proc = subprocess.run(
+        [*ETSEARCH, "run", FIG22, "--no-plot", "--out", str(tmp_path / "out")],
+        capture_output=True,
+        text=True,
+        env=env,
+        preexec_fn=lambda: _memory_limited(mib),
+        timeout=300,
+        check=False,
+    )
+    assert "Traceback" not in proc.stderr, proc.stderr[-2000:]
+    if proc.returncode != 0:
+        assert proc.returncode == 2
+        line = one_error_line(proc.stderr)
+        assert "out of memory" in line or "is memory limited?" in line
