@@ -360,3 +360,37 @@ def test_strict_json_names_the_value_that_is_not_a_number() -> None:
     assert strict_json({"a": [1.0, 2]}, "x") == '{\n  "a": [\n    1.0,\n    2\n  ]\n}'
     with pytest.raises(ArgumentError, match=r"energy --json: move\.energy_J\.1 is nan"):
         strict_json({"move": {"energy_J": [1.0, float("nan")]}}, "energy --json")
+
+
+def test_a_start_centre_outside_the_space_is_refused(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    code, _, err = cli(capsys, "validate", FIG22, "--set", "policy.start.center=[-0.3, 0.05, 1.2]")
+    assert code == 2
+    line = one_error_line(err)
+    assert "policy.start.center [-0.3, 0.05, 1.2] m lies outside the operational space" in line
+    assert "the nearest is 1.59 m away" in line
+    code, _, err = cli(capsys, "validate", FIG22, "--set", "policy.start.center=[1.4, 0.0, 1.6]")
+    assert code == 0, err
+
+
+@pytest.mark.parametrize("args", [["--out", ""], ["--out="], ["--record", ""]])
+def test_an_empty_output_path_is_refused(
+    capsys: pytest.CaptureFixture[str], no_search: None, args: list[str]
+) -> None:
+    code, _, err = cli(capsys, "run", FIG22, *args)
+    assert code == 2
+    assert f"{args[0].rstrip('=')} '': give a file or folder name" in one_error_line(err)
+
+
+def test_the_schema_carries_the_motor_ranges() -> None:
+    from etsearch.config.schema import scenario_json_schema
+
+    defs = scenario_json_schema()["$defs"]
+    motors = next(v for k, v in defs.items() if k.startswith("Motors"))
+    one = motors["properties"]["K_m"]["anyOf"][0]
+    assert one == {"type": "number", "minimum": 1e-3, "maximum": 100.0}
+    per_joint = motors["properties"]["K_m"]["anyOf"][1]["prefixItems"][0]
+    assert per_joint["maximum"] == 100.0
+    rating = motors["properties"]["T_peak"]["anyOf"][0]
+    assert "maximum" not in rating  # .inf (no rating) is allowed

@@ -182,6 +182,22 @@ def _usage_line(exc: Any) -> str:
     return f"error: {text}"
 
 
+#: Options that name a file or a folder to write: an empty value is refused (``Path("")`` is the
+#: working folder, which ``--out ''`` never means).
+PATH_OPTIONS = ("--out", "--record")
+
+
+def _empty_path_option(args: list[str]) -> str | None:
+    """The first of :data:`PATH_OPTIONS` given an empty value in ``args``, or None."""
+    for i, arg in enumerate(args):
+        if arg == "--":
+            break
+        for option in PATH_OPTIONS:
+            if arg == f"{option}=" or (arg == option and i + 1 < len(args) and not args[i + 1]):
+                return option
+    return None
+
+
 def _exit(code: int) -> NoReturn:
     try:
         if sys.stdout is not None:
@@ -220,6 +236,10 @@ def main(argv: list[str] | None = None) -> None:
         apply_thread_limit()  # one BLAS/OpenMP thread unless ETSEARCH_THREADS says otherwise
     except EtsearchError as exc:
         _say(f"error: {exc}")
+        _exit(2)
+    empty = _empty_path_option(list(sys.argv[1:] if argv is None else argv))
+    if empty is not None:
+        _say(f"error: {empty} '': give a file or folder name ('.' for the working folder)")
         _exit(2)
     STATE["resume_hint"] = None
     _RECEIVED.clear()

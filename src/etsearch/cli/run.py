@@ -82,6 +82,7 @@ def run(
             f"the recording so far is in {partial}" if partial.is_file() else None
         )
     setup, run_world = _setup(scenario, backend)
+    scenario.policy.start.check_within(setup.positions)
     result = _search(scenario, setup, run_world, recorder)
     report = run_report(result, scenario, file, run_world)
     write_json_atomic(out / "result.json", report.to_dict())

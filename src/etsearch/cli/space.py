@@ -107,6 +107,7 @@ def validate(
     scenario = load(file, set_)
     nodes = scenario.nodes()
     check_field(scenario, nodes.realistic_positions)
+    scenario.policy.start.check_within(nodes.realistic_positions)
     summary = scenario.cell().summary(nodes)
     ui.console.print(f"{file}: ok (scenario {scenario.name!r}, seed {scenario.seed}, {summary})")
 

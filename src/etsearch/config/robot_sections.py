@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
-from pydantic import Field, field_validator
+from pydantic import ConfigDict, Field, field_validator
 
 from etsearch.choices import MotorPreset, RobotModel
 from etsearch.config.section import Section, in_section
@@ -13,7 +13,7 @@ from etsearch.dynamics.energy import EnergySettings
 from etsearch.errors import ScenarioError
 from etsearch.robot.arms import arm_spec
 from etsearch.robot.camera import ZED2_RESOLUTIONS
-from etsearch.robot.motors import MOTOR_PRESETS, MotorParameters
+from etsearch.robot.motors import MOTOR_PRESETS, PHYSICAL_RANGES, MotorParameters
 from etsearch.robot.space import SpaceSettings
 
 __all__ = [
@@ -87,6 +87,32 @@ def check_arm_drives(
     return check_arm_drive_train(name, motors, payload_kg=payload)
 
 
+#: The motor parameters that may be ``.inf`` (no rating): their range has no upper bound in the
+#: JSON Schema, which cannot express an infinity.
+_RATINGS = frozenset({"T_rated", "T_peak", "I_peak", "n_rated", "n_max", "V_bus"})
+
+
+def _motor_ranges(schema: dict[str, Any]) -> None:
+    """Put :data:`~etsearch.robot.motors.PHYSICAL_RANGES` on every number of the motor fields."""
+
+    def bound(node: Any, low: float, high: float | None) -> None:
+        if isinstance(node, dict):
+            if node.get("type") == "number":
+                node["minimum"] = low
+                if high is not None:
+                    node["maximum"] = high
+            for child in node.values():
+                bound(child, low, high)
+        elif isinstance(node, list):
+            for child in node:
+                bound(child, low, high)
+
+    for name, prop in schema.get("properties", {}).items():
+        if name in PHYSICAL_RANGES:
+            low, high = PHYSICAL_RANGES[name]
+            bound(prop, low, None if name in _RATINGS else high)
+
+
 class MotorsConfig(Section):
     """Motor and gear parameters of the joint drives (a preset and overrides).
 
@@ -109,6 +135,8 @@ class MotorsConfig(Section):
             ``"panda"`` for those arms (estimates, docs/arms.md). Each arm takes only its own
             preset (the IRB 4600 also ``table_a4``).
     """
+
+    model_config = ConfigDict(json_schema_extra=_motor_ranges)
 
     preset: MotorPreset = MotorPreset.IRB4600
     R: JointValues | None = None

@@ -4,10 +4,13 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
+import numpy as np
+from numpy.typing import NDArray
 from pydantic import Field, field_validator
 
 from etsearch.choices import Evaluation, LightRig, PolicyName, ReturnReserve
 from etsearch.config.section import Point, Section
+from etsearch.errors import ScenarioError
 
 __all__ = ["MismatchConfig", "PolicyConfig", "SceneConfig", "SimulationConfig", "StartConfig"]
 
@@ -26,6 +29,36 @@ class StartConfig(Section):
 
     center: Point | None = None
     radius: Annotated[float, Field(gt=0.0, le=100.0)] = 0.1
+
+    def check_within(self, positions: NDArray[np.float64]) -> None:
+        """Refuse a centre outside the box of the nodes, widened by the radius.
+
+        Inside it the nearest node stands in for an empty ball, as documented; outside, the
+        centre names no place of this cell (171 m away silently became the nearest node).
+
+        Args:
+            positions: The realistic nodes, shape (n, 3), in [m].
+
+        Raises:
+            ScenarioError: The centre lies outside that box.
+        """
+        if self.center is None:
+            return
+        c = np.asarray(self.center, dtype=float)
+        low, high = positions.min(axis=0) - self.radius, positions.max(axis=0) + self.radius
+        if ((c >= low) & (c <= high)).all():
+            return
+        nearest = float(np.min(np.linalg.norm(positions - c, axis=1)))
+        span = ", ".join(
+            f"{axis} in [{a:.3f}, {b:.3f}]"
+            for axis, a, b in zip("xyz", positions.min(axis=0), positions.max(axis=0), strict=True)
+        )
+        raise ScenarioError(
+            f"policy.start.center {c.tolist()} m lies outside the operational space (its nodes "
+            f"span {span} m; the nearest is {nearest:.3g} m away): give a centre inside it, or "
+            "null to draw from every node",
+            field="policy.start.center",
+        )
 
 
 class PolicyConfig(Section):

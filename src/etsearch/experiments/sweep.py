@@ -367,7 +367,9 @@ def _one_run(job: tuple[str, list[str], str | None]) -> dict[str, Any]:
 
     path, overrides, cache_dir = job
     scenario = load_scenario(path, overrides)
-    result = run_search(scenario, setup=_setup_for(scenario, cache_dir))
+    setup = _setup_for(scenario, cache_dir)
+    scenario.policy.start.check_within(setup.positions)
+    result = run_search(scenario, setup=setup)
     return {
         "seed": result.seed,
         "iterations": result.iterations,
