@@ -210,6 +210,11 @@ def _stop_pool(pool: ProcessPoolExecutor) -> None:
     Python 3.12 warns at exit of "leaked semaphore objects" (the queues' locks) after Ctrl-C.
     """
     processes = list(getattr(pool, "_processes", {}).values())
+    # shutdown(wait=False) forgets the manager thread, so the later shutdown(wait=True) cannot
+    # join it; joined here, it cannot race the interpreter's exit hook, which wakes every
+    # manager thread still alive (a traceback from concurrent.futures after SIGTERM, seen once
+    # on a loaded machine).
+    manager = getattr(pool, "_executor_manager_thread", None)
     pool.shutdown(wait=False, cancel_futures=True)
     for process in processes:
         if process.is_alive():
@@ -220,6 +225,8 @@ def _stop_pool(pool: ProcessPoolExecutor) -> None:
             process.kill()
             process.join(timeout=1.0)
     pool.shutdown(wait=True)
+    if manager is not None:
+        manager.join(timeout=2.0)
 
 
 # --- the driver loop, shared by every backend -----------------------------------------------
