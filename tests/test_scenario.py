@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import os
 import textwrap
 from pathlib import Path
+from typing import Any
 
 import pytest
 import yaml
@@ -150,12 +152,16 @@ def test_directory_is_not_a_file(tmp_path: Path) -> None:
 def test_unreadable_file(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     path = _write(tmp_path, "name: x\n")
 
-    def deny(self: Path, *args: object, **kwargs: object) -> str:
-        raise PermissionError(13, "Permission denied", str(self))
+    real_open = os.open
 
-    # Tests run as root in CI, where chmod 0 does not stop reading; fail the read directly.
-    monkeypatch.setattr(Path, "read_text", deny)
-    with pytest.raises(ScenarioError, match=r"cannot read the file: .*Permission denied"):
+    def deny(name: object, *args: Any, **kwargs: Any) -> int:
+        if str(name) == str(path):
+            raise PermissionError(13, "Permission denied", str(name))
+        return real_open(name, *args, **kwargs)  # type: ignore[arg-type]
+
+    # Tests run as root in CI, where chmod 0 does not stop reading; fail the open directly.
+    monkeypatch.setattr(os, "open", deny)
+    with pytest.raises(ScenarioError, match=r"cannot be opened \(Permission denied\)"):
         load_scenario(path)
 
 

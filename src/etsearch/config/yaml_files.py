@@ -19,7 +19,8 @@ from typing import Any
 
 import yaml
 
-from etsearch.errors import ScenarioError
+from etsearch.errors import FileError, ScenarioError
+from etsearch.files import read_regular_bytes
 
 __all__ = [
     "MAX_YAML_BYTES",
@@ -313,7 +314,10 @@ def read_yaml_file(path: str | Path, what: str) -> Any:
             raise ScenarioError(
                 f"{source}: the {what} file is {size} bytes, more than {MAX_YAML_BYTES}"
             )
-        text = path.read_text(encoding="utf-8")
+        # read on the open file, with the bound: the file may have been swapped meanwhile
+        text = read_regular_bytes(path, MAX_YAML_BYTES, f"{what} file").decode("utf-8")
+    except FileError as exc:
+        raise ScenarioError(f"{source}: {exc}") from exc
     except UnicodeDecodeError as exc:
         raise ScenarioError(
             f"{source}: not a text file (not UTF-8 at byte {exc.start}); a {what} file is YAML"
