@@ -127,7 +127,24 @@ def scenario_text(draw: st.DrawFn) -> str:
         text = (
             text[:at] + draw(st.sampled_from(["[", "{", ":", "&a", "*a", "\t", "- "])) + text[at:]
         )
+    elif damage == 2:  # YAML structure: complex keys, tags, anchors, YAML 1.1 forms
+        text += draw(st.sampled_from(YAML_STRUCTURE))
     return text
+
+
+#: Lines of YAML structure added to a scenario: complex keys, tags outside the core schema,
+#: anchors, aliases and merge keys, and the YAML 1.1 forms that YAML 1.2 reads otherwise.
+YAML_STRUCTURE = (
+    "? [a, b]: 1\n",
+    "? {k: 1}: x\n",
+    "extra: !!binary aGVsbG8=\n",
+    "extra: !!set {a, b}\n",
+    "extra: !local 3\n",
+    "extra: yes\n",
+    "extra: 1:30\n",
+    "base_: &anchor {k: 1}\nmerged_: {<<: *anchor}\n",
+    "seed_alias_: *undefined\n",
+)
 
 
 def _cli(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str]:
