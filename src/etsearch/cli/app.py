@@ -64,7 +64,9 @@ INTERRUPT_GRACE_S = 0.7
 
 
 def _say(line: str) -> None:
-    print(f"etsearch: {' '.join(line.split())}", file=sys.stderr, flush=True)
+    # stderr closed or gone (a hung-up terminal): nothing left to tell
+    with contextlib.suppress(OSError, ValueError, AttributeError):
+        print(f"etsearch: {' '.join(line.split())}", file=sys.stderr, flush=True)
 
 
 _SAID = threading.Event()
