@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from enum import StrEnum
@@ -14,7 +15,8 @@ from rich.console import Console
 
 from etsearch._version import __version__
 from etsearch.choices import Executor
-from etsearch.files import atomic_write_json
+from etsearch.errors import ArgumentError
+from etsearch.files import atomic_write_json, save_elsewhere
 
 if TYPE_CHECKING:
     from etsearch.config.scenario import Scenario
@@ -254,9 +256,58 @@ def load(path: str, overrides: list[str] | None = None, seed: int | None = None)
 def write_json_atomic(path: Path, obj: Any) -> None:
     """Write JSON so that an interrupted run never leaves a half-written file.
 
-    Mode 0644 under umask 022 (:func:`etsearch.files.atomic_write_json`).
+    Mode 0644 under umask 022 (:func:`etsearch.files.atomic_write_json`). When the file cannot
+    be written (the disk filled during the work, a quota, ``ulimit -f``), the JSON is kept
+    elsewhere (:func:`etsearch.files.save_elsewhere`: the temporary folder, else home) and the
+    error says where, so finished work is never lost.
+
+    Raises:
+        ArgumentError: ``path`` could not be written; the message names where the JSON went.
     """
-    atomic_write_json(path, obj)
+    try:
+        atomic_write_json(path, obj)
+    except OSError as exc:
+        text = (json.dumps(obj, indent=2) + "\n").encode("utf-8")
+        kept = save_elsewhere(path.name, text)
+        if kept is not None:
+            where = f"it is saved in {kept}"
+        else:  # no file at all can be written: the last place left is standard output
+            typer.echo(text, nl=False)
+            where = "no file could be written anywhere, so it is printed on standard output"
+        raise ArgumentError(
+            f"--out {str(path.parent)!r}: {path.name} cannot be written "
+            f"({exc.strerror or exc}); {where}"
+        ) from exc
+
+
+def strict_json(obj: Any, what: str) -> str:
+    """``obj`` as indented JSON, refusing NaN and infinities (which are not JSON).
+
+    Raises:
+        ArgumentError: A value is not finite; the message names its key and ``what``.
+    """
+    try:
+        return json.dumps(obj, indent=2, allow_nan=False)
+    except ValueError:
+        key, value = _first_non_finite(obj, "")
+        raise ArgumentError(
+            f"{what}: {key or 'a value'} is {value}, not a number; the inputs are outside "
+            "what the model can compute"
+        ) from None
+
+
+def _first_non_finite(obj: Any, where: str) -> tuple[str, Any]:
+    """The dotted key of the first NaN or infinity in ``obj`` (``("", None)`` if none)."""
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return where, obj
+    items = (
+        obj.items() if isinstance(obj, dict) else enumerate(obj) if isinstance(obj, list) else ()
+    )
+    for key, value in items:
+        found = _first_non_finite(value, f"{where}.{key}" if where else str(key))
+        if found[0]:
+            return found
+    return "", None
 
 
 def choice_option(choices: type[E], name: str, *, help: str) -> Any:

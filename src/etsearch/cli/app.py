@@ -4,9 +4,10 @@ Every way a command can fail ends in one line on standard error:
 
 * etsearch's own errors (:class:`~etsearch.errors.EtsearchError`) and usage errors (an unknown
   option, a bad choice): ``etsearch: error: ...``, exit code 2;
-* Ctrl-C (SIGINT) or SIGTERM: ``etsearch: interrupted ...`` (with a ``--resume`` hint where the
-  command has one), exit code 130 (143 for SIGTERM) within a second, even while worker
-  processes are still busy;
+* Ctrl-C (SIGINT): ``etsearch: interrupted ...`` (with a ``--resume`` hint where the command has
+  one), exit code 130 within a second, even while worker processes are still busy; SIGTERM and
+  SIGHUP the same (``etsearch: terminated by SIGTERM ...``, exit code 143 and 129), so worker
+  processes are stopped, the caller's output streams released and a run's path so far written;
 * a bad ``MUJOCO_GL`` or ``ETSEARCH_THREADS`` value: exit code 2 before any command runs.
 
 Before a command runs, :func:`etsearch.threads.apply_thread_limit` limits BLAS and OpenMP to
@@ -20,6 +21,7 @@ printed as one ``etsearch: warning: ...`` line. The commands live one group a mo
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import os
 import signal
@@ -37,7 +39,7 @@ from etsearch.errors import EtsearchError, EtsearchWarning, Interrupted
 from etsearch.stages import STAGES_FILE_ENV, clock_from_environment
 from etsearch.threads import apply_thread_limit
 
-__all__ = ["COMMAND_MODULES", "INTERRUPT_GRACE_S", "app", "main"]
+__all__ = ["COMMAND_MODULES", "HANDLED_SIGNALS", "INTERRUPT_GRACE_S", "app", "main"]
 
 #: The command modules, in the order ``etsearch --help`` lists their commands; importing one
 #: registers its commands on :data:`app`.
@@ -63,7 +65,9 @@ INTERRUPT_GRACE_S = 0.7
 
 
 def _say(line: str) -> None:
-    print(f"etsearch: {' '.join(line.split())}", file=sys.stderr, flush=True)
+    # stderr closed or gone (a hung-up terminal): nothing left to tell
+    with contextlib.suppress(OSError, ValueError, AttributeError):
+        print(f"etsearch: {' '.join(line.split())}", file=sys.stderr, flush=True)
 
 
 _SAID = threading.Event()
@@ -80,7 +84,10 @@ def _say_interrupted() -> None:
             hint = hint()
         except Exception:  # the hint must never hide the interrupt itself
             hint = None
-    _say(f"interrupted{f'; {hint}' if hint else ''}")
+    what = "interrupted"
+    if _RECEIVED and _RECEIVED[0] != signal.SIGINT:
+        what = f"terminated by {signal.Signals(_RECEIVED[0]).name}"
+    _say(f"{what}{f'; {hint}' if hint else ''}")
 
 
 def release_semaphores() -> int:
@@ -119,26 +126,38 @@ def release_semaphores() -> int:
     return released
 
 
-#: The signals that interrupt a command the way Ctrl-C does (exit code 128 + the number).
-INTERRUPT_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+#: The signals a command unwinds on (their handler raises Interrupted): Ctrl-C, ``kill``, a
+#: closed terminal. The exit code is 128 + the signal number (130, 143, 129).
+HANDLED_SIGNALS: tuple[signal.Signals, ...] = tuple(
+    getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name)
+)
+
+#: The signal that interrupted the command (the first one).
+_RECEIVED: list[int] = []
 
 
-def _on_sigint(signum: int, frame: FrameType | None) -> None:
-    """First Ctrl-C or SIGTERM: unwind the command; if that takes too long, exit anyway."""
+def _exit_code() -> int:
+    return 128 + (_RECEIVED[0] if _RECEIVED else int(signal.SIGINT))
+
+
+def _on_signal(signum: int, frame: FrameType | None) -> None:
+    """First signal: unwind the command (workers stopped, files closed); if slow, exit anyway."""
     del frame
-    for sig in INTERRUPT_SIGNALS:
-        signal.signal(sig, signal.SIG_IGN)  # a second one changes nothing
+    for handled in HANDLED_SIGNALS:  # a second signal changes nothing
+        signal.signal(handled, signal.SIG_IGN)
+    _RECEIVED.append(signum)
 
     def hard_exit() -> None:
         _say_interrupted()
-        sys.stdout.flush()
+        with contextlib.suppress(Exception):
+            sys.stdout.flush()
         release_semaphores()  # os._exit skips their finalizers
-        os._exit(128 + signum)
+        os._exit(_exit_code())
 
     timer = threading.Timer(INTERRUPT_GRACE_S, hard_exit)
     timer.daemon = True
     timer.start()
-    raise Interrupted(signum=signum)
+    raise Interrupted
 
 
 def _show_warning(
@@ -166,9 +185,45 @@ def _usage_line(exc: Any) -> str:
     return f"error: {text}"
 
 
+#: Options that name a file or a folder to write: an empty value is refused (``Path("")`` is the
+#: working folder, which ``--out ''`` never means).
+PATH_OPTIONS = ("--out", "--record", "--resume")
+
+
+def _empty_path_option(args: list[str]) -> str | None:
+    """The first of :data:`PATH_OPTIONS` given an empty value in ``args``, or None."""
+    for i, arg in enumerate(args):
+        if arg == "--":
+            break
+        for option in PATH_OPTIONS:
+            if arg == f"{option}=" or (arg == option and i + 1 < len(args) and not args[i + 1]):
+                return option
+    return None
+
+
 def _exit(code: int) -> NoReturn:
-    sys.stdout.flush()
+    try:
+        if sys.stdout is not None:
+            sys.stdout.flush()
+    except (OSError, ValueError) as exc:  # stdout closed, a broken pipe, a full disk
+        _stdout_lost(exc)
+        code = code or 2
     sys.exit(code)
+
+
+def _stdout_lost(exc: BaseException) -> None:
+    """Say once that standard output could not be written, and stop writing to it."""
+    reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+    with contextlib.suppress(Exception):
+        _say(f"error: cannot write to standard output ({reason})")
+    with contextlib.suppress(Exception):  # the interpreter's last flush must not fail again
+        sys.stdout = open(os.devnull, "w")  # noqa: SIM115
+
+
+def _os_error_line(exc: OSError) -> str:
+    """One line for an OSError no check caught (a disk filled meanwhile, a quota, a path)."""
+    reason = exc.strerror or str(exc) or type(exc).__name__
+    return f"error: {str(exc.filename)!r}: {reason}" if exc.filename else f"error: {reason}"
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -185,12 +240,17 @@ def main(argv: list[str] | None = None) -> None:
     except EtsearchError as exc:
         _say(f"error: {exc}")
         _exit(2)
+    empty = _empty_path_option(list(sys.argv[1:] if argv is None else argv))
+    if empty is not None:
+        _say(f"error: {empty} '': give a file or folder name ('.' for the working folder)")
+        _exit(2)
     STATE["resume_hint"] = None
-    previous = {sig: signal.getsignal(sig) for sig in INTERRUPT_SIGNALS}
+    _RECEIVED.clear()
+    _SAID.clear()
     main_thread = threading.current_thread() is threading.main_thread()
-    if main_thread:
-        for sig in INTERRUPT_SIGNALS:
-            signal.signal(sig, _on_sigint)
+    previous = {s: signal.getsignal(s) for s in HANDLED_SIGNALS} if main_thread else {}
+    for handled in previous:
+        signal.signal(handled, _on_signal)
     clock = clock_from_environment()  # etsearch bench run times this process's stages
     try:
         with warnings.catch_warnings():
@@ -204,11 +264,24 @@ def main(argv: list[str] | None = None) -> None:
                         code = app(args=argv, prog_name="etsearch", standalone_mode=False)
                     finally:
                         clock.write(os.environ[STAGES_FILE_ENV])
-    except Interrupted as exc:
+    except Interrupted:
         _say_interrupted()
-        _exit(128 + exc.signum)
+        _exit(_exit_code())
     except EtsearchError as exc:
         _say(f"error: {exc}")
+        _exit(2)
+    except BrokenPipeError as exc:  # the reader of stdout went away (| head)
+        _stdout_lost(exc)
+        _exit(2)
+    except OSError as exc:
+        _say(_os_error_line(exc))
+        _exit(2)
+    except MemoryError:
+        _say("error: out of memory (a memory limit such as ulimit -v is too low for this command)")
+        _exit(2)
+    except ImportError as exc:  # a library that cannot be mapped under a low ulimit -v
+        reason = " ".join(str(exc).split())
+        _say(f"error: cannot load {exc.name or 'a library'} ({reason}); is memory limited?")
         _exit(2)
     except typer.Abort:
         _say_interrupted()
@@ -220,9 +293,8 @@ def main(argv: list[str] | None = None) -> None:
             _say(_usage_line(exc))
         _exit(int(getattr(exc, "exit_code", 2)))
     finally:
-        if main_thread:
-            for sig, handler in previous.items():
-                signal.signal(sig, handler)
+        for handled, handler in previous.items():
+            signal.signal(handled, handler)
     if code == 130:  # Typer turns a KeyboardInterrupt raised inside a command into exit 130
         _say_interrupted()
     _exit(code if isinstance(code, int) else 0)

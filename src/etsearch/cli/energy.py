@@ -19,6 +19,7 @@ from etsearch.cli._common import (
     default_scenario,
     energy_app,
     load,
+    strict_json,
 )
 from etsearch.cli.reports import (
     drive_train_table,
@@ -103,7 +104,7 @@ def energy(
     move = sc.energy_model().move(q[0], q[1])
     report = move_report(from_, to, sc, move)
     if as_json:
-        typer.echo(json.dumps(report.to_dict(), indent=2))
+        typer.echo(strict_json(report.to_dict(), "energy --json"))  # never NaN, which is not JSON
         return
     table = quantity_table("one move", move_rows(move))
     ui.console.print(table)
@@ -253,14 +254,14 @@ def energy_matrix(
 
     Example: etsearch energy matrix --scenario paper_fig22 --workers 2 --max-chunks 2 --json
     """
-    from etsearch.dynamics.energy_rows import default_cache_dir
+    from etsearch.dynamics.energy_rows import checked_cache_dir
     from etsearch.experiments.energy_matrix import compute_matrix
     from etsearch.search.loop import setup_search
 
     if address is not None and executor != Executor.RAY:
         raise typer.BadParameter("only used with --executor ray", param_hint="--address")
     sc = load(scenario or str(default_scenario()), list(set_ or []))
-    cache_dir = default_cache_dir()
+    cache_dir = checked_cache_dir()
     setup = setup_search(sc, cache_dir=cache_dir)
     with ui.stage_progress() as progress:
         report = compute_matrix(

@@ -24,7 +24,7 @@ from etsearch.cli._common import (
 )
 from etsearch.cli.reports import quantity_table, run_report, run_summary_rows
 from etsearch.cli.run_dirs import new_run_dir, point_latest
-from etsearch.errors import ArgumentError, SearchInterrupted
+from etsearch.errors import ArgumentError, RecordingError, SearchInterrupted
 from etsearch.files import check_output_dir
 from etsearch.stages import stage
 
@@ -35,6 +35,7 @@ if TYPE_CHECKING:
     from etsearch.search.report import RunReport
     from etsearch.search.result import SearchResult
     from etsearch.sim.backends import RunWorld
+    from etsearch.viz.recording import RerunRecorder
 
 
 #: :data:`etsearch.search.checkpoint.CHECKPOINT_FILE`, here so that ``--help`` imports nothing.
@@ -105,10 +106,11 @@ def run(
     own = out is None and resume is None
     out = resume or out or new_run_dir(scenario.name, scenario.seed)
     check_output_dir(out, "--out")
-    ui.STATE["resume_hint"] = _resume_hint(file, out, set_, seed)
     try:
+        recorder = _recorder(record)  # checks the path before any work
+        ui.STATE["resume_hint"] = lambda: _resume_hint(file, out, set_, seed, recorder)
         setup, run_world, result = _checkpointed_search(
-            scenario, file, backend, out, record, checkpoint
+            scenario, file, backend, out, recorder, checkpoint
         )
     except SearchInterrupted:
         if own:
@@ -122,6 +124,8 @@ def run(
     report = run_report(result, scenario, file, run_world)
     write_json_atomic(out / "result.json", report.to_dict())
     (out / _CHECKPOINT_FILE).unlink(missing_ok=True)  # the result is written: not needed
+    if recorder is not None and recorder.error is not None:  # the result is saved; say so
+        raise RecordingError(f"{recorder.error}; the run's result is in {out / 'result.json'}")
     figures = _figures(report, scenario, setup, run_world, out, plot=plot or plots, all_=plots)
     if own and (warning := point_latest(out)):
         ui.err_console.print(f"etsearch: warning: {warning}")
@@ -132,12 +136,21 @@ def run(
     ui.err_console.print(f"wrote {', '.join(str(p) for p in written)}")
 
 
+def _recorder(record: Path | None) -> RerunRecorder | None:
+    """The Rerun recorder of ``--record`` (its path checked now), or None."""
+    if record is None:
+        return None
+    from etsearch.viz.recording import RerunRecorder
+
+    return RerunRecorder(record)
+
+
 def _checkpointed_search(
     scenario: Scenario,
     file: str,
     backend: Backend | None,
     out: Path,
-    record: Path | None,
+    recorder: RerunRecorder | None,
     checkpoint: Checkpoint | None,
 ) -> tuple[SearchSetup, RunWorld, SearchResult]:
     """Set up and run the search with its checkpoint in ``out`` (replaying ``checkpoint``).
@@ -147,12 +160,8 @@ def _checkpointed_search(
     """
     from etsearch.search.checkpoint import CheckpointWorld
 
-    recorder = None
-    if record is not None:
-        from etsearch.viz.recording import RerunRecorder
-
-        recorder = RerunRecorder(record)  # checks the path before any work
     setup, run_world = _setup(scenario, backend)
+    scenario.policy.start.check_within(setup.positions)
     run_world.world = CheckpointWorld(
         run_world.world,
         out / _CHECKPOINT_FILE,
@@ -185,29 +194,41 @@ def _checkpoint(
     return found
 
 
-def _resume_hint(file: str, out: Path, set_: list[str] | None, seed: int | None) -> str:
-    """What to tell the user after Ctrl-C: where the path so far is and how to go on."""
-    args = ["etsearch", "run", file, *[a for item in set_ or [] for a in ("--set", item)]]
-    args += ["--seed", str(seed)] if seed is not None else []
-    return f"the path so far is in {out / 'result.json'}; to go on: " + shlex.join(
-        [*args, "--resume", str(out)]
-    )
+def _resume_hint(
+    file: str, out: Path, set_: list[str] | None, seed: int | None, recorder: RerunRecorder | None
+) -> str | None:
+    """What to tell the user after Ctrl-C: where the path so far is and how to go on.
+
+    Nothing is said of the path before the start node was measured (no result.json yet); the
+    recording so far (``--record``'s partial file) is named where it was written.
+    """
+    said = []
+    if (out / "result.json").is_file():
+        args = ["etsearch", "run", file, *[a for item in set_ or [] for a in ("--set", item)]]
+        args += ["--seed", str(seed)] if seed is not None else []
+        said.append(
+            f"the path so far is in {out / 'result.json'}; to go on: "
+            + shlex.join([*args, "--resume", str(out)])
+        )
+    if recorder is not None and recorder.partial_path.is_file():
+        said.append(f"the recording so far is in {recorder.partial_path}")
+    return "; ".join(said) or None
 
 
 def _setup(scenario: Scenario, backend: Backend | None) -> tuple[SearchSetup, RunWorld]:
     """The node grid and energy model of a run, and the world it runs in."""
-    from etsearch.dynamics.energy_rows import default_cache_dir
+    from etsearch.dynamics.energy_rows import checked_cache_dir
     from etsearch.search.loop import setup_search
     from etsearch.sim.backends import make_world
 
     with status("building the node grid and the energy model"), stage("setup"):
-        setup = setup_search(scenario, cache_dir=default_cache_dir())
+        setup = setup_search(scenario, cache_dir=checked_cache_dir())
     with stage_progress() as update, stage("setup"):
         run_world = make_world(
             scenario,
             setup,
             backend or scenario.backend,
-            cache_dir=default_cache_dir(),
+            cache_dir=checked_cache_dir(),
             progress=lambda done, total: update("rendering the true N map", done, total),
         )
     return setup, run_world

@@ -1,10 +1,14 @@
 """Rerun recordings of search runs: ``etsearch run SCENARIO --record run.rrd``.
 
 :class:`RerunRecorder` is a :class:`~etsearch.search.loop.SearchObserver`. It opens a file sink at
-the start of the run and streams to it while the run goes (``RecordingStream.save``), so an
-interrupted run leaves a readable file with what ran; it flushes and closes the file when the
-run ends, and also when it raises (``on_finish(None)``). The default blueprint goes with the
-file. The entity tree, the time lines and the blueprint are described in ``docs/recording.md``.
+the start of the run and streams to it while the run goes (``RecordingStream.save``); it
+flushes and closes the file when the run ends, and also when it raises (``on_finish(None)``).
+The stream goes to a temporary file beside the target (:attr:`RerunRecorder.writing_path`),
+renamed onto the target only when the run finished, so a symlink at the target is replaced,
+never followed, and a failed or interrupted run leaves the previous recording whole; an
+interrupted run's readable recording of what ran is renamed to ``NAME.partial.rrd``
+(:attr:`RerunRecorder.partial_path`). The default blueprint goes with the file. The entity tree,
+the time lines and the blueprint are described in ``docs/recording.md``.
 
 Time lines: ``iteration`` (a sequence: the number of moves made, the moves to the initial nodes
 included, so 0 is the start node) and ``sim_time`` (a duration: seconds of physics, the
@@ -22,8 +26,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from etsearch.errors import ArgumentError, RecordingError
-from etsearch.files import check_output_dir
+from etsearch.errors import RecordingError
+from etsearch.files import temporary_name
 from etsearch.viz.recorded_moves import decimate, designed_move
 from etsearch.viz.rerun_columns import ColumnRows
 from etsearch.viz.rerun_images import encode_frame, eye_pinhole, log_marker
@@ -35,6 +39,7 @@ from etsearch.viz.rerun_layout import (
     eye_for_nodes,
     static_styles,
 )
+from etsearch.viz.rrd_files import check_record_path, move_into_place
 
 if TYPE_CHECKING:
     import rerun as rr
@@ -55,38 +60,6 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
-
-
-def check_record_path(path: str | Path) -> Path:
-    """Check that a recording can be written to ``path``.
-
-    Args:
-        path: The ``.rrd`` file to write.
-
-    Returns:
-        The path.
-
-    Raises:
-        RecordingError: The suffix is not ``.rrd``, the path is a folder, or its parent folder
-            does not exist or is not writable.
-    """
-    p = Path(path)
-    if p.suffix != ".rrd":
-        raise RecordingError(
-            f"recording file {str(p)!r} must end in .rrd (the file the Rerun viewer opens)"
-        )
-    if p.is_dir():
-        raise RecordingError(f"recording file {str(p)!r} is a folder; name a .rrd file")
-    parent = p.parent if str(p.parent) else Path(".")
-    if not parent.is_dir():
-        raise RecordingError(
-            f"recording file {str(p)!r}: folder {str(parent)!r} does not exist; create it first"
-        )
-    try:  # a probe file, not os.access: that says yes to root on a read-only file system
-        check_output_dir(parent, "recording folder")
-    except ArgumentError as exc:
-        raise RecordingError(f"recording file {str(p)!r}: {exc}") from exc
-    return p
 
 
 class RerunRecorder:
@@ -145,6 +118,15 @@ class RerunRecorder:
         self.rows_s = 0.0
         self._rec: rr.RecordingStream | None = None
         self._finished = False
+        #: Where the stream goes while the run goes: a temporary file beside :attr:`path`.
+        self.writing_path = temporary_name(self.path)
+        #: Where an interrupted run's recording goes: ``NAME.partial.rrd`` beside :attr:`path`.
+        self.partial_path = self.path.with_name(f"{self.path.stem}.partial.rrd")
+        self._complete = False
+        #: Why the recording of a finished run could not be written (a full disk), else None.
+        #: ``on_finish`` keeps the error here instead of raising it, so the run's result is
+        #: still returned and saved; the caller reports it (``etsearch run`` exits 2).
+        self.error: RecordingError | None = None
 
     # --- SearchObserver --------------------------------------------------------------------------
 
@@ -172,7 +154,10 @@ class RerunRecorder:
             self.busy_s += time.perf_counter() - t0
 
     def on_finish(self, result: SearchResult | None) -> None:
-        """Log the outcome (or that the run was interrupted), flush and close the file."""
+        """Log the outcome (or that the run was interrupted), flush and close the file.
+
+        A file that cannot be written whole is kept as :attr:`error`, not raised.
+        """
         t0 = time.perf_counter()
         try:
             self._on_finish(result)
@@ -197,7 +182,7 @@ class RerunRecorder:
         self._eye = eye_for_nodes(np.asarray(setup.positions))
         self._frames_layout = _takes_frames(world)
         blueprint = default_blueprint(frames=self._frames_layout, eye=self._eye)
-        rec.save(self.path, default_blueprint=blueprint)
+        rec.save(self.writing_path, default_blueprint=blueprint)
         self._rec = rec
         self._sim = _simulator(world)
         frames = getattr(world, "frames", None)
@@ -381,6 +366,7 @@ class RerunRecorder:
             return
         self._finished = True
         times = {"iteration": max(self.visits - 1, 0), "sim_time": self._sim_time}
+        self._complete = result is not None
         try:
             if result is None:
                 self._rows["events"].add(
@@ -399,7 +385,10 @@ class RerunRecorder:
                 )
             self._send()
         finally:
-            self.close()
+            try:
+                self.close()
+            except RecordingError as exc:  # the run itself is whole: let its result be saved
+                self.error = exc
 
     def flush(self) -> None:
         """Send the buffered rows and wait until the file has them."""
@@ -408,12 +397,26 @@ class RerunRecorder:
             self._rec.flush(timeout_sec=30.0)
 
     def close(self) -> None:
-        """Flush the recording and close the file (safe to call twice)."""
+        """Flush the recording, close the file and rename it into place (safe to call twice).
+
+        After a finished run (``on_finish`` with a result) the file replaces :attr:`path`;
+        otherwise it becomes :attr:`partial_path` and :attr:`path` is left as it was.
+
+        Raises:
+            RecordingError: The file of a finished run could not be written (a full disk, a
+                quota); the previous recording at :attr:`path` is left whole and the temporary
+                file removed.
+        """
         rec, self._rec = self._rec, None
         self._finished = True
-        if rec is not None:
+        if rec is None:
+            return
+        try:
             rec.flush(timeout_sec=30.0)
             rec.disconnect()
+        finally:
+            target = self.path if self._complete else self.partial_path
+            move_into_place(self.writing_path, target, check=self._complete)
 
     # --- pieces --------------------------------------------------------------------------------
 
