@@ -39,6 +39,27 @@ def test_readme_has_the_contract_commands(command: str) -> None:
     assert command in README.read_text(encoding="utf-8")
 
 
+VENV = "python3 -m venv .venv && . .venv/bin/activate"
+
+
+def test_readme_install_states_the_floor_the_venv_and_the_system_packages() -> None:
+    """A new user reads the venv, the Python floor and the EGL packages before command 1."""
+    text = README.read_text(encoding="utf-8")
+    before = text[: text.index(COMMANDS[0])]
+    blocks = re.findall(r"```bash\n(.*?)```", text, re.DOTALL)
+    first = next(k for k, block in enumerate(blocks) if COMMANDS[0] in block)
+    assert first > 0 and VENV in blocks[first - 1] + blocks[first], "no venv line above command 1"
+    floor = re.search(r'requires-python = ">=(\d+\.\d+)"', (ROOT / "pyproject.toml").read_text())
+    assert floor is not None and f"Python ≥ {floor.group(1)}" in before
+    for package in ("libegl1", "libgl1-mesa-dri", "mesa-libEGL", "mesa-dri-drivers", "DISPLAY"):
+        assert package in before, package
+
+
+def test_ci_runs_the_readme_test_command_verbatim() -> None:
+    lines = (ROOT / ".ci" / "run").read_text(encoding="utf-8").splitlines()
+    assert COMMANDS[1] in lines
+
+
 @pytest.mark.parametrize("page", [README, *DOCS], ids=lambda p: p.name)
 def test_relative_links_resolve(page: Path) -> None:
     missing = [
