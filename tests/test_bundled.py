@@ -82,6 +82,29 @@ def test_unknown_names_list_the_bundled_ones(
         load_scenario("sub/paper")
 
 
+@pytest.mark.parametrize(
+    ("typed", "meant"),
+    [("papr", "paper"), ("ur5cell", "ur5_cell"), ("paper_fig2.yml", "paper_fig22")],
+)
+def test_a_typo_gets_a_did_you_mean(
+    typed: str, meant: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(ScenarioError, match=f"did you mean '{meant}'\\? bundled scenarios: "):
+        load_scenario(typed)
+
+
+def test_a_sweep_typo_gets_a_did_you_mean_and_a_far_name_none(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(ScenarioError, match="did you mean 'table2_k_est'"):
+        load_sweep("table2_kest")
+    with pytest.raises(ScenarioError) as far:
+        load_scenario("zzz")
+    assert "did you mean" not in str(far.value)
+
+
 def test_scenarios_command_lists_them(tmp_path: Path) -> None:
     out = subprocess.run(
         [sys.executable, "-m", "etsearch", "scenarios", "--json"],

@@ -372,3 +372,26 @@ def test_an_interrupted_write_leaves_no_result_file(
         cli.write_json_atomic(target, {"a": 2})
     assert target.read_bytes() == before  # the old file is intact, no partial file replaced it
     assert sorted(p.name for p in tmp_path.iterdir()) == ["result.json"]
+
+
+def test_tables_keep_their_header_words_whole_at_80_columns() -> None:
+    from rich.console import Console
+
+    from etsearch.cli._common import TableConsole
+    from etsearch.cli.robots import _robots_table
+    from etsearch.robot.arms import ROBOT_MODELS, robot_info
+
+    rows = [robot_info(name, samples=8) for name in ROBOT_MODELS]
+    words = {w for column in _robots_table(rows).columns for w in str(column.header).split()}
+
+    def shown(console: Console) -> list[str]:
+        console.print(_robots_table(rows))
+        return console.export_text().splitlines()[1:]  # the title names robot.model too
+
+    plain = shown(Console(width=80, record=True))
+    assert not all(any(w in line for line in plain) for w in words)  # Rich alone cuts one
+    lines = shown(TableConsole(width=80, record=True))
+    missing = [w for w in words if not any(w in line for line in lines)]
+    assert missing == [] and max(len(line) for line in lines) <= 80
+    wide = shown(TableConsole(width=200, record=True))
+    assert any("model reach" in line for line in wide)  # a table that fits is left alone

@@ -60,6 +60,44 @@ def test_every_command_has_one_example_that_parses(path: tuple[str, ...]) -> Non
         assert ctx.params
 
 
+def _groups(group: Any = ROOT, path: tuple[str, ...] = ()) -> Iterator[tuple[tuple[str, ...], Any]]:
+    """Every command group under the root that needs a subcommand (``bench``, ``cache``)."""
+    for name, sub in getattr(group, "commands", {}).items():
+        if hasattr(sub, "commands"):
+            if not sub.invoke_without_command:
+                yield (*path, name), sub
+            yield from _groups(sub, (*path, name))
+
+
+GROUPS = dict(_groups())
+
+
+@pytest.mark.parametrize("path", list(GROUPS), ids=" ".join)
+def test_every_group_has_one_example_of_a_subcommand_that_parses(path: tuple[str, ...]) -> None:
+    examples = re.findall(r"Example: (etsearch .+)", _help(path))
+    assert len(examples) == 1, f"{' '.join(path)}: {examples}"
+    argv = shlex.split(examples[0])[1:]
+    assert tuple(argv[: len(path)]) == path, examples[0]
+    sub = GROUPS[path].commands[argv[len(path)]]
+    with sub.make_context(argv[len(path)], argv[len(path) + 1 :], resilient_parsing=False) as ctx:
+        assert ctx.params
+
+
+def test_the_groups_are_walked() -> None:
+    assert {("bench",), ("cache",), ("schema",)} <= set(GROUPS)
+
+
+@pytest.mark.parametrize("path", list(COMMANDS), ids=" ".join)
+def test_no_option_shows_a_python_type_as_its_value(path: tuple[str, ...]) -> None:
+    """A repeated option shows what one occurrence takes (``--set <section.field=value>``)."""
+    assert not re.findall(r"<list\[[^>]*\]>", _help(path))
+
+
+def test_set_is_shown_as_a_repeated_option() -> None:
+    text = _help(("run",))
+    assert "--set <section.field=value>" in text and "repeat the option" in text
+
+
 def _bracketed_units(command: Any) -> set[str]:
     found: set[str] = set()
     for param in command.params:

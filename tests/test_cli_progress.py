@@ -8,6 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 from rich.console import Console
 
@@ -86,3 +87,19 @@ def test_a_sweep_shows_its_runs_with_an_eta(tmp_path: Path) -> None:
                      "--out", str(tmp_path / "o"), "--json")  # fmt: skip
     assert done.returncode == 0, done.stderr
     assert re.search(r"runs .*\d+/2 .*ETA", done.stderr), done.stderr[-500:]
+
+
+def test_the_search_eta_is_the_whole_runs_rate_and_steady() -> None:
+    assert ui.budget_eta_s(10.0, 0.0, 100.0) is None
+    assert ui.budget_eta_s(30.0, 25.0, 100.0) == pytest.approx(90.0)  # 30 s × 75 J / 25 J
+    assert ui.budget_eta_s(30.0, 120.0, 100.0) == 0.0
+    # 40 moves of 10 J and 3 s, but moves 15-19 cost 1 J and 20 s each (revisits that measure
+    # again): 205 s in all. From the tenth move on, the predicted end (elapsed + ETA) stays within
+    # 0.5-1.7 times the true end; the rate of the last 30 s would predict up to 4 145 s.
+    slow = range(15, 20)
+    ends = np.cumsum([20.0 if k in slow else 3.0 for k in range(40)])
+    spent = np.cumsum([1.0 if k in slow else 10.0 for k in range(40)])
+    for k in range(9, 39):
+        eta = ui.budget_eta_s(float(ends[k]), float(spent[k]), float(spent[-1]))
+        assert eta is not None and 0.5 < (ends[k] + eta) / ends[-1] < 1.7, k
+    assert ui._clock(None) == "-:--:--" and ui._clock(3725.4) == "1:02:05"

@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING, Annotated, Any, TypeVar
 
 import typer
 from rich.console import Console
+from rich.table import Table
 
 from etsearch._version import __version__
 from etsearch.choices import Executor
@@ -39,17 +40,69 @@ energy_app = typer.Typer(
     rich_markup_mode=MARKUP_MODE,
 )
 bench_app = typer.Typer(
-    help="Benchmarks that print figures as JSON.",
+    help="Benchmarks that print figures as JSON.\n\nExample: etsearch bench search --json",
     no_args_is_help=True,
     rich_markup_mode=MARKUP_MODE,
 )
 app.add_typer(energy_app, name="energy")
 app.add_typer(bench_app, name="bench")
 
-console = Console()
+
+def keep_headers(table: Table, console: Console) -> Table:
+    """Fit ``table`` into ``console``'s width without cutting a word of a header.
+
+    On a narrow terminal (80 columns) Rich shrinks every column evenly until the headers are
+    cut (``robot.m…``). Here each column keeps at least its longest word (of its header and
+    cells, or of its header alone where those do not fit), and the widest columns give way
+    first: they get a common cap, the largest with which the table fits, and wrap their cells
+    under it. A table that fits as it is is left alone; one whose header words alone are wider
+    than the console keeps them whole and overflows. Returns the same table.
+    """
+    from rich.measure import Measurement
+
+    def measure(renderable: Any) -> Measurement:
+        return Measurement.get(console, console.options, renderable)
+
+    columns = table.columns
+    heads = [measure(column.header) for column in columns]
+    cells = [[measure(cell) for cell in column.cells] for column in columns]
+    natural = [
+        max([h.maximum] + [c.maximum for c in cs]) for h, cs in zip(heads, cells, strict=True)
+    ]
+    words = [max([h.minimum] + [c.minimum for c in cs]) for h, cs in zip(heads, cells, strict=True)]
+    _, right, _, left = table.padding
+    borders = (len(columns) + 1 if table.show_edge else len(columns) - 1) if table.box else 0
+    available = console.options.max_width - borders - (left + right) * len(columns)
+    if sum(natural) <= available:
+        return table
+    floor = words if sum(words) <= available else [h.minimum for h in heads]
+    cap = max(natural)
+    while (
+        cap > 1
+        and sum(min(n, max(f, cap)) for n, f in zip(natural, floor, strict=True)) > available
+    ):
+        cap -= 1
+    for column, n, f in zip(columns, natural, floor, strict=True):
+        column.min_width = max(column.min_width or 0, f)
+        if n > max(f, cap):
+            column.max_width = max(f, cap)
+    return table
 
 
-err_console = Console(stderr=True)
+class TableConsole(Console):
+    """A console that prints every :class:`rich.table.Table` through :func:`keep_headers`."""
+
+    def print(self, *objects: Any, **kwargs: Any) -> None:
+        for obj in objects:
+            if isinstance(obj, Table):
+                keep_headers(obj, self)
+        super().print(*objects, **kwargs)
+
+
+console = TableConsole()
+
+
+err_console = TableConsole(stderr=True)
 
 
 #: Settings of the root callback that every command reads: ``quiet`` (``--quiet/-q``) and
@@ -59,7 +112,12 @@ STATE: dict[str, Any] = {"quiet": False, "progress": None}
 
 #: ``--set section.field=value``, repeatable, on every command that reads a scenario.
 SetOption = Annotated[
-    list[str] | None, typer.Option("--set", help="Override a field: section.field=value.")
+    list[str] | None,
+    typer.Option(
+        "--set",
+        metavar="<section.field=value>",
+        help="Override a field; repeat the option for several (--set a.b=1 --set c.d=2).",
+    ),
 ]
 
 
@@ -194,6 +252,31 @@ def search_label(initial: int, moves: int, energy_left: float, e_bound: float) -
     return f"search: {initial} initial + {moves} moves, {energy_left:.4g} of {e_bound:.4g} J left"
 
 
+def budget_eta_s(elapsed_s: float, spent_J: float, e_bound_J: float) -> float | None:
+    """Seconds until the budget is spent at the run's average rate so far, or None.
+
+    ``elapsed_s × (e_bound_J − spent_J) / spent_J``: the whole run's rate, not that of the last
+    30 s as Rich's default estimate has it, which swings when moves and measurements take very
+    different times (a MuJoCo run's rendered measurements). None before any energy is spent.
+
+    Args:
+        elapsed_s: Time since the search began, in [s].
+        spent_J: Energy spent so far, in [J].
+        e_bound_J: The budget E_bound, in [J].
+    """
+    if spent_J <= 0.0 or elapsed_s <= 0.0:
+        return None
+    return elapsed_s * max(e_bound_J - spent_J, 0.0) / spent_J
+
+
+def _clock(seconds: float | None) -> str:
+    """``h:mm:ss`` of a duration, ``-:--:--`` when unknown."""
+    if seconds is None:
+        return "-:--:--"
+    whole = round(seconds)
+    return f"{whole // 3600}:{whole // 60 % 60:02d}:{whole % 60:02d}"
+
+
 @contextmanager
 def search_progress(e_bound: float) -> Iterator[Callable[[int, float], None]]:
     """A bar over the energy budget for one search, fed as ``progress(iteration, energy_left)``.
@@ -201,7 +284,8 @@ def search_progress(e_bound: float) -> Iterator[Callable[[int, float], None]]:
     :func:`etsearch.search.loop.run_search` calls it after every move, the initial tour's
     included (``iteration`` 0 there). The label counts both kinds of move, the bar fills with
     the energy spent out of ``e_bound`` [J] and the ETA is the time until the budget would be
-    spent at the rate so far (the search may stop sooner, when no move is affordable).
+    spent at the run's average rate so far (:func:`budget_eta_s`; the search may stop sooner,
+    when no move is affordable).
 
     Args:
         e_bound: The scenario's energy budget E_bound in [J].
@@ -209,35 +293,31 @@ def search_progress(e_bound: float) -> Iterator[Callable[[int, float], None]]:
     Yields:
         ``progress(iteration, energy_left_J)``.
     """
-    from rich.progress import (
-        BarColumn,
-        Progress,
-        SpinnerColumn,
-        TextColumn,
-        TimeElapsedColumn,
-        TimeRemainingColumn,
-    )
+    import time
+
+    from rich.progress import BarColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
     columns = (
         SpinnerColumn(),
         TextColumn("{task.description}"),
         BarColumn(bar_width=16),
         TimeElapsedColumn(),
-        TextColumn("ETA"),
-        TimeRemainingColumn(),
+        TextColumn("ETA {task.fields[eta]}"),
     )
     enabled = progress_enabled()
     with Progress(*columns, console=progress_console(), transient=True, disable=not enabled) as bar:
         total = max(float(e_bound), 1e-12)
-        task = bar.add_task("search: measuring the start node", total=total)
+        task = bar.add_task("search: measuring the start node", total=total, eta=_clock(None))
         counts = {"initial": 0, "search": 0}
+        began = time.monotonic()
 
         def progress(iteration: int, energy_left: float) -> None:
             counts["initial" if iteration == 0 else "search"] += 1
             spent = min(max(e_bound - energy_left, 0.0), total)
             label = search_label(counts["initial"], counts["search"], energy_left, e_bound)
+            eta = _clock(budget_eta_s(time.monotonic() - began, spent, e_bound))
             # Drawn at once: a move can take less than the 0.1 s between automatic refreshes.
-            bar.update(task, completed=spent, description=label, refresh=True)
+            bar.update(task, completed=spent, description=label, eta=eta, refresh=True)
 
         yield progress
 

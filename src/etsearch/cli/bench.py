@@ -359,7 +359,11 @@ def bench_render_cmd(
     ] = 1,
     variant: Annotated[
         list[str] | None,
-        typer.Option("--variant", help="Only this variant (repeatable); default is always run."),
+        typer.Option(
+            "--variant",
+            metavar="<name>",
+            help="Only this variant; repeat the option for several. The default is always run.",
+        ),
     ] = None,
     set_: SetOption = None,
     as_json: JsonOption = False,

@@ -12,7 +12,8 @@ from etsearch.cli import _common as ui
 from etsearch.cli._common import JsonOption, app
 
 cache_app = typer.Typer(
-    help="The on-disk cache of energy matrices and truth maps ($ETSEARCH_CACHE).",
+    help="The on-disk cache of energy matrices and truth maps ($ETSEARCH_CACHE).\n\n"
+    "Example: etsearch cache info --json",
     no_args_is_help=True,
 )
 app.add_typer(cache_app, name="cache")

@@ -12,7 +12,8 @@ from etsearch.cli import _common as ui
 from etsearch.cli._common import MARKUP_MODE, app
 
 schema_app = typer.Typer(
-    help="JSON Schemas of the files etsearch reads (scenario YAML), for editors and tools.",
+    help="JSON Schemas of the files etsearch reads (scenario YAML), for editors and tools.\n\n"
+    "Example: etsearch schema scenario --out scenario.schema.json",
     no_args_is_help=True,
     rich_markup_mode=MARKUP_MODE,
 )

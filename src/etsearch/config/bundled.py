@@ -12,6 +12,7 @@ Kinds are told apart by their top-level keys: a *sweep* has ``vary``, a *suite* 
 
 from __future__ import annotations
 
+import difflib
 from dataclasses import dataclass
 from enum import StrEnum
 from pathlib import Path
@@ -134,7 +135,21 @@ def resolve_file(ref: str | Path, kind: FileKind) -> Path:
     return path
 
 
-def not_found_hint(kind: FileKind) -> str:
-    """The sentence a "not found" error ends with: the bundled names of ``kind``."""
+def not_found_hint(kind: FileKind, ref: str | Path | None = None) -> str:
+    """The sentence a "not found" error ends with: the bundled names of ``kind``.
+
+    Args:
+        kind: The kind of file that was looked for.
+        ref: What the user wrote; when its name is close to a bundled name of ``kind``
+            (difflib's ratio ≥ 0.6: ``papr``, ``ur5cell``, ``paper_fig22.yml``), the sentence
+            starts with "did you mean" and that name.
+    """
     names = [f.name for f in bundled_files(kind)]
-    return f"; bundled {kind.value}s: {', '.join(names)}" if names else ""
+    if not names:
+        return ""
+    hint = f"; bundled {kind.value}s: {', '.join(names)}"
+    if ref is None:
+        return hint
+    stem = Path(ref).name.removesuffix(".yaml").removesuffix(".yml")
+    close = difflib.get_close_matches(stem, names, n=1)
+    return f"; did you mean {close[0]!r}?{hint[1:]}" if close and close[0] != stem else hint

@@ -428,7 +428,9 @@ def load_scenario(path: str | Path, overrides: Sequence[str] = ()) -> Scenario:
     path = resolve_file(path, FileKind.SCENARIO)
     source = str(path)
     if not path.exists():
-        raise ScenarioError(f"{source}: scenario file not found{not_found_hint(FileKind.SCENARIO)}")
+        raise ScenarioError(
+            f"{source}: scenario file not found{not_found_hint(FileKind.SCENARIO, source)}"
+        )
     data = read_yaml_file(path, "scenario")
     if data is None:
         raise ScenarioError(f"{source}: the file is empty")

@@ -193,7 +193,7 @@ def load_sweep(path: str | Path) -> tuple[SweepConfig, Path]:
     """
     path = resolve_file(path, FileKind.SWEEP)
     if not path.exists():
-        raise ScenarioError(f"{path}: sweep file not found{not_found_hint(FileKind.SWEEP)}")
+        raise ScenarioError(f"{path}: sweep file not found{not_found_hint(FileKind.SWEEP, path)}")
     data = read_yaml_file(path, "sweep")
     try:
         cfg = SweepConfig.model_validate_json(json.dumps(data, default=str))
