@@ -10,9 +10,11 @@ Each ``notebooks/NAME.ipynb`` becomes ``docs/notebooks/NAME.md``: the Markdown c
 are, each code cell in a ``python`` block, its printed output in a ``text`` block and each image
 it displays as ``docs/notebooks/NAME_files/NAME_<cell>_<k>.png``. A temporary folder named in
 a printout (the notebooks write their figures into one) is shown as ``<temporary folder>``, so
-the copies do not change with every build and name no path of the build machine. The stored
-notebooks stay without outputs (tests/test_notebooks.py checks that); a code host shows the
-Markdown copies.
+the copies do not change with every build and name no path of the build machine. Markdown a
+cell displays (``display(Markdown(...))``) goes into the copy as Markdown, a table as a table.
+Each copy opens with the settings it was built with: the full ones, or quick mode's reductions
+as the notebook's ``metadata.etsearch.quick`` states them. The stored notebooks stay without
+outputs (tests/test_notebooks.py checks that); a code host shows the Markdown copies.
 """
 
 from __future__ import annotations
@@ -59,21 +61,56 @@ def execute(path: Path, *, quick: bool, timeout: int = 1800) -> Any:
 
 
 def _text(output: Any) -> str | None:
-    """The printed text of one output, temporary folders replaced; None for an image."""
+    """The printed text of one output, temporary folders replaced; None for an image or Markdown."""
     if output.output_type == "stream":
         text = str(output.text)
     elif output.output_type == "error":
         text = ANSI.sub("", "\n".join(output.traceback))
     else:
         data = output.get("data", {})
-        if "image/png" in data or "text/plain" not in data:
+        if "image/png" in data or "text/markdown" in data or "text/plain" not in data:
             return None
         text = str(data["text/plain"])
     return TEMPORARY.sub(TEMPORARY_SHOWN, text)
 
 
-def to_markdown(nb: Any, name: str, out_dir: Path) -> Path:
+def _markdown(output: Any) -> str | None:
+    """The Markdown an output displays (``display(Markdown(...))``), or None."""
+    data = output.get("data", {}) if "data" in output else {}
+    if "text/markdown" not in data:
+        return None
+    return TEMPORARY.sub(TEMPORARY_SHOWN, str(data["text/markdown"]).strip()) + "\n"
+
+
+def settings_note(nb: Any, name: str, *, quick: bool) -> str:
+    """The copy's opening note: which settings built it and what quick mode reduces.
+
+    Raises:
+        KeyError: The notebook's metadata has no ``etsearch.quick`` statement.
+    """
+    reduced = str(nb.metadata["etsearch"]["quick"]).strip().rstrip(".")
+    rebuild = f"`python scripts/notebooks_to_docs.py notebooks/{name}.ipynb`"
+    if not reduced:
+        return "> **Full settings.** The notebook has no reduced settings: CI runs it as it is.\n"
+    if not quick:
+        return (
+            f"> **Full settings.** Built with the notebook's own settings ({rebuild}). CI runs it "
+            f"in quick mode (`{QUICK_ENV}=1`): {reduced}.\n"
+        )
+    return (
+        f"> **Quick settings** (`{QUICK_ENV}=1`, as CI runs it): {reduced}. The figures and "
+        f"numbers below come from these reduced settings; {rebuild} builds the full ones.\n"
+    )
+
+
+def to_markdown(nb: Any, name: str, out_dir: Path, *, quick: bool) -> Path:
     """Write an executed notebook as ``out_dir/name.md`` with its images in ``name_files/``.
+
+    Args:
+        nb: The executed notebook.
+        name: Its stem (``07_arms``).
+        out_dir: The folder of the copies.
+        quick: Whether it ran with quick mode's reduced settings (the copy's opening note).
 
     Returns:
         The Markdown file written.
@@ -83,7 +120,8 @@ def to_markdown(nb: Any, name: str, out_dir: Path) -> Path:
         shutil.rmtree(files)
     parts: list[str] = [
         f"<!-- Written by scripts/notebooks_to_docs.py from notebooks/{name}.ipynb; "
-        "do not edit. -->\n"
+        "do not edit. -->\n",
+        settings_note(nb, name, quick=quick),
     ]
     for index, cell in enumerate(nb.cells):
         if cell.cell_type == "markdown":
@@ -106,6 +144,13 @@ def to_markdown(nb: Any, name: str, out_dir: Path) -> Path:
                     text = []
                 parts.append(f"![cell {index} output {images}]({files.name}/{target.name})\n")
                 continue
+            markdown = _markdown(output)
+            if markdown is not None:
+                if text:
+                    parts.append("```text\n" + "".join(text).rstrip() + "\n```\n")
+                    text = []
+                parts.append(markdown)
+                continue
             shown = _text(output)
             if shown:
                 text.append(shown if shown.endswith("\n") else shown + "\n")
@@ -127,7 +172,8 @@ def main(argv: list[str] | None = None) -> int:
     paths = args.notebooks or sorted((REPO / "notebooks").glob("*.ipynb"))
     for path in paths:
         print(f"running {path.name} ({'quick' if args.quick else 'full'} settings)", flush=True)
-        written = to_markdown(execute(path.resolve(), quick=args.quick), path.stem, args.out)
+        executed = execute(path.resolve(), quick=args.quick)
+        written = to_markdown(executed, path.stem, args.out, quick=args.quick)
         print(f"wrote {written}", flush=True)
     return 0
 
