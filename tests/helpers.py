@@ -6,6 +6,15 @@ Test modules import them as ``from helpers import ...``: pytest puts ``tests/`` 
 
 from __future__ import annotations
 
+import base64
+import json
+import shutil
+import socket
+import subprocess
+import tempfile
+import time
+import urllib.request
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -14,7 +23,7 @@ import yaml
 from etsearch import scenarios_dir
 from etsearch.search.loop import SearchSetup
 
-__all__ = ["replay_reserve_ok", "write_small_sweep"]
+__all__ = ["browser_screenshots", "find_browser", "replay_reserve_ok", "write_small_sweep"]
 
 
 def replay_reserve_ok(result: dict[str, Any], setup: SearchSetup, e_threshold: float) -> bool:
@@ -112,3 +121,63 @@ def two_minimum_scenario(resolution: float, **sections: Any) -> Any:
         else:
             data[key] = value
     return parse_scenario(data)
+
+
+def find_browser() -> str | None:
+    """The path of a Chromium-family browser on PATH, or None (the screenshot tests skip)."""
+    for name in ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable"):
+        found = shutil.which(name)
+        if found:
+            return found
+    return None
+
+
+def browser_screenshots(
+    browser: str, url: str, *, every_s: float = 5.0, size: tuple[int, int] = (1600, 900)
+) -> Iterator[bytes]:
+    """PNG screenshots of ``url`` in a headless browser, one every ``every_s`` seconds.
+
+    The browser runs with a software WebGL (SwiftShader) and is driven through its DevTools
+    protocol; it is closed when the caller stops iterating.
+    """
+    from websockets.sync.client import connect
+
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = int(probe.getsockname()[1])
+    profile = tempfile.mkdtemp(prefix="etsearch-browser-")
+    flags = ["--headless=new", "--no-sandbox", "--disable-dev-shm-usage", "--use-angle=swiftshader"]
+    flags += ["--enable-unsafe-swiftshader", f"--window-size={size[0]},{size[1]}"]
+    args = [browser, *flags, f"--remote-debugging-port={port}", f"--user-data-dir={profile}"]
+    process = subprocess.Popen(
+        [*args, "about:blank"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
+    try:
+        pages: list[dict[str, Any]] = []
+        for _ in range(150):
+            try:
+                with urllib.request.urlopen(f"http://127.0.0.1:{port}/json") as answer:
+                    pages = json.load(answer)
+                break
+            except OSError:
+                time.sleep(0.2)
+        page = next(p["webSocketDebuggerUrl"] for p in pages if p["type"] == "page")
+        with connect(page, max_size=2**27) as devtools:
+            calls = iter(range(1, 1 << 30))
+
+            def call(method: str, **params: Any) -> dict[str, Any]:
+                number = next(calls)
+                devtools.send(json.dumps({"id": number, "method": method, "params": params}))
+                while True:
+                    message = json.loads(devtools.recv())
+                    if message.get("id") == number:
+                        return dict(message.get("result", {}))
+
+            call("Page.navigate", url=url)
+            while True:
+                time.sleep(every_s)
+                yield base64.b64decode(call("Page.captureScreenshot", format="png")["data"])
+    finally:
+        process.terminate()
+        process.wait(timeout=10)
+        shutil.rmtree(profile, ignore_errors=True)

@@ -30,6 +30,7 @@ from etsearch.viz.recording import (
     default_blueprint,
     eye_for_nodes,
 )
+from etsearch.viz.rerun_layout import blocked_sightlines
 from etsearch.viz.rerun_scene import SceneLogger
 
 OVERRIDES = ["space.grid_resolution=0.06", "policy.max_iterations=5"]
@@ -189,6 +190,40 @@ def test_analytic_run_reads_back_with_entities_and_times(tmp_path: Path) -> None
     assert "/events" in ent
 
 
+def _scene_boxes() -> tuple[np.ndarray, np.ndarray]:
+    """The scene's boxes of the test scenario's cell, shape (k, 2, 3), and its landmarks."""
+    from etsearch.viz.recording import _kinematic_cell
+
+    cell = _kinematic_cell(_scenario())
+    logger = SceneLogger(cell.model, joints=tuple(int(i) for i in cell.cam_qpos))
+    return logger.scene_boxes(), logger.body_positions(("cam_base", "cam_link2", "marker"))
+
+
+def test_sightlines_through_boxes_are_counted() -> None:
+    box = np.array([[[1.0, -1.0, -1.0], [2.0, 1.0, 1.0]]])  # x in [1, 2]
+    eye = np.zeros(3)
+    points = np.array([[3.0, 0.0, 0.0], [0.5, 0.0, 0.0], [3.0, 5.0, 0.0], [1.5, 0.0, 0.0]])
+    # through it; short of it; beside it; ending inside it
+    assert blocked_sightlines(eye, points, box) == 2
+    assert blocked_sightlines(eye, points[[0]], box) == 1
+    assert blocked_sightlines(eye, points[[0]], np.empty((0, 2, 3))) == 0
+    # parallel to a face, outside the slab in y: never through
+    assert blocked_sightlines(np.array([0.0, 2.0, 0.0]), np.array([[3.0, 2.0, 0.0]]), box) == 0
+
+
+def test_the_eye_goes_over_or_round_a_box_in_its_way() -> None:
+    nodes = np.array([[1.0, -0.2, 1.0], [1.4, 0.2, 1.4]])
+    eye, target = eye_for_nodes(nodes)
+    # a wall between the first eye and the nodes, as high as the first eye
+    wall = np.array([[[0.0, -1.6, 0.0], [2.4, -1.4, float(eye[2])]]])
+    assert blocked_sightlines(eye, nodes, wall) == 2
+    moved, same_target = eye_for_nodes(nodes, wall)
+    np.testing.assert_allclose(same_target, target)
+    assert blocked_sightlines(moved, np.vstack([nodes, target, np.zeros(3)]), wall) == 0
+    np.testing.assert_allclose(np.linalg.norm(moved - target), np.linalg.norm(eye - target))
+    np.testing.assert_allclose(eye_for_nodes(nodes, np.empty((0, 2, 3)))[0], eye)
+
+
 def _blueprint_views(path: Path) -> list[dict[str, Any]]:
     """Each blueprint of the file, in order: its views by kind, time line and 3-D eye."""
     reader = RrdReader(path)
@@ -228,7 +263,13 @@ def test_an_analytic_run_gets_no_image_views_and_an_eye_on_the_nodes(tmp_path: P
     centre = 0.5 * (positions.min(axis=0) + positions.max(axis=0))
     np.testing.assert_allclose(target, centre, atol=1e-6)
     assert np.linalg.norm(eye - target) >= 2.5 - 1e-5 and eye[2] > target[2]  # float32 there
-    np.testing.assert_allclose(eye, eye_for_nodes(positions)[0], atol=1e-5)
+    # ... from where no cabinet of the cell stands between it and the nodes, the arm or the
+    # marker; the former eye, on the -Y side at 0.5 rise, looked through a cabinet.
+    boxes, landmarks = _scene_boxes()
+    np.testing.assert_allclose(eye, eye_for_nodes(positions, boxes, landmarks)[0], atol=1e-5)
+    seen = np.vstack([centre, positions[:: max(1, len(positions) // 50)], landmarks])
+    assert blocked_sightlines(eye.astype(float), seen, boxes) == 0
+    assert blocked_sightlines(eye_for_nodes(positions)[0], seen, boxes) > 0
     # The initial nodes carry no labels (they overlapped); the best node keeps its one label.
     ent = _read(path)
     assert not _has(ent["/world/nodes/initial"], "Points3D:labels")

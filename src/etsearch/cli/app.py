@@ -44,6 +44,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "space",
     "robots",
     "run",
+    "view",
     "oracle",
     "sweep",
     "vision",

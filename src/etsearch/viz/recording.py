@@ -182,8 +182,9 @@ class RerunRecorder:
     def _on_start(self, setup: SearchSetup, world: World, policy: BasePolicy) -> None:
         if self._rec is not None or self._finished:
             raise RecordingError("a RerunRecorder records one run; make a new one for the next")
+        self._sim = _simulator(world)
+        self._prepare(setup)  # the scene first: the view's eye keeps clear of its boxes
         rec = self._open(setup, world)
-        self._prepare(setup)
         self._log_static(rec, setup)
         self._log_start_event(setup)
         del policy
@@ -194,12 +195,12 @@ class RerunRecorder:
 
         scenario = setup.scenario
         rec = rr.RecordingStream(self.application_id, recording_id=str(uuid.uuid4()))
-        self._eye = eye_for_nodes(np.asarray(setup.positions))
+        landmarks = self._scene.body_positions(("cam_base", "cam_link2", "marker"))
+        self._eye = eye_for_nodes(setup.positions, self._scene.scene_boxes(), landmarks)
         self._frames_layout = _takes_frames(world)
         blueprint = default_blueprint(frames=self._frames_layout, eye=self._eye)
         rec.save(self.path, default_blueprint=blueprint)
         self._rec = rec
-        self._sim = _simulator(world)
         frames = getattr(world, "frames", None)
         if frames is not None and hasattr(frames, "rendered_eyes"):
             # show both eyes; each eye has its own noise stream, so the run does not change

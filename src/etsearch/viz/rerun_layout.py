@@ -18,6 +18,7 @@ if TYPE_CHECKING:
 __all__ = [
     "CAMERA_ENTITIES",
     "ROW_ENTITIES",
+    "blocked_sightlines",
     "colours",
     "default_blueprint",
     "eye_for_nodes",
@@ -58,25 +59,84 @@ def _viridis_lut() -> NDArray[np.uint8]:
 _LUT = _viridis_lut()
 
 
-def eye_for_nodes(positions: FloatArray) -> tuple[FloatArray, FloatArray]:
+def blocked_sightlines(eye: FloatArray, points: FloatArray, boxes: FloatArray) -> int:
+    """How many of the segments from ``eye`` to ``points`` pass through one of ``boxes``.
+
+    Args:
+        eye: The eye, shape (3,), in [m].
+        points: What should be seen, shape (n, 3), in [m].
+        boxes: ``(lo, hi)`` corners of axis-aligned boxes, shape (k, 2, 3), in [m].
+    """
+    boxes = np.asarray(boxes, dtype=float).reshape(-1, 2, 3)
+    if boxes.shape[0] == 0:
+        return 0
+    e = np.asarray(eye, dtype=float)
+    d = np.asarray(points, dtype=float) - e  # (n, 3)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t1 = (boxes[None, :, 0, :] - e) / d[:, None, :]  # (n, k, 3)
+        t2 = (boxes[None, :, 1, :] - e) / d[:, None, :]
+    inside = (boxes[None, :, 0, :] <= e) & (e <= boxes[None, :, 1, :])  # a zero component
+    parallel = d[:, None, :] == 0.0
+    near = np.where(parallel, np.where(inside, -np.inf, np.inf), np.minimum(t1, t2)).max(axis=2)
+    far = np.where(parallel, np.where(inside, np.inf, -np.inf), np.maximum(t1, t2)).min(axis=2)
+    hit = (far >= np.maximum(near, 0.0)) & (near <= 1.0)
+    return int(hit.any(axis=1).sum())
+
+
+def eye_for_nodes(
+    positions: FloatArray, boxes: FloatArray | None = None, landmarks: FloatArray | None = None
+) -> tuple[FloatArray, FloatArray]:
     """Where the 3-D view's eye starts: beside the node cloud, looking at its centre.
 
     The eye stands on the -Y side of the cell and above it, so that the camera arm (at the
     origin), the nodes and the marker (on +X) are all in view and the path reads from the side.
+    Where one of the scene's ``boxes`` (a cabinet) stands in the way, the eye goes higher
+    (looking down over it), then round the cloud, 20° at a time either way, to the first place
+    from which no sight line (to the cloud's centre and corners and to the ``landmarks``)
+    passes through a box, or else to the place with the fewest.
 
     Args:
         positions: The nodes, shape (n, 3), in [m], world frame.
+        boxes: The scene's boxes as ``(lo, hi)`` corners, shape (k, 2, 3), in [m]
+            (``SceneLogger.scene_boxes``); None or empty: the first place.
+        landmarks: Other points to keep in sight, shape (m, 3), in [m] (the arm's base, the
+            marker); the origin when None.
 
     Returns:
         ``(eye, target)``, each shape (3,), in [m].
     """
     p = np.asarray(positions, dtype=float)
-    target = 0.5 * (p.min(axis=0) + p.max(axis=0))
+    lo, hi = p.min(axis=0), p.max(axis=0)
+    target = 0.5 * (lo + hi)
     extent = float(np.ptp(p, axis=0).max())
     distance = max(2.5, 4.0 * extent)  # the arm's base and the marker too, not only the nodes
-    direction = np.array([-0.15, -0.85, 0.5])
-    eye = target + distance * direction / np.linalg.norm(direction)
-    return eye, target
+    corners = np.array(
+        [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
+    )
+    seen = np.vstack([target, corners, np.zeros((1, 3)) if landmarks is None else landmarks])
+    eyes = [target + distance * d / np.linalg.norm(d) for d in _eye_directions()]
+    if boxes is None:
+        return eyes[0], target
+    best = (len(seen) + 1, eyes[0])
+    for eye in eyes:
+        blocked = blocked_sightlines(eye, seen, boxes)
+        if blocked == 0:
+            return eye, target
+        if blocked < best[0]:
+            best = (blocked, eye)
+    return best[1], target
+
+
+def _eye_directions() -> list[FloatArray]:
+    """The eye's directions from the cloud, in the order tried: higher, then round the cloud."""
+    directions = []
+    for turn in (0, 20, -20, 40, -40, 60, -60, 90, -90, 120, -120, 150, -150, 180):
+        for rise in (0.5, 0.9, 1.4):
+            a = np.radians(turn)
+            x = -0.15 * np.cos(a) + 0.85 * np.sin(a)  # (-0.15, -0.85) turned by `turn` degrees
+            y = -0.15 * np.sin(a) - 0.85 * np.cos(a)
+            directions.append(np.array([x, y, rise]))
+    return directions
 
 
 def default_blueprint(

@@ -134,6 +134,37 @@ class SceneLogger:
 
     # --- static geometry -----------------------------------------------------------------------
 
+    def body_positions(self, names: tuple[str, ...]) -> FloatArray:
+        """World positions of the named bodies the model has (others left out), shape (k, 3)."""
+        m = self.model
+        mujoco.mj_kinematics(m, self.data)
+        ids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name) for name in names]
+        return np.array([self.data.xpos[i] for i in ids if i >= 0], dtype=float).reshape(-1, 3)
+
+    def scene_boxes(self) -> FloatArray:
+        """The world-frame bounding boxes of the scene's fixed boxes (cabinets, conveyor, duct).
+
+        What can stand between the 3-D view's eye and the arm (``eye_for_nodes``); the arms and
+        the floor are left out.
+
+        Returns:
+            ``(lo, hi)`` corners, shape (k, 2, 3), in [m], world frame.
+        """
+        m = self.model
+        mujoco.mj_kinematics(m, self.data)
+        boxes = []
+        for g in range(m.ngeom):
+            b = int(m.geom_bodyid[g])
+            if int(m.geom_type[g]) != mujoco.mjtGeom.mjGEOM_BOX or b in self.moving:
+                continue
+            if body_group(m.body(b).name) != "scene" or m.geom_group[g] >= 3:
+                continue
+            rot = np.asarray(self.data.geom_xmat[g], dtype=float).reshape(3, 3)
+            half = np.abs(rot) @ np.asarray(m.geom_size[g], dtype=float)
+            centre = np.asarray(self.data.geom_xpos[g], dtype=float)
+            boxes.append(np.stack([centre - half, centre + half]))
+        return np.array(boxes, dtype=float).reshape(-1, 2, 3)
+
     def log_geometry(self, rec: rr.RecordingStream) -> None:
         """Log every drawable geom once, static, under its body's entity."""
         m = self.model

@@ -1,0 +1,142 @@
+"""``etsearch view FILE.rrd``: serve a recording to a browser, for machines without a display.
+
+The stock ``rerun FILE.rrd`` opens a native window and fails without a display. This command
+runs Rerun's own web viewer instead (``rerun --serve-web``, the rerun-sdk this package depends
+on), waits until it answers and prints the address to open, and the ``ssh -L`` line that brings
+both of its ports to a laptop when the recording is on a server. Ctrl-C stops the viewer.
+"""
+
+from __future__ import annotations
+
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Annotated
+from urllib.parse import quote
+
+import typer
+
+from etsearch.cli._common import app
+from etsearch.errors import ArgumentError
+
+#: How long the viewer may take to answer before the command gives up, in [s].
+START_TIMEOUT_S = 30.0
+
+
+def free_port(host: str) -> int:
+    """A TCP port on ``host`` that nothing listens on now (the system picks it)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
+        probe.bind((host, 0))
+        return int(probe.getsockname()[1])
+
+
+def viewer_url(host: str, web_port: int, grpc_port: int) -> str:
+    """The address of the web viewer with the recording's gRPC stream in its ``url`` query.
+
+    The browser connects to both ports, so the stream is named by the same host as the page.
+    """
+    stream = f"rerun+http://{host}:{grpc_port}/relay"
+    return f"http://{host}:{web_port}/?url={quote(stream, safe='')}"
+
+
+def serve_command(path: Path, bind: str, web_port: int, grpc_port: int) -> list[str]:
+    """The ``rerun --serve-web`` command line that serves ``path`` (the installed rerun-sdk)."""
+    return [
+        sys.executable,
+        "-m",
+        "rerun_cli",
+        "--serve-web",
+        "--bind",
+        bind,
+        "--web-viewer-port",
+        str(web_port),
+        "--port",
+        str(grpc_port),
+        str(path),
+    ]
+
+
+def _answers(host: str, port: int) -> bool:
+    try:
+        with socket.create_connection((host, port), timeout=0.5):
+            return True
+    except OSError:
+        return False
+
+
+def _wait_until_served(viewer: subprocess.Popen[bytes], host: str, port: int) -> None:
+    """Return once ``host:port`` accepts connections; raise if the viewer exits or hangs."""
+    deadline = time.monotonic() + START_TIMEOUT_S
+    while not _answers(host, port):
+        if viewer.poll() is not None:
+            tail = (viewer.stderr.read() if viewer.stderr else b"").decode(errors="replace")
+            last = [line for line in tail.splitlines() if line.strip()][-1:] or ["no output"]
+            raise ArgumentError(
+                f"the Rerun web viewer exited with code {viewer.returncode}: {last[0].strip()}"
+            )
+        if time.monotonic() > deadline:
+            raise ArgumentError(f"the Rerun web viewer did not answer on port {port} in time")
+        time.sleep(0.1)
+
+
+@app.command()
+def view(
+    file: Annotated[
+        Path, typer.Argument(help="A Rerun recording (etsearch run --record FILE.rrd).")
+    ],
+    port: Annotated[
+        int | None,
+        typer.Option("--port", help="HTTP port of the web viewer (default: a free one)."),
+    ] = None,
+    grpc_port: Annotated[
+        int | None,
+        typer.Option("--grpc-port", help="Port of the recording's stream (default: a free one)."),
+    ] = None,
+    bind: Annotated[
+        str,
+        typer.Option("--bind", help="Address to listen on; 0.0.0.0 for other machines too."),
+    ] = "127.0.0.1",
+) -> None:
+    """Serve a recording to a browser (Rerun's web viewer) and print the address; Ctrl-C stops.
+
+    For a machine without a display, where `rerun FILE.rrd` cannot open a window. On a server,
+    forward both ports (the printed ssh -L line) and open the address on your own machine.
+
+    Example: etsearch view runs/fig22.rrd --port 9090
+    """
+    if file.suffix != ".rrd" or not file.is_file():
+        why = "not found" if not file.exists() else "not a .rrd file"
+        raise ArgumentError(
+            f"{file}: {why}; record one with: etsearch run SCENARIO --record FILE.rrd"
+        )
+    host = "127.0.0.1" if bind in ("0.0.0.0", "::") else bind
+    web_port = port if port is not None else free_port(host)
+    stream_port = grpc_port if grpc_port is not None else free_port(host)
+    previous = signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))  # stop the viewer too
+    viewer = subprocess.Popen(
+        serve_command(file, bind, web_port, stream_port),
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+    )
+    try:
+        _wait_until_served(viewer, host, web_port)
+        typer.echo(f"serving {file} at {viewer_url(host, web_port, stream_port)}")
+        typer.echo(
+            f"from another machine: ssh -L {web_port}:localhost:{web_port} "
+            f"-L {stream_port}:localhost:{stream_port} THIS_HOST, then open the address there"
+        )
+        typer.echo("Ctrl-C stops the viewer", err=True)
+        sys.stdout.flush()
+        viewer.wait()
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+        if viewer.poll() is None:
+            viewer.terminate()
+            try:
+                viewer.wait(timeout=0.5)
+            except subprocess.TimeoutExpired:
+                viewer.kill()
