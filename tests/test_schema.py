@@ -15,7 +15,9 @@ from etsearch.cli import main
 from etsearch.config.bundled import FileKind, bundled_files
 from etsearch.config.scenario import parse_scenario
 from etsearch.config.schema import JSON_SCHEMA_DIALECT, scenario_json_schema
+from etsearch.config.section import Section
 from etsearch.config.yaml_files import _StrictLoader
+from etsearch.settings import UNIT_KEY, field_docs, unit_of
 
 SCHEMA_FILE = scenarios_dir() / "scenario.schema.json"
 SCENARIOS = [f.path for f in bundled_files(FileKind.SCENARIO)]  # not the sweeps and suites
@@ -80,3 +82,84 @@ def test_schema_command_prints_or_writes_the_schema(
     with pytest.raises(SystemExit):
         main(["schema", "scenario", "--out", str(target)])
     assert json.loads(target.read_text(encoding="utf-8")) == scenario_json_schema()
+
+
+def _types(prop: dict[str, Any]) -> set[str]:
+    """Every JSON type a property may take, its alternatives and items included."""
+    found: set[str] = set()
+    kind = prop.get("type")
+    found |= {kind} if isinstance(kind, str) else set(kind or ())
+    for key in ("anyOf", "oneOf", "allOf", "prefixItems"):
+        for sub in prop.get(key, []):
+            found |= _types(sub)
+    if isinstance(prop.get("items"), dict):
+        found |= _types(prop["items"])
+    return found
+
+
+def undocumented(schema: dict[str, Any]) -> list[str]:
+    """``Model.field`` of each property without a description, or numeric and without a unit."""
+    models = [(str(schema.get("title", "")), schema), *schema.get("$defs", {}).items()]
+    missing = []
+    for name, model in models:
+        for field, prop in model.get("properties", {}).items():
+            if not str(prop.get("description", "")).strip():
+                missing.append(f"{name}.{field}: no description")
+            elif _types(prop) & {"number", "integer"} and not prop.get(UNIT_KEY):
+                missing.append(f"{name}.{field}: no unit")
+    return missing
+
+
+def test_every_field_has_a_description_and_a_number_its_unit() -> None:
+    schema = scenario_json_schema()
+    assert undocumented(schema) == []
+    fields = sum(len(m.get("properties", {})) for m in [schema, *schema["$defs"].values()])
+    assert fields > 150
+    energy = schema["$defs"]["EnergyConfig"]["properties"]
+    assert energy["tau_in"][UNIT_KEY] == "s" and energy["e_bound"][UNIT_KEY] == "J"
+    assert "τ_in" in energy["tau_in"]["description"]
+    motors = schema["$defs"]["MotorsConfig"]["properties"]  # from MotorParameters' docstring
+    assert motors["K_m"][UNIT_KEY] == "N·m/A" and motors["r"][UNIT_KEY] == "1"
+
+
+def test_a_field_without_its_text_or_unit_is_found() -> None:
+    class Bare(Section):
+        """A section whose docstring forgets a field and a unit.
+
+        Attributes:
+            length: How long it is.
+        """
+
+        length: float = 1.0
+        count: int = 2
+        flag: bool = False
+
+    schema = Bare.model_json_schema()
+    assert undocumented(schema) == [
+        "Bare.length: no unit",
+        "Bare.count: no description",
+        "Bare.flag: no description",
+    ]
+
+
+def test_field_docs_read_the_attributes_and_units() -> None:
+    class Doc(Section):
+        """Text.
+
+        Attributes:
+            a, b: Two lengths, in [m], > 0; the second
+                line goes on.
+            c (int): A count [-], in [1, 10].
+
+        Raises:
+            ScenarioError: never.
+        """
+
+    docs = field_docs(Doc)
+    assert docs == {
+        "a": "Two lengths, in [m], > 0; the second line goes on.",
+        "b": "Two lengths, in [m], > 0; the second line goes on.",
+        "c": "A count [-], in [1, 10].",
+    }
+    assert [unit_of(docs[k]) for k in "ac"] == ["m", "1"]
+    assert unit_of("a fraction, in [0, 1]") is None

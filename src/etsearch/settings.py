@@ -12,6 +12,8 @@ This is a base module: it imports nothing from etsearch but :mod:`etsearch.error
 
 from __future__ import annotations
 
+import inspect
+import re
 from collections.abc import Iterator
 from enum import Enum
 from typing import Any, Self
@@ -21,10 +23,104 @@ from pydantic_core import ErrorDetails
 
 from etsearch.errors import ScenarioError
 
-__all__ = ["SETTINGS_CONFIG", "Settings", "error_text", "in_section"]
+__all__ = [
+    "SETTINGS_CONFIG",
+    "UNIT_KEY",
+    "Settings",
+    "error_text",
+    "field_docs",
+    "in_section",
+    "unit_of",
+]
 
-#: Strict (no "1.0" for a number, no 1 for a flag), frozen, no unknown keys, no NaN or inf.
-SETTINGS_CONFIG = ConfigDict(strict=True, frozen=True, extra="forbid", allow_inf_nan=False)
+#: The JSON Schema keyword that carries a field's unit (``"s"``, ``"m"``, ``"J"``; ``"1"`` for
+#: a dimensionless number), beside its ``description``.
+UNIT_KEY = "x-unit"
+
+_ENTRY = re.compile(r"^    ([A-Za-z_][\w, ]*?)(?: \([^)]*\))?: (.*)$")
+_UNIT = re.compile(r"\[([^\[\],]+)\]")
+
+
+def _attributes(doc: str) -> dict[str, str]:
+    """The entries of a Google-style ``Attributes:`` section: field name -> its text."""
+    entries: dict[str, str] = {}
+    names: list[str] = []
+    inside = False
+    for line in doc.splitlines():
+        if line.strip() == "Attributes:" and not line.startswith(" "):
+            inside = True
+            continue
+        if not inside or not line.strip():
+            continue
+        if not line.startswith(" "):  # the next section
+            break
+        entry = _ENTRY.match(line)
+        if entry:
+            names = [n.strip() for n in entry.group(1).split(",")]
+            entries.update(dict.fromkeys(names, entry.group(2).strip()))
+        elif line.startswith("        "):
+            for name in names:
+                entries[name] += " " + line.strip()
+    return entries
+
+
+def field_docs(cls: type) -> dict[str, str]:
+    """Each field's text in the ``Attributes:`` sections of ``cls`` and its bases.
+
+    The docstring of a settings type is the one place its fields are described (with their
+    units, ``in [s]``); the scenario schema's descriptions come from here. A subclass's entry
+    replaces its base's. A section whose fields are another type's (``energy.motors``, the
+    fields of ``MotorParameters``) names that type in its ``field_docs_from`` class variable,
+    and its own entries come after that type's.
+    """
+    docs: dict[str, str] = {}
+    for source in getattr(cls, "field_docs_from", ()):
+        docs.update(field_docs(source))
+    for klass in reversed(cls.__mro__):
+        own = klass.__dict__.get("__doc__")
+        if isinstance(own, str) and not klass.__module__.startswith("pydantic"):
+            docs.update(_attributes(inspect.cleandoc(own)))
+    return docs
+
+
+def unit_of(text: str) -> str | None:
+    """The unit a field's text names: its first bracket without a comma, ``in [s]`` -> ``"s"``.
+
+    An interval (``[0, 1]``) is no unit; ``[-]``, the docstrings' mark of a dimensionless
+    number, gives ``"1"``. None when the text names no unit.
+    """
+    found = _UNIT.search(text)
+    if not found:
+        return None
+    unit = found.group(1).strip()
+    return "1" if unit == "-" else unit
+
+
+def _describe_fields(schema: dict[str, Any], cls: type) -> None:
+    """Give each property of a model's JSON Schema its description and unit (:func:`field_docs`).
+
+    Pydantic calls it for every settings type and section (``json_schema_extra``).
+    """
+    docs = field_docs(cls)
+    for name, prop in schema.get("properties", {}).items():
+        text = docs.get(name)
+        if text is None or not isinstance(prop, dict):
+            continue
+        prop["description"] = " ".join(text.split())
+        unit = unit_of(text)
+        if unit is not None:
+            prop[UNIT_KEY] = unit
+
+
+#: Strict (no "1.0" for a number, no 1 for a flag), frozen, no unknown keys, no NaN or inf;
+#: the JSON Schema describes every field from the docstrings (:func:`field_docs`).
+SETTINGS_CONFIG = ConfigDict(
+    strict=True,
+    frozen=True,
+    extra="forbid",
+    allow_inf_nan=False,
+    json_schema_extra=_describe_fields,
+)
 
 
 def error_text(error: ErrorDetails, where: str) -> str:

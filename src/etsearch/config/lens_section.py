@@ -32,8 +32,8 @@ class DistortionConfig(Section):
     """One eye's Brown–Conrady coefficients (OpenCV's plumb-bob order).
 
     Attributes:
-        k1, k2, k3: Radial coefficients of r², r⁴, r⁶ (r in normalised pinhole units).
-        p1, p2: Tangential coefficients.
+        k1, k2, k3: Radial coefficients of r², r⁴, r⁶ [-] (r in normalised pinhole units).
+        p1, p2: Tangential (decentring) coefficients [-].
     """
 
     k1: _Coefficient = 0.0
@@ -62,9 +62,9 @@ class LensConfig(Section):
             ``"none"``: the ideal pinhole frames.
         left, right: Each eye's distortion (default: a Zed 2's factory calibration).
         vignetting: ``"cos4"`` (the default), ``"polynomial"`` or ``"none"``.
-        vignetting_strength: s of the ``cos4`` model, the relative illumination
+        vignetting_strength: s [-] of the ``cos4`` model, the relative illumination
             (1 + r²)^(−2 s), in (0, 4] (0.5: 44 % at the 720p corner).
-        a2, a4: The ``polynomial`` model's 1 + a2 r² + a4 r⁴.
+        a2, a4: The ``polynomial`` model's 1 + a2 r² + a4 r⁴ [-].
         interpolation: How the full-resolution frames (where the marker is found) are
             resampled: ``"lanczos4"`` (the default) or ``"linear"``. Bilinear moves the centre
             of the 3–5 px disk by about 0.1 px: the clean marker error over ``cell_lighting``'s

@@ -26,7 +26,7 @@ class GaussianTerm(Section):
 
     Attributes:
         center: Centre (x, y, z) in [m], visual-system frame.
-        amplitude: Peak change of the single-frame noise σ, in intensity units.
+        amplitude: Peak change of the single-frame noise σ, in [DN] (the 0–255 scale).
         width: Standard deviation of the Gaussian, in [m].
     """
 
@@ -40,7 +40,7 @@ class GaussiansField(Section):
 
     Attributes:
         kind: ``"gaussians"``.
-        base: Noise level far from every term, in intensity units.
+        base: Noise level far from every term, in [DN] (the 0–255 scale).
         terms: The wells and bumps.
     """
 
@@ -59,10 +59,10 @@ class TwoMinimumField(Section):
 
     Attributes:
         kind: ``"two_minimum"``.
-        base: Noise level far from the wells, in intensity units.
+        base: Noise level far from the wells, in [DN] (the 0–255 scale).
         global_center, local_center: Well centres (x, y, z), in [m], visual-system frame.
-        global_depth, local_depth: How much each well lowers σ at its centre; the global well is
-            the deeper one.
+        global_depth, local_depth: How much each well lowers σ at its centre, in [DN]; the
+            global well is the deeper one.
         global_width, local_width: Standard deviations of the wells, in [m].
         jitter: Standard deviation of a random offset of each well centre, in [m], drawn from the
             run's seed (0: the same field for every seed).

@@ -22,15 +22,16 @@ class SensorConfig(SensorParameters):
     """The camera sensor (EMVA 1288 linear model, :mod:`etsearch.vision.sensor`).
 
     Attributes:
-        bits: Bit depth: 8, 10 or 12.
-        quantum_efficiency: Electrons per photon, in (0, 1].
+        bits: Bit depth [-]: 8, 10 or 12.
+        quantum_efficiency: Electrons per photon [-], in (0, 1].
         full_well_e: Saturation capacity at unit gain, in [e⁻].
         read_noise_e: Read noise, in [e⁻].
         dark_current_e_s: Dark current, in [e⁻/s].
         photon_flux: Photons per pixel per second at a rendered value of 1, in [1/s].
         exposure_min_s, exposure_max_s: Exposure-time range, in [s].
         max_gain_db: Largest analogue gain, in [dB].
-        ae_target: Metered mean grey level the auto-exposure aims at, fraction of full scale.
+        ae_target: Metered mean grey level the auto-exposure aims at, a fraction of full scale
+            [-].
         metering: ``"mean"`` (whole frame), ``"centre"`` (central half of each side) or
             ``"marker"`` (a square around the marker's image, ``roi_fraction`` of the frame
             height on a side).
@@ -38,15 +39,15 @@ class SensorConfig(SensorParameters):
             column offsets and dark-current non-uniformity below, the same in every frame of an
             eye; ``"none"``: temporal noise only.
         dsnu_e: Pixel DSNU, in [e⁻] (0 turns it off).
-        prnu: PRNU, a fraction of the signal (0 turns it off).
+        prnu: PRNU, a fraction of the signal [-] (0 turns it off).
         row_noise_e: Fixed row offsets' σ, in [e⁻] (0 turns them off).
         column_noise_e: Fixed column offsets' σ, in [e⁻] (0 turns them off).
         dark_current_nonuniformity: The dark current's σ over the pixels, a fraction of its
-            mean (0 turns it off).
-        pattern_seed: Seed of the camera's fixed pattern (each eye draws its own).
-        roi_fraction: Side of the marker metering region, a fraction of the frame height.
-        max_saturated_fraction: The auto-exposure's highlight limit: at most this share of the
-            metering region's pixels may reach full scale on average, in [0, 1] (1: off;
+            mean [-] (0 turns it off).
+        pattern_seed: Seed of the camera's fixed pattern [-] (each eye draws its own).
+        roi_fraction: Side of the marker metering region, a fraction of the frame height [-].
+        max_saturated_fraction: The auto-exposure's highlight limit: at most this share [-] of
+            the metering region's pixels may reach full scale on average, in [0, 1] (1: off;
             :class:`etsearch.vision.exposure.HighlightProtectingSensor`).
     """
 
@@ -88,17 +89,17 @@ class NoiseConfig(Section):
             node where σ_target ≤ σ_floor gets ``infeasible_N`` (errata 20). ``"paper"``:
             eq. (1), N = ⌈(σ / σ_target)²⌉. They agree without a fixed pattern
             (``sensor.spatial_noise: none``, or ``source: field``).
-        infeasible_N: N given to a node where no average reaches σ_target (``n_rule: floor``),
-            >= 1.
+        infeasible_N: N, in frames [-], given to a node where no average reaches σ_target
+            (``n_rule: floor``), >= 1.
         field: The spatial noise field σ(p) (``source: field``).
-        estimator_noise: Relative standard deviation of a single-frame σ estimate (the analytic
+        estimator_noise: Relative standard deviation [-] of a single-frame σ estimate (the analytic
             world's estimator-noise model), >= 0.
         global_min_tolerance: A run "reaches the global minimum" when the true N at its final
-            node is within this relative margin of the smallest true N, >= 0.
+            node is within this relative margin [-] of the smallest true N, >= 0.
         estimator: The estimator the MuJoCo backend runs on every frame
             (:mod:`etsearch.vision.noise`).
         estimator_scale: The measured eye's frame that the estimator reads is rendered at this
-            fraction of ``robot.resolution`` (MuJoCo backend): 1 (the whole frame), 0.5 (the
+            fraction [-] of ``robot.resolution`` (MuJoCo backend): 1 (the whole frame), 0.5 (the
             default: a measurement's render, noise and estimate cost 0.64 of the whole frame's
             CPU, the truth ranking kept, ρ 0.999) or 0.25. The marker is still observed at full
             resolution, in a window around it (``etsearch bench render``, docs/frames.md).
@@ -116,13 +117,15 @@ class NoiseConfig(Section):
             single-frame precision at the node (beyond the paper; docs/precision.md).
         precision_target_m: The 3D precision the averaged frames must reach, in [m], > 0
             (``objective: precision``).
-        precision_repeats: Independent captures per measured node for its precision, >= 2.
+        precision_repeats: Independent captures per measured node for its precision, a count
+            [-], >= 2.
         node_precision: Also measure ``precision_m`` at every measured node under
             ``objective: sigma``, where no decision reads it (it is always measured under
             ``objective: precision`` and at the final node). Off by default: the captures
             cost about a sixth of a measurement's CPU; a node's ``precision_m`` is then null.
-        unobservable_N: N given to a node where the marker is not observable (MuJoCo backend):
-            no precision reaches a target there, and it is not a valid final node, >= 1.
+        unobservable_N: N, in frames [-], given to a node where the marker is not observable
+            (MuJoCo backend): no precision reaches a target there, and it is not a valid final
+            node, >= 1.
         reject_unobservable: Under ``objective: sigma``, also give an unobservable node
             ``unobservable_N`` (so it is never a valid final node). Off by default: the paper's
             N from σ̂ alone, because the large N spreads through the paper's inverse-distance

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated, ClassVar, Literal
 
 from pydantic import Field, field_validator
 
@@ -109,6 +109,9 @@ class MotorsConfig(Section):
             ``"panda"`` for those arms (estimates, docs/arms.md). Each arm takes only its own
             preset (the IRB 4600 also ``table_a4``).
     """
+
+    #: The fields' descriptions and units come from MotorParameters' docstring.
+    field_docs_from: ClassVar[tuple[type, ...]] = (MotorParameters,)
 
     preset: MotorPreset = MotorPreset.IRB4600
     R: JointValues | None = None

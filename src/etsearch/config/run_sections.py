@@ -37,14 +37,14 @@ class PolicyConfig(Section):
             baseline: ``"greedy"`` (the paper's with K_sd = 0), ``"random"``,
             ``"brute_force"``, ``"gp_ei"``, ``"safe_bo"`` (see
             :mod:`etsearch.search.baselines`).
-        k_est: Exponent K_est of the inverse-distance weights, eq. (4); > 0.
+        k_est: Exponent K_est [-] of the inverse-distance weights, eq. (4); > 0.
         k_sd: Spread K_sd of the distance-driven uncertainty, eq. (16), in [1/m]; >= 0.
         evaluation: ``"expected"`` (closed form of eq. 19, erratum 9, ranked by its log
             expected improvement, exact where N̂ rounds to the cap), ``"expected_direct"`` (the
             same, ranked by N̂ in double precision: the rule before, which stops early) or
             ``"sampled"``.
-        perpendicular_tolerance: Largest |cos| between the two initial node pairs' lines.
-        max_iterations: Safety cap on the number of search moves (the run then moves home).
+        perpendicular_tolerance: Largest |cos| [-] between the two initial node pairs' lines.
+        max_iterations: Safety cap on the number of search moves [-] (the run then moves home).
         return_reserve: ``"always"`` (default): no move, at any energy level, from which the
             best node measured so far is out of reach; ``"below_threshold"``: the paper's rule,
             the reserve only at or below E_T (eqs. 10–13), which the paper's experiments use.
@@ -89,13 +89,13 @@ class MismatchConfig(Section):
     Attributes:
         payload_kg: Extra mass on the camera, in [kg], >= 0.
         friction_Nm: Extra joint-side dry friction on every camera-arm joint, in [N·m], >= 0.
-        friction_scale: Factor on the drives' viscous and Coulomb friction (B_m, tau_c), > 0.
-        K_m_scale: Factor on the torque and back-emf constants (weaker magnets), > 0.
-        R_scale: Factor on the winding resistance (a warm motor: 1.3 is about 77 K warmer), > 0.
-        J_m_scale: Factor on the rotor and gear inertia J_a + J_g (the joint armature r² J_m),
+        friction_scale: Factor [-] on the drives' viscous and Coulomb friction (B_m, tau_c), > 0.
+        K_m_scale: Factor [-] on the torque and back-emf constants (weaker magnets), > 0.
+        R_scale: Factor [-] on the winding resistance (a warm motor: 1.3 is 77 K warmer), > 0.
+        J_m_scale: Factor [-] on the rotor and gear inertia J_a + J_g (the joint armature r² J_m),
             one number for every joint or a list of one per joint (six; seven for the Panda),
             each in (0, 10]; ``[2, 2, 2, 1, 1, 1]`` doubles it on joints 1–3.
-        link_mass_scale: Factor on the mass and inertia of the camera arm's links, > 0.
+        link_mass_scale: Factor [-] on the mass and inertia of the camera arm's links, > 0.
     """
 
     payload_kg: Annotated[float, Field(ge=0.0)] = 0.0
@@ -146,24 +146,24 @@ class SceneConfig(Section):
     Attributes:
         light_rig: ``"workshop"`` (default), ``"uniform"``, ``"dim"`` or ``"shaded"`` (a work
             lamp behind the camera arm throws its shadow on the marker from some nodes).
-        light_scale: Multiplier on every light's intensity, > 0.
-        headlight: MuJoCo's headlight intensity, in [0, 1] (dimmed by default).
+        light_scale: Multiplier [-] on every light's intensity, > 0.
+        headlight: MuJoCo's headlight intensity [-], in [0, 1] (dimmed by default).
         shadow_size: Side of each light's shadow map, in [px] (a power of two, 256–8192).
             512 (the default) costs 0.92 of 1024's measurement CPU and ranks the truth map's
             nodes the same (ρ 1.0, σ_true within 0.1 %); 2048 costs 1.27 of it
             (``etsearch bench render``, docs/frames.md).
-        msaa_samples: Multisample anti-aliasing samples of the frames the marker is found in
+        msaa_samples: Multisample anti-aliasing samples [-] of the frames the marker is found in
             (the whole frames and the marker's windows; the estimator's reduced-resolution frame
             is drawn without it), 0: off. 4, the default: without it the 3–5 px disk aliases
             and the clean triangulated marker is 3.8 mm from the truth (median over
             ``cell_lighting``'s nodes at 720p), with it 1.1 mm (docs/precision.md). Mesa's
             software rasteriser offers 4 samples only, so 2 and 8 give 4 there.
         render_headroom: The cell is rendered with every light (and the headlight) divided by
-            this factor, and the sensor multiplies the rendered values back, so that the 8-bit
+            this factor [-], and the sensor multiplies the rendered values back, so that the 8-bit
             render clips no radiance before the sensor model sees it (``noise.source: sensor``
             only), >= 1. 2, the default: ``cell_lighting``'s brightest pixels reach 1.74 of the
             render's full scale, so 1 clips 10 % of its pixels and 2 none (docs/frames.md).
-        floor_reflectance: The floor's mirror reflectance in MuJoCo's renderer, in [0, 1]
+        floor_reflectance: The floor's mirror reflectance [-] in MuJoCo's renderer, in [0, 1]
             (MuJoCo draws the scene once more, mirrored, when it is above 0).
     """
 

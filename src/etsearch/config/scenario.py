@@ -130,7 +130,7 @@ class Scenario(Section):
     Attributes:
         name: Short identifier, used in output names.
         description: Free text.
-        seed: Seed of every random draw of a run, >= 0.
+        seed: Seed of every random draw of a run [-], >= 0.
         backend: The world ``etsearch run`` uses: ``"analytic"`` (every move costs the energy
             model's joules and every measurement comes from the noise model; the fast
             surrogate for sweeps and benchmarks) or ``"mujoco"`` (the camera arm driven through

@@ -70,7 +70,7 @@ class EnergySettings(Settings):
         tau_in: Controller time constant τ_in of G_c, in [s], > 0 (10 ms reproduces Table 1's
             t_s column).
         tau_delay: Time constant τ_delay of the delayed reference (eq. 45), in [s], >= 0.
-        settling_band: Settling band as a fraction of the step, in (0, 1) (3 %, erratum 5); a
+        settling_band: Settling band as a fraction of the step [-], in (0, 1) (3 %, erratum 5); a
             move ends when it is settled.
         motor_model: ``"physical"`` (dimensionally consistent, the default) or ``"paper"``
             (eqs. 27–28 as printed, erratum 7).
@@ -84,8 +84,8 @@ class EnergySettings(Settings):
             ``"infeasible"`` (refuse it) or ``"ignore"``. For the delayed step the limits are
             the joint speeds; for the smooth reference they are the drive's motor torque,
             current, voltage and speed (its speed and acceleration limits always hold).
-        samples: Time samples per move of the energy integral, in [8, 100 000] (accuracy: see
-            ``bench energy``).
+        samples: Time samples per move of the energy integral, a count [-], in [8, 100 000]
+            (accuracy: see ``bench energy``).
         accounting: ``"cell"`` (what a real cell draws, the default) or ``"paper"`` (the
             paper's: moves only, per axis, ideal gears). ``paper`` fixes ``bus``,
             ``gear_losses`` and ``standstill`` (:data:`PAPER_ACCOUNTING`); giving one of them

@@ -134,7 +134,7 @@ class MotorParameters:
         J_a: Armature (rotor) inertia on the motor shaft, shape (6,), in [kg·m²].
         J_g: Gear inertia on the motor shaft, shape (6,), in [kg·m²].
         B_m: Viscous damping on the motor shaft, shape (6,), in [N·m·s/rad].
-        r: Gear ratio (motor turns per joint turn), shape (6,), dimensionless.
+        r: Gear ratio (motor turns per joint turn), shape (6,), dimensionless [-].
         tau_c: Coulomb friction torque on the motor shaft, shape (6,), in [N·m], >= 0.
         T_rated: Rated (continuous) motor torque, shape (6,), in [N·m], > 0 (inf: no rating).
         T_peak: Peak motor torque, shape (6,), in [N·m], > 0 and >= T_rated (inf: no rating).
@@ -143,7 +143,7 @@ class MotorParameters:
         n_max: Maximum motor speed, shape (6,), in [rad/s], > 0 and >= n_rated (inf: no rating).
         V_bus: DC bus voltage of the drive, shape (6,), in [V], > 0 (inf: no rating). The
             DC-equivalent winding may reach ±√1.5 · V_bus (:attr:`V_limit`).
-        eta: Gear efficiency, shape (6,), in (0, 1]: the fraction of the power through the gear
+        eta: Gear efficiency [-], shape (6,), in (0, 1]: the fraction of the power through the gear
             that comes out of it, driving (motor to link) and back-driven (link to motor) alike
             (:func:`etsearch.dynamics.motor_power.gear_torque`); 1 is an ideal gear.
         P_standby: The drive's standby power while its axis is servo-on, shape (6,), in [W],
