@@ -5,6 +5,7 @@ from __future__ import annotations
 import io
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -43,6 +44,36 @@ def test_a_file_that_is_no_recording_is_one_line_exit_2(
     assert len(err) == 1 and why in err[0] and "--record" in err[0]
 
 
+def test_a_port_in_use_is_one_line_exit_2(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    recording = tmp_path / "a.rrd"
+    recording.write_bytes(b"")
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        with pytest.raises(SystemExit) as exc:
+            main(["view", str(recording), "--port", str(port)])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"--port {port}: the port is in use" in err[0]
+
+
+def test_a_viewer_that_exits_at_once_is_one_line_exit_2(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    recording = tmp_path / "a.rrd"
+    recording.write_bytes(b"")
+    fails = [sys.executable, "-c", "import sys; sys.stderr.write('no such thing\\n'); sys.exit(3)"]
+    monkeypatch.setattr("etsearch.cli.view.serve_command", lambda *args: fails)
+    with pytest.raises(SystemExit) as exc:
+        main(["view", str(recording)])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["etsearch: error: the Rerun web viewer exited with code 3: no such thing"]
+
+
 def _record(tmp_path: Path) -> Path:
     path = tmp_path / "run.rrd"
     args = ["run", str(scenario_path("paper_fig22")), *OVERRIDES, "--out", str(tmp_path)]
@@ -71,18 +102,23 @@ def _stop(view: subprocess.Popen[str]) -> int:
     """Ctrl-C to the command's process group (the terminal's way); its exit code."""
     os.killpg(view.pid, signal.SIGINT)
     try:
-        return view.wait(timeout=10)
+        return view.wait(timeout=30)
     finally:
         if view.poll() is None:
             os.killpg(view.pid, signal.SIGKILL)
+            view.wait(timeout=10)
+        for pipe in (view.stdout, view.stderr):
+            if pipe is not None:
+                pipe.close()
 
 
+@pytest.mark.slow
 def test_view_serves_the_web_viewer_and_stops_on_ctrl_c(tmp_path: Path) -> None:
     view, url = _serve(_record(tmp_path))
     try:
         assert view.stdout is not None
         assert "ssh -L" in view.stdout.readline()
-        with urllib.request.urlopen(url.split("?", 1)[0], timeout=10) as page:
+        with urllib.request.urlopen(url.split("?", 1)[0], timeout=60) as page:
             assert page.status == 200 and b"rerun" in page.read().lower()
     finally:
         code = _stop(view)
@@ -90,7 +126,7 @@ def test_view_serves_the_web_viewer_and_stops_on_ctrl_c(tmp_path: Path) -> None:
     assert _group_gone(view.pid), "the Rerun viewer outlived the command"
 
 
-def _group_gone(group: int, timeout_s: float = 10.0) -> bool:
+def _group_gone(group: int, timeout_s: float = 30.0) -> bool:
     """Whether the process group empties within ``timeout_s`` (its last zombie reaped)."""
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:

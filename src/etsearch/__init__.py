@@ -36,6 +36,7 @@ from etsearch.errors import (
     ScenarioError,
     SensorError,
     UnreachableError,
+    ViewerError,
 )
 
 if TYPE_CHECKING:
@@ -172,6 +173,7 @@ __all__ = [
     "ToolArmEnvelope",
     "UnreachableError",
     "ViewCone",
+    "ViewerError",
     "__version__",
     "arm_xml",
     "build_nodes",

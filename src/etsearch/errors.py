@@ -33,6 +33,7 @@ __all__ = [
     "ScenarioError",
     "SensorError",
     "UnreachableError",
+    "ViewerError",
 ]
 
 
@@ -64,6 +65,10 @@ class ModelError(EtsearchError, RuntimeError):
 
 class RenderError(EtsearchError, RuntimeError):
     """Offscreen rendering is not available (no working OpenGL backend)."""
+
+
+class ViewerError(EtsearchError, RuntimeError):
+    """The Rerun web viewer of ``etsearch view`` exited at its start or did not answer."""
 
 
 class ImageError(EtsearchError, ValueError):

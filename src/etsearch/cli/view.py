@@ -12,15 +12,16 @@ import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
-from typing import Annotated
+from typing import IO, Annotated
 from urllib.parse import quote
 
 import typer
 
 from etsearch.cli._common import app
-from etsearch.errors import ArgumentError
+from etsearch.errors import ArgumentError, ViewerError
 
 #: How long the viewer may take to answer before the command gives up, in [s].
 START_TIMEOUT_S = 30.0
@@ -31,6 +32,19 @@ def free_port(host: str) -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
         probe.bind((host, 0))
         return int(probe.getsockname()[1])
+
+
+def check_free(host: str, port: int, option: str) -> int:
+    """``port`` when nothing listens on it at ``host``; else an ArgumentError naming ``option``."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
+        try:
+            probe.bind((host, port))
+        except OSError as exc:
+            raise ArgumentError(
+                f"{option} {port}: the port is in use or not allowed ({exc.strerror}); choose "
+                f"another, or leave {option} out for a free one"
+            ) from None
+    return port
 
 
 def viewer_url(host: str, web_port: int, grpc_port: int) -> str:
@@ -67,19 +81,69 @@ def _answers(host: str, port: int) -> bool:
         return False
 
 
-def _wait_until_served(viewer: subprocess.Popen[bytes], host: str, port: int) -> None:
-    """Return once ``host:port`` accepts connections; raise if the viewer exits or hangs."""
+def _wait_until_served(
+    viewer: subprocess.Popen[bytes], log: IO[bytes], host: str, port: int
+) -> None:
+    """Return once ``host:port`` accepts connections.
+
+    Raises:
+        ViewerError: The viewer exited first (its last line of ``log`` says why), or nothing
+            answered within :data:`START_TIMEOUT_S`.
+    """
     deadline = time.monotonic() + START_TIMEOUT_S
     while not _answers(host, port):
         if viewer.poll() is not None:
-            tail = (viewer.stderr.read() if viewer.stderr else b"").decode(errors="replace")
-            last = [line for line in tail.splitlines() if line.strip()][-1:] or ["no output"]
-            raise ArgumentError(
-                f"the Rerun web viewer exited with code {viewer.returncode}: {last[0].strip()}"
+            log.seek(0)
+            lines = [line for line in log.read().decode(errors="replace").splitlines() if line]
+            raise ViewerError(
+                f"the Rerun web viewer exited with code {viewer.returncode}: "
+                f"{lines[-1].strip() if lines else 'no output'}"
             )
         if time.monotonic() > deadline:
-            raise ArgumentError(f"the Rerun web viewer did not answer on port {port} in time")
+            raise ViewerError(
+                f"the Rerun web viewer did not answer on port {port} in {START_TIMEOUT_S:g} s"
+            )
         time.sleep(0.1)
+
+
+def _stop(viewer: subprocess.Popen[bytes]) -> None:
+    """End the viewer (it may have ended with the terminal's Ctrl-C already) and reap it."""
+    if viewer.poll() is None:
+        viewer.terminate()
+        try:
+            viewer.wait(timeout=0.5)
+        except subprocess.TimeoutExpired:
+            viewer.kill()
+            viewer.wait(timeout=5)
+
+
+def _run_viewer(file: Path, bind: str, host: str, web_port: int, stream_port: int) -> None:
+    """Start the viewer, print its address once it answers and wait; it stops with the command.
+
+    SIGTERM ends the command like Ctrl-C does, so the viewer is stopped either way; its log
+    goes to a temporary file (a pipe nobody reads would fill up and stall it).
+    """
+    previous = signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
+    with tempfile.TemporaryFile() as log:
+        viewer = subprocess.Popen(
+            serve_command(file, bind, web_port, stream_port),
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.DEVNULL,
+            stderr=log,
+        )
+        try:
+            _wait_until_served(viewer, log, host, web_port)
+            typer.echo(f"serving {file} at {viewer_url(host, web_port, stream_port)}")
+            typer.echo(
+                f"from another machine: ssh -L {web_port}:localhost:{web_port} "
+                f"-L {stream_port}:localhost:{stream_port} THIS_HOST, then open the address there"
+            )
+            typer.echo("Ctrl-C stops the viewer", err=True)
+            sys.stdout.flush()
+            viewer.wait()
+        finally:
+            signal.signal(signal.SIGTERM, previous)
+            _stop(viewer)
 
 
 @app.command()
@@ -113,30 +177,8 @@ def view(
             f"{file}: {why}; record one with: etsearch run SCENARIO --record FILE.rrd"
         )
     host = "127.0.0.1" if bind in ("0.0.0.0", "::") else bind
-    web_port = port if port is not None else free_port(host)
-    stream_port = grpc_port if grpc_port is not None else free_port(host)
-    previous = signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))  # stop the viewer too
-    viewer = subprocess.Popen(
-        serve_command(file, bind, web_port, stream_port),
-        stdin=subprocess.DEVNULL,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
+    web_port = free_port(host) if port is None else check_free(host, port, "--port")
+    stream_port = (
+        free_port(host) if grpc_port is None else check_free(host, grpc_port, "--grpc-port")
     )
-    try:
-        _wait_until_served(viewer, host, web_port)
-        typer.echo(f"serving {file} at {viewer_url(host, web_port, stream_port)}")
-        typer.echo(
-            f"from another machine: ssh -L {web_port}:localhost:{web_port} "
-            f"-L {stream_port}:localhost:{stream_port} THIS_HOST, then open the address there"
-        )
-        typer.echo("Ctrl-C stops the viewer", err=True)
-        sys.stdout.flush()
-        viewer.wait()
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-        if viewer.poll() is None:
-            viewer.terminate()
-            try:
-                viewer.wait(timeout=0.5)
-            except subprocess.TimeoutExpired:
-                viewer.kill()
+    _run_viewer(file, bind, host, web_port, stream_port)
