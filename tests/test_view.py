@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import io
 import os
 import signal
@@ -100,42 +101,71 @@ def _serve(path: Path) -> tuple[subprocess.Popen[str], str]:
 
 def _stop(view: subprocess.Popen[str]) -> int:
     """Ctrl-C to the command's process group (the terminal's way); its exit code."""
-    os.killpg(view.pid, signal.SIGINT)
+    with contextlib.suppress(ProcessLookupError):  # it may have ended already
+        os.killpg(view.pid, signal.SIGINT)
     try:
         return view.wait(timeout=30)
     finally:
         if view.poll() is None:
-            os.killpg(view.pid, signal.SIGKILL)
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(view.pid, signal.SIGKILL)
             view.wait(timeout=10)
         for pipe in (view.stdout, view.stderr):
             if pipe is not None:
                 pipe.close()
 
 
+def _serving(path: Path) -> list[int]:
+    """The live processes (zombies left out) whose command line names ``path``."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        try:
+            cmdline = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode()
+            state = (entry / "stat").read_text().rsplit(")", 1)[1].split()[0]
+        except (OSError, IndexError, ValueError):
+            continue
+        if str(path) in cmdline and state != "Z":
+            found.append(int(entry.name))
+    return found
+
+
+def _gone(path: Path, timeout_s: float = 30.0) -> bool:
+    """Whether every process serving ``path`` has ended within ``timeout_s``."""
+    deadline = time.monotonic() + timeout_s
+    while _serving(path):
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.1)
+    return True
+
+
 @pytest.mark.slow
 def test_view_serves_the_web_viewer_and_stops_on_ctrl_c(tmp_path: Path) -> None:
-    view, url = _serve(_record(tmp_path))
+    recording = _record(tmp_path)
+    view, url = _serve(recording)
     try:
         assert view.stdout is not None
         assert "ssh -L" in view.stdout.readline()
         with urllib.request.urlopen(url.split("?", 1)[0], timeout=60) as page:
             assert page.status == 200 and b"rerun" in page.read().lower()
+        assert len(_serving(recording)) >= 2  # the command and its viewer
     finally:
         code = _stop(view)
     assert code == 130
-    assert _group_gone(view.pid), "the Rerun viewer outlived the command"
+    assert _gone(recording), f"the Rerun viewer outlived the command: {_serving(recording)}"
 
 
-def _group_gone(group: int, timeout_s: float = 30.0) -> bool:
-    """Whether the process group empties within ``timeout_s`` (its last zombie reaped)."""
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        try:
-            os.killpg(group, 0)
-        except ProcessLookupError:
-            return True
-        time.sleep(0.1)
-    return False
+@pytest.mark.slow
+def test_sigterm_to_the_command_alone_stops_its_viewer(tmp_path: Path) -> None:
+    """``kill PID`` (a service manager's stop): the viewer, in its own group, goes too."""
+    recording = _record(tmp_path)
+    view, _ = _serve(recording)
+    try:
+        os.kill(view.pid, signal.SIGTERM)  # the command only, not its process group
+        assert view.wait(timeout=30) == 143
+    finally:
+        _stop(view)
+    assert _gone(recording), f"the Rerun viewer outlived the command: {_serving(recording)}"
 
 
 def _share(png: bytes) -> tuple[float, float]:

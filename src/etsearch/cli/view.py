@@ -8,6 +8,7 @@ both of its ports to a laptop when the recording is on a server. Ctrl-C stops th
 
 from __future__ import annotations
 
+import os
 import signal
 import socket
 import subprocess
@@ -107,21 +108,29 @@ def _wait_until_served(
 
 
 def _stop(viewer: subprocess.Popen[bytes]) -> None:
-    """End the viewer (it may have ended with the terminal's Ctrl-C already) and reap it."""
-    if viewer.poll() is None:
-        viewer.terminate()
+    """End the viewer's process group and reap it.
+
+    The viewer runs in a group of its own: ``python -m rerun_cli`` starts the ``rerun`` binary
+    as its child, and ending the wrapper alone would leave the binary serving.
+    """
+    for sig in (signal.SIGTERM, signal.SIGKILL):
         try:
-            viewer.wait(timeout=0.5)
+            os.killpg(viewer.pid, sig)
+        except ProcessLookupError:  # the whole group has gone already
+            break
+        try:
+            viewer.wait(timeout=0.5 if sig == signal.SIGTERM else 5.0)
+            break
         except subprocess.TimeoutExpired:
-            viewer.kill()
-            viewer.wait(timeout=5)
+            continue
 
 
 def _run_viewer(file: Path, bind: str, host: str, web_port: int, stream_port: int) -> None:
     """Start the viewer, print its address once it answers and wait; it stops with the command.
 
-    SIGTERM ends the command like Ctrl-C does, so the viewer is stopped either way; its log
-    goes to a temporary file (a pipe nobody reads would fill up and stall it).
+    The viewer runs in a process group of its own, which the command ends on its way out:
+    after Ctrl-C, and after SIGTERM, which ends the command like Ctrl-C does. Its log goes to a
+    temporary file (a pipe nobody reads would fill up and stall it).
     """
     previous = signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
     with tempfile.TemporaryFile() as log:
@@ -130,6 +139,7 @@ def _run_viewer(file: Path, bind: str, host: str, web_port: int, stream_port: in
             stdin=subprocess.DEVNULL,
             stdout=subprocess.DEVNULL,
             stderr=log,
+            start_new_session=True,  # one group to end: the wrapper and the rerun binary
         )
         try:
             _wait_until_served(viewer, log, host, web_port)
