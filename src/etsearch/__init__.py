@@ -40,6 +40,7 @@ from etsearch.errors import (
     SearchInterrupted,
     SensorError,
     UnreachableError,
+    ViewerError,
 )
 
 if TYPE_CHECKING:
@@ -180,6 +181,7 @@ __all__ = [
     "ToolArmEnvelope",
     "UnreachableError",
     "ViewCone",
+    "ViewerError",
     "__version__",
     "arm_xml",
     "build_nodes",

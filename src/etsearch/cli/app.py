@@ -48,6 +48,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "robots",
     "run",
     "compare",
+    "view",
     "oracle",
     "sweep",
     "vision",

@@ -16,7 +16,8 @@ from etsearch.cli._common import app
 def compare(
     runs: Annotated[
         list[Path],
-        typer.Argument(help="Two or more runs: result.json files or the folders holding them."),
+        # described in the docstring: Typer would show the argument's type as <list[Path]>
+        typer.Argument(metavar="RUN", hidden=True),
     ],
     as_json: Annotated[bool, typer.Option("--json", help="Print a JSON object.")] = False,
     plot: Annotated[
@@ -28,6 +29,8 @@ def compare(
     ),
 ) -> None:
     """Outcome, final N, regret, energy, moves, and when each run first measured its final node.
+
+    RUN: two or more runs, each a result.json file or the folder holding it (runs/latest too).
 
     --json prints {"runs": [...]}, one object per run with the same figures.
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, ClassVar, Literal
 
 from pydantic import ConfigDict, Field, field_validator
 
@@ -15,6 +15,7 @@ from etsearch.robot.arms import arm_spec
 from etsearch.robot.camera import ZED2_RESOLUTIONS
 from etsearch.robot.motors import MOTOR_PRESETS, PHYSICAL_RANGES, MotorParameters
 from etsearch.robot.space import SpaceSettings
+from etsearch.settings import describe_fields
 
 __all__ = [
     "EnergyBudget",
@@ -92,8 +93,13 @@ def check_arm_drives(
 _RATINGS = frozenset({"T_rated", "T_peak", "I_peak", "n_rated", "n_max", "V_bus"})
 
 
-def _motor_ranges(schema: dict[str, Any]) -> None:
-    """Put :data:`~etsearch.robot.motors.PHYSICAL_RANGES` on every number of the motor fields."""
+def _motor_ranges(schema: dict[str, Any], cls: type) -> None:
+    """The motor fields' descriptions, units and physical ranges in the JSON Schema.
+
+    The descriptions and units as for every section (:func:`~etsearch.settings.describe_fields`),
+    and :data:`~etsearch.robot.motors.PHYSICAL_RANGES` on every number of the motor fields.
+    """
+    describe_fields(schema, cls)
 
     def bound(node: Any, low: float, high: float | None) -> None:
         if isinstance(node, dict):
@@ -137,6 +143,8 @@ class MotorsConfig(Section):
     """
 
     model_config = ConfigDict(json_schema_extra=_motor_ranges)
+    #: The fields' descriptions and units come from MotorParameters' docstring.
+    field_docs_from: ClassVar[tuple[type, ...]] = (MotorParameters,)
 
     preset: MotorPreset = MotorPreset.IRB4600
     R: JointValues | None = None

@@ -130,7 +130,7 @@ class Scenario(Section):
     Attributes:
         name: Short identifier, used in output names.
         description: Free text.
-        seed: Seed of every random draw of a run, >= 0.
+        seed: Seed of every random draw of a run [-], >= 0.
         backend: The world ``etsearch run`` uses: ``"analytic"`` (every move costs the energy
             model's joules and every measurement comes from the noise model; the fast
             surrogate for sweeps and benchmarks) or ``"mujoco"`` (the camera arm driven through
@@ -428,7 +428,9 @@ def load_scenario(path: str | Path, overrides: Sequence[str] = ()) -> Scenario:
     path = resolve_file(path, FileKind.SCENARIO)
     source = str(path)
     if not path.exists():
-        raise ScenarioError(f"{source}: scenario file not found{not_found_hint(FileKind.SCENARIO)}")
+        raise ScenarioError(
+            f"{source}: scenario file not found{not_found_hint(FileKind.SCENARIO, source)}"
+        )
     data = read_yaml_file(path, "scenario")
     if data is None:
         raise ScenarioError(f"{source}: the file is empty")
