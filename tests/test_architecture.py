@@ -41,6 +41,7 @@ ALLOWED: dict[str, frozenset[str]] = {
     "search": _BASE | {"robot", "dynamics", "vision", "config"},
     "sim": _BASE | {"robot", "dynamics", "vision", "config", "search"},
     "experiments": _BASE | {"robot", "dynamics", "vision", "config", "search", "sim"},
+    "env": _BASE | {"robot", "dynamics", "vision", "config", "search", "sim"},
     "viz": _BASE | {"robot", "dynamics", "vision", "config", "search", "sim", "experiments"},
     "bench": _BASE
     | {"robot", "dynamics", "vision", "config", "search", "sim", "experiments", "viz"},

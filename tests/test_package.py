@@ -175,6 +175,20 @@ def test_import_and_help_do_not_load_the_heavy_libraries() -> None:
         _ = etsearch.nope  # type: ignore[attr-defined]
 
 
+def test_import_does_not_load_gymnasium() -> None:
+    """The Gymnasium environment is an extra: ``import etsearch`` (and the CLI's start) leaves
+    gymnasium unloaded; ``import etsearch.env`` loads it."""
+    code = (
+        "import sys, etsearch, etsearch.cli.app;"
+        "print('gymnasium' in sys.modules);"
+        "import etsearch.env;"
+        "print('gymnasium' in sys.modules)"
+    )
+    out = _python(code, dict(os.environ))
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["False", "True"]
+
+
 def test_wheel_ships_the_license_and_the_metadata(wheel: Path) -> None:
     archive = zipfile.ZipFile(wheel)
     names = archive.namelist()

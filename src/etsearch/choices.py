@@ -34,9 +34,11 @@ __all__ = [
     "NRule",
     "NoiseSource",
     "Objective",
+    "OffMaskAction",
     "PolicyName",
     "Reference",
     "ReturnReserve",
+    "RewardName",
     "RobotModel",
     "SpatialNoise",
     "SpeedLimit",
@@ -54,6 +56,24 @@ class PolicyName(StrEnum):
     GP_EI = "gp_ei"
     SAFE_BO = "safe_bo"
     PAPER_ADAPTIVE = "paper_adaptive"
+
+
+class RewardName(StrEnum):
+    """Rewards of the Gymnasium environment (``CameraSearchEnv(reward=...)``)."""
+
+    BEST_REDUCTION = "best_reduction"
+    """Per step, how much the best measured N fell (the default): a dense signal."""
+    FINAL_REGRET = "final_regret"
+    """0 at every step but the last, minus the run's final regret (true N above the minimum)."""
+
+
+class OffMaskAction(StrEnum):
+    """What the Gymnasium environment does with a move its action mask forbids."""
+
+    RAISE = "raise"
+    """Refuse it with an :class:`~etsearch.errors.ArgumentError` (the default)."""
+    END = "end"
+    """End the episode there, as if the agent had chosen to stop."""
 
 
 class EstimatorName(StrEnum):

@@ -355,25 +355,32 @@ class _Run:
     def search(self) -> StopReason:
         """Let the policy decide move after move; the reason the search stopped."""
         for _ in range(self.scenario.policy.max_iterations):
-            if self.energy < 0.0:
-                return StopReason.BUDGET_OVERRUN
-            t0 = time.perf_counter()
-            decision = self.policy.decide(self.current, self.spendable())
-            worth = decision.next_node == self.current or self._worth_going_on()
-            if self.decision_timer is not None:
-                self.decision_timer(time.perf_counter() - t0)
-            if not worth:
-                return StopReason.NOT_WORTH_ENERGY
-            if decision.next_node == self.current:
-                if decision.n_explorable <= 1:
-                    return StopReason.NO_AFFORDABLE_MOVE
-                return StopReason.CONVERGED
-            nxt = decision.next_node
-            explored = list(self.policy.explored)
-            self.distances.append(_nearest_distance(self.setup.positions, explored, nxt))
-            self.iterations += 1
-            self._move(nxt, "search", self.iterations, decision)
+            stop = self.step()
+            if stop is not None:
+                return stop
         return StopReason.MAX_ITERATIONS
+
+    def step(self) -> StopReason | None:
+        """One decision of the policy and its move; the reason to stop instead, or None."""
+        if self.energy < 0.0:
+            return StopReason.BUDGET_OVERRUN
+        t0 = time.perf_counter()
+        decision = self.policy.decide(self.current, self.spendable())
+        worth = decision.next_node == self.current or self._worth_going_on()
+        if self.decision_timer is not None:
+            self.decision_timer(time.perf_counter() - t0)
+        if not worth:
+            return StopReason.NOT_WORTH_ENERGY
+        if decision.next_node == self.current:
+            if decision.n_explorable <= 1:
+                return StopReason.NO_AFFORDABLE_MOVE
+            return StopReason.CONVERGED
+        nxt = decision.next_node
+        explored = list(self.policy.explored)
+        self.distances.append(_nearest_distance(self.setup.positions, explored, nxt))
+        self.iterations += 1
+        self._move(nxt, "search", self.iterations, decision)
+        return None
 
     def _worth_going_on(self) -> bool:
         """The stop rule: whether some move is expected to save frames worth its detour."""
