@@ -29,6 +29,7 @@ BASE: dict[str, frozenset[str]] = {
     "cachefile": frozenset({"errors", "files"}),
     "stages": frozenset(),
     "threads": frozenset({"errors"}),
+    "plugins": frozenset({"errors", "choices"}),
 }
 _BASE = frozenset(BASE)
 

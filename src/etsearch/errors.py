@@ -28,6 +28,7 @@ __all__ = [
     "LensError",
     "ModelError",
     "PlotInputError",
+    "PolicyError",
     "RecordingError",
     "RenderError",
     "ScenarioError",
@@ -130,6 +131,16 @@ class ArgumentError(EtsearchError, ValueError):
     For values that come from a command line or a caller rather than from a scenario file (those
     are a :class:`ScenarioError`); the message names the argument, the bad value and what is
     allowed.
+    """
+
+
+class PolicyError(ArgumentError):
+    """A policy cannot be found, loaded or built, or it broke the loop's rules.
+
+    An unknown ``policy.name`` (the message lists the built-in and installed ones), a
+    ``module:attribute`` that does not import, an object that is no policy, or a decision
+    outside the explorable set (a move the budget or the return rule forbids). An
+    :class:`ArgumentError`, so that callers that caught an unknown name as one still do.
     """
 
 

@@ -65,7 +65,7 @@ class SearchBench:
     run_iterations: int
     run_stop_reason: StopReason
     scenario: str
-    policy: PolicyName
+    policy: PolicyName | str
 
     def to_dict(self) -> dict[str, Any]:
         """The figures as plain JSON, in the order above."""

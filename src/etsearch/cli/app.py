@@ -52,6 +52,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "bench",
     "cache",
     "scenarios",
+    "policies",
     "schema",
 )
 for _name in COMMAND_MODULES:

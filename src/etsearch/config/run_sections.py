@@ -4,13 +4,18 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import Field, field_validator
+from pydantic import AfterValidator, Field, field_validator
 
 from etsearch.choices import Evaluation, LightRig, PolicyName, ReturnReserve
 from etsearch.config.section import Point, Section
+from etsearch.plugins import check_policy_name
 
 __all__ = ["MismatchConfig", "PolicyConfig", "SceneConfig", "SimulationConfig", "StartConfig"]
 
+
+#: A policy's name: built in (:class:`PolicyName`), an installed entry point of the group
+#: ``etsearch.policies``, or ``module:attribute`` (:mod:`etsearch.plugins`).
+PolicyRef = Annotated[PolicyName | str, AfterValidator(check_policy_name)]
 
 #: An energy per frame in [J]: > 0, ``.inf`` allowed (the stop rule off).
 FrameValue = Annotated[float, Field(gt=0.0, allow_inf_nan=True)]
@@ -36,7 +41,9 @@ class PolicyConfig(Section):
             K_sd re-chosen from the measurements, :mod:`etsearch.search.adaptive`) or a
             baseline: ``"greedy"`` (the paper's with K_sd = 0), ``"random"``,
             ``"brute_force"``, ``"gp_ei"``, ``"safe_bo"`` (see
-            :mod:`etsearch.search.baselines`).
+            :mod:`etsearch.search.baselines`); or a policy of one's own: the name of an
+            installed entry point of the group ``etsearch.policies``, or
+            ``"module:attribute"`` (:mod:`etsearch.plugins`, docs/extending.md).
         k_est: Exponent K_est of the inverse-distance weights, eq. (4); > 0.
         k_sd: Spread K_sd of the distance-driven uncertainty, eq. (16), in [1/m]; >= 0.
         evaluation: ``"expected"`` (closed form of eq. 19, erratum 9, ranked by its log
@@ -62,7 +69,7 @@ class PolicyConfig(Section):
             keeps the first measurement, the rule the paper's tables here were measured with.
     """
 
-    name: PolicyName = PolicyName.PAPER
+    name: PolicyRef = PolicyName.PAPER
     k_est: Annotated[float, Field(gt=0.0)] = 5.0
     k_sd: Annotated[float, Field(ge=0.0)] = 50.0
     evaluation: Evaluation = Evaluation.EXPECTED

@@ -3,8 +3,8 @@
 Importing this package registers ``etsearch/CameraSearch-v0``, so that
 ``gymnasium.make("etsearch/CameraSearch-v0", scenario="paper_fig22")`` builds one (without the
 import, ``gymnasium.make("etsearch.env:etsearch/CameraSearch-v0", ...)`` imports it first). It
-may import ``sim`` and everything below it; nothing in etsearch imports it but the public
-re-exports' lazy names, so ``import etsearch`` never loads gymnasium.
+may import ``sim`` and everything below it; nothing else in etsearch imports it, so
+``import etsearch`` never loads gymnasium.
 """
 
 from __future__ import annotations

@@ -34,10 +34,11 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from etsearch.choices import Executor
 from etsearch.config.bundled import FileKind, not_found_hint, resolve_file
 from etsearch.config.scenario import Scenario, load_scenario, read_yaml_file
-from etsearch.errors import ArgumentError, ScenarioError
+from etsearch.errors import ArgumentError, PolicyError, ScenarioError
 from etsearch.experiments.intervals import mean_interval, wilson_interval
 from etsearch.experiments.policy_tables import policies_summary, policies_table_markdown
 from etsearch.files import check_name
+from etsearch.plugins import check_policy_name
 from etsearch.search.baselines import POLICY_NAMES
 
 __all__ = [
@@ -112,11 +113,11 @@ def load_suite(path: str | Path) -> tuple[SuiteConfig, list[tuple[str, Path, dic
         err = exc.errors(include_url=False)[0]
         where = ".".join(str(p) for p in err["loc"]) or "(top level)"
         raise ScenarioError(f"{path}: {where}: {err['msg']} (got {err.get('input')!r})") from exc
-    bad = [p for p in cfg.policies if p not in POLICY_NAMES]
-    if bad:
-        raise ScenarioError(
-            f"{path}: unknown policy {bad[0]!r}; choose from {', '.join(POLICY_NAMES)}"
-        )
+    for policy in cfg.policies:
+        try:
+            check_policy_name(policy)
+        except PolicyError as exc:
+            raise ScenarioError(f"{path}: policies: {exc}") from exc
     if not cfg.name:
         cfg = cfg.model_copy(update={"name": path.stem})
     try:

@@ -363,11 +363,13 @@ def make_policy(
     estimator_noise: float = 0.0,
     frame_energy_J: FloatArray | None = None,
 ) -> BasePolicy:
-    """The policy called ``name`` (a key of :data:`POLICIES`).
+    """The policy called ``name``: a key of :data:`POLICIES`, or one from outside the package.
 
     Args:
         name: The policy's name (a plain string is checked here, the one place a caller's
-            name is turned into a :class:`~etsearch.choices.PolicyName`).
+            name is turned into a :class:`~etsearch.choices.PolicyName`); any other name is
+            an installed entry point of ``etsearch.policies`` or a ``module:attribute``
+            (:mod:`etsearch.search.external`, built from the inputs every policy shares).
         positions: Node positions, shape (n, 3), in [m].
         rows: Energy rows over the same nodes, in [J].
         e_threshold: E_T, in [J].
@@ -381,7 +383,7 @@ def make_policy(
             (:attr:`BasePolicy.frame_energy_J`); None where frames cost nothing.
 
     Raises:
-        ArgumentError: Unknown name.
+        PolicyError: Unknown name, or a policy from outside that cannot be built.
     """
     common: dict[str, Any] = {
         "positions": positions,
@@ -395,7 +397,7 @@ def make_policy(
     try:
         key = PolicyName(name)
     except ValueError:
-        raise ArgumentError(
-            f"unknown policy {name!r}; choose one of {', '.join(POLICY_NAMES)}"
-        ) from None
+        from etsearch.search.external import build_external_policy
+
+        return build_external_policy(name, common)  # an entry point or module:attribute
     return POLICIES[key](common, k_est, k_sd, evaluation)
