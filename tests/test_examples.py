@@ -4,10 +4,8 @@ random masked agent and the short training loop on the Gymnasium environment."""
 from __future__ import annotations
 
 import json
-import os
 import re
 import runpy
-import subprocess
 import sys
 from pathlib import Path
 
@@ -18,38 +16,41 @@ EXAMPLES = REPO / "examples"
 SMALL = "space.grid_resolution=0.08"
 
 
-def _etsearch(*args: str, cache: Path) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "etsearch", *args],
-        capture_output=True,
-        text=True,
-        cwd=EXAMPLES,  # the example policy is found from the working folder
-        env={**os.environ, "ETSEARCH_CACHE": str(cache)},
-        timeout=300,
-        check=False,
-    )
+def _etsearch(monkeypatch: pytest.MonkeyPatch, cache: Path, *args: str) -> int:
+    """``etsearch ARGS`` in this process, from examples/ (where the example policy is found)."""
+    from etsearch.cli.app import main
+
+    monkeypatch.chdir(EXAMPLES)
+    monkeypatch.setenv("ETSEARCH_CACHE", str(cache))
+    with pytest.raises(SystemExit) as exit_:
+        main(list(args))
+    return int(exit_.value.code or 0)
 
 
-def test_the_example_policy_through_run(tmp_path: Path) -> None:
+def test_the_example_policy_through_run(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     out = tmp_path / "run"
     name = "cheapest_policy:CheapestFirst"
-    proc = _etsearch(
+    code = _etsearch(
+        monkeypatch, tmp_path / "cache",
         "run", "paper_fig22", "--set", f"policy.name={name}", "--set", SMALL,
-        "--out", str(out), "--no-plot", cache=tmp_path / "cache",
+        "--out", str(out), "--no-plot",
     )  # fmt: skip
-    assert proc.returncode == 0, proc.stderr
+    assert code == 0
     result = json.loads((out / "result.json").read_text())
     assert result["parameters"]["policy"] == name
     assert result["energy_used_J"] <= result["energy_budget_J"]
 
 
-def test_the_example_policy_through_bench_policies(tmp_path: Path) -> None:
+def test_the_example_policy_through_bench_policies(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     out = tmp_path / "bench"
-    proc = _etsearch(
+    code = _etsearch(
+        monkeypatch, tmp_path / "cache",
         "bench", "policies", "suite.yaml", "--seeds", "2", "--workers", "1",
-        "--out", str(out), "--json", cache=tmp_path / "cache",
+        "--out", str(out), "--json",
     )  # fmt: skip
-    assert proc.returncode == 0, proc.stderr
+    assert code == 0
     bench = json.loads((out / "policies.json").read_text())
     assert bench["policies"] == ["paper", "random", "cheapest_policy:CheapestFirst"]
     rows = {r["policy"]: r for r in bench["rows"]}
