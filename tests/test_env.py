@@ -116,6 +116,38 @@ def test_the_mask_keeps_the_budget_and_the_way_home(env: CameraSearchEnv) -> Non
     assert episodes >= 3
 
 
+def test_the_mask_keeps_the_papers_reserve_below_the_threshold() -> None:
+    """Under ``return_reserve: below_threshold``, 300 random steps: at or below E_T every allowed
+    move keeps the way back to the best explored feasible node (eq. 12)."""
+    paper_rule = load_scenario("paper_fig22", [*COARSE, "policy.return_reserve=below_threshold"])
+    env = CameraSearchEnv(paper_rule)
+    rng = np.random.default_rng(11)
+    steps, low_steps, seed = 0, 0, 0
+    while steps < 300:
+        _, info = env.reset(seed=seed)
+        seed += 1
+        done = False
+        while not done:
+            run = env._run
+            assert run is not None
+            spendable = run._run.spendable()
+            rows = run.policy.rows
+            row = rows.row(run.current)
+            moves = np.flatnonzero(info["action_mask"])
+            assert np.all(row[moves] <= spendable * (1 + 1e-9) + 1e-9)  # eq. (8)
+            if spendable <= paper_rule.energy.e_threshold:
+                low_steps += 1
+                feasible = [i for i in run.policy.explored if row[i] <= spendable]
+                exp_min = min(feasible, key=lambda i: (run.policy.explored[i], i))
+                back = rows.column(exp_min)
+                assert np.all(row[moves] + back[moves] <= spendable * (1 + 1e-9) + 1e-6)
+            action = _random_action(rng, info["action_mask"], run.current, 0.01)
+            _, _, terminated, truncated, info = env.step(action)
+            steps += 1
+            done = terminated or truncated
+    assert low_steps > 20
+
+
 def test_an_off_mask_action_is_refused_or_ends_the_episode(scenario: Scenario) -> None:
     tight = load_scenario("paper_fig22", [*COARSE, "energy.e_bound=1500"])
     env = CameraSearchEnv(tight)
