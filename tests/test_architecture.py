@@ -31,6 +31,7 @@ BASE: dict[str, frozenset[str]] = {
     "threads": frozenset({"errors"}),
     "folder_lock": frozenset({"errors"}),
     "limits": frozenset({"errors"}),
+    "plugins": frozenset({"errors", "choices"}),
 }
 _BASE = frozenset(BASE)
 
@@ -43,6 +44,7 @@ ALLOWED: dict[str, frozenset[str]] = {
     "search": _BASE | {"robot", "dynamics", "vision", "config"},
     "sim": _BASE | {"robot", "dynamics", "vision", "config", "search"},
     "experiments": _BASE | {"robot", "dynamics", "vision", "config", "search", "sim"},
+    "env": _BASE | {"robot", "dynamics", "vision", "config", "search", "sim"},
     "viz": _BASE | {"robot", "dynamics", "vision", "config", "search", "sim", "experiments"},
     "bench": _BASE
     | {"robot", "dynamics", "vision", "config", "search", "sim", "experiments", "viz"},

@@ -56,6 +56,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "bench",
     "cache",
     "scenarios",
+    "policies",
     "schema",
 )
 for _name in COMMAND_MODULES:
