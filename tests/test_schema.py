@@ -163,3 +163,28 @@ def test_field_docs_read_the_attributes_and_units() -> None:
     }
     assert [unit_of(docs[k]) for k in "ac"] == ["m", "1"]
     assert unit_of("a fraction, in [0, 1]") is None
+
+
+#: The JSON Schema keywords that bound a value (a range, or the list of the values allowed).
+_BOUNDS = ('"minimum"', '"maximum"', '"exclusiveMinimum"', '"exclusiveMaximum"', '"enum"')
+
+
+def unbounded(schema: dict[str, Any]) -> list[str]:
+    """``Model.field`` of each property with a unit whose schema bounds none of its numbers."""
+    models = [(str(schema.get("title", "")), schema), *schema.get("$defs", {}).items()]
+    return [
+        f"{name}.{field}"
+        for name, model in models
+        for field, prop in model.get("properties", {}).items()
+        if prop.get(UNIT_KEY) and not any(key in json.dumps(prop) for key in _BOUNDS)
+    ]
+
+
+def test_every_field_with_a_unit_has_a_range_in_the_schema() -> None:
+    schema = scenario_json_schema()
+    assert unbounded(schema) == []
+    mismatch = schema["$defs"]["MismatchConfig"]["properties"]["J_m_scale"]
+    assert {"exclusiveMinimum": 0.0, "maximum": 10.0, "type": "number"} in mismatch["anyOf"]
+    # a field with a unit and no bound is found
+    bare = {"$defs": {"M": {"properties": {"t": {"type": "number", UNIT_KEY: "s"}}}}}
+    assert unbounded(bare) == ["M.t"]

@@ -42,7 +42,10 @@ class RobotConfig(Section):
 
     model: Annotated[RobotModel, Field(strict=False)] = RobotModel.IRB4600
     camera: Literal["zed2"] = "zed2"
-    resolution: tuple[int, int] = (1920, 1080)
+    resolution: Annotated[
+        tuple[int, int],
+        Field(json_schema_extra={"enum": [list(mode) for mode in ZED2_RESOLUTIONS]}),
+    ] = (1920, 1080)
 
     @field_validator("resolution")
     @classmethod

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -118,6 +118,15 @@ class PolicyConfig(Section):
 MAX_MISMATCH_FACTOR = 10.0
 
 
+def _factor_bounds(schema: dict[str, Any]) -> None:
+    """Every number of a factor field's JSON Schema in (0, :data:`MAX_MISMATCH_FACTOR`]."""
+    for option in schema.get("anyOf", [schema]):
+        node = option.get("items", option)
+        if node.get("type") == "number":
+            node["exclusiveMinimum"] = 0.0
+            node["maximum"] = MAX_MISMATCH_FACTOR
+
+
 class MismatchConfig(Section):
     """Differences between the simulated arm (the plant) and the nominal model.
 
@@ -143,7 +152,9 @@ class MismatchConfig(Section):
     friction_scale: Annotated[float, Field(gt=0.0, le=100.0)] = 1.0
     K_m_scale: Annotated[float, Field(gt=0.0, le=10.0)] = 1.0
     R_scale: Annotated[float, Field(gt=0.0, le=10.0)] = 1.0
-    J_m_scale: float | tuple[float, ...] = 1.0
+    J_m_scale: Annotated[
+        float | tuple[float, ...], Field(json_schema_extra=_factor_bounds)
+    ] = 1.0
     link_mass_scale: Annotated[float, Field(gt=0.0, le=10.0)] = 1.0
 
     @field_validator("J_m_scale")
