@@ -152,9 +152,7 @@ class MismatchConfig(Section):
     friction_scale: Annotated[float, Field(gt=0.0, le=100.0)] = 1.0
     K_m_scale: Annotated[float, Field(gt=0.0, le=10.0)] = 1.0
     R_scale: Annotated[float, Field(gt=0.0, le=10.0)] = 1.0
-    J_m_scale: Annotated[
-        float | tuple[float, ...], Field(json_schema_extra=_factor_bounds)
-    ] = 1.0
+    J_m_scale: Annotated[float | tuple[float, ...], Field(json_schema_extra=_factor_bounds)] = 1.0
     link_mass_scale: Annotated[float, Field(gt=0.0, le=10.0)] = 1.0
 
     @field_validator("J_m_scale")
