@@ -355,8 +355,14 @@ def test_ctrl_c_during_a_run_exits_130_within_a_second(tmp_path: Path) -> None:
     took, err = _interrupt(proc, 6.0)
     assert proc.returncode == 130, err
     assert took < 1.0
-    assert err.strip().splitlines() == ["etsearch: interrupted"]
-    assert not (tmp_path / "out" / "result.json").exists()
+    lines = err.strip().splitlines()
+    result = tmp_path / "out" / "result.json"
+    if result.exists():  # stopped after the start node was measured: the path so far is kept
+        assert json.loads(result.read_text())["stop_reason"] == "interrupted"
+        assert len(lines) == 1 and lines[0].startswith("etsearch: interrupted; the path so far")
+        assert lines[0].endswith(f"--resume {tmp_path / 'out'}"), err
+    else:  # stopped while the energy rows were computed: nothing to keep
+        assert lines == ["etsearch: interrupted"]
 
 
 @pytest.mark.slow
