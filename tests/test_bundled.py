@@ -105,6 +105,14 @@ def test_a_sweep_typo_gets_a_did_you_mean_and_a_far_name_none(
     assert "did you mean" not in str(far.value)
 
 
+def test_a_suite_typo_gets_a_did_you_mean(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from etsearch.experiments.policy_benchmark import load_suite
+
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(ScenarioError, match="did you mean 'policy_suite_tight'"):
+        load_suite("policy_suite_tigth")
+
+
 def test_scenarios_command_lists_them(tmp_path: Path) -> None:
     out = subprocess.run(
         [sys.executable, "-m", "etsearch", "scenarios", "--json"],

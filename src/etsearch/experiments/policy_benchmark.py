@@ -105,7 +105,7 @@ def load_suite(path: str | Path) -> tuple[SuiteConfig, list[tuple[str, Path, dic
     """
     path = resolve_file(path, FileKind.SUITE)
     if not path.exists():
-        raise ScenarioError(f"{path}: suite file not found{not_found_hint(FileKind.SUITE)}")
+        raise ScenarioError(f"{path}: suite file not found{not_found_hint(FileKind.SUITE, path)}")
     data = read_yaml_file(path, "suite")
     try:
         cfg = SuiteConfig.model_validate_json(json.dumps(data, default=str))
