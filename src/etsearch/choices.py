@@ -15,6 +15,7 @@ from enum import StrEnum
 __all__ = [
     "Accounting",
     "Backend",
+    "CameraRoll",
     "Chain",
     "Channel",
     "ConfigurationRule",
@@ -44,6 +45,13 @@ __all__ = [
     "SpeedLimit",
     "StopReason",
 ]
+
+
+class CameraRoll(StrEnum):
+    """How a tilted camera turns about its optical axis (``space.roll``, robot.orientations)."""
+
+    MARKER_PLANE = "marker_plane"
+    LEVEL_BASELINE = "level_baseline"
 
 
 class PolicyName(StrEnum):

@@ -27,12 +27,21 @@ def _space_report(scenario: Scenario) -> dict[str, Any]:
     The IRB 4600's report ends with ``configuration`` (``space.configuration``) and
     ``flipped_nodes``: realistic nodes whose chosen configuration has the wrist turned over
     although an unturned solution exists (0 under ``continuous``).
+
+    ``nodes_ideal`` and ``nodes_realistic`` count positions (a position is realistic where one
+    of its poses is); ``poses_realistic`` counts the nodes a search moves over (the realistic
+    positions without poses) and ``poses_per_orientation`` each orientation's.
     """
     figures = scenario.cell().space_figures()
     nodes = scenario.nodes()
     report = dict(figures.headline)
-    report["nodes_ideal"] = nodes.nodes_ideal
-    report["nodes_realistic"] = nodes.nodes_realistic
+    report["nodes_ideal"] = nodes.positions_ideal()
+    report["nodes_realistic"] = nodes.positions_realistic()
+    report["poses_realistic"] = nodes.nodes_realistic
+    report["poses_per_orientation"] = nodes.poses_per_orientation()
+    if nodes.has_poses:
+        report["angle_weight_m_per_rad"] = nodes.angle_weight_m
+    report["marker_margin_px"] = float(scenario.space.marker_margin_px)
     report["grid_resolution"] = nodes.resolution
     report["scenario"] = scenario.name
     for key, value in figures.details.items():
@@ -41,7 +50,12 @@ def _space_report(scenario: Scenario) -> dict[str, Any]:
         from etsearch.robot.space import flipped_nodes
 
         q = scenario.cell().configurations(nodes)
-        flipped = flipped_nodes(nodes.realistic_positions, q, camera=scenario.camera())
+        flipped = flipped_nodes(
+            nodes.realistic_positions,
+            q,
+            camera=scenario.camera(),
+            rotations=nodes.realistic_rotations,
+        )
         report["configuration"] = str(scenario.space.configuration)
         report["flipped_nodes"] = int(flipped.sum())
     return report
@@ -84,6 +98,10 @@ def _space_table(report: dict[str, Any]) -> Table:
         beside = report["table_a1"].get(key)
         table.add_row(key, text, f"{beside:.4f} m" if beside is not None else "")
     table.add_row("grid_resolution", f"{report['grid_resolution']} m", "")
+    if len(report["poses_per_orientation"]) > 1:
+        table.add_row("poses_realistic", str(report["poses_realistic"]), "")
+        for name, count in report["poses_per_orientation"].items():
+            table.add_row(f"  {name}", str(count), "")
     if "flipped_nodes" in report:
         label = f"flipped_nodes ({report['configuration']})"
         table.add_row(label, str(report["flipped_nodes"]), "")

@@ -81,6 +81,16 @@ class LensConfig(Section):
     a4: Annotated[float, Field(ge=-10.0, le=10.0)] = 0.0
     interpolation: Annotated[Interpolation, Field(strict=False)] = Interpolation.LANCZOS4
 
+    def fall_off(self) -> Vignetting:
+        """The vignetting these settings describe (the same for both eyes)."""
+        model = VignettingModel(self.vignetting)
+        return Vignetting(
+            model,
+            self.a2 if model == VignettingModel.POLYNOMIAL else 0.0,
+            self.a4 if model == VignettingModel.POLYNOMIAL else 0.0,
+            self.vignetting_strength if model == VignettingModel.COS4 else 1.0,
+        )
+
     def lens(self, rig: StereoRig, eye: str, scale: float = 1.0) -> Lens:
         """One eye's lens on ``rig``'s frame at ``scale`` of its resolution.
 
@@ -88,13 +98,7 @@ class LensConfig(Section):
         """
         d = self.left if Eye(eye) == Eye.LEFT else self.right
         distortion = Distortion(d.k1, d.k2, d.p1, d.p2, d.k3)
-        model = VignettingModel(self.vignetting)
-        vignetting = Vignetting(
-            model,
-            self.a2 if model == VignettingModel.POLYNOMIAL else 0.0,
-            self.a4 if model == VignettingModel.POLYNOMIAL else 0.0,
-            self.vignetting_strength if model == VignettingModel.COS4 else 1.0,
-        )
+        vignetting = self.fall_off()
         w = max(round(rig.width * scale), 1)
         h = max(round(rig.height * scale), 1)
         intrinsics = Intrinsics(

@@ -10,6 +10,7 @@ from etsearch.choices import Channel, EstimatorName, MeasuredEye, NoiseSource, N
 from etsearch.config.noise_fields import FieldConfig, GaussiansField
 from etsearch.config.section import Section
 from etsearch.vision.sensor import Interferer, Sensor, SensorParameters
+from etsearch.vision.view_terms import DEFAULT_DEPTH_EXPONENT
 
 __all__ = ["ESTIMATOR_SCALES", "InterfererConfig", "NoiseConfig", "SensorConfig"]
 
@@ -143,6 +144,11 @@ class NoiseConfig(Section):
             node (MuJoCo backend): its N still informs the search's estimates, but the home
             node (the best measured node, where a run ends) is chosen among the others. True
             by default; false gives the paper's rule, where any measured node may be final.
+        view_depth_exponent: k of the analytic world's depth term over poses, (z / z_down)^k
+            with z the marker's depth along the optical axis (:mod:`etsearch.vision.view_terms`),
+            [-]; ``None`` takes 2 (the stereo depth error's z²) under ``objective: precision``
+            and 0 under ``sigma`` (an image's noise does not depend on the marker's depth). The
+            MuJoCo world renders each pose instead.
     """
 
     source: NoiseSource = NoiseSource.FIELD
@@ -167,6 +173,13 @@ class NoiseConfig(Section):
     unobservable_N: Annotated[float, Field(ge=1.0)] = 1.0e4
     reject_unobservable: bool = False
     final_needs_marker: bool = True
+    view_depth_exponent: Annotated[float, Field(ge=0.0, le=4.0)] | None = None
+
+    def depth_exponent(self) -> float:
+        """``view_depth_exponent``, or its default for the objective."""
+        if self.view_depth_exponent is not None:
+            return float(self.view_depth_exponent)
+        return DEFAULT_DEPTH_EXPONENT if self.objective == Objective.PRECISION else 0.0
 
     @field_validator("estimator_scale")
     @classmethod

@@ -203,6 +203,10 @@ class Scenario(Section):
         """The stereo camera at the scenario's resolution."""
         return StereoCamera(resolution=self.robot.resolution)
 
+    def marker_position(self) -> FloatArray:
+        """The marker M = (L_M, 0, 0) in the visual-system frame, in [m]."""
+        return np.array([float(self.space.L_M), 0.0, 0.0])
+
     def space_parameters(self) -> SpaceParameters:
         """Inputs of section 5 for :func:`etsearch.robot.space.compute_geometry`."""
         return SpaceParameters(**dict(self.space), camera=self.camera())

@@ -181,19 +181,45 @@ class ClosedFormCell:
         """Section 5's geometry."""
         return self.geometry()
 
+    def marker(self) -> FloatArray:
+        """The marker's position M = (L_M, 0, 0), in [m]."""
+        return np.array([self.geometry().L_M, 0.0, 0.0])
+
     def nodes(self) -> NodeGrid:
-        """The lattice at ``space.grid_resolution`` in the ideal space, with the IK reduction."""
+        """The lattice at ``space.grid_resolution`` in the ideal space, with the IK reduction.
+
+        With ``space.orientations`` beyond ``down``, the poses of
+        :func:`~etsearch.robot.poses.pose_grid`; with a ``space.marker_margin_px`` above 0,
+        the frame check as well.
+        """
+        from etsearch.robot.poses import frame_checked, pose_grid
+
         geometry = self.geometry()
+        params = self.parameters
         try:
-            return build_nodes(
-                geometry, self.parameters.grid_resolution, camera=self.parameters.camera
-            )
+            grid = build_nodes(geometry, params.grid_resolution, camera=params.camera)
         except ScenarioError as exc:
             raise in_section("space", exc) from exc
+        if params.has_poses:
+            return pose_grid(grid, params, self.marker(), params.camera)
+        if params.frame_check:
+            return frame_checked(grid, params, self.marker(), params.camera)
+        return grid
 
     def configurations(self, nodes: NodeGrid) -> FloatArray:
-        """The deterministic closed-form choice (:meth:`looking_down` of the realistic nodes)."""
-        return self.looking_down(nodes.realistic_positions)
+        """The deterministic closed-form choice (:meth:`looking_down` of the realistic nodes).
+
+        A pose grid's nodes take their own rotations, and "nearest" is the pose distance.
+        """
+        if not nodes.has_poses:
+            return self.looking_down(nodes.realistic_positions)
+        return camera_configurations(
+            nodes.realistic_positions,
+            camera=self.parameters.camera,
+            rule=self.parameters.configuration,
+            rotations=nodes.realistic_rotations,
+            coordinates=nodes.coordinates(),
+        )
 
     def looking_down(self, points: ArrayLike) -> FloatArray:
         """:func:`~etsearch.robot.space.camera_configurations` of the points, shape (n, 6)."""

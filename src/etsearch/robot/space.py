@@ -28,13 +28,20 @@ from typing import Annotated, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from pydantic import ConfigDict, Field, InstanceOf
+from pydantic import ConfigDict, Field, InstanceOf, field_validator
 
-from etsearch.choices import Chain, ConfigurationRule
+from etsearch.choices import CameraRoll, Chain, ConfigurationRule
 from etsearch.errors import ScenarioError
 from etsearch.robot.camera import StereoCamera
 from etsearch.robot.configurations import choose_configurations, wrist_flipped
 from etsearch.robot.kinematics import IRB4600, ik_batch
+from etsearch.robot.node_grid import NodeGrid
+from etsearch.robot.orientations import (
+    DOWN,
+    MAX_TILT_DEG,
+    orientation_names,
+    parse_orientations,
+)
 from etsearch.settings import Settings
 
 __all__ = [
@@ -70,6 +77,17 @@ _PRINTED = {
 }
 
 
+#: The JSON Schema of one ``space.orientations`` item (the validator checks the same).
+_ORIENTATION_ITEMS: dict[str, Any] = {
+    "items": {
+        "anyOf": [
+            {"type": "string", "pattern": r"^(down|look_at|tilt_\d+(\.\d+)?)$"},
+            {"type": "number", "exclusiveMinimum": 0.0, "exclusiveMaximum": MAX_TILT_DEG},
+        ]
+    }
+}
+
+
 class SpaceSettings(Settings):
     """The settings of the camera operational space (section 5): a scenario's ``space`` section.
 
@@ -87,6 +105,19 @@ class SpaceSettings(Settings):
             ``"continuous"`` (the default) keeps the wrist in one family wherever a node has a
             solution in it; ``"paper"`` is the rule of the earlier releases, under which a
             flipped wrist spreads to neighbours (:mod:`etsearch.robot.configurations`).
+        orientations: The orientations a node may take (:mod:`etsearch.robot.orientations`):
+            ``down`` (the paper's, the default), ``look_at``, ``tilt_<deg>`` or a tilt in
+            [deg]. More than ``down`` makes every node a pose.
+        marker_margin_px: Smallest distance of the marker's image from the frame's edge in
+            both eyes, in [px] at ``robot.resolution``. The frame check applies to every pose
+            when any orientation other than ``down`` is listed or this is above 0; the paper's
+            grid (``down`` alone, 0) keeps section 5's view cone only.
+        roll: How a tilted camera turns about its optical axis: ``marker_plane`` (the baseline
+            in the vertical plane through the marker, image columns level) or
+            ``level_baseline`` (the baseline horizontal).
+        angle_weight: w of the pose distance d² = ‖ΔC‖² + w² ‖Δa‖², in [m/rad]; ``None``
+            takes the median distance from the realistic positions to the marker (turning by
+            Δθ moves the marker's image as far as a sideways step of w·Δθ).
     """
 
     chain: Annotated[Chain, Field(strict=False)] = Chain.PAPER
@@ -96,6 +127,32 @@ class SpaceSettings(Settings):
     marker_diameter: Annotated[float, Field(gt=0.0)] = 0.012
     min_marker_pixels: Annotated[float, Field(gt=0.0)] = 5.0
     configuration: Annotated[ConfigurationRule, Field(strict=False)] = ConfigurationRule.CONTINUOUS
+    orientations: Annotated[
+        tuple[str | float, ...], Field(min_length=1, json_schema_extra=_ORIENTATION_ITEMS)
+    ] = (DOWN,)
+    marker_margin_px: Annotated[float, Field(ge=0.0, le=1000.0)] = 0.0
+    roll: Annotated[CameraRoll, Field(strict=False)] = CameraRoll.MARKER_PLANE
+    angle_weight: Annotated[float, Field(gt=0.0, le=100.0)] | None = None
+
+    @field_validator("orientations", mode="after")
+    @classmethod
+    def _known_orientations(cls, value: tuple[str | float, ...]) -> tuple[str | float, ...]:
+        """Every orientation is known, none repeats, and the list is not empty."""
+        try:
+            parse_orientations(value)
+        except ScenarioError as exc:
+            raise ValueError(str(exc).removeprefix("space.")) from None
+        return value
+
+    @property
+    def has_poses(self) -> bool:
+        """Whether the nodes are poses: an orientation other than ``down`` is listed."""
+        return orientation_names(self.orientations) != (DOWN,)
+
+    @property
+    def frame_check(self) -> bool:
+        """Whether the marker must image inside the frame (poses, or a margin above 0)."""
+        return self.has_poses or self.marker_margin_px > 0.0
 
 
 class SpaceParameters(SpaceSettings):
@@ -385,57 +442,30 @@ def compute_geometry(params: SpaceParameters | None = None) -> SpaceGeometry:
 
 
 def camera_flange_pose(
-    optical_centres: ArrayLike, camera: StereoCamera | None = None
+    optical_centres: ArrayLike,
+    camera: StereoCamera | None = None,
+    rotations: ArrayLike | None = None,
 ) -> tuple[FloatArray, FloatArray]:
-    """Flange poses that put the optical centre at given points, camera facing down.
+    """Flange poses that put the optical centre at given points, camera facing down or as given.
 
     Args:
         optical_centres: Optical-centre positions C, shape (n, 3), in [m], visual-system frame.
         camera: The camera (for PC); the Zed 2 by default.
+        rotations: Flange rotations, shape (n, 3, 3) (a pose grid's); None: facing down.
 
     Returns:
-        ``(positions, rotations)``: flange points P = C + PC·Z̄_V, shape (n, 3), and the
-        rotation :data:`CAMERA_DOWN_ROTATION` repeated, shape (n, 3, 3).
+        ``(positions, rotations)``: flange points P = C − PC·a (a the optical axis, the
+        rotation's first column), shape (n, 3), and the rotations, shape (n, 3, 3)
+        (:data:`CAMERA_DOWN_ROTATION` repeated by default).
     """
     camera = camera or StereoCamera()
     c = np.atleast_2d(np.asarray(optical_centres, dtype=float))
-    p = c - camera.optical_centre * CAMERA_DOWN_ROTATION[:, 0]
-    rot = np.broadcast_to(CAMERA_DOWN_ROTATION, (c.shape[0], 3, 3)).copy()
+    if rotations is None:
+        rot = np.broadcast_to(CAMERA_DOWN_ROTATION, (c.shape[0], 3, 3)).copy()
+    else:
+        rot = np.array(rotations, dtype=float).reshape(c.shape[0], 3, 3)
+    p = c - camera.optical_centre * rot[:, :, 0]
     return p, rot
-
-
-@dataclass(frozen=True)
-class NodeGrid:
-    """Nodes of the operational space (sections 5.5–5.6).
-
-    Attributes:
-        resolution: Lattice spacing h, in [m].
-        lattice: Integer lattice indices (i, j, k) of the ideal nodes, shape (n, 3).
-        positions: Optical-centre positions of the ideal nodes, shape (n, 3), in [m].
-        realistic: Which ideal nodes the arm reaches inside its joint limits, shape (n,).
-        joint_solutions: Number of IK branches inside the limits at each node, shape (n,).
-    """
-
-    resolution: float
-    lattice: NDArray[np.int64]
-    positions: FloatArray
-    realistic: NDArray[np.bool_]
-    joint_solutions: NDArray[np.int64]
-
-    @property
-    def nodes_ideal(self) -> int:
-        """Number of nodes in the ideal space (section 5.5)."""
-        return int(self.positions.shape[0])
-
-    @property
-    def nodes_realistic(self) -> int:
-        """Number of nodes left after the joint-limit reduction (section 5.6)."""
-        return int(np.count_nonzero(self.realistic))
-
-    @property
-    def realistic_positions(self) -> FloatArray:
-        """Positions of the realistic nodes, shape (m, 3), in [m]."""
-        return self.positions[self.realistic]
 
 
 def lattice_bounds(
@@ -529,6 +559,8 @@ def camera_configurations(
     camera: StereoCamera | None = None,
     reference: ArrayLike | None = None,
     rule: ConfigurationRule | str = ConfigurationRule.CONTINUOUS,
+    rotations: ArrayLike | None = None,
+    coordinates: ArrayLike | None = None,
 ) -> FloatArray:
     """One joint configuration per node: the deterministic IK choice used for every move.
 
@@ -547,16 +579,20 @@ def camera_configurations(
         camera: Camera (for PC); the Zed 2 by default.
         reference: Configuration the first node's choice is nearest to, shape (6,), in [rad].
         rule: ``space.configuration`` (:class:`~etsearch.choices.ConfigurationRule`).
+        rotations: Each node's flange rotation, shape (n, 3, 3) (a pose grid's); None: down.
+        coordinates: What "nearest node" measures, shape (n, d) (a pose grid's
+            :meth:`~etsearch.robot.node_grid.NodeGrid.coordinates`); the positions by default.
 
     Returns:
         Joint angles, shape (n, 6), in [rad]; NaN rows where a node is unreachable.
     """
     robot = robot or IRB4600()
     c = np.atleast_2d(np.asarray(optical_centres, dtype=float))
-    p, rot = camera_flange_pose(c, camera)
+    p, rot = camera_flange_pose(c, camera, rotations)
     sols = ik_batch(p, rot, robot, all_turns=True)
+    near = c if coordinates is None else np.asarray(coordinates, dtype=float)
     return choose_configurations(
-        c, sols.q, sols.valid, np.asarray(robot.max_speed), rule=rule, reference=reference
+        near, sols.q, sols.valid, np.asarray(robot.max_speed), rule=rule, reference=reference
     )
 
 
@@ -565,13 +601,15 @@ def flipped_nodes(
     configurations: ArrayLike,
     robot: IRB4600 | None = None,
     camera: StereoCamera | None = None,
+    rotations: ArrayLike | None = None,
 ) -> NDArray[np.bool_]:
     """Nodes whose wrist is turned over although an unturned solution exists, shape (n,).
 
-    See :func:`etsearch.robot.configurations.wrist_flipped`.
+    See :func:`etsearch.robot.configurations.wrist_flipped`; ``rotations`` as in
+    :func:`camera_configurations`.
     """
     robot = robot or IRB4600()
     c = np.atleast_2d(np.asarray(optical_centres, dtype=float))
-    p, rot = camera_flange_pose(c, camera)
+    p, rot = camera_flange_pose(c, camera, rotations)
     sols = ik_batch(p, rot, robot, all_turns=True)
     return wrist_flipped(c, configurations, sols.q, sols.valid)

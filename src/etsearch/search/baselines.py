@@ -36,6 +36,7 @@ from etsearch.errors import ArgumentError
 from etsearch.search.adaptive import AdaptivePaperPolicy
 from etsearch.search.gp_factor import GrowingPosterior
 from etsearch.search.policy import BasePolicy, Decision, PaperPolicy
+from etsearch.search.pose_kernel import angle_correlation, split_coordinates
 from etsearch.search.returnability import detour_energies
 from etsearch.search.safe_bo import SafeBoPolicy
 from etsearch.threads import limited_threads
@@ -234,7 +235,7 @@ class GpEiPolicy(BasePolicy):
         gp = GaussianProcessRegressor(kernel=kernel, normalize_y=True, random_state=0)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", ConvergenceWarning)
-            gp.fit(self.positions[nodes], y)
+            gp.fit(split_coordinates(self.positions)[0][nodes], y)
         fitted = gp.kernel_
         c = float(fitted.k1.k1.constant_value)
         length = float(fitted.k1.k2.length_scale)
@@ -254,17 +255,19 @@ class GpEiPolicy(BasePolicy):
         if self._kernel is None:
             raise ArgumentError("gp_ei has no fitted kernel yet")
         length, g, c = self._kernel
+        pos, axes = split_coordinates(self.positions)
         gp = self._gp
         if gp is None or self._gp_for != self._kernel or nodes[: gp.size] != gp.nodes:
             # scikit-learn adds alpha = 1e-10 to the diagonal besides the white noise.
             gp = GrowingPosterior(self.positions.shape[0], c, c * g + 1e-10)
-            r = cdist(self.positions, self.positions[nodes])  # (n, k)
-            gp.rebuild(nodes, y, c * matern52(r[nodes], length), c * matern52(r, length).T)
+            k_all = c * matern52(cdist(pos, pos[nodes]), length) * angle_correlation(axes, nodes)
+            gp.rebuild(nodes, y, k_all[nodes], k_all.T)
             self._gp, self._gp_for = gp, self._kernel
         else:
             for i in range(gp.size, len(nodes)):
-                r = cdist(self.positions, self.positions[[nodes[i]]])[:, 0]
-                gp.append(nodes[i], float(y[i]), c * matern52(r, length))
+                one = [nodes[i]]
+                k = c * matern52(cdist(pos, pos[one]), length) * angle_correlation(axes, one)
+                gp.append(nodes[i], float(y[i]), k[:, 0])
         sd = float(y.std())
         scale = sd if sd > 0.0 else 1.0
         mean, var = gp.posterior(float(y.mean()))

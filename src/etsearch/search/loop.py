@@ -107,7 +107,10 @@ def scenario_policy(
     rng: np.random.Generator,
     frame_energy_J: FloatArray | None = None,
 ) -> BasePolicy:
-    """The scenario's policy (``policy.name`` with its settings) over ``positions`` [m], (n, 3).
+    """The scenario's policy (``policy.name`` with its settings) over ``positions`` [m].
+
+    ``positions`` are the nodes' coordinates, shape (n, 3), or a pose grid's (n, 6) pose
+    coordinates (:attr:`SearchSetup.coordinates`).
 
     ``rows`` are the planner's energy rows (:class:`~etsearch.dynamics.energy_rows.EnergyRows`
     or a corrected view); ``rng`` is the policy's own random stream; ``frame_energy_J`` one
@@ -193,7 +196,9 @@ def _search(
         raise ValueError(f"true_n has shape {truth_n.shape}; expected ({n},), one per node")
     correction = EnergyCorrection() if scenario.energy.online_correction else None
     planner_rows = setup.rows if correction is None else CorrectedRows(setup.rows, correction)
-    policy = scenario_policy(scenario, positions, planner_rows, rng_policy, setup.frame_energies())
+    policy = scenario_policy(
+        scenario, setup.coordinates, planner_rows, rng_policy, setup.frame_energies()
+    )
     run = _Run(
         scenario,
         setup,
@@ -356,7 +361,7 @@ class _Run:
             return StopReason.CONVERGED
         nxt = decision.next_node
         explored = list(self.policy.explored)
-        self.distances.append(_nearest_distance(self.setup.positions, explored, nxt))
+        self.distances.append(_nearest_distance(self.setup.coordinates, explored, nxt))
         self.iterations += 1
         self._move(nxt, "search", self.iterations, decision)
         return None
@@ -435,6 +440,7 @@ class _Run:
                 self.policy.remeasured(node, measurement.N, fit=measurement.fit)
             measured = measurement.N
         p = self.setup.positions[node]
+        axis = self.setup.optical_axis(node)
         sim = outcome.measured if outcome is not None else None
         model_cost = float(self.setup.rows.row(source)[node]) if source is not None else None
         move_J = float(outcome.energy_J) if outcome is not None else 0.0
@@ -463,6 +469,8 @@ class _Run:
                 energy_model_error=model_error,
                 wrist_flip=flip,
                 wrist_flip_moves=flips,
+                orientation=self.setup.orientation_name(node),
+                optical_axis=axis,
                 wrist_flip_energy_J=flip_J,
                 standstill_J=still_J,
                 standstill_total_J=(before.standstill_total_J if before else 0.0) + still_J,
@@ -582,4 +590,5 @@ class _Run:
             energy_saved_J=(
                 float(self.energy) if stop_reason == StopReason.NOT_WORTH_ENERGY else 0.0
             ),
+            final_orientation=self.setup.orientation_name(current),
         )

@@ -211,6 +211,8 @@ def _path_record(rec: dict[str, Any]) -> PathRecord:
     values["position"] = tuple(rec["position"])
     if rec.get("peak_current_A") is not None:
         values["peak_current_A"] = tuple(rec["peak_current_A"])
+    if rec.get("optical_axis") is not None:
+        values["optical_axis"] = tuple(rec["optical_axis"])
     return PathRecord(**values)
 
 

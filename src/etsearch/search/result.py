@@ -56,6 +56,10 @@ class PathRecord:
         measured: Whether a measurement was taken here: False for a revisit that measured
             nothing new (``policy.remeasure: false``, the move home, or a re-measurement that
             could have cost the way home); its ``N`` is then the node's N as known.
+        orientation: The node's orientation (``space.orientations``; ``down``, the paper's,
+            without poses).
+        optical_axis: The camera's optical axis there, a unit vector in the visual-system
+            frame, shape (3,); (0, 0, −1) looking down.
     """
 
     index: int
@@ -79,6 +83,8 @@ class PathRecord:
     standstill_J: float = 0.0
     standstill_total_J: float = 0.0
     measured: bool = True
+    orientation: str = "down"
+    optical_axis: tuple[float, float, float] = (0.0, 0.0, -1.0)
 
 
 @dataclass(frozen=True)
@@ -129,6 +135,7 @@ class SearchResult:
             no move was expected to save frames worth its energy (``policy.frame_value_J``).
         energy_saved_J: The energy left at the end of a run the rule stopped, in [J] (0 for
             any other run).
+        final_orientation: The final node's orientation (``down`` without poses).
     """
 
     scenario: str
@@ -167,6 +174,7 @@ class SearchResult:
     final_frames: int = 0
     stopped_early: bool = False
     energy_saved_J: float = 0.0
+    final_orientation: str = "down"
 
     @property
     def final_first_visit(self) -> int:
@@ -200,7 +208,7 @@ class SearchResult:
         out["energy_after_best_J"] = self.energy_after_best_J
         out["path"] = [
             asdict(p)
-            | {"position": list(p.position)}
+            | {"position": list(p.position), "optical_axis": list(p.optical_axis)}
             | ({"peak_current_A": list(p.peak_current_A)} if p.peak_current_A else {})
             for p in self.path
         ]

@@ -65,6 +65,7 @@ from scipy.special import log_ndtr, ndtr
 
 from etsearch.search.gp_factor import GrowingPosterior
 from etsearch.search.policy import BasePolicy, Decision
+from etsearch.search.pose_kernel import angle_correlation, split_coordinates
 from etsearch.search.returnability import detour_energies, returnable_mask
 from etsearch.threads import limited_threads
 
@@ -174,15 +175,32 @@ class SafeBoPolicy(BasePolicy):
     _decisions: int = field(default=0, repr=False, compare=False)
     _gp: GrowingPosterior | None = field(default=None, repr=False, compare=False)
     _gp_hyper: tuple[float, float] | None = field(default=None, repr=False, compare=False)
+    _split: tuple[FloatArray, FloatArray | None] | None = field(
+        default=None, repr=False, compare=False
+    )
 
-    def _sq_dists(self, nodes: list[int], targets: FloatArray | None = None) -> FloatArray:
-        """Squared distances from ``targets`` (all nodes) to each of ``nodes``, in [m²].
+    def _parts(self) -> tuple[FloatArray, FloatArray | None]:
+        """(positions, optical axes or None) of the coordinates (:mod:`.pose_kernel`)."""
+        if self._split is None:
+            self._split = split_coordinates(self.positions)
+        return self._split
+
+    def _sq_dists(self, nodes: list[int], targets: list[int] | None = None) -> FloatArray:
+        """Squared distances between positions, from ``targets`` (all nodes) to ``nodes``, [m²].
 
         Returns:
             Shape (m, k): m targets (n by default), k = len(nodes).
         """
-        pt = self.positions if targets is None else targets
-        return np.asarray(cdist(pt, self.positions[nodes], "sqeuclidean"), dtype=float)
+        pos, _ = self._parts()
+        pt = pos if targets is None else pos[targets]
+        return np.asarray(cdist(pt, pos[nodes], "sqeuclidean"), dtype=float)
+
+    def _angles(self, nodes: list[int], targets: list[int] | None = None) -> FloatArray | float:
+        """The product kernel's orientation factor, shape (m, k), or 1.0 without poses."""
+        _, axes = self._parts()
+        if axes is None:
+            return 1.0
+        return angle_correlation(axes, nodes, None if targets is None else axes[targets])
 
     def _well_var(self, s2: float, share: float) -> float:
         """Prior variance of the well term: share · s², at least ``well_sd``²."""
@@ -216,9 +234,10 @@ class SafeBoPolicy(BasePolicy):
         sub = [nodes[i] for i in pick]
         ys = y[pick]
         r = ys - ys.mean()
-        dist = np.sqrt(self._sq_dists(sub, self.positions[sub]))
-        short = _matern32(dist, self.length_short)
-        long = _matern32(dist, self.length_long)
+        dist = np.sqrt(self._sq_dists(sub, sub))
+        ang = self._angles(sub, sub)
+        short = _matern32(dist, self.length_short) * ang
+        long = _matern32(dist, self.length_long) * ang
         eye = self._noise_var() * np.eye(ys.size)
         best, choice = np.inf, (self.min_prior_sd**2, self.well_fraction)
         for share in _SHARE_GRID:
@@ -248,13 +267,15 @@ class SafeBoPolicy(BasePolicy):
         if gp is None or self._gp_hyper != (s2, share) or nodes[: gp.size] != gp.nodes:
             prior_var = self._well_var(s2, share) + (1.0 - share) * s2
             gp = GrowingPosterior(self.positions.shape[0], prior_var, self._noise_var())
-            d2 = self._sq_dists(nodes)  # (n, k)
-            gp.rebuild(nodes, y, self._kernel(d2[nodes], s2, share), self._kernel(d2, s2, share).T)
+            k_all = self._kernel(self._sq_dists(nodes), s2, share) * self._angles(nodes)  # (n, k)
+            gp.rebuild(nodes, y, k_all[nodes], k_all.T)
             self._gp, self._gp_hyper = gp, (s2, share)
         else:
             for i in range(gp.size, len(nodes)):
-                d2 = self._sq_dists([nodes[i]])[:, 0]
-                gp.append(nodes[i], float(y[i]), self._kernel(d2, s2, share))
+                column = self._kernel(self._sq_dists([nodes[i]]), s2, share) * self._angles(
+                    [nodes[i]]
+                )
+                gp.append(nodes[i], float(y[i]), column[:, 0])
         return gp.posterior(prior_mean)
 
     def surrogate(self) -> FloatArray | None:

@@ -11,17 +11,21 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from etsearch.choices import NoiseSource
+from etsearch.choices import LensModel, NoiseSource
 from etsearch.config.scenario import Scenario
 from etsearch.errors import ScenarioError
+from etsearch.robot.node_grid import NodeGrid
+from etsearch.robot.space import CAMERA_DOWN_ROTATION
 from etsearch.search.setup import SearchSetup
 from etsearch.search.world import AnalyticWorld
 from etsearch.vision.fields import SIGMA_FLOOR, NoiseField
+from etsearch.vision.view_terms import view_factor
 
 __all__ = [
     "analytic_world",
     "check_field",
     "draw_start_node",
+    "pose_view_factor",
     "scenario_field",
     "seed_streams",
     "start_node",
@@ -72,13 +76,39 @@ def scenario_field(scenario: Scenario) -> NoiseField:
 
 
 def analytic_world(scenario: Scenario, setup: SearchSetup) -> AnalyticWorld:
-    """The scenario's analytic world for its seed (the field jitter comes from the seed)."""
+    """The scenario's analytic world for its seed (the field jitter comes from the seed).
+
+    Over a pose grid the field's σ is scaled by each pose's view terms
+    (:func:`pose_view_factor`).
+    """
     return AnalyticWorld(
         positions=setup.positions,
         field=scenario_field(scenario),
         sigma_target=scenario.noise.sigma_target,
         rows=setup.rows,
         estimator_noise=scenario.noise.estimator_noise,
+        view_factor=pose_view_factor(scenario, setup.nodes),
+    )
+
+
+def pose_view_factor(scenario: Scenario, nodes: NodeGrid) -> FloatArray | None:
+    """The analytic world's factor on σ at each realistic pose, shape (n,); None without poses.
+
+    :func:`etsearch.vision.view_terms.view_factor` with the scenario's marker, lens vignetting
+    (none under ``lens.model: none``) and ``noise.view_depth_exponent``
+    (:meth:`~etsearch.config.noise_section.NoiseConfig.depth_exponent`).
+    """
+    rotations = nodes.realistic_rotations
+    if rotations is None:
+        return None
+    lens = scenario.lens
+    return view_factor(
+        nodes.realistic_positions,
+        rotations,
+        CAMERA_DOWN_ROTATION,
+        scenario.marker_position(),
+        None if lens.model == LensModel.NONE else lens.fall_off(),
+        scenario.noise.depth_exponent(),
     )
 
 

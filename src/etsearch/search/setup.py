@@ -45,6 +45,7 @@ class SearchSetup:
     rows: EnergyRows
     initial: NDArray[np.int64]
     holding_W: FloatArray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    _coordinates: FloatArray | None = dataclasses.field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         if self.holding_W.size == 0:
@@ -69,8 +70,31 @@ class SearchSetup:
 
     @property
     def positions(self) -> FloatArray:
-        """Realistic node positions, shape (n, 3), in [m]."""
+        """Realistic node positions, shape (n, 3), in [m] (a pose grid repeats them)."""
         return self.nodes.realistic_positions
+
+    @property
+    def coordinates(self) -> FloatArray:
+        """What the policies measure distances in, shape (n, 3) or (n, 6), in [m].
+
+        The positions, or over a pose grid the pose coordinates
+        (:meth:`etsearch.robot.node_grid.NodeGrid.coordinates`).
+        """
+        if self._coordinates is None:
+            self._coordinates = self.nodes.coordinates()
+        return self._coordinates
+
+    def optical_axis(self, node: int) -> tuple[float, float, float]:
+        """The camera's optical axis at realistic node ``node``, a unit vector (3,)."""
+        rot = self.nodes.realistic_rotations
+        if rot is None:
+            return (0.0, 0.0, -1.0)
+        a = rot[node][:, 0]
+        return (float(a[0]), float(a[1]), float(a[2]))
+
+    def orientation_name(self, node: int) -> str:
+        """The orientation of realistic node ``node`` (``down`` without poses)."""
+        return self.nodes.orientations[int(self.nodes.realistic_orientation[node])]
 
 
 def frames_for(n: float) -> int:
@@ -103,9 +127,11 @@ def setup_search(
         rows = EnergyRows(scenario.energy_model(), q)
         if cache_dir is not None:
             rows.load_cached(cache_dir)
-    lattice = nodes.lattice[nodes.realistic]
+    # over a pose grid, the initial tour is taken in the first orientation listed
+    block = np.flatnonzero(nodes.realistic_orientation == 0)
+    lattice = nodes.lattice[nodes.realistic][block]
     boundary = boundary_nodes(lattice)
     initial = initial_nodes(
-        nodes.realistic_positions, boundary, scenario.policy.perpendicular_tolerance
+        nodes.realistic_positions[block], boundary, scenario.policy.perpendicular_tolerance
     )
-    return SearchSetup(scenario, nodes, q, rows, initial)
+    return SearchSetup(scenario, nodes, q, rows, block[initial])

@@ -107,7 +107,7 @@ class SteppedRun:
         correction = EnergyCorrection() if scenario.energy.online_correction else None
         rows = setup.rows if correction is None else CorrectedRows(setup.rows, correction)
         self.policy = ChosenMoves(
-            positions=setup.positions,
+            positions=setup.coordinates,
             rows=rows,
             e_threshold=scenario.energy.e_threshold,
             rng=rng_policy,

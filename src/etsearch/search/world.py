@@ -214,6 +214,8 @@ class AnalyticWorld:
             whole σ, temporal and fixed (a rendered truth map's).
         n_rule: ``floor`` or ``paper``.
         infeasible_N: N where σ_target ≤ σ_floor.
+        view_factor: A factor on σ per node, shape (n,): a pose grid's view terms
+            (:func:`etsearch.vision.view_terms.view_factor`); None: 1 everywhere.
     """
 
     positions: FloatArray
@@ -225,9 +227,12 @@ class AnalyticWorld:
     floor: FloatArray | None = None
     n_rule: NRule = NRule.PAPER
     infeasible_N: float = 1.0e4
+    view_factor: FloatArray | None = None
 
     def __post_init__(self) -> None:
         self.sigma = self.field.sigma(self.positions)
+        if self.view_factor is not None:
+            self.sigma = self.sigma * np.asarray(self.view_factor, dtype=float)
         self.true_n = (self.sigma / self.sigma_target) ** 2
         if self.whole_frames:
             self.true_n = np.array([self._count(k, s) for k, s in enumerate(self.sigma)])
