@@ -249,3 +249,37 @@ def test_space_reports_poses_and_a_run_over_them_records_each_orientation(tmp_pa
         assert np.allclose(entry["optical_axis"], axes[entry["index"]])
     assert result["final_orientation"] == names[result["final_node"]]
     assert len({e["orientation"] for e in result["path"]}) > 1
+
+
+def test_compare_orientations_runs_both_modes_per_seed_with_the_contract_keys(capsys) -> None:
+    import json
+
+    from etsearch.cli import main
+    from etsearch.experiments.orientation_comparison import ROW_KEYS
+
+    args = ["--set", FOUR, "--set", COARSE, "--set", "backend=analytic", "--seeds", "2"]
+    with pytest.raises(SystemExit) as exc:
+        main(["-q", "compare-orientations", "paper", *args, "--json"])
+    assert exc.value.code in (0, None)
+    report = json.loads(capsys.readouterr().out)
+    rows = report["rows"]
+    assert [(r["mode"], r["seed"]) for r in rows] == [
+        ("fixed", 0),
+        ("searched", 0),
+        ("fixed", 1),
+        ("searched", 1),
+    ]
+    assert all(list(r)[: len(ROW_KEYS)] == list(ROW_KEYS) for r in rows)
+    assert {r["final_orientation"] for r in rows if r["mode"] == "fixed"} == {"down"}
+    # the analytic world has no marker: nothing unseen, no precision to compare
+    assert all(r["unobservable_visited"] == 0 and r["precision_m"] is None for r in rows)
+    assert report["summary"]["precision_compared"] == 0
+    # the fixed mode is the paper's grid: the same run as the scenario with down alone
+    paper = load_scenario("paper", [COARSE, "backend=analytic"])
+    from etsearch.search.loop import run_search
+
+    assert rows[0]["final_N"] == run_search(paper).final_N
+    with pytest.raises(SystemExit) as exc:
+        main(["-q", "compare-orientations", "paper", "--seeds", "1"])
+    assert exc.value.code == 2
+    assert "lists space.orientations [down] only" in capsys.readouterr().err

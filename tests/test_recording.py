@@ -740,3 +740,24 @@ def test_bench_record_reports_the_ratio(tmp_path: Path, capsys: pytest.CaptureFi
     assert exc.value.code == 0
     printed = json.loads(capsys.readouterr().out)
     assert printed["scenario"] == "paper_fig22" and printed["ratio"] > 0
+
+
+def test_a_pose_run_records_each_visited_poses_optical_axis(tmp_path: Path) -> None:
+    poses = "space.orientations=[down,tilt_20]"
+    scenario = load_scenario(scenario_path("paper_fig22"), [*OVERRIDES, poses])
+    setup = setup_search(scenario)
+    path = tmp_path / "poses.rrd"
+    recorder = RerunRecorder(path)
+    result = run_search(scenario, setup=setup, observer=recorder)
+    chunks = _read(path)["/world/nodes/axes"]
+    last = max(chunks, key=lambda c: _times([c], "iteration").max())["batch"]
+    vectors = np.asarray(last.column("Arrows3D:vectors")[-1].as_py())
+    axes = setup.nodes.realistic_rotations[[p.index for p in result.path], :, 0]
+    np.testing.assert_allclose(vectors, 0.12 * axes, atol=1e-6)
+    assert "/world/nodes/axes" not in _read_paper_axes(tmp_path)
+
+
+def _read_paper_axes(tmp_path: Path) -> dict[str, Any]:
+    path = tmp_path / "down.rrd"
+    run_search(_scenario(), setup=_setup(), observer=RerunRecorder(path))
+    return _read(path)

@@ -9,7 +9,14 @@ from typing import Annotated
 import typer
 
 from etsearch.cli import _common as ui
-from etsearch.cli._common import app
+from etsearch.cli._common import (
+    JsonOption,
+    ScenarioArgument,
+    SetOption,
+    app,
+    load,
+    stage_progress,
+)
 
 
 @app.command()
@@ -61,3 +68,90 @@ def compare(
         ui.console.print(table)
     if plot:
         ui.err_console.print(f"wrote {written}")
+
+
+@app.command("compare-orientations")
+def compare_orientations(
+    file: ScenarioArgument,
+    seeds: Annotated[
+        int, typer.Option("--seeds", min=1, help="Seeds 0 … N−1, each run in both modes.")
+    ] = 5,
+    set_: SetOption = None,
+    as_json: JsonOption = False,
+    workers: Annotated[
+        int, typer.Option("--workers", min=1, help="Runs in parallel (processes).")
+    ] = 1,
+) -> None:
+    """The same seeds with the camera fixed looking down and with its orientation searched.
+
+    Mode fixed is the paper's grid (space.orientations [down], no frame margin); mode searched
+    is the scenario as written. Each row: mode, seed, unobservable_visited (visited nodes where
+    the marker was not observable), precision_m and marker_error_m of the final observation,
+    energy_used_J and final_N. --json prints {"scenario", "orientations", "rows", "summary"}.
+
+    Example: etsearch compare-orientations paper_pose --seeds 5 --json
+    """
+    from rich.markup import escape
+    from rich.table import Table
+
+    from etsearch.experiments.orientation_comparison import ROW_KEYS
+    from etsearch.experiments.orientation_comparison import (
+        compare_orientations as run_comparison,
+    )
+
+    scenario = load(file, set_)
+    with stage_progress() as update:
+        comparison = run_comparison(
+            scenario,
+            file,
+            range(seeds),
+            list(set_ or []),
+            workers=workers,
+            progress=lambda done, total: update("runs", done, total),
+        )
+    if as_json:
+        typer.echo(json.dumps(comparison.to_dict(), indent=2))
+        return
+    table = Table(title=f"orientation fixed (down) against searched: {comparison.scenario}")
+    keys = (*ROW_KEYS, "final_orientation")
+    for key in keys:
+        text = key in ("mode", "final_orientation")
+        label = _LABELS.get(key, key.replace("_", " "))
+        table.add_column(
+            escape(label),
+            justify="left" if text else "right",
+            no_wrap=text,
+            min_width=len("searched") if text else None,
+        )
+    for row in comparison.rows:
+        d = row.to_dict()
+        table.add_row(*(_cell(d[key]) for key in keys))
+    ui.console.print(table)
+    summary = comparison.summary()
+    line = (
+        f"final node unobservable: fixed {summary['final_unobservable']['fixed']}, searched "
+        f"{summary['final_unobservable']['searched']} of {summary['seeds']} seeds"
+    )
+    if summary["precision_compared"]:
+        line += (
+            f"; searched at least as precise as fixed in "
+            f"{summary['searched_at_least_as_precise']} of {summary['precision_compared']}"
+        )
+    ui.console.print(line)
+
+
+_LABELS = {
+    "unobservable_visited": "visits unseen",
+    "precision_m": "precision [m]",
+    "marker_error_m": "error [m]",
+    "energy_used_J": "energy [J]",
+    "final_orientation": "orientation",
+}
+
+
+def _cell(value: object) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    return str(value)

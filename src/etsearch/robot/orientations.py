@@ -39,8 +39,10 @@ __all__ = [
     "DOWN",
     "LOOK_AT",
     "MAX_TILT_DEG",
+    "ORIENTATIONS_SCHEMA",
     "Orientation",
     "angles_between",
+    "checked_orientations",
     "marker_in_frame",
     "marker_pixels",
     "names_of",
@@ -135,6 +137,30 @@ def parse_orientations(items: Iterable[object]) -> tuple[Orientation, ...]:
             field="space.orientations",
         )
     return tuple(out)
+
+
+#: The JSON Schema of ``space.orientations``' items (:func:`checked_orientations` checks the same).
+ORIENTATIONS_SCHEMA: dict[str, object] = {
+    "items": {
+        "anyOf": [
+            {"type": "string", "pattern": r"^(down|look_at|tilt_\d+(\.\d+)?)$"},
+            {"type": "number", "exclusiveMinimum": 0.0, "exclusiveMaximum": MAX_TILT_DEG},
+        ]
+    }
+}
+
+
+def checked_orientations(value: tuple[str | float, ...]) -> tuple[str | float, ...]:
+    """``value`` when :func:`parse_orientations` accepts it (a settings validator).
+
+    Raises:
+        ValueError: The first problem, named by its place in the list (``orientations[1]``).
+    """
+    try:
+        parse_orientations(value)
+    except ScenarioError as exc:
+        raise ValueError(str(exc).removeprefix("space.")) from None
+    return value
 
 
 def orientation_names(items: Iterable[object]) -> tuple[str, ...]:

@@ -38,9 +38,9 @@ from etsearch.robot.kinematics import IRB4600, ik_batch
 from etsearch.robot.node_grid import NodeGrid
 from etsearch.robot.orientations import (
     DOWN,
-    MAX_TILT_DEG,
+    ORIENTATIONS_SCHEMA,
+    checked_orientations,
     orientation_names,
-    parse_orientations,
 )
 from etsearch.settings import Settings
 
@@ -74,17 +74,6 @@ _PRINTED = {
     "tan_half_alpha": 0.934,
     "tan_half_beta": 0.524,
     "px_per_mm": 367.0,
-}
-
-
-#: The JSON Schema of one ``space.orientations`` item (the validator checks the same).
-_ORIENTATION_ITEMS: dict[str, Any] = {
-    "items": {
-        "anyOf": [
-            {"type": "string", "pattern": r"^(down|look_at|tilt_\d+(\.\d+)?)$"},
-            {"type": "number", "exclusiveMinimum": 0.0, "exclusiveMaximum": MAX_TILT_DEG},
-        ]
-    }
 }
 
 
@@ -128,21 +117,13 @@ class SpaceSettings(Settings):
     min_marker_pixels: Annotated[float, Field(gt=0.0)] = 5.0
     configuration: Annotated[ConfigurationRule, Field(strict=False)] = ConfigurationRule.CONTINUOUS
     orientations: Annotated[
-        tuple[str | float, ...], Field(min_length=1, json_schema_extra=_ORIENTATION_ITEMS)
+        tuple[str | float, ...], Field(min_length=1, json_schema_extra=ORIENTATIONS_SCHEMA)
     ] = (DOWN,)
     marker_margin_px: Annotated[float, Field(ge=0.0, le=1000.0)] = 0.0
     roll: Annotated[CameraRoll, Field(strict=False)] = CameraRoll.MARKER_PLANE
     angle_weight: Annotated[float, Field(gt=0.0, le=100.0)] | None = None
 
-    @field_validator("orientations", mode="after")
-    @classmethod
-    def _known_orientations(cls, value: tuple[str | float, ...]) -> tuple[str | float, ...]:
-        """Every orientation is known, none repeats, and the list is not empty."""
-        try:
-            parse_orientations(value)
-        except ScenarioError as exc:
-            raise ValueError(str(exc).removeprefix("space.")) from None
-        return value
+    _known_orientations = field_validator("orientations", mode="after")(checked_orientations)
 
     @property
     def has_poses(self) -> bool:

@@ -41,6 +41,9 @@ from etsearch.viz.rerun_layout import (
 )
 from etsearch.viz.rrd_files import check_record_path, move_into_place
 
+#: Length of the arrow drawn along each visited pose's optical axis, in [m].
+AXIS_ARROW_M = 0.12
+
 if TYPE_CHECKING:
     import rerun as rr
 
@@ -206,6 +209,8 @@ class RerunRecorder:
         scenario = setup.scenario
         self._setup = setup
         self._positions = np.asarray(setup.positions, dtype=float)
+        rotations = setup.nodes.realistic_rotations
+        self._axes = None if rotations is None else np.ascontiguousarray(rotations[:, :, 0])
         if self._sim is not None:
             cell = self._sim.cell
             self._qpos = np.array(self._sim.data.qpos)
@@ -518,6 +523,16 @@ class RerunRecorder:
             labels=[f"best: node {best}, N = {policy.explored[best]:.3g}"],
         )
         rows["path"].add(times, strips=[p[self._path]])
+        if self._axes is not None:  # a pose grid: where each visited pose looked
+            import rerun as rr
+
+            rec.set_time("iteration", sequence=int(times["iteration"]))
+            rec.set_time("sim_time", duration=float(times["sim_time"]))
+            seen = np.asarray(self._path, dtype=np.int64)
+            rec.log(
+                "world/nodes/axes",
+                rr.Arrows3D(origins=p[seen], vectors=AXIS_ARROW_M * self._axes[seen]),
+            )
 
     def _log_frames(
         self, rec: rr.RecordingStream, times: dict[str, float], node: int, frames: Frames
