@@ -283,3 +283,21 @@ def test_compare_orientations_runs_both_modes_per_seed_with_the_contract_keys(ca
         main(["-q", "compare-orientations", "paper", "--seeds", "1"])
     assert exc.value.code == 2
     assert "lists space.orientations [down] only" in capsys.readouterr().err
+
+
+def test_a_urdf_arms_poses_are_solved_numerically_and_reached() -> None:
+    from etsearch.robot.arms import load_arm_pinocchio
+    from etsearch.robot.serial_chain import SerialChain
+
+    scenario = load_scenario("ur5_cell", [FOUR])
+    nodes = scenario.nodes()
+    counts = nodes.poses_per_orientation()
+    down = load_scenario("ur5_cell").nodes()
+    assert counts["down"] == down.nodes_realistic and min(counts.values()) > 0
+    q = scenario.configurations(nodes)
+    chain = SerialChain.from_pinocchio(load_arm_pinocchio("ur5"))
+    _, _, end, end_rot = chain.joint_origins(q)
+    assert np.allclose(end, nodes.realistic_positions, atol=1e-3)
+    assert np.allclose(end_rot, nodes.realistic_rotations, atol=1e-3)
+    lower, upper = chain.lower - 1e-9, chain.upper + 1e-9
+    assert np.all((q >= lower) & (q <= upper))

@@ -261,7 +261,7 @@ def bench_search(
     rng = np.random.default_rng(scenario.seed)
     pol = scenario.policy
     policy = scenario_policy(
-        scenario, setup.positions, setup.rows, np.random.default_rng(scenario.seed)
+        scenario, setup.coordinates, setup.rows, np.random.default_rng(scenario.seed)
     )
     nodes = rng.choice(n, size=min(explored, n), replace=False)
     for node in nodes:

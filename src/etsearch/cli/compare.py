@@ -81,13 +81,22 @@ def compare_orientations(
     workers: Annotated[
         int, typer.Option("--workers", min=1, help="Runs in parallel (processes).")
     ] = 1,
+    plot: Annotated[
+        Path | None,
+        typer.Option(
+            "--plot",
+            metavar="PNG",
+            help="Also draw the final poses over the grid and each seed's precision.",
+        ),
+    ] = None,
 ) -> None:
     """The same seeds with the camera fixed looking down and with its orientation searched.
 
     Mode fixed is the paper's grid (space.orientations [down], no frame margin); mode searched
     is the scenario as written. Each row: mode, seed, unobservable_visited (visited nodes where
     the marker was not observable), precision_m and marker_error_m of the final observation,
-    energy_used_J and final_N. --json prints {"scenario", "orientations", "rows", "summary"}.
+    energy_used_J and final_N. --json prints {"scenario", "orientations", "rows", "summary"};
+    --plot draws the final poses over the grid and each seed's precision.
 
     Example: etsearch compare-orientations paper_pose --seeds 5 --json
     """
@@ -100,6 +109,10 @@ def compare_orientations(
     )
 
     scenario = load(file, set_)
+    if plot is not None:
+        from etsearch.files import check_output_file
+
+        check_output_file(plot, "--plot")
     with stage_progress() as update:
         comparison = run_comparison(
             scenario,
@@ -109,6 +122,11 @@ def compare_orientations(
             workers=workers,
             progress=lambda done, total: update("runs", done, total),
         )
+    if plot is not None:
+        from etsearch.viz.pose_figure import plot_orientations
+
+        written = plot_orientations(comparison, scenario.nodes(), scenario.marker_position(), plot)
+        ui.err_console.print(f"wrote {written}")
     if as_json:
         typer.echo(json.dumps(comparison.to_dict(), indent=2))
         return
@@ -129,13 +147,13 @@ def compare_orientations(
     ui.console.print(table)
     summary = comparison.summary()
     line = (
-        f"final node unobservable: fixed {summary['final_unobservable']['fixed']}, searched "
-        f"{summary['final_unobservable']['searched']} of {summary['seeds']} seeds"
+        f"final node unobservable: fixed {summary.final_unobservable['fixed']}, searched "
+        f"{summary.final_unobservable['searched']} of {summary.seeds} seeds"
     )
-    if summary["precision_compared"]:
+    if summary.precision_compared:
         line += (
             f"; searched at least as precise as fixed in "
-            f"{summary['searched_at_least_as_precise']} of {summary['precision_compared']}"
+            f"{summary.searched_at_least_as_precise} of {summary.precision_compared}"
         )
     ui.console.print(line)
 

@@ -19,6 +19,7 @@ them.
 from __future__ import annotations
 
 import math
+from collections import Counter
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
@@ -34,6 +35,7 @@ __all__ = [
     "ROW_KEYS",
     "OrientationComparison",
     "OrientationRow",
+    "OrientationSummary",
     "compare_orientations",
     "orientation_run",
 ]
@@ -72,6 +74,9 @@ class OrientationRow:
         final_orientation: The final node's orientation.
         final_node: The final node (an index into that mode's nodes).
         final_unobservable: Whether the marker was not observable at the final observation.
+        final_position: The final node's optical centre, shape (3,), in [m].
+        final_axis: Its optical axis, a unit vector, shape (3,).
+        visited_orientations: How many visits each orientation had.
     """
 
     mode: str
@@ -84,13 +89,43 @@ class OrientationRow:
     final_orientation: str
     final_node: int
     final_unobservable: bool
+    final_position: tuple[float, float, float]
+    final_axis: tuple[float, float, float]
+    visited_orientations: dict[str, int]
 
     def to_dict(self) -> dict[str, Any]:
         """The :data:`ROW_KEYS` first, then the rest."""
         out = asdict(self)
+        out["final_position"], out["final_axis"] = list(self.final_position), list(self.final_axis)
         return {key: out[key] for key in ROW_KEYS} | {
             k: v for k, v in out.items() if k not in ROW_KEYS
         }
+
+
+@dataclass(frozen=True)
+class OrientationSummary:
+    """What a comparison adds up to.
+
+    Attributes:
+        seeds: Seeds run (each in both modes).
+        final_unobservable: Per mode, the runs whose final observation did not find the marker.
+        precision_compared: Seeds where either mode's final observation has a precision (the
+            rendering worlds).
+        searched_at_least_as_precise: Of those, the seeds where the searched mode's precision
+            is as small or smaller (a missing precision, the marker not observable, counts as
+            worse than any).
+        mean_energy_used_J: Per mode, the mean energy spent, in [J].
+    """
+
+    seeds: int
+    final_unobservable: dict[str, int]
+    precision_compared: int
+    searched_at_least_as_precise: int
+    mean_energy_used_J: dict[str, float]
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-JSON view."""
+        return asdict(self)
 
 
 @dataclass(frozen=True)
@@ -113,34 +148,30 @@ class OrientationComparison:
         seeds = sorted({r.seed for r in self.rows})
         return [(by["fixed", s], by["searched", s]) for s in seeds]
 
-    def summary(self) -> dict[str, Any]:
-        """The targets' figures over the seeds.
-
-        ``final_unobservable`` per mode; ``precision_compared``: seeds where either mode's
-        final observation has a precision (rendering worlds); ``searched_at_least_as_precise``:
-        those of them where the searched one is as small or smaller (a missing precision, the
-        marker not observable, counts as worse than any).
-        """
-        pairs = [(f, s) for f, s in self.pairs() if (f.precision_m, s.precision_m) != (None, None)]
+    def summary(self) -> OrientationSummary:
+        """The targets' figures over the seeds (:class:`OrientationSummary`)."""
+        compared = [
+            (f, s) for f, s in self.pairs() if (f.precision_m, s.precision_m) != (None, None)
+        ]
 
         def key(value: float | None) -> float:
             return math.inf if value is None else value
 
-        return {
-            "seeds": len(self.pairs()),
-            "final_unobservable": {
+        return OrientationSummary(
+            seeds=len(self.pairs()),
+            final_unobservable={
                 mode: sum(r.final_unobservable for r in self.rows if r.mode == mode)
                 for mode in MODES
             },
-            "precision_compared": len(pairs),
-            "searched_at_least_as_precise": sum(
-                key(s.precision_m) <= key(f.precision_m) for f, s in pairs
+            precision_compared=len(compared),
+            searched_at_least_as_precise=sum(
+                key(s.precision_m) <= key(f.precision_m) for f, s in compared
             ),
-            "mean_energy_used_J": {
+            mean_energy_used_J={
                 mode: float(np.mean([r.energy_used_J for r in self.rows if r.mode == mode]))
                 for mode in MODES
             },
-        }
+        )
 
     def to_dict(self) -> dict[str, Any]:
         """``{"scenario", "orientations", "rows": [...], "summary": {...}}``."""
@@ -148,7 +179,7 @@ class OrientationComparison:
             "scenario": self.scenario,
             "orientations": list(self.orientations),
             "rows": [r.to_dict() for r in self.rows],
-            "summary": self.summary(),
+            "summary": self.summary().to_dict(),
         }
 
 
@@ -188,6 +219,9 @@ def orientation_run(job: tuple[str, list[str], str, int]) -> OrientationRow:
         final_orientation=result.final_orientation,
         final_node=int(result.final_node),
         final_unobservable=final is not None and not final.marker_detected,
+        final_position=result.final_position,
+        final_axis=result.path[-1].optical_axis,
+        visited_orientations=dict(Counter(rec.orientation for rec in result.path)),
     )
 
 

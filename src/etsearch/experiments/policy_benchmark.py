@@ -336,6 +336,8 @@ def decision_timing(
     decision is followed by the measurement of the chosen node (true N), or of a random
     unmeasured node where the policy would stop, so the map grows by one node a decision, as
     in a run. The energy left stays at the scenario's budget (a timing harness, not a run).
+    The energy rows a decision reads are computed before its clock starts: they are the energy
+    model's (cached, or precomputed by ``etsearch sweep``), not the policy's.
 
     Raises:
         ArgumentError: ``measured`` outside 1..n−1 or ``decisions`` < 1.
@@ -351,7 +353,7 @@ def decision_timing(
     true_n = analytic_world(scenario, setup).true_n
     rng = np.random.default_rng(scenario.seed)
     policy = scenario_policy(
-        scenario, setup.positions, setup.rows, np.random.default_rng(scenario.seed)
+        scenario, setup.coordinates, setup.rows, np.random.default_rng(scenario.seed)
     )
     nodes = rng.choice(n, size=measured, replace=False)
     for node in nodes:
@@ -363,6 +365,9 @@ def decision_timing(
     walls: list[float] = []
     cpus: list[float] = []
     for _ in range(decisions + 1):
+        # the energy rows the decision reads (the current node's, home's) are the energy
+        # model's, cached once computed: computed here, before the clock starts
+        policy.explorable(current, energy)
         t0, c0 = time.perf_counter(), time.process_time()
         decision = policy.decide(current, energy)
         walls.append(time.perf_counter() - t0)

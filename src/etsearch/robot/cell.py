@@ -23,6 +23,7 @@ Lengths in [m], angles in [rad], positions in the visual-system frame (the camer
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
@@ -295,8 +296,18 @@ class NumericalCell:
         """The numerical cell (:class:`~etsearch.robot.arm_cell.ArmCell`)."""
         return self.arm_nodes().cell
 
+    def poses(self) -> tuple[NodeGrid, FloatArray]:
+        """The pose grid and its configurations (:func:`~etsearch.robot.poses.arm_pose_grid`)."""
+        return _arm_poses(self.robot, self.space, self.camera)
+
     def nodes(self) -> NodeGrid:
-        """The candidates in the view cone, with every check's outcome as ``realistic``."""
+        """The candidates in the view cone, with every check's outcome as ``realistic``.
+
+        With ``space.orientations`` beyond ``down`` (or a frame margin), the pose grid over the
+        realistic looking-down positions (:meth:`poses`).
+        """
+        if self.space.frame_check:
+            return self.poses()[0]
         return self.arm_nodes().node_grid()
 
     def configurations(self, nodes: NodeGrid) -> FloatArray:
@@ -305,6 +316,11 @@ class NumericalCell:
         Raises:
             ScenarioError: ``nodes`` is not this cell's node grid (``space``).
         """
+        if self.space.frame_check:
+            grid, q = self.poses()
+            if not np.array_equal(grid.realistic, nodes.realistic):
+                raise ScenarioError("nodes: not this scenario's pose grid", field="space")
+            return np.array(q, copy=True)
         arm = self.arm_nodes()
         if not np.array_equal(arm.grid.positions[arm.grid.realistic], nodes.realistic_positions):
             raise ScenarioError("nodes: not this scenario's node grid", field="space")
@@ -339,6 +355,18 @@ class NumericalCell:
             f"robot.model {cell.robot}, {nodes.nodes_realistic} nodes, L_M {cell.L_M} m, "
             f"tool arm at L_VT {cell.L_VT} m"
         )
+
+
+@lru_cache(maxsize=4)
+def _arm_poses(
+    robot: str, space: SpaceSettings, camera: StereoCamera
+) -> tuple[NodeGrid, FloatArray]:
+    from etsearch.robot.poses import arm_pose_grid
+
+    arm = NumericalCell(robot, space, camera).arm_nodes()
+    grid, q = arm_pose_grid(robot, arm, space, camera)
+    q.setflags(write=False)
+    return grid, q
 
 
 def camera_cell(robot: str, space: SpaceSettings, camera: StereoCamera) -> CameraCell:

@@ -3,12 +3,13 @@
 :func:`pose_grid` turns the paper's grid of positions (:func:`etsearch.robot.space.build_nodes`)
 into poses (:mod:`etsearch.robot.node_grid`). A pose is realistic where
 
-* the arm reaches it inside its joint limits (the IRB 4600's closed-form IK here; a URDF arm's
-  numerical IK in :mod:`etsearch.robot.arm_cell`),
+* the arm reaches it inside its joint limits (the IRB 4600's closed-form IK, :func:`pose_grid`;
+  a URDF arm's damped-least-squares IK, :func:`arm_pose_grid`),
 * the marker images at least ``space.marker_margin_px`` inside the frame in both eyes
   (:func:`~etsearch.robot.orientations.marker_in_frame`), and
 * the two arms keep their clearance: for the IRB 4600 section 5 keeps the two reach spheres
-  apart (L_VT >= r_Vr + r_Tr, eq. 60) whatever the wrist does, so every reachable pose is clear.
+  apart (L_VT >= r_Vr + r_Tr, eq. 60) whatever the wrist does, so every reachable pose is clear;
+  a URDF arm's pose is checked against the tool arm's sphere and for self-collision.
 
 The positions are the ideal space's (section 5.5: reach sphere, view cone, Z̄_V bounds); a pose
 grid adds no position the paper's grid lacks. Lengths in [m], angles in [rad].
@@ -17,17 +18,22 @@ grid adds no position the paper's grid lacks. Lengths in [m], angles in [rad].
 from __future__ import annotations
 
 import dataclasses
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from etsearch.robot.camera import StereoCamera
+from etsearch.robot.dls_ik import IKSettings
 from etsearch.robot.kinematics import IRB4600, ik_batch
 from etsearch.robot.node_grid import NodeGrid
-from etsearch.robot.orientations import marker_in_frame, parse_orientations, rotations_for
+from etsearch.robot.orientations import DOWN, marker_in_frame, parse_orientations, rotations_for
 from etsearch.robot.space import SpaceSettings, camera_flange_pose
 
-__all__ = ["default_angle_weight", "frame_checked", "pose_grid"]
+if TYPE_CHECKING:
+    from etsearch.robot.arm_cell import ArmNodes
+
+__all__ = ["arm_pose_grid", "default_angle_weight", "frame_checked", "pose_grid"]
 
 FloatArray = NDArray[np.float64]
 
@@ -111,3 +117,76 @@ def pose_grid(
         rotations=np.concatenate(rotations),
         angle_weight_m=float(weight),
     )
+
+
+def arm_pose_grid(
+    robot: str,
+    arm: ArmNodes,
+    space: SpaceSettings,
+    camera: StereoCamera,
+    settings: IKSettings | None = None,
+) -> tuple[NodeGrid, FloatArray]:
+    """The pose grid of a URDF camera arm, and one configuration per realistic pose.
+
+    The positions are the arm's realistic looking-down nodes (:mod:`etsearch.robot.arm_cell`).
+    Each other orientation's pose is solved by damped-least-squares IK inside the joint limits,
+    seeded with the same position's looking-down configuration (so each block follows the arm
+    as continuously as the looking-down one), and kept where it reaches, has no self-collision,
+    keeps every joint and the camera out of the tool arm's sphere, and images the marker inside
+    the frame.
+
+    Args:
+        robot: The ``robot.model``.
+        arm: Its cell, nodes and configurations.
+        space: The ``space`` settings.
+        camera: The camera at the scenario's resolution.
+        settings: IK settings.
+
+    Returns:
+        ``(grid, configurations)``: the pose grid and the realistic poses' joint angles, shape
+        (m, nq), in [rad].
+    """
+    from etsearch.robot.arms import load_arm_mujoco, load_arm_pinocchio
+    from etsearch.robot.dls_ik import solve_ik
+    from etsearch.robot.numerical_space import _clear_of_tool, _self_collision
+    from etsearch.robot.serial_chain import SerialChain
+
+    s = settings or IKSettings()
+    base = np.flatnonzero(arm.grid.realistic)
+    c, lattice = arm.grid.positions[base], arm.grid.lattice[base]
+    marker = np.array([arm.cell.L_M, 0.0, 0.0])
+    chain = SerialChain.from_pinocchio(load_arm_pinocchio(robot))
+    orientations = parse_orientations(space.orientations)
+    rotations, realistic, configurations = [], [], []
+    for o in orientations:
+        rot = rotations_for(o, c, marker, space.roll)
+        if o.name == DOWN:
+            q, ok = np.array(arm.configurations, copy=True), np.ones(c.shape[0], dtype=bool)
+        else:
+            q, ok = solve_ik(
+                chain, c, rotations=rot, seeds=arm.configurations, limits=True, settings=s
+            )
+            idx = np.flatnonzero(ok)
+            ok[idx] = ~_self_collision(load_arm_mujoco(robot), q[idx], 1e-3)
+            ok &= _clear_of_tool(chain, q, arm.cell.envelope)
+        ok &= marker_in_frame(c, rot, marker, camera, space.marker_margin_px)
+        rotations.append(rot)
+        realistic.append(ok)
+        configurations.append(q[ok])
+    k = len(orientations)
+    real = np.concatenate(realistic)
+    weight = space.angle_weight
+    if weight is None:
+        weight = default_angle_weight(np.tile(c, (k, 1))[real] if real.any() else c, marker)
+    grid = NodeGrid(
+        resolution=arm.grid.resolution,
+        lattice=np.tile(lattice, (k, 1)),
+        positions=np.tile(c, (k, 1)),
+        realistic=real,
+        joint_solutions=real.astype(np.int64),
+        orientations=tuple(o.name for o in orientations),
+        orientation=np.repeat(np.arange(k, dtype=np.int64), c.shape[0]),
+        rotations=np.concatenate(rotations),
+        angle_weight_m=float(weight),
+    )
+    return grid, np.concatenate(configurations)
