@@ -5,8 +5,12 @@
 # orientations: down (the paper's), tilted 10 and 20 degrees towards the marker, and looking at
 # it. A pose is a node where the arm reaches it inside Table A2's limits and the marker images at
 # least marker_margin_px inside the frame in both eyes (docs/poses.md); looking down, the marker
-# sits 0-30 px from the frame's edge, where the lens's fall-off darkens it and it can fall out of
-# the search window.
+# images 0-55 px from the frame's edge.
+#
+# marker_margin_px: about twice the imaged radius of the marker's 40 mm ring (9 px at the 2.2 m
+# median range, 1080p), so the whole ring is in the frame. angle_weight: w of the pose distance, from `etsearch bench views paper_pose`: a turn of
+# up to 41 degrees changes the marker's precision at a position by no more than 4 %, what one or
+# two 18 mm steps along the range do, so w = 0.05 m/rad (docs/poses.md).
 #
 # The objective is the marker's precision: at each node the camera triangulates the marker from
 # noise.precision_repeats independent captures, and N = (precision / precision_target_m)^2 frames
@@ -31,6 +35,7 @@ space:
   min_marker_pixels: 5
   orientations: [down, tilt_10, tilt_20, look_at]
   marker_margin_px: 20
+  angle_weight: 0.05
 energy:
   e_bound: 1.0e4
   e_threshold: 3.0e3

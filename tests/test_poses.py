@@ -147,6 +147,13 @@ def test_the_view_factor_is_one_looking_down_and_follows_its_two_terms() -> None
     # light, φ' its angle off the axis (φ' = φ here); at the centre it gets all of it
     edge = view_factor(CENTRES, rot, CAMERA_DOWN_ROTATION, MARKER, vig, 0.0)
     assert np.allclose(edge, np.sqrt(cos_phi**2.0))
+    # the default k = 2 s cancels the two terms at every pose (the MuJoCo calibration)
+    for name in ("tilt_10", "tilt_20", "look_at"):
+        (o,) = parse_orientations([name])
+        r = rotations_for(o, CENTRES, MARKER)
+        assert np.allclose(view_factor(CENTRES, r, CAMERA_DOWN_ROTATION, MARKER, vig), 1.0)
+        other = view_factor(CENTRES, r, CAMERA_DOWN_ROTATION, MARKER, vig, 2.0)
+        assert not np.allclose(other, 1.0)  # a different exponent does not cancel
 
 
 @pytest.fixture(scope="module")
@@ -301,3 +308,50 @@ def test_a_urdf_arms_poses_are_solved_numerically_and_reached() -> None:
     assert np.allclose(end_rot, nodes.realistic_rotations, atol=1e-3)
     lower, upper = chain.lower - 1e-9, chain.upper + 1e-9
     assert np.all((q >= lower) & (q <= upper))
+
+
+def test_bench_views_measures_every_orientation_against_down(capsys) -> None:
+    import json
+
+    from etsearch.cli import main
+
+    small = ["--set", "robot.resolution=[672, 376]", "--set", "noise.precision_repeats=4"]
+    with pytest.raises(SystemExit) as exc:
+        main(["-q", "bench", "views", "paper_pose", "--positions", "3", *small, "--json"])
+    assert exc.value.code in (0, None)
+    report = json.loads(capsys.readouterr().out)
+    assert report["positions"] == 3 and report["repeats"] == 4
+    rows = {r["orientation"]: r for r in report["orientations"]}
+    assert list(rows) == ["down", "tilt_10", "tilt_20", "look_at"]
+    assert rows["down"]["sigma_ratio_mean"] == 1.0
+    for name in ("tilt_10", "tilt_20", "look_at"):
+        # the field's noise is the position's: the frame's σ̂ hardly depends on the view
+        assert rows[name]["sigma_ratio_mean"] == pytest.approx(1.0, abs=0.02)
+        assert rows[name]["predicted"]["1"] == pytest.approx(1.0)
+        assert rows[name]["predicted"]["0"] < 1.0 < rows[name]["predicted"]["2"]
+
+
+def test_energy_rows_and_the_chunked_matrix_cover_every_pose(tmp_path) -> None:
+    from etsearch.experiments.energy_matrix import compute_matrix
+    from etsearch.search.setup import setup_search
+
+    scenario = load_scenario("paper", [FOUR, "space.grid_resolution=0.09", "backend=analytic"])
+    setup = setup_search(scenario, cache_dir=tmp_path)
+    n = setup.positions.shape[0]
+    report = compute_matrix(setup.rows, tmp_path, chunk_rows=max(1, n // 3))
+    assert report.complete and report.matrix is not None and report.matrix.shape == (n, n)
+    fresh = setup_search(scenario)  # no cache: every row priced again
+    for node in (0, n // 2, n - 1):
+        np.testing.assert_allclose(fresh.rows.row(node), report.matrix[node], rtol=1e-12)
+    assert np.all(np.diag(report.matrix) == 0.0)
+    # turning on the spot costs energy: the same position in another orientation
+    names = setup.nodes.realistic_orientation_names()
+    same = [
+        (i, j)
+        for i in range(n)
+        for j in range(n)
+        if names[i] == "down"
+        and names[j] != "down"
+        and np.allclose(setup.positions[i], setup.positions[j])
+    ]
+    assert same and all(report.matrix[i, j] > 0.0 for i, j in same)

@@ -301,6 +301,38 @@ def bench_noise_cmd(
         ui.console.print(noise_table_markdown(result), markup=False)
 
 
+@bench_app.command("views")
+def bench_views_cmd(
+    file: Annotated[
+        str | None, typer.Argument(help="Pose scenario (default: paper_pose.yaml).")
+    ] = None,
+    positions: Annotated[
+        int,
+        typer.Option("--positions", min=2, help="Positions where every orientation is measured."),
+    ] = 30,
+    set_: SetOption = None,
+    as_json: JsonOption = False,
+) -> None:
+    """Each orientation's precision and σ̂ against looking down, and the view terms' prediction.
+
+    Renders every pose at the positions in the MuJoCo cell (the frame check off, the objective
+    precision) and prints, per orientation, the ratio to the same position's down measurement
+    and the analytic view factor at depth exponents 0, 1 and 2.
+
+    Example: etsearch bench views paper_pose --positions 30 --json
+    """
+    from etsearch.experiments.view_calibration import view_calibration
+
+    with stage_progress() as update:
+        result = view_calibration(
+            file or "paper_pose",
+            list(set_ or []),
+            positions,
+            progress=lambda done, total: update("positions", done, total),
+        )
+    print_figures(result.to_dict(), as_json)
+
+
 @bench_app.command("run")
 def bench_run_cmd(
     file: Annotated[

@@ -146,9 +146,8 @@ class NoiseConfig(Section):
             by default; false gives the paper's rule, where any measured node may be final.
         view_depth_exponent: k of the analytic world's depth term over poses, (z / z_down)^k
             with z the marker's depth along the optical axis (:mod:`etsearch.vision.view_terms`),
-            [-]; ``None`` takes 2 (the stereo depth error's z²) under ``objective: precision``
-            and 0 under ``sigma`` (an image's noise does not depend on the marker's depth). The
-            MuJoCo world renders each pose instead.
+            [-], in [0, 4]; 1 by default, measured in the MuJoCo cell (with the default
+            vignetting the view terms then cancel). The MuJoCo world renders each pose instead.
     """
 
     source: NoiseSource = NoiseSource.FIELD
@@ -173,13 +172,7 @@ class NoiseConfig(Section):
     unobservable_N: Annotated[float, Field(ge=1.0)] = 1.0e4
     reject_unobservable: bool = False
     final_needs_marker: bool = True
-    view_depth_exponent: Annotated[float, Field(ge=0.0, le=4.0)] | None = None
-
-    def depth_exponent(self) -> float:
-        """``view_depth_exponent``, or its default for the objective."""
-        if self.view_depth_exponent is not None:
-            return float(self.view_depth_exponent)
-        return DEFAULT_DEPTH_EXPONENT if self.objective == Objective.PRECISION else 0.0
+    view_depth_exponent: Annotated[float, Field(ge=0.0, le=4.0)] = DEFAULT_DEPTH_EXPONENT
 
     @field_validator("estimator_scale")
     @classmethod

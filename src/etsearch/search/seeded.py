@@ -95,8 +95,7 @@ def pose_view_factor(scenario: Scenario, nodes: NodeGrid) -> FloatArray | None:
     """The analytic world's factor on σ at each realistic pose, shape (n,); None without poses.
 
     :func:`etsearch.vision.view_terms.view_factor` with the scenario's marker, lens vignetting
-    (none under ``lens.model: none``) and ``noise.view_depth_exponent``
-    (:meth:`~etsearch.config.noise_section.NoiseConfig.depth_exponent`).
+    (none under ``lens.model: none``) and ``noise.view_depth_exponent``.
     """
     rotations = nodes.realistic_rotations
     if rotations is None:
@@ -108,7 +107,7 @@ def pose_view_factor(scenario: Scenario, nodes: NodeGrid) -> FloatArray | None:
         CAMERA_DOWN_ROTATION,
         scenario.marker_position(),
         None if lens.model == LensModel.NONE else lens.fall_off(),
-        scenario.noise.depth_exponent(),
+        scenario.noise.view_depth_exponent,
     )
 
 

@@ -13,11 +13,23 @@ with, for the marker seen from the optical centre C in the camera frame of orien
   shot noise the relative noise of the marker's pixels grows as 1/√(light), so a marker near the
   frame's edge, where the cos⁴ fall-off darkens it, is seen noisier. Looking down, the paper's
   marker sits about 41° off the axis, near the 43° edge of the frame's width.
-* **depth term** (z / z_down)^k: stereo depth resolution is z² / (f b) per pixel of disparity
-  (:meth:`etsearch.vision.stereo.StereoRig.depth_resolution`), so the triangulated marker's error
-  grows as z² (k = 2, ``noise.view_depth_exponent``). Tilting towards the marker lengthens its
-  depth along the axis from h (looking down from height h above it) to the full distance
-  (looking at it).
+* **depth term** (z / z_down)^k: how the error of the triangulated marker grows with its depth
+  z along the optical axis at a fixed range r (z = r cos φ', φ' the marker's angle off the
+  axis; ``noise.view_depth_exponent``). Stereo depth resolution is z² / (f b) per pixel of
+  disparity on the axis, but off the axis the rays' geometry changes too, and the exponent is
+  set by measurement, not by that formula.
+
+**Calibration.** In the MuJoCo cell (``paper_pose`` with no frame margin, 30 positions where all
+four orientations are poses, 48 captures each) the marker's precision relative to ``down`` was
+0.96 ± 0.11 (``tilt_10``), 0.99 ± 0.12 (``tilt_20``) and 0.97 ± 0.11 (``look_at``), mean ± sd over
+the positions; the range r explains the precision (correlation 0.86 for every orientation) and
+the frame's σ̂ did not change (ratio 1.000 ± 0.002). With the cos⁴ fall-off at strength s the
+edge term is cos^(−2s) φ', so F = cos^(k − 2s) φ' / cos^(k − 2s) φ'_down: k = 2s, 1 for the
+default s = 0.5, makes F = 1 at every pose, which is what was measured; k = 0 would predict
+0.88, 0.81 and 0.75, and k = 2 1.14, 1.24 and 1.33 (the mean over the same 30 positions), both
+outside the measured spread of the means (about ± 0.02). :data:`DEFAULT_DEPTH_EXPONENT` is 1.
+So in the analytic world a position's orientation changes N only through the frame check (a
+pose whose marker images too near the edge is no node at all).
 
 F is 1 for ``down``, so a grid of ``down`` alone sees the field unchanged. The MuJoCo world does
 not use it: it renders each pose. Lengths in [m].
@@ -34,8 +46,8 @@ __all__ = ["DEFAULT_DEPTH_EXPONENT", "marker_in_camera", "view_factor"]
 
 FloatArray = NDArray[np.float64]
 
-#: k of the depth term: the stereo depth error's growth with depth, z².
-DEFAULT_DEPTH_EXPONENT = 2.0
+#: k of the depth term, from the calibration of the module docstring.
+DEFAULT_DEPTH_EXPONENT = 1.0
 
 
 def marker_in_camera(

@@ -7,7 +7,8 @@ Three panels, lengths in [m] in the visual-system frame:
   where only a tilted pose keeps the marker in frame; each seed's final pose as an arrow along
   its optical axis, the fixed mode's in grey, the searched mode's coloured by orientation; the
   marker as a star;
-* from above (x, y): the same positions and the final positions (squares: fixed mode);
+* from above (x, y): each column of positions, grey where looking down works at one of its
+  heights at least, and the final positions (squares: fixed mode);
 * per seed: the final observation's precision in both modes, in [mm] (a missing bar: the
   marker was not observable there, or the world renders nothing).
 """
@@ -55,9 +56,15 @@ def plot_orientations(
     if "down" in nodes.orientations:
         k = nodes.orientations.index("down")
         ok = nodes.realistic[k * n : (k + 1) * n]
-        for ax, j in ((side, 2), (top, 1)):
-            ax.scatter(xyz[ok, 0], xyz[ok, j], s=4, c="0.75", label="down sees the marker")
-            ax.scatter(xyz[~ok, 0], xyz[~ok, j], s=5, c="C3", marker="x", label="only tilts do")
+        side.scatter(xyz[ok, 0], xyz[ok, 2], s=4, c="0.75", label="down sees the marker")
+        side.scatter(xyz[~ok, 0], xyz[~ok, 2], s=5, c="C3", marker="x", label="only tilts do")
+        # from above, a column of positions is grey where down works at any of its heights
+        columns, where = np.unique(nodes.lattice[:n, :2], axis=0, return_inverse=True)
+        any_ok = np.zeros(columns.shape[0], dtype=bool)
+        np.logical_or.at(any_ok, where.ravel(), ok)
+        xy = columns * nodes.resolution
+        top.scatter(xy[any_ok, 0], xy[any_ok, 1], s=4, c="0.75")
+        top.scatter(xy[~any_ok, 0], xy[~any_ok, 1], s=5, c="C3", marker="x")
     colours = {name: f"C{k % 10}" for k, name in enumerate(nodes.orientations) if name != "down"}
     colours["down"] = "k"
     for row in comparison.rows:
