@@ -355,3 +355,29 @@ def test_energy_rows_and_the_chunked_matrix_cover_every_pose(tmp_path) -> None:
         and np.allclose(setup.positions[i], setup.positions[j])
     ]
     assert same and all(report.matrix[i, j] > 0.0 for i, j in same)
+
+
+def test_precision_n_is_whole_frames_or_the_unrounded_ratio() -> None:
+    from etsearch.search.seeded import scenario_field
+    from etsearch.search.setup import setup_search
+    from etsearch.sim.world import MujocoWorld
+
+    small = [COARSE, "robot.resolution=[672, 376]", "noise.precision_repeats=4"]
+    out = {}
+    for whole in (True, False):
+        scenario = load_scenario("paper_pose", [*small, f"noise.precision_whole_frames={whole}"])
+        setup = setup_search(scenario)
+        world = MujocoWorld(
+            scenario, setup.positions, setup.configurations, setup.rows, scenario_field(scenario)
+        )
+        try:
+            world.begin(0)
+            out[whole] = world.measure(0, np.random.default_rng(0))
+        finally:
+            world.close()
+    target = 0.002
+    p = out[False].summary.precision_m
+    assert p is not None and p == out[True].summary.precision_m  # the same captures
+    ratio, whole = out[False].N, out[True].N
+    assert ratio == pytest.approx((p / target) ** 2)
+    assert whole == max(1, math.ceil((p / target) ** 2 - 1e-9))

@@ -127,6 +127,11 @@ class NoiseConfig(Section):
             (``objective: precision``).
         precision_repeats: Independent captures per measured node for its precision, a count
             [-], >= 2.
+        precision_whole_frames: Under ``objective: precision`` a node's N is the whole frames
+            ⌈(precision / precision_target_m)²⌉ (true, the default); false keeps the ratio
+            (precision / precision_target_m)² unrounded, as eq. (1) does for σ, so that nodes
+            under the target still rank by their precision (the final node still takes ⌈N⌉
+            frames, at least one; docs/poses.md).
         node_precision: Also measure ``precision_m`` at every measured node under
             ``objective: sigma``, where no decision reads it (it is always measured under
             ``objective: precision`` and at the final node). Off by default: the captures
@@ -166,6 +171,7 @@ class NoiseConfig(Section):
     sensor: SensorConfig = SensorConfig()
     interference: tuple[InterfererConfig, ...] = ()
     objective: Objective = Objective.SIGMA
+    precision_whole_frames: bool = True
     precision_target_m: Annotated[float, Field(gt=0.0, le=1.0)] = 0.002
     precision_repeats: Annotated[int, Field(ge=2, le=1000)] = 16
     node_precision: bool = False

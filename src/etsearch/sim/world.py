@@ -188,6 +188,7 @@ class MujocoWorld:
         self.objective = Objective(noise.objective)
         self.precision_target_m = float(noise.precision_target_m)
         self.precision_repeats = int(noise.precision_repeats)
+        self.precision_whole_frames = bool(noise.precision_whole_frames)
         #: Whether every measurement takes the precision captures (a decision reads them only
         #: under ``objective: precision``; ``noise.node_precision`` asks for them anyway).
         self.node_precision = self.objective == Objective.PRECISION or bool(noise.node_precision)
@@ -281,8 +282,10 @@ class MujocoWorld:
                 detected = point.detected
                 precision = point.precision_m if seen.observable else math.nan
         n_precision: float | None = None
-        if math.isfinite(precision) and precision > 0.0:
+        if math.isfinite(precision) and precision > 0.0 and self.precision_whole_frames:
             n_precision = float(frames_needed(precision, self.precision_target_m))
+        elif math.isfinite(precision) and precision > 0.0:
+            n_precision = (precision / self.precision_target_m) ** 2
         elif self.node_precision:
             n_precision = self.unobservable_N
         if self.objective == Objective.PRECISION:
