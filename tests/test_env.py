@@ -248,3 +248,17 @@ def test_check_env_on_the_mujoco_world() -> None:
         check_env(env, skip_render_check=True)
     finally:
         env.close()
+
+
+def test_a_pose_grid_env_observes_each_nodes_optical_axis() -> None:
+    poses = load_scenario(
+        "paper_fig22", [*COARSE, "space.orientations=[down,tilt_20]", "space.grid_resolution=0.07"]
+    )
+    env = CameraSearchEnv(poses)
+    check_env(env, skip_render_check=True)
+    obs, _ = env.reset(seed=1)
+    axes = env.setup.nodes.realistic_rotations[:, :, 0]
+    np.testing.assert_allclose(obs["optical_axes"], axes, atol=1e-6)
+    assert len({tuple(np.round(a, 6)) for a in obs["optical_axes"]}) > 2
+    down, _ = CameraSearchEnv(load_scenario("paper_fig22", list(COARSE))).reset(seed=1)
+    assert np.all(down["optical_axes"] == np.array([0.0, 0.0, -1.0], dtype=np.float32))

@@ -68,6 +68,8 @@ class CameraSearchEnv(gym.Env[dict[str, Any], np.int64]):
     - ``energy_left_J``: Box, shape (1,), the budget left [J], in [−E_bound, E_bound] (below 0
       only where a simulated move cost more than its price).
     - ``positions``: Box, shape (n, 3), the nodes' positions [m] in the visual-system frame.
+    - ``optical_axes``: Box, shape (n, 3), each node's optical axis, a unit vector in the same
+      frame ((0, 0, −1) everywhere on the paper's grid; a pose grid's orientations otherwise).
 
     Reward (``reward``): ``best_reduction`` (default), how much the best measured N (of a node
     that may be final) fell in the step; ``final_regret``, 0 but at the last step, where it is
@@ -127,6 +129,9 @@ class CameraSearchEnv(gym.Env[dict[str, Any], np.int64]):
         self._budget = float(self.scenario.energy.e_bound)
         self.observation_space = _observation_space(positions, self._budget)
         self._positions = positions.astype(np.float32)
+        rotations = self.setup.nodes.realistic_rotations
+        axes = np.tile([0.0, 0.0, -1.0], (n, 1)) if rotations is None else rotations[:, :, 0]
+        self._axes = np.ascontiguousarray(axes, dtype=np.float32)
         self._run: SteppedRun | None = None
         self._closers: list[RunWorld] = []
 
@@ -227,6 +232,7 @@ class CameraSearchEnv(gym.Env[dict[str, Any], np.int64]):
                 np.array([run.energy_left_J], dtype=np.float32), -self._budget, self._budget
             ),
             "positions": self._positions.copy(),
+            "optical_axes": self._axes.copy(),
         }
 
     def _info(self) -> dict[str, Any]:
@@ -283,5 +289,6 @@ def _observation_space(positions: NDArray[np.float64], budget: float) -> spaces.
                 np.broadcast_to(high, (n, 3)).astype(np.float32),
                 dtype=np.float32,
             ),
+            "optical_axes": spaces.Box(-1.0, 1.0, shape=(n, 3), dtype=np.float32),
         }
     )
