@@ -5,7 +5,7 @@
 # orientations: down (the paper's), tilted 10 and 20 degrees towards the marker, and looking at
 # it. A pose is a node where the arm reaches it inside Table A2's limits and the marker images at
 # least marker_margin_px inside the frame in both eyes (docs/poses.md); looking down, the marker
-# images 0-55 px from the frame's edge.
+# images 0.3-57 px from the frame's edge.
 #
 # marker_margin_px: about twice the imaged radius of the marker's 40 mm ring (9 px at the 2.2 m
 # median range, 1080p), so the whole ring is in the frame. angle_weight: w of the pose distance, from `etsearch bench views paper_pose`: a turn of
