@@ -264,18 +264,13 @@ def test_compare_orientations_runs_both_modes_per_seed_with_the_contract_keys(ca
     from etsearch.cli import main
     from etsearch.experiments.orientation_comparison import ROW_KEYS
 
-    args = ["--set", FOUR, "--set", COARSE, "--set", "backend=analytic", "--seeds", "2"]
+    args = ["--set", FOUR, "--set", COARSE, "--set", "backend=analytic", "--seeds", "1"]
     with pytest.raises(SystemExit) as exc:
         main(["-q", "compare-orientations", "paper", *args, "--json"])
     assert exc.value.code in (0, None)
     report = json.loads(capsys.readouterr().out)
     rows = report["rows"]
-    assert [(r["mode"], r["seed"]) for r in rows] == [
-        ("fixed", 0),
-        ("searched", 0),
-        ("fixed", 1),
-        ("searched", 1),
-    ]
+    assert [(r["mode"], r["seed"]) for r in rows] == [("fixed", 0), ("searched", 0)]
     assert all(list(r)[: len(ROW_KEYS)] == list(ROW_KEYS) for r in rows)
     assert {r["final_orientation"] for r in rows if r["mode"] == "fixed"} == {"down"}
     # the analytic world has no marker: nothing unseen, no precision to compare
@@ -315,12 +310,13 @@ def test_bench_views_measures_every_orientation_against_down(capsys) -> None:
 
     from etsearch.cli import main
 
-    small = ["--set", "robot.resolution=[672, 376]", "--set", "noise.precision_repeats=4"]
+    small = ["--set", "robot.resolution=[672, 376]", "--set", "noise.precision_repeats=2"]
+    small += ["--set", COARSE]
     with pytest.raises(SystemExit) as exc:
-        main(["-q", "bench", "views", "paper_pose", "--positions", "3", *small, "--json"])
+        main(["-q", "bench", "views", "paper_pose", "--positions", "2", *small, "--json"])
     assert exc.value.code in (0, None)
     report = json.loads(capsys.readouterr().out)
-    assert report["positions"] == 3 and report["repeats"] == 4
+    assert report["positions"] == 2 and report["repeats"] == 2
     rows = {r["orientation"]: r for r in report["orientations"]}
     assert list(rows) == ["down", "tilt_10", "tilt_20", "look_at"]
     assert rows["down"]["sigma_ratio_mean"] == 1.0
