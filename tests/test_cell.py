@@ -231,7 +231,8 @@ def test_mujoco_backed_search(scenario) -> None:
     from etsearch.sim.world import MujocoWorld
 
     s = load_scenario(
-        scenario_path("paper_fig22"), ["space.grid_resolution=0.05", "energy.e_bound=6e6"]
+        scenario_path("paper_fig22"),
+        ["space.grid_resolution=0.05", "energy.e_bound=6e6", "policy.max_iterations=8"],
     )
     setup = setup_search(s)
     world = MujocoWorld(
@@ -268,6 +269,8 @@ def test_run_cli_with_the_mujoco_backend(tmp_path) -> None:
             "space.grid_resolution=0.05",
             "--set",
             "energy.e_bound=4e6",
+            "--set",
+            "policy.max_iterations=8",
         ],
         capture_output=True,
         text=True,

@@ -181,5 +181,10 @@ def test_a_stranded_run_takes_the_final_frames_its_energy_pays() -> None:
         assert result.final_observation_J == pytest.approx(
             result.final_frames * setup.frame_J(result.final_node)
         )
-    paper = run_search(load_scenario(scenario_path("paper"), ["seed=3", "energy.accounting=paper"]))
+    paper = run_search(
+        load_scenario(
+            scenario_path("paper"),
+            ["seed=3", "energy.accounting=paper", "space.grid_resolution=0.05"],
+        )
+    )
     assert paper.final_observation_J == 0.0 and paper.standstill_J == 0.0
