@@ -27,7 +27,13 @@ from etsearch.robot.camera import StereoCamera
 from etsearch.robot.dls_ik import IKSettings
 from etsearch.robot.kinematics import IRB4600, ik_batch
 from etsearch.robot.node_grid import NodeGrid
-from etsearch.robot.orientations import DOWN, marker_in_frame, parse_orientations, rotations_for
+from etsearch.robot.orientations import (
+    DOWN,
+    Orientation,
+    marker_in_frame,
+    parse_orientations,
+    rotations_for,
+)
 from etsearch.robot.space import SpaceSettings, camera_flange_pose
 
 if TYPE_CHECKING:
@@ -90,7 +96,6 @@ def pose_grid(
     robot = robot or IRB4600()
     orientations = parse_orientations(space.orientations)
     c = grid.positions
-    n = c.shape[0]
     rotations, realistic, counts = [], [], []
     for o in orientations:
         rot = rotations_for(o, c, marker, space.roll)
@@ -100,22 +105,16 @@ def pose_grid(
         rotations.append(rot)
         realistic.append((count > 0) & inside)
         counts.append(count)
-    k = len(orientations)
-    real = np.concatenate(realistic)
-    weight = space.angle_weight
-    if weight is None:
-        pts = np.tile(c, (k, 1))[real]
-        weight = default_angle_weight(pts if pts.size else c, marker)
-    return NodeGrid(
-        resolution=grid.resolution,
-        lattice=np.tile(grid.lattice, (k, 1)),
-        positions=np.tile(c, (k, 1)),
-        realistic=real,
-        joint_solutions=np.concatenate(counts),
-        orientations=tuple(o.name for o in orientations),
-        orientation=np.repeat(np.arange(k, dtype=np.int64), n),
-        rotations=np.concatenate(rotations),
-        angle_weight_m=float(weight),
+    return _stacked(
+        grid.resolution,
+        grid.lattice,
+        c,
+        orientations,
+        rotations,
+        realistic,
+        np.concatenate(counts),
+        space,
+        marker,
     )
 
 
@@ -173,20 +172,47 @@ def arm_pose_grid(
         rotations.append(rot)
         realistic.append(ok)
         configurations.append(q[ok])
+    real = np.concatenate(realistic)
+    grid = _stacked(
+        arm.grid.resolution,
+        lattice,
+        c,
+        orientations,
+        rotations,
+        realistic,
+        real.astype(np.int64),
+        space,
+        marker,
+    )
+    return grid, np.concatenate(configurations)
+
+
+def _stacked(
+    resolution: float,
+    lattice: NDArray[np.int64],
+    positions: FloatArray,
+    orientations: tuple[Orientation, ...],
+    rotations: list[FloatArray],
+    realistic: list[NDArray[np.bool_]],
+    joint_solutions: NDArray[np.int64],
+    space: SpaceSettings,
+    marker: ArrayLike,
+) -> NodeGrid:
+    """The pose grid of one block per orientation over the same positions (n, 3) [m]."""
     k = len(orientations)
     real = np.concatenate(realistic)
     weight = space.angle_weight
     if weight is None:
-        weight = default_angle_weight(np.tile(c, (k, 1))[real] if real.any() else c, marker)
-    grid = NodeGrid(
-        resolution=arm.grid.resolution,
+        kept = np.tile(positions, (k, 1))[real]
+        weight = default_angle_weight(kept if kept.size else positions, marker)
+    return NodeGrid(
+        resolution=resolution,
         lattice=np.tile(lattice, (k, 1)),
-        positions=np.tile(c, (k, 1)),
+        positions=np.tile(positions, (k, 1)),
         realistic=real,
-        joint_solutions=real.astype(np.int64),
+        joint_solutions=joint_solutions,
         orientations=tuple(o.name for o in orientations),
-        orientation=np.repeat(np.arange(k, dtype=np.int64), c.shape[0]),
+        orientation=np.repeat(np.arange(k, dtype=np.int64), positions.shape[0]),
         rotations=np.concatenate(rotations),
         angle_weight_m=float(weight),
     )
-    return grid, np.concatenate(configurations)

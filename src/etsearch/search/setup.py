@@ -46,6 +46,8 @@ class SearchSetup:
     initial: NDArray[np.int64]
     holding_W: FloatArray = dataclasses.field(default_factory=lambda: np.zeros(0))
     _coordinates: FloatArray | None = dataclasses.field(default=None, repr=False)
+    _axes: FloatArray | None = dataclasses.field(default=None, repr=False)
+    _orientation_names: tuple[str, ...] | None = dataclasses.field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         if self.holding_W.size == 0:
@@ -86,15 +88,19 @@ class SearchSetup:
 
     def optical_axis(self, node: int) -> tuple[float, float, float]:
         """The camera's optical axis at realistic node ``node``, a unit vector (3,)."""
-        rot = self.nodes.realistic_rotations
-        if rot is None:
-            return (0.0, 0.0, -1.0)
-        a = rot[node][:, 0]
+        if self._axes is None:
+            rot = self.nodes.realistic_rotations
+            n = self.positions.shape[0]
+            axes = np.tile([0.0, 0.0, -1.0], (n, 1)) if rot is None else rot[:, :, 0]
+            self._axes = np.ascontiguousarray(axes)
+        a = self._axes[node]
         return (float(a[0]), float(a[1]), float(a[2]))
 
     def orientation_name(self, node: int) -> str:
         """The orientation of realistic node ``node`` (``down`` without poses)."""
-        return self.nodes.orientations[int(self.nodes.realistic_orientation[node])]
+        if self._orientation_names is None:
+            self._orientation_names = self.nodes.realistic_orientation_names()
+        return self._orientation_names[node]
 
 
 def frames_for(n: float) -> int:
