@@ -4,7 +4,7 @@
 # the noise field; each also runs as a "_noisy" variant with 15 % estimator noise.
 name: policy_suite
 seeds: 20
-policies: [paper, greedy, random, brute_force, gp_ei, safe_bo]
+policies: [paper, greedy, random, brute_force, gp_ei, safe_bo, paper_confirm]
 noisy_variant:
   noise.estimator_noise: 0.15
 # paper_fig22.yaml keeps the paper's return rule (below_threshold) for Figure 22; the benchmark

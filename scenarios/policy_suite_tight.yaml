@@ -13,7 +13,7 @@
 # coordinates in [m].
 name: policy_suite_tight
 seeds: 20
-policies: [paper, greedy, random, brute_force, gp_ei, safe_bo, paper_adaptive]
+policies: [paper, greedy, random, brute_force, gp_ei, safe_bo, paper_adaptive, paper_confirm]
 set:
   policy.return_reserve: always
 noisy_variant:

@@ -7,7 +7,7 @@
 # x = 1.152 + 0.036 i, y = -0.216 + 0.036 j, z = 1.296 + 0.036 k.
 name: policy_suite_wide
 seeds: 20
-policies: [paper, greedy, random, brute_force, gp_ei, safe_bo]
+policies: [paper, greedy, random, brute_force, gp_ei, safe_bo, paper_confirm]
 set:
   space.grid_resolution: 0.036
   policy.return_reserve: always

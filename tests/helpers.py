@@ -9,6 +9,7 @@ from __future__ import annotations
 import base64
 import json
 import shutil
+import signal
 import socket
 import subprocess
 import tempfile
@@ -23,9 +24,13 @@ import yaml
 
 from etsearch import scenarios_dir
 from etsearch.cli.app import main
-from etsearch.search.loop import SearchSetup
+from etsearch.errors import Interrupted
+from etsearch.search.checkpoint import CheckpointWorld
+from etsearch.search.loop import SearchSetup, analytic_world
 
 __all__ = [
+    "StopAt",
+    "analytic_checkpoint_world",
     "browser_screenshots",
     "cli",
     "find_browser",
@@ -34,6 +39,37 @@ __all__ = [
     "whole_run",
     "write_small_sweep",
 ]
+
+
+class StopAt:
+    """A search observer that interrupts the run at its k-th visit, as a SIGTERM would."""
+
+    def __init__(self, k: int) -> None:
+        self.k, self.visits = k, 0
+
+    def on_start(self, *args: Any) -> None:
+        pass
+
+    def on_visit(self, *args: Any) -> None:
+        self.visits += 1
+        if self.visits == self.k:
+            raise Interrupted(signum=signal.SIGTERM)
+
+    def on_finish(self, result: Any) -> None:
+        pass
+
+
+def analytic_checkpoint_world(
+    scenario: Any, setup: SearchSetup, path: Path, resume: Any = None
+) -> CheckpointWorld:
+    """The scenario's analytic world, its answers written to (or replayed from) ``path``."""
+    return CheckpointWorld(
+        analytic_world(scenario, setup),
+        path,
+        scenario=scenario.model_dump(mode="json"),
+        backend="analytic",
+        resume=resume,
+    )
 
 
 def whole_run(**changes: object) -> dict[str, object]:

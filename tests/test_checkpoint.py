@@ -14,30 +14,13 @@ import pytest
 from etsearch import scenario_path
 from etsearch.choices import Backend
 from etsearch.config.scenario import Scenario, load_scenario
-from etsearch.errors import CheckpointError, Interrupted, SearchInterrupted
+from etsearch.errors import CheckpointError, SearchInterrupted
 from etsearch.search.checkpoint import CHECKPOINT_FILE, CheckpointWorld, read_checkpoint
-from etsearch.search.loop import SearchSetup, analytic_world, run_search, setup_search
+from etsearch.search.loop import SearchSetup, run_search, setup_search
 from etsearch.search.result import SearchResult
+from helpers import StopAt, analytic_checkpoint_world
 
 SMALL = ["space.grid_resolution=0.05", "energy.samples=32", "noise.estimator_noise=0.15"]
-
-
-class _StopAt:
-    """An observer that interrupts the run at its k-th visit, as Ctrl-C would."""
-
-    def __init__(self, k: int) -> None:
-        self.k, self.visits = k, 0
-
-    def on_start(self, *args: Any) -> None:
-        pass
-
-    def on_visit(self, *args: Any) -> None:
-        self.visits += 1
-        if self.visits == self.k:
-            raise Interrupted(signum=signal.SIGTERM)
-
-    def on_finish(self, result: Any) -> None:
-        pass
 
 
 @pytest.fixture(scope="module")
@@ -48,18 +31,12 @@ def small() -> tuple[Scenario, SearchSetup, dict[str, Any]]:
 
 
 def _world(scenario: Scenario, setup: SearchSetup, path: Path, resume: Any = None) -> Any:
-    return CheckpointWorld(
-        analytic_world(scenario, setup),
-        path,
-        scenario=scenario.model_dump(mode="json"),
-        backend="analytic",
-        resume=resume,
-    )
+    return analytic_checkpoint_world(scenario, setup, path, resume)
 
 
 def _interrupt(scenario: Scenario, setup: SearchSetup, world: Any, k: int) -> SearchResult:
     with pytest.raises(SearchInterrupted) as caught:
-        run_search(scenario, setup=setup, world=world, observer=_StopAt(k))
+        run_search(scenario, setup=setup, world=world, observer=StopAt(k))
     world.close()
     assert caught.value.signum == signal.SIGTERM
     result: SearchResult = caught.value.result

@@ -64,6 +64,7 @@ class PolicyName(StrEnum):
     GP_EI = "gp_ei"
     SAFE_BO = "safe_bo"
     PAPER_ADAPTIVE = "paper_adaptive"
+    PAPER_CONFIRM = "paper_confirm"
 
 
 class RewardName(StrEnum):

@@ -71,7 +71,9 @@ class PolicyConfig(Section):
 
     Attributes:
         name: ``"paper"`` (the paper's algorithm, default), ``"paper_adaptive"`` (K_est and
-            K_sd re-chosen from the measurements, :mod:`etsearch.search.adaptive`) or a
+            K_sd re-chosen from the measurements, :mod:`etsearch.search.adaptive`),
+            ``"paper_confirm"`` (the paper's, with a new best node measured again in place
+            until it is the best with confidence, :mod:`etsearch.search.confirm`) or a
             baseline: ``"greedy"`` (the paper's with K_sd = 0), ``"random"``,
             ``"brute_force"``, ``"gp_ei"``, ``"safe_bo"`` (see
             :mod:`etsearch.search.baselines`); or a policy of one's own: the name of an
@@ -100,6 +102,7 @@ class PolicyConfig(Section):
             the estimator noise in the analytic world), combined with the earlier measurements
             (:meth:`~etsearch.search.policy.BasePolicy.remeasured`); ``false``: a revisit
             keeps the first measurement, the rule the paper's tables here were measured with.
+            A measurement a policy asks for in place (``paper_confirm``) is always fresh.
     """
 
     name: PolicyRef = PolicyName.PAPER

@@ -23,7 +23,7 @@ from __future__ import annotations
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -34,12 +34,16 @@ from etsearch.choices import Evaluation, PolicyName, ReturnReserve
 from etsearch.dynamics.energy_rows import EnergyRows
 from etsearch.errors import ArgumentError
 from etsearch.search.adaptive import AdaptivePaperPolicy
+from etsearch.search.confirm import ConfirmingPaperPolicy
 from etsearch.search.gp_factor import GrowingPosterior
 from etsearch.search.policy import BasePolicy, Decision, PaperPolicy
 from etsearch.search.pose_kernel import angle_correlation, split_coordinates
 from etsearch.search.returnability import detour_energies
 from etsearch.search.safe_bo import SafeBoPolicy
 from etsearch.threads import limited_threads
+
+if TYPE_CHECKING:
+    from etsearch.config.scenario import Scenario
 
 __all__ = [
     "POLICIES",
@@ -51,6 +55,7 @@ __all__ = [
     "energy_tour",
     "make_policy",
     "matern52",
+    "scenario_policy",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -349,6 +354,9 @@ POLICIES: dict[PolicyName, PolicyFactory] = {
     PolicyName.PAPER_ADAPTIVE: lambda common, k_est, k_sd, evaluation: AdaptivePaperPolicy(
         **common, k_est=k_est, k_sd=k_sd, evaluation=evaluation
     ),
+    PolicyName.PAPER_CONFIRM: lambda common, k_est, k_sd, evaluation: ConfirmingPaperPolicy(
+        **common, k_est=k_est, k_sd=k_sd, evaluation=evaluation
+    ),
 }
 
 
@@ -404,3 +412,36 @@ def make_policy(
 
         return build_external_policy(name, common)  # an entry point or module:attribute
     return POLICIES[key](common, k_est, k_sd, evaluation)
+
+
+def scenario_policy(
+    scenario: Scenario,
+    positions: FloatArray,
+    rows: EnergyRows,
+    rng: np.random.Generator,
+    frame_energy_J: FloatArray | None = None,
+) -> BasePolicy:
+    """The scenario's policy (``policy.name`` with its settings) over ``positions`` [m].
+
+    ``positions`` are the nodes' coordinates, shape (n, 3), or a pose grid's (n, 6) pose
+    coordinates (:attr:`SearchSetup.coordinates`).
+
+    ``rows`` are the planner's energy rows (:class:`~etsearch.dynamics.energy_rows.EnergyRows`
+    or a corrected view); ``rng`` is the policy's own random stream; ``frame_energy_J`` one
+    final frame's holding energy at every node, shape (n,), in [J]
+    (:meth:`SearchSetup.frame_energies`).
+    """
+    pol = scenario.policy
+    return make_policy(
+        pol.name,
+        positions=positions,
+        rows=rows,
+        e_threshold=scenario.energy.e_threshold,
+        rng=rng,
+        k_est=pol.k_est,
+        k_sd=pol.k_sd,
+        evaluation=pol.evaluation,
+        return_reserve=pol.return_reserve,
+        estimator_noise=scenario.noise.estimator_noise,
+        frame_energy_J=frame_energy_J,
+    )

@@ -36,11 +36,12 @@ from numpy.typing import ArrayLike, NDArray
 from etsearch.choices import StopReason
 from etsearch.config.scenario import Scenario
 from etsearch.dynamics.energy_rows import CorrectedRows, EnergyCorrection, EnergyRows
-from etsearch.errors import Interrupted, SearchInterrupted
+from etsearch.errors import Interrupted, PolicyError, SearchInterrupted
 from etsearch.robot.configurations import wrist_flip_moves
-from etsearch.search.baselines import make_policy
+from etsearch.search.baselines import scenario_policy
 from etsearch.search.policy import BasePolicy
 from etsearch.search.result import PathRecord, SearchResult
+from etsearch.search.returnability import energy_slack
 from etsearch.search.seeded import (
     analytic_world,
     check_field,
@@ -65,6 +66,7 @@ __all__ = [
     "check_field",
     "run_search",
     "scenario_field",
+    "scenario_policy",
     "setup_search",
     "start_node",
 ]
@@ -98,39 +100,6 @@ class SearchObserver(Protocol):
 def _nearest_distance(positions: FloatArray, explored: list[int], node: int) -> float:
     d = np.linalg.norm(positions[explored] - positions[node], axis=1)
     return float(d.min())
-
-
-def scenario_policy(
-    scenario: Scenario,
-    positions: FloatArray,
-    rows: EnergyRows,
-    rng: np.random.Generator,
-    frame_energy_J: FloatArray | None = None,
-) -> BasePolicy:
-    """The scenario's policy (``policy.name`` with its settings) over ``positions`` [m].
-
-    ``positions`` are the nodes' coordinates, shape (n, 3), or a pose grid's (n, 6) pose
-    coordinates (:attr:`SearchSetup.coordinates`).
-
-    ``rows`` are the planner's energy rows (:class:`~etsearch.dynamics.energy_rows.EnergyRows`
-    or a corrected view); ``rng`` is the policy's own random stream; ``frame_energy_J`` one
-    final frame's holding energy at every node, shape (n,), in [J]
-    (:meth:`SearchSetup.frame_energies`).
-    """
-    pol = scenario.policy
-    return make_policy(
-        pol.name,
-        positions=positions,
-        rows=rows,
-        e_threshold=scenario.energy.e_threshold,
-        rng=rng,
-        k_est=pol.k_est,
-        k_sd=pol.k_sd,
-        evaluation=pol.evaluation,
-        return_reserve=pol.return_reserve,
-        estimator_noise=scenario.noise.estimator_noise,
-        frame_energy_J=frame_energy_J,
-    )
 
 
 def run_search(
@@ -355,6 +324,9 @@ class _Run:
             self.decision_timer(time.perf_counter() - t0)
         if not worth:
             return StopReason.NOT_WORTH_ENERGY
+        if decision.measure_again:
+            self._measure_again(decision)
+            return None
         if decision.next_node == self.current:
             if decision.n_explorable <= 1:
                 return StopReason.NO_AFFORDABLE_MOVE
@@ -365,6 +337,29 @@ class _Run:
         self.iterations += 1
         self._move(nxt, "search", self.iterations, decision)
         return None
+
+    def _measure_again(self, decision: Decision) -> None:
+        """Stay and measure the current node once more, for one frame's holding energy."""
+        node = self.current
+        frame_J = self.setup.frame_J(node)
+        if decision.next_node != node or node not in self.policy.explored:
+            raise PolicyError(
+                f"measure_again at node {decision.next_node} from node {node}: a policy may "
+                "only measure again the explored node the camera is at"
+            )
+        if frame_J > self.spendable() + energy_slack(self.spendable()):
+            raise PolicyError(
+                f"measure_again at node {node}: one frame costs {frame_J:.4g} J, more than the "
+                f"{self.spendable():.4g} J the policy may spend"
+            )
+        self.energy -= frame_J
+        if not self._safe_to_remeasure(node):
+            self.energy += frame_J
+            raise PolicyError(
+                f"measure_again at node {node}: a fresh N could make the runner-up the best "
+                "node, and the energy left does not reach it with its final frames"
+            )
+        self._visit("remeasure", node, MoveOutcome(energy_J=frame_J), self.iterations, decision)
 
     def _worth_going_on(self) -> bool:
         """The stop rule: whether some move is expected to save frames worth its detour."""
@@ -431,7 +426,9 @@ class _Run:
         node = self.current
         measured = self.policy.explored.get(node)
         measurement = None
-        again = self.scenario.policy.remeasure and source != node and phase != "return"
+        again = phase == "remeasure" or (
+            self.scenario.policy.remeasure and source != node and phase != "return"
+        )
         if measured is None or (again and self._safe_to_remeasure(node)):
             measurement = self.world.measure(node, self.rng_measure)
             if measured is None:
@@ -445,6 +442,8 @@ class _Run:
         model_cost = float(self.setup.rows.row(source)[node]) if source is not None else None
         move_J = float(outcome.energy_J) if outcome is not None else 0.0
         still_J = self.setup.arrival_J(node) if source is not None and source != node else 0.0
+        if phase == "remeasure":
+            still_J = move_J  # the frame it held still for
         q = self.setup.configurations
         flip = source is not None and bool(wrist_flip_moves(q[source], q[node]))
         before = self.path[-1] if self.path else None

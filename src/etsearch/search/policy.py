@@ -184,6 +184,9 @@ class Decision:
         low_energy: Whether E ≤ E_T (under ``below_threshold``: the return reserve applies).
         exp_min: The home node: the best explored feasible node (11) under
             ``below_threshold``, the best node measured so far under ``always``.
+        measure_again: With ``next_node`` the current node: stay and measure it once more
+            instead of stopping (one frame's holding energy, :attr:`BasePolicy.frame_energy_J`;
+            the fresh measurement is combined by :meth:`BasePolicy.remeasured`).
     """
 
     next_node: int
@@ -192,6 +195,7 @@ class Decision:
     n_explorable: int
     low_energy: bool
     exp_min: int
+    measure_again: bool = False
 
 
 @dataclass(kw_only=True)
@@ -287,6 +291,13 @@ class BasePolicy(ABC):
             self.unfit.add(node)
         self._measurements_changed()
         return self.explored[node]
+
+    def measurements(self, node: int) -> int:
+        """How many times ``node`` was measured (0 if never)."""
+        node = int(node)
+        if node not in self.explored:
+            return 0
+        return len(self._measured.get(node, ())) or 1
 
     def _measurements_changed(self) -> None:  # noqa: B027 (a hook: most policies keep nothing)
         """Called when an explored node's N changed: a policy drops what it derived from it."""

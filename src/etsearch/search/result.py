@@ -29,8 +29,10 @@ class PathRecord:
         energy_left_J: Budget left after arriving, in [J].
         move_energy_J: Energy debited for the move that arrived here, in [J] (0 at the start):
             the model's energy in the analytic world, the measured one in the MuJoCo world.
-        phase: ``"start"``, ``"initial"``, ``"search"`` or ``"return"`` (the move home after
-            the search stopped).
+        phase: ``"start"``, ``"initial"``, ``"search"``, ``"remeasure"`` (the camera stayed
+            and measured the node again, :attr:`~etsearch.search.policy.Decision.measure_again`;
+            ``move_energy_J`` is the frame's holding energy) or ``"return"`` (the move home
+            after the search stopped).
         energy_model_J: The energy model's price of that move, in [J].
         energy_measured_J: Energy the simulated motors drew (MuJoCo backend), in [J].
         settling_s: Simulated settling time of the move (MuJoCo backend), in [s].

@@ -34,6 +34,15 @@ __all__ = [
     "truth_projections_figure",
 ]
 
+#: The colour of each path phase (``PathRecord.phase``).
+PHASE_COLORS = {
+    "start": "white",
+    "initial": "tab:blue",
+    "search": "tab:red",
+    "remeasure": "tab:orange",
+    "return": "tab:green",
+}
+
 
 def _path_arrays(report: RunReport) -> tuple[np.ndarray, list[str]]:
     """The visited positions, shape (k, 3), in [m], and the phase of each visit."""
@@ -120,7 +129,7 @@ def search_figure(
     if true_n is not None:  # on the side view's right: it covers none of the 3-D panel's labels
         fig.colorbar(sc, ax=ax, fraction=0.05, pad=0.02, label="true N [frames]")
     ax.plot(visited[:, 1], visited[:, 2], "-", color="tab:red", lw=0.8)
-    colors = {"start": "white", "initial": "tab:blue", "search": "tab:red", "return": "tab:green"}
+    colors = PHASE_COLORS
     for phase, color in colors.items():
         sel = [i for i, ph in enumerate(phases) if ph == phase]
         if sel:
@@ -175,7 +184,7 @@ def plot_history(report: RunReport, path: str | Path, *, dpi: int = DEFAULT_DPI)
     fig = new_figure(8, 6)
     ax_n, ax_e = fig.subplots(2, 1, sharex=True)
     ax_n.plot(visit, n, "-", color="0.6", lw=0.8)
-    colors = {"start": "white", "initial": "tab:blue", "search": "tab:red", "return": "tab:green"}
+    colors = PHASE_COLORS
     for phase, color in colors.items():
         sel = [i for i, ph in enumerate(phases) if ph == phase]
         if sel:
