@@ -97,12 +97,15 @@ class ConfirmingPaperPolicy(PaperPolicy):
         k = self.measurements(node)
         if k >= frames_for(self.explored[node]):
             return False
-        others = {i: n for i, n in self.final_candidates().items() if i != node}
-        if not others:
+        runner = self.runner_up(node)
+        if runner is None:
             return False
-        runner = min(others, key=lambda i: (others[i], i))
         p = incorrect_selection(
-            self.explored[node], k, others[runner], self.measurements(runner), self.estimator_noise
+            self.explored[node],
+            k,
+            self.explored[runner],
+            self.measurements(runner),
+            self.estimator_noise,
         )
         return p > self.alpha
 
@@ -116,15 +119,12 @@ class ConfirmingPaperPolicy(PaperPolicy):
         ``energy_left`` keeps home's (here: this node's) final frames back already.
         """
         frame = self._frame_J(current)
-        if frame > energy_left:
-            return False
-        others = {i: n for i, n in self.final_candidates().items() if i != current}
-        runner = min(others, key=lambda i: (others[i], i))
+        runner = self.runner_up(current)
+        if frame > energy_left or runner is None:
+            return frame <= energy_left
         total = energy_left + frames_for(self.explored[current]) * frame - frame
-        cost = float(self.rows.row(current)[runner]) + frames_for(others[runner]) * self._frame_J(
-            runner
-        )
-        return cost <= total
+        back = frames_for(self.explored[runner]) * self._frame_J(runner)
+        return float(self.rows.row(current)[runner]) + back <= total
 
     def decide(self, current: int, energy_left: float) -> Decision:
         """Measure the current node again while it is an unconfirmed best; else the paper's."""

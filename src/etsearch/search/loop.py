@@ -489,12 +489,11 @@ class _Run:
         policy = self.policy
         if node != policy.home():
             return True
-        others = {i: n for i, n in policy.final_candidates().items() if i != node}
-        if not others:
+        runner_up = policy.runner_up(node)
+        if runner_up is None:
             return True
-        runner_up = min(others, key=lambda i: (others[i], i))
         cost = float(self.planner_rows.row(node)[runner_up])
-        cost += self.setup.observation_J(runner_up, others[runner_up])
+        cost += self.setup.observation_J(runner_up, policy.explored[runner_up])
         return cost <= self.energy
 
     def _motion_s(self) -> float:

@@ -324,6 +324,16 @@ class BasePolicy(ABC):
         own = frames_for(self.explored[node]) * float(f[node])
         return own - frames_for(self.explored[home]) * float(f[home])
 
+    def runner_up(self, node: int) -> int | None:
+        """The best measured node other than ``node`` that may be final (None if there is none).
+
+        Ties go to the lower index, as :meth:`home`'s do.
+        """
+        others = {i: n for i, n in self.final_candidates().items() if i != int(node)}
+        if not others:
+            return None
+        return min(others, key=lambda i: (others[i], i))
+
     def home(self) -> int:
         """The best node measured so far that may be final (ties to the lower index)."""
         return best_measured(self.final_candidates())
